@@ -1,0 +1,13 @@
+"""Discrete planning on occupancy grids: the grid, line of sight, and (later) the planners.
+
+``import search`` stays light: numba kernels compile on first use (and are cached on disk).
+"""
+
+import logging
+
+from .boxes import as_boxes, point_box_distance
+from .grid import OccupancyGrid
+
+logging.getLogger(__name__).addHandler(logging.NullHandler())
+
+__all__ = ["OccupancyGrid", "as_boxes", "point_box_distance"]

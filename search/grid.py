@@ -1,0 +1,449 @@
+"""Occupancy grids: the map every planner searches (paper section 3.1).
+
+Convention (DESIGN.md): cell ``(i, j, k)`` is the cube
+``origin + [i, i+1] x [j, j+1] x [k, k+1] * resolution`` with its centre at
+``origin + (i + 0.5, j + 0.5, k + 0.5) * resolution``. ``nz == 1`` is a 2-D map: the z coordinate
+of a query point is then ignored and cell centres sit at ``origin_z + 0.5 * resolution``.
+
+A grid is immutable (its ``occupied`` array is read-only): planners read it, never change it.
+Operations that change the map (``inflate``, ``layer``) return a new grid.
+"""
+
+from __future__ import annotations
+
+import logging
+import numpy as np
+
+from .boxes import as_boxes
+
+__all__ = ["OccupancyGrid"]
+
+log = logging.getLogger(__name__)
+
+_SNAP = 1e-9  # cell units: box faces this close to a cell face are taken to lie on it
+
+
+def _vec3(value, name: str, *, allow2: bool = False, positive: bool = False) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected 3 numbers, got {value!r}") from None
+    if allow2 and arr.shape == (2,):
+        arr = np.append(arr, np.nan)
+    if arr.shape != (3,):
+        raise ValueError(f"{name}: expected 3 numbers, got {np.asarray(value).tolist()!r}")
+    finite = arr[~np.isnan(arr)] if allow2 else arr
+    if not np.isfinite(finite).all():
+        raise ValueError(f"{name}: every value must be finite, got {arr.tolist()}")
+    if positive and (finite <= 0).any():
+        raise ValueError(f"{name}: every value must be > 0, got {np.asarray(value).tolist()}")
+    return arr
+
+
+def _resolution(value) -> float:
+    try:
+        r = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"resolution: expected a number > 0, got {value!r}") from None
+    if not np.isfinite(r) or r <= 0:
+        raise ValueError(f"resolution: expected a number > 0, got {value!r}")
+    return r
+
+
+class OccupancyGrid:
+    """A boolean occupancy grid with a resolution and an origin.
+
+    Parameters
+    ----------
+    occupied : bool array (nx, ny, nz), or (nx, ny) for a 2-D map. True = obstacle.
+    resolution : cell edge in metres (> 0).
+    origin : world coordinates (3,) of the corner of cell (0, 0, 0), metres.
+    """
+
+    def __init__(self, occupied, resolution: float = 1.0, origin=(0.0, 0.0, 0.0)):
+        if not isinstance(occupied, np.ndarray):
+            occupied = np.asarray(occupied)
+        if occupied.dtype != np.bool_:
+            raise ValueError(f"occupied: expected a boolean array, got dtype {occupied.dtype}")
+        if occupied.ndim == 2:
+            occupied = occupied[:, :, None]
+        if occupied.ndim != 3:
+            raise ValueError(f"occupied: expected shape (nx, ny, nz) or (nx, ny), got {occupied.shape}")
+        if min(occupied.shape) == 0:
+            raise ValueError(f"occupied: every dimension must be >= 1, got shape {occupied.shape}")
+        occ = np.array(occupied, dtype=np.bool_, order="C", copy=True)
+        occ.flags.writeable = False
+        self._occ = occ
+        self._res = _resolution(resolution)
+        self._origin = _vec3(origin, "origin")
+        self._origin.flags.writeable = False
+        self._boxes: np.ndarray | None = None
+        self._inflation = 0.0
+        self._cache: dict = {}
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_boxes(cls, size, resolution: float, boxes, origin=(0.0, 0.0, 0.0)) -> "OccupancyGrid":
+        """Grid of ``size`` metres (3,) marking every cell whose interior a box overlaps.
+
+        A box thinner than a cell still blocks it; a box that only touches a cell's face does
+        not. ``size`` may have 2 entries for a 2-D map (one layer, ``resolution`` thick). Every
+        box must lie inside the world ``[origin, origin + size]``. The grid keeps the boxes
+        (``grid.boxes``) so that ``inflate`` can work from the exact geometry.
+        """
+        r = _resolution(resolution)
+        size_arr = _vec3(size, "size", allow2=True, positive=True)
+        two_d = np.isnan(size_arr[2])
+        if two_d:
+            size_arr[2] = r
+        o = _vec3(origin, "origin")
+        n_float = size_arr / r
+        n = np.rint(n_float)
+        bad = np.abs(n_float - n) > 1e-6 * np.maximum(1.0, n)
+        if bad.any() or (n < 1).any():
+            ax = int(np.flatnonzero(bad | (n < 1))[0])
+            raise ValueError(
+                f"size[{ax}] = {size_arr[ax]:g} is not a positive whole multiple of resolution {r:g}"
+            )
+        shape = tuple(int(v) for v in n)
+        b = as_boxes(boxes)
+        lo, hi = o, o + size_arr
+        tol = 1e-9 * max(1.0, float(np.abs(hi).max()))
+        for i, row in enumerate(b):
+            blo, bhi = row[:3].copy(), row[3:].copy()
+            if two_d:  # a 2-D map ignores z
+                blo[2], bhi[2] = lo[2], hi[2]
+            if (blo < lo - tol).any() or (bhi > hi + tol).any():
+                raise ValueError(
+                    f"boxes[{i}] = {row.tolist()} lies outside the world "
+                    f"[{lo[0]:g}, {hi[0]:g}] x [{lo[1]:g}, {hi[1]:g}] x [{lo[2]:g}, {hi[2]:g}]"
+                )
+        occ = np.zeros(shape, dtype=np.bool_)
+        for row in b:
+            sl = cls._box_slices(row, o, r, shape, two_d)
+            if sl is not None:
+                occ[sl] = True
+        grid = cls(occ, r, o)
+        grid._boxes = b.copy()
+        grid._boxes.flags.writeable = False
+        return grid
+
+    @staticmethod
+    def _box_slices(row, origin, r, shape, two_d, pad: float = 0.0):
+        """Slices of the cells whose open interior overlaps the box grown by ``pad`` metres."""
+        lo = (row[:3] - pad - origin) / r
+        hi = (row[3:] + pad - origin) / r
+        # Cells i with i < hi and i + 1 > lo: i in [floor(lo), ceil(hi) - 1] (faces snapped).
+        lo_s = np.where(np.abs(lo - np.rint(lo)) < _SNAP, np.rint(lo), lo)
+        hi_s = np.where(np.abs(hi - np.rint(hi)) < _SNAP, np.rint(hi), hi)
+        i0 = np.floor(lo_s).astype(int)
+        i1 = np.ceil(hi_s).astype(int) - 1
+        # A flat box inside a cell gets i0 == i1; one lying on a face gets i1 < i0 (no cell).
+        if two_d:
+            i0[2], i1[2] = 0, 0
+        i0 = np.maximum(i0, 0)
+        i1 = np.minimum(i1, np.asarray(shape) - 1)
+        if (i1 < i0).any():
+            return None
+        return tuple(slice(a, c + 1) for a, c in zip(i0, i1))
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def occupied(self) -> np.ndarray:
+        """Read-only bool array (nx, ny, nz)."""
+        return self._occ
+
+    @property
+    def resolution(self) -> float:
+        return self._res
+
+    @property
+    def origin(self) -> np.ndarray:
+        return self._origin
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return self._occ.shape  # type: ignore[return-value]
+
+    @property
+    def is_2d(self) -> bool:
+        return self._occ.shape[2] == 1
+
+    @property
+    def size(self) -> np.ndarray:
+        """World extent in metres (3,)."""
+        return np.asarray(self.shape, dtype=float) * self._res
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower corner, upper corner) of the world, metres."""
+        return self._origin.copy(), self._origin + self.size
+
+    @property
+    def boxes(self) -> np.ndarray | None:
+        """The obstacle boxes (K, 6) the grid was built from (not inflated), or None."""
+        return self._boxes
+
+    @property
+    def inflation_radius(self) -> float:
+        """Total radius the obstacles of this grid have been inflated by, metres."""
+        return self._inflation
+
+    @property
+    def occupied_fraction(self) -> float:
+        return float(self._occ.mean())
+
+    def __repr__(self) -> str:
+        nx, ny, nz = self.shape
+        return (
+            f"OccupancyGrid(shape=({nx}, {ny}, {nz}), resolution={self._res:g}, "
+            f"origin={self._origin.tolist()}, occupied={self.occupied_fraction:.1%}"
+            + (f", inflated by {self._inflation:g} m" if self._inflation else "")
+            + ")"
+        )
+
+    # ------------------------------------------------------------------ coordinates
+    def _points(self, points, name: str) -> tuple[np.ndarray, bool]:
+        p = np.asarray(points, dtype=float)
+        single = p.ndim == 1
+        p = np.atleast_2d(p)
+        if p.ndim != 2 or p.shape[1] not in (2, 3):
+            raise ValueError(f"{name}: expected a point (3,) or points (M, 3), got shape {np.shape(points)}")
+        if p.shape[1] == 2:
+            p = np.column_stack([p, np.full(len(p), self._origin[2] + 0.5 * self._res)])
+        if not np.isfinite(p).all():
+            raise ValueError(f"{name}: coordinates must be finite")
+        if self.is_2d:
+            p = p.copy()
+            p[:, 2] = self._origin[2] + 0.5 * self._res
+        return p, single
+
+    def to_units(self, points) -> np.ndarray:
+        """Continuous cell coordinates ``(p - origin) / resolution``; (M, 3) or (3,)."""
+        p, single = self._points(points, "points")
+        u = (p - self._origin) / self._res
+        return u[0] if single else u
+
+    def contains(self, points) -> np.ndarray | bool:
+        """True for points inside the closed world box."""
+        p, single = self._points(points, "points")
+        lo, hi = self.bounds
+        tol = 1e-9 * max(1.0, float(np.abs(hi).max()))
+        inside = ((p >= lo - tol) & (p <= hi + tol)).all(axis=1)
+        return bool(inside[0]) if single else inside
+
+    def world_to_cell(self, points, name: str = "point") -> np.ndarray:
+        """Index (3,) int, or (M, 3), of the cell containing each point.
+
+        A point on a face between two cells belongs to the upper one; a point on the upper
+        face of the world belongs to the last cell. Raises ``ValueError`` naming the point
+        when it lies outside the world.
+        """
+        p, single = self._points(points, name)
+        inside = self.contains(p)
+        if not np.all(inside):
+            i = int(np.flatnonzero(~np.atleast_1d(inside))[0])
+            lo, hi = self.bounds
+            label = name if single else f"{name}[{i}]"
+            raise ValueError(
+                f"{label} {np.round(p[i], 6).tolist()} is outside the world "
+                f"[{lo[0]:g}, {hi[0]:g}] x [{lo[1]:g}, {hi[1]:g}] x [{lo[2]:g}, {hi[2]:g}]"
+            )
+        u = (p - self._origin) / self._res
+        idx = np.floor(u + _SNAP).astype(np.int64)
+        idx = np.clip(idx, 0, np.asarray(self.shape) - 1)
+        return idx[0] if single else idx
+
+    def cell_to_world(self, cells) -> np.ndarray:
+        """Centre (3,) or (M, 3) of cell index (3,) or (M, 3)."""
+        c = np.asarray(cells)
+        return self._origin + (c.astype(float) + 0.5) * self._res
+
+    def is_free(self, points) -> np.ndarray | bool:
+        """True where a point lies in the world and its cell is free."""
+        p, single = self._points(points, "points")
+        inside = np.atleast_1d(self.contains(p))
+        free = np.zeros(len(p), dtype=bool)
+        if inside.any():
+            idx = self.world_to_cell(p[inside])
+            free[inside] = ~self._occ[idx[:, 0], idx[:, 1], idx[:, 2]]
+        return bool(free[0]) if single else free
+
+    # ------------------------------------------------------------------ line of sight
+    def _segment_units(self, p, q) -> tuple[np.ndarray, np.ndarray]:
+        pts, _ = self._points(np.vstack([np.atleast_2d(p), np.atleast_2d(q)]), "segment")
+        for name, pt in (("p", pts[0]), ("q", pts[1])):
+            if not self.contains(pt):
+                self.world_to_cell(pt, name=f"segment end {name}")  # raises with the reason
+        return (pts[0] - self._origin) / self._res, (pts[1] - self._origin) / self._res
+
+    def line_of_sight(self, p, q) -> bool:
+        """True when the segment p-q (world, metres) meets no occupied cell.
+
+        Uses the 3-D supercover of the segment: every cell whose closed cube the segment meets
+        is checked, so passing exactly through an edge or a corner checks all cells sharing it.
+        Both ends must be inside the world (``ValueError`` otherwise).
+        """
+        from .line_of_sight import segment_blocked  # numba: imported on first use
+
+        a, b = self._segment_units(p, q)
+        return not segment_blocked(self._occ, a, b)
+
+    def segment_cells(self, p, q) -> np.ndarray:
+        """Every cell (K, 3) int the segment p-q meets (the supercover), sorted."""
+        from .line_of_sight import segment_cells_units
+
+        a, b = self._segment_units(p, q)
+        return segment_cells_units(self.shape, a, b)
+
+    # ------------------------------------------------------------------ map measures
+    def _cell_box(self, p, q, name: str) -> tuple[slice, slice, slice]:
+        c0 = self.world_to_cell(p, name=f"{name} start")
+        c1 = self.world_to_cell(q, name=f"{name} goal")
+        lo, hi = np.minimum(c0, c1), np.maximum(c0, c1)
+        return tuple(slice(int(a), int(b) + 1) for a, b in zip(lo, hi))  # type: ignore[return-value]
+
+    def coverage_ratio(self, p, q) -> float:
+        """Obstacle coverage ratio P of the box of cells spanned by points p and q (Eq. 23).
+
+        P = occupied cells / cells in the axis-aligned block whose opposite corners are the
+        cells containing p and q (both included); in [0, 1]. On a 2-D map it is an area ratio,
+        in 3-D a volume ratio.
+        """
+        return float(self._occ[self._cell_box(p, q, "coverage_ratio")].mean())
+
+    def _window(self, radius: float) -> int:
+        if not np.isfinite(radius) or radius <= 0:
+            raise ValueError(f"radius: expected a number > 0, got {radius!r}")
+        return max(1, int(round(radius / self._res)))
+
+    def _integral(self) -> np.ndarray:
+        if "integral" not in self._cache:
+            s = np.zeros(tuple(n + 1 for n in self.shape), dtype=np.int64)
+            s[1:, 1:, 1:] = self._occ.cumsum(0).cumsum(1).cumsum(2)
+            self._cache["integral"] = s
+        return self._cache["integral"]
+
+    def local_density(self, points, radius: float) -> np.ndarray | float:
+        """Local obstacle density rho around each point (Eq. 29).
+
+        The local region is the block of cells within ``w = max(1, round(radius /
+        resolution))`` cells of the point's cell along each axis (x and y only on a 2-D map),
+        clipped to the grid; rho = occupied cells / cells of that region, in [0, 1].
+        Returns (M,) for (M, 3) points, a float for one point.
+        """
+        w = self._window(float(radius))
+        cells = np.atleast_2d(self.world_to_cell(points))
+        s = self._integral()
+        n = np.asarray(self.shape)
+        wz = 0 if self.is_2d else w
+        lo = np.clip(cells - np.array([w, w, wz]), 0, n)
+        hi = np.clip(cells + np.array([w, w, wz]) + 1, 0, n)
+        x0, y0, z0 = lo.T
+        x1, y1, z1 = hi.T
+        total = (
+            s[x1, y1, z1] - s[x0, y1, z1] - s[x1, y0, z1] - s[x1, y1, z0]
+            + s[x0, y0, z1] + s[x0, y1, z0] + s[x1, y0, z0] - s[x0, y0, z0]
+        )
+        volume = np.prod(hi - lo, axis=1)
+        rho = total / volume
+        return float(rho[0]) if np.ndim(points) == 1 else rho
+
+    def clearance_map(self) -> np.ndarray:
+        """Distance (nx, ny, nz), metres, from each cell centre to the nearest occupied cell centre.
+
+        0 in occupied cells, ``inf`` everywhere when nothing is occupied. Computed once with
+        ``scipy.ndimage.distance_transform_edt``. The distance to the obstacle *surface* is
+        smaller by at most half a cell diagonal.
+        """
+        if "clearance" not in self._cache:
+            from scipy.ndimage import distance_transform_edt
+
+            if not self._occ.any():
+                dist = np.full(self.shape, np.inf)
+            else:
+                dist = distance_transform_edt(~self._occ, sampling=self._res)
+            dist.flags.writeable = False
+            self._cache["clearance"] = dist
+        return self._cache["clearance"]
+
+    def clearance(self, points) -> np.ndarray | float:
+        """``clearance_map()`` at the cells containing the points: (M,) or a float."""
+        cells = np.atleast_2d(self.world_to_cell(points))
+        vals = self.clearance_map()[cells[:, 0], cells[:, 1], cells[:, 2]]
+        return float(vals[0]) if np.ndim(points) == 1 else vals
+
+    # ------------------------------------------------------------------ derived grids
+    def inflate(self, radius: float) -> "OccupancyGrid":
+        """A new grid in which every cell that comes closer than ``radius`` metres to an
+        obstacle is occupied (the UAV half-size plus the safety distance).
+
+        A cell is blocked when the Euclidean distance between the cell (as a cube) and the
+        obstacle geometry is below ``radius``: so every point of every free cell keeps at least
+        ``radius`` from every obstacle, and a path through free cells keeps it too. The
+        geometry is the grid's boxes when it was built from boxes (exact and less
+        conservative on coarse grids), else its occupied cells.
+        """
+        try:
+            radius = float(radius)
+        except (TypeError, ValueError):
+            raise ValueError(f"radius: expected a number >= 0, got {radius!r}") from None
+        if not np.isfinite(radius) or radius < 0:
+            raise ValueError(f"radius: expected a number >= 0, got {radius!r}")
+        if radius == 0:
+            return self
+        if self._boxes is not None:
+            occ = self._inflate_boxes(radius)
+        else:
+            occ = self._inflate_cells(radius)
+        grid = OccupancyGrid(occ, self._res, self._origin)
+        grid._boxes = self._boxes
+        grid._inflation = self._inflation + radius
+        log.debug("inflated by %.3f m: %.1f%% -> %.1f%% occupied", radius,
+                  100 * self.occupied_fraction, 100 * grid.occupied_fraction)
+        return grid
+
+    def _inflate_cells(self, radius: float) -> np.ndarray:
+        from scipy.ndimage import binary_dilation, distance_transform_edt
+
+        if not self._occ.any():
+            return self._occ.copy()
+        # dist(cell c, cell o) = r * ||max(|c - o| - 1, 0)||, which is the centre distance
+        # from c to the one-cell dilation of the obstacles: so dilate once, then EDT.
+        if self.is_2d:
+            grown = binary_dilation(self._occ[:, :, 0], structure=np.ones((3, 3), bool))[:, :, None]
+        else:
+            grown = binary_dilation(self._occ, structure=np.ones((3, 3, 3), bool))
+        dist = distance_transform_edt(~grown, sampling=self._res)
+        return dist < radius
+
+    def _inflate_boxes(self, radius: float) -> np.ndarray:
+        occ = self._occ.copy()
+        r, o, shape = self._res, self._origin, self.shape
+        for row in self._boxes:
+            sl = self._box_slices(row, o, r, shape, self.is_2d, pad=radius)
+            if sl is None:
+                continue
+            idx = [np.arange(s.start, s.stop) for s in sl]
+            gaps = []
+            for ax in range(3):
+                if self.is_2d and ax == 2:
+                    gaps.append(np.zeros(1))
+                    continue
+                cell_lo = o[ax] + idx[ax] * r
+                cell_hi = cell_lo + r
+                gaps.append(np.maximum(np.maximum(row[ax] - cell_hi, cell_lo - row[ax + 3]), 0.0))
+            d2 = gaps[0][:, None, None] ** 2 + gaps[1][None, :, None] ** 2 + gaps[2][None, None, :] ** 2
+            occ[sl] |= d2 < radius**2
+        return occ
+
+    def layer(self, z: float) -> "OccupancyGrid":
+        """The 2-D map (nz = 1) of the layer containing height z, with cell centres at height z."""
+        if self.is_2d:
+            raise ValueError("layer: the grid is already a 2-D map")
+        k = int(self.world_to_cell([self._origin[0], self._origin[1], z], name="layer height")[2])
+        origin = self._origin.copy()
+        origin[2] = float(z) - 0.5 * self._res
+        grid = OccupancyGrid(self._occ[:, :, k : k + 1], self._res, origin)
+        grid._inflation = self._inflation
+        return grid
