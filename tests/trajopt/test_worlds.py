@@ -177,3 +177,23 @@ def test_world_from_spec_rejects_bad_input(spec, message):
         return
     with pytest.raises(ValueError, match=message):
         world_from_spec(spec)
+
+
+def test_warehouse_optimal_grid_path_length():
+    """The number the README quotes beside the paper's 135.48 m (Table 5, standard A*).
+
+    Optimal 8-connected path, no corner cutting, on the raw (not inflated) layer z = 1, from
+    the cell of [5, 5] to the cell of [95, 95]: 90 diagonal steps would do in free space
+    (127.28 m); the shelves force 24 diagonal pairs into straight pairs: 141.34 m. The paper's
+    135.48 m (76 diagonal + 28 straight) needs 14 such pairs, which no 12 x 12 m layout gives.
+    """
+    from tests.oracles import shortest_length
+
+    g = warehouse().grid.layer(1.0)
+    s = g.world_to_cell(worlds.WAREHOUSE_START)
+    t = g.world_to_cell(worlds.WAREHOUSE_GOAL)
+    length = shortest_length(g.occupied, s, t)
+    assert length == pytest.approx(66 * np.sqrt(2) + 48)  # 141.34 m
+    assert length == pytest.approx(141.34, abs=0.005)
+    # the planners search the inflated grid: narrower aisles, a longer way round
+    assert shortest_length(warehouse().grid.inflate(RADIUS).layer(1.0).occupied, s, t) > length

@@ -1,0 +1,50 @@
+"""Independent oracles for the tests: graphs built straight from the occupancy array."""
+
+import itertools
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import dijkstra
+
+
+def move_graph(occ: np.ndarray, corner_cutting: bool = False) -> sp.csr_matrix:
+    """Sparse graph of the 8-connected (2-D, nz = 1) or 26-connected (3-D) moves between free
+    cells; step costs 1, sqrt 2, sqrt 3 (in cells). Without corner cutting a diagonal move needs
+    every cell of its bounding box free (the Moving AI rule)."""
+    occ = np.asarray(occ, bool)
+    if occ.ndim == 2:
+        occ = occ[:, :, None]
+    shape = occ.shape
+    free = ~occ
+    idx = np.arange(occ.size).reshape(shape)
+    dims = 2 if shape[2] == 1 else 3
+    rows, cols, cost = [], [], []
+    for step in itertools.product((-1, 0, 1), repeat=dims):
+        if not any(step):
+            continue
+        d = np.array(list(step) + [0] * (3 - dims))
+        src = tuple(slice(max(0, -s), n - max(0, s)) for s, n in zip(d, shape))
+        dst = tuple(slice(a.start + s, a.stop + s) for a, s in zip(src, d))
+        ok = free[src] & free[dst]
+        if not corner_cutting and np.count_nonzero(d) > 1:
+            for sub in itertools.product(*[(0, s) if s else (0,) for s in d]):
+                sub = np.array(sub)
+                if not sub.any() or (sub == d).all():
+                    continue
+                mid = tuple(slice(a.start + s, a.stop + s) for a, s in zip(src, sub))
+                ok &= free[mid]
+        rows.append(idx[src][ok])
+        cols.append(idx[dst][ok])
+        cost.append(np.full(ok.sum(), np.sqrt(np.count_nonzero(d))))
+    r = np.concatenate(rows)
+    return sp.csr_matrix((np.concatenate(cost), (r, np.concatenate(cols))), shape=(occ.size, occ.size))
+
+
+def shortest_length(occ, start_cell, goal_cell, corner_cutting: bool = False) -> float:
+    """Optimal path length in cells between two cells (inf when unreachable)."""
+    occ = np.asarray(occ, bool)
+    shape = occ.shape if occ.ndim == 3 else occ.shape + (1,)
+    g = move_graph(occ, corner_cutting)
+    s = np.ravel_multi_index(tuple(start_cell), shape)
+    t = np.ravel_multi_index(tuple(goal_cell), shape)
+    return float(dijkstra(g, indices=s)[t])

@@ -1,0 +1,30 @@
+"""`make run` for now: the world figures; and the import rules of DESIGN.md."""
+
+import subprocess
+import sys
+
+from trajopt.render import main
+
+
+def test_render_worlds_writes_every_figure(tmp_path):
+    assert main(["worlds", "--out", str(tmp_path)]) == 0
+    names = sorted(p.name for p in tmp_path.iterdir())
+    for world in ("warehouse", "city", "delivery"):
+        for view in ("3d", "top"):
+            assert f"{world}_{view}.png" in names
+            assert (tmp_path / f"{world}_{view}.png").stat().st_size > 10_000
+    assert "delivery_exit_3d.png" in names
+    assert "python -m trajopt.render worlds" in (tmp_path / "README.md").read_text()
+
+
+def _modules_after(statement):
+    code = f"import sys; {statement}; print(' '.join(sorted(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    return set(out.split())
+
+
+def test_imports_stay_light():
+    heavy = {"numba", "matplotlib", "casadi", "cvxpy", "toppra", "osqp", "qpsolvers", "trajopt"}
+    assert not heavy & _modules_after("import search")
+    assert not {"numba", "matplotlib", "casadi", "cvxpy", "toppra", "osqp", "qpsolvers", "trajopt"} & _modules_after("import constraints")
+    assert not {"matplotlib", "casadi", "cvxpy", "toppra", "numba"} & _modules_after("import trajopt, trajopt.worlds, trajopt.metrics")

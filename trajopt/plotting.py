@@ -1,0 +1,184 @@
+"""Figures of worlds and paths. matplotlib is imported here, lazily, never by the library core.
+
+Functions draw into a given Axes (or make their own Figure, without pyplot, so nothing depends
+on a display or a global backend) and return the Figure.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["plot_world_3d", "plot_world_top", "world_figures"]
+
+_POINT_STYLE = {
+    "start": ("o", "tab:green"),
+    "goal": ("*", "tab:red"),
+    "indoor_goal": ("*", "tab:red"),
+    "transition": ("s", "tab:purple"),
+    "takeoff": ("^", "tab:purple"),
+}
+
+
+def _figure(ax, projection=None, figsize=(7, 6)):
+    if ax is not None:
+        return ax.figure, ax
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, dpi=110)
+    ax = fig.add_subplot(111, projection=projection)
+    return fig, ax
+
+
+def _box_faces(b):
+    x0, y0, z0, x1, y1, z1 = b
+    v = np.array([[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0], [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]])
+    idx = [[0, 1, 2, 3], [4, 5, 6, 7], [0, 1, 5, 4], [2, 3, 7, 6], [1, 2, 6, 5], [0, 3, 7, 4]]
+    return [v[i] for i in idx]
+
+
+def _is_roof(b) -> bool:
+    return b[2] > 0 and (b[5] - b[2]) < 0.5
+
+
+def _select(boxes, bounds):
+    if bounds is None:
+        return boxes
+    (x0, y0), (x1, y1) = bounds
+    keep = (boxes[:, 3] > x0) & (boxes[:, 0] < x1) & (boxes[:, 4] > y0) & (boxes[:, 1] < y1)
+    return boxes[keep]
+
+
+def _points(world, bounds):
+    out = {}
+    for name, p in world.points.items():
+        p = np.asarray(p, float)
+        if bounds is not None:
+            (x0, y0), (x1, y1) = bounds
+            if not (x0 <= p[0] <= x1 and y0 <= p[1] <= y1):
+                continue
+        out[name] = p
+    return out
+
+
+def plot_world_3d(world, ax=None, path=None, bounds=None, zlim=None, z_scale=None, title=None):
+    """3-D view of the world's obstacle boxes (coloured by height), points and an optional path (M, 3).
+
+    bounds: ((xmin, ymin), (xmax, ymax)) to zoom on part of the world; zlim: (zmin, zmax);
+    z_scale: vertical exaggeration of the box aspect (default: keeps a flat city readable).
+    """
+    import matplotlib
+    from matplotlib import colors
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    fig, ax = _figure(ax, projection="3d")
+    boxes = _select(world.boxes, bounds)
+    zmax = float(max(boxes[:, 5].max(), 1.0)) if len(boxes) else 1.0
+    norm = colors.Normalize(0, 1.25 * zmax)
+    cmap = matplotlib.colormaps["viridis"]
+    solid = [b for b in boxes if not _is_roof(b)]
+    faces, face_colors = [], []
+    for b in solid:
+        f = _box_faces(b)
+        thin = min(b[3] - b[0], b[4] - b[1]) < 1.5  # walls: see through them
+        rgba = cmap(norm(b[5]))
+        faces.extend(f)
+        face_colors.extend([(*rgba[:3], 0.12 if thin else 0.8)] * len(f))
+    if faces:
+        ax.add_collection3d(Poly3DCollection(faces, facecolors=face_colors, edgecolors=(0, 0, 0, 0.25), linewidths=0.2))
+    roofs = [f for b in boxes if _is_roof(b) for f in _box_faces(b)[1:2]]
+    if roofs:
+        ax.add_collection3d(Poly3DCollection(roofs, facecolors=(0.6, 0.6, 0.6, 0.08), edgecolors=(0.3, 0.3, 0.3, 0.4), linewidths=0.3))
+    for name, p in _points(world, bounds).items():
+        marker, color = _POINT_STYLE.get(name, ("D", "tab:orange"))
+        ax.scatter(*p, marker=marker, color=color, s=40, depthshade=False, zorder=5)
+        ax.text(p[0], p[1], p[2], f" {name}", fontsize=7)
+    for boundary in world.boundaries:
+        q = boundary.path
+        ax.plot(q[:, 0], q[:, 1], q[:, 2], color="tab:purple", lw=1.2, ls="--")
+    if path is not None:
+        path = np.asarray(path, float)
+        ax.plot(path[:, 0], path[:, 1], path[:, 2], color="tab:red", lw=1.4)
+    lo, hi = _extent(world, bounds)
+    if zlim is not None:
+        lo[2], hi[2] = zlim
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_zlim(lo[2], hi[2])
+    span = hi - lo
+    if z_scale is None:
+        z_scale = max(1.0, 0.25 * max(span[0], span[1]) / span[2])
+    ax.set_box_aspect((span[0], span[1], span[2] * z_scale))
+    ax.view_init(elev=35, azim=-60)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.set_title(title or f"{world.name}: 3-D view")
+    return fig
+
+
+def plot_world_top(world, ax=None, path=None, bounds=None, title=None):
+    """Top view: footprints coloured by height, points labelled, optional path (M, 3)."""
+    from matplotlib import colors
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Rectangle
+
+    import matplotlib
+
+    fig, ax = _figure(ax, figsize=(7, 6.2))
+    boxes = _select(world.boxes, bounds)
+    solid = np.array([b for b in boxes if not _is_roof(b)]).reshape(-1, 6)
+    zmax = float(max(solid[:, 5].max(), 1.0)) if len(solid) else 1.0
+    norm = colors.Normalize(0, 1.25 * zmax)
+    cmap = matplotlib.colormaps["viridis"]
+    rects = [Rectangle((b[0], b[1]), b[3] - b[0], b[4] - b[1]) for b in solid]
+    pc = PatchCollection(rects, cmap=cmap, norm=norm, edgecolor="k", linewidth=0.3)
+    pc.set_array(solid[:, 5])
+    ax.add_collection(pc)
+    fig.colorbar(pc, ax=ax, label="obstacle top (m)", shrink=0.8)
+    for name, p in _points(world, bounds).items():
+        marker, color = _POINT_STYLE.get(name, ("D", "tab:orange"))
+        ax.plot(p[0], p[1], marker=marker, color=color, ms=7, mec="k", mew=0.5)
+        ax.annotate(name, p[:2], textcoords="offset points", xytext=(4, 4), fontsize=7)
+    for boundary in world.boundaries:
+        ax.plot(boundary.path[:, 0], boundary.path[:, 1], color="tab:purple", lw=1.2, ls="--")
+    if path is not None:
+        path = np.asarray(path, float)
+        ax.plot(path[:, 0], path[:, 1], color="tab:red", lw=1.4)
+    lo, hi = _extent(world, bounds)
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title or f"{world.name}: top view")
+    return fig
+
+
+def _extent(world, bounds):
+    lo = np.min([d.grid.bounds[0] for d in world.domains], axis=0)
+    hi = np.max([d.grid.bounds[1] for d in world.domains], axis=0)
+    if bounds is not None:
+        (x0, y0), (x1, y1) = bounds
+        lo = np.array([x0, y0, lo[2]])
+        hi = np.array([x1, y1, hi[2]])
+    return lo, hi
+
+
+def world_figures(world, out_dir) -> list:
+    """Write ``<name>_3d.png`` and ``<name>_top.png`` (and, for the delivery world, the exit
+    close-up ``delivery_exit_3d.png``) into out_dir; return the paths written."""
+    from pathlib import Path
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    figs = [(f"{world.name}_3d.png", plot_world_3d(world)), (f"{world.name}_top.png", plot_world_top(world))]
+    if world.name == "delivery":
+        zoom = ((-10.0, -10.0), (140.0, 140.0))
+        figs.append(("delivery_exit_3d.png", plot_world_3d(world, bounds=zoom, zlim=(0.0, 30.0), z_scale=1.0, title="delivery: warehouse, exit bay and ascent column")))
+        figs.append(("delivery_exit_top.png", plot_world_top(world, bounds=zoom, title="delivery: warehouse and exit (top)")))
+    for name, fig in figs:
+        fig.tight_layout()
+        fig.savefig(out / name)
+        written.append(out / name)
+    return written
