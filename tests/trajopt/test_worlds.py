@@ -187,7 +187,7 @@ def test_warehouse_optimal_grid_path_length():
     (127.28 m); the shelves force 24 diagonal pairs into straight pairs: 141.34 m. The paper's
     135.48 m (76 diagonal + 28 straight) needs 14 such pairs, which no 12 x 12 m layout gives.
     """
-    from tests.oracles import shortest_length
+    from search.graph import shortest_length
 
     g = warehouse().grid.layer(1.0)
     s = g.world_to_cell(worlds.WAREHOUSE_START)

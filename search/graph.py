@@ -1,10 +1,18 @@
-"""Independent oracles for the tests: graphs built straight from the occupancy array."""
+"""The grid's move graph as a scipy sparse matrix, and shortest lengths on it by Dijkstra.
+
+This is the independent reference the planners are tested and benchmarked against: it is
+built straight from the occupancy array with numpy and solved by scipy.sparse.csgraph, and
+shares no code with them.
+"""
 
 import itertools
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
+
+
+__all__ = ["move_graph", "shortest_length"]
 
 
 def move_graph(occ: np.ndarray, corner_cutting: bool = False) -> sp.csr_matrix:
@@ -41,10 +49,10 @@ def move_graph(occ: np.ndarray, corner_cutting: bool = False) -> sp.csr_matrix:
 
 
 def shortest_length(occ, start_cell, goal_cell, corner_cutting: bool = False) -> float:
-    """Optimal path length in cells between two cells (inf when unreachable)."""
+    """Optimal path length, in cells, between two cells (3,) or (2,) (inf when unreachable)."""
     occ = np.asarray(occ, bool)
     shape = occ.shape if occ.ndim == 3 else occ.shape + (1,)
     g = move_graph(occ, corner_cutting)
-    s = np.ravel_multi_index(tuple(start_cell), shape)
-    t = np.ravel_multi_index(tuple(goal_cell), shape)
+    s = np.ravel_multi_index(tuple(start_cell)[:2] + (tuple(start_cell)[2:] or (0,)), shape)
+    t = np.ravel_multi_index(tuple(goal_cell)[:2] + (tuple(goal_cell)[2:] or (0,)), shape)
     return float(dijkstra(g, indices=s)[t])
