@@ -16,7 +16,7 @@ run: $(STAMP)
 	$(PY) -m trajopt.render worlds --out results/worlds
 
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q --nbmake tests notebooks
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis
