@@ -245,8 +245,9 @@ class OccupancyGrid:
             i = int(np.flatnonzero(~np.atleast_1d(inside))[0])
             lo, hi = self.bounds
             label = name if single else f"{name}[{i}]"
+            given = np.atleast_2d(np.asarray(points, dtype=float))[i]  # as the caller wrote it
             raise ValueError(
-                f"{label} {np.round(p[i], 6).tolist()} is outside the world "
+                f"{label} {np.round(given, 6).tolist()} is outside the world "
                 f"[{lo[0]:g}, {hi[0]:g}] x [{lo[1]:g}, {hi[1]:g}] x [{lo[2]:g}, {hi[2]:g}]"
             )
         u = (p - self._origin) / self._res
