@@ -14,6 +14,7 @@ properties of the same name without the suffix.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import asdict, dataclass, field, fields
 
 __all__ = ["Limits"]
@@ -113,7 +114,7 @@ class Limits:
 
 def _check_number(obj, name: str, lo: float | None = None, hi: float | None = None, lo_open: bool = False):
     value = getattr(obj, name)
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ValueError(f"limits.{name}: expected a number, got {value!r}")
     value = float(value)
     if not math.isfinite(value):

@@ -23,6 +23,11 @@ log = logging.getLogger(__name__)
 _SNAP = 1e-9  # cell units: box faces this close to a cell face are taken to lie on it
 
 
+def _snap_tol(abs_coord, resolution: float):
+    """Face tolerance in cell units: 1e-9 plus the rounding error of coordinates this large."""
+    return _SNAP + 8.0 * np.finfo(float).eps * np.abs(abs_coord) / resolution
+
+
 def _vec3(value, name: str, *, allow2: bool = False, positive: bool = False) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=float).reshape(-1)
@@ -87,14 +92,16 @@ class OccupancyGrid:
         """Grid of ``size`` metres (3,) marking every cell whose interior a box overlaps.
 
         A box thinner than a cell still blocks it; a box that only touches a cell's face does
-        not. ``size`` may have 2 entries for a 2-D map (one layer, ``resolution`` thick). Every
+        not, so a zero-thickness box lying exactly on a cell face marks no cell (give walls a
+        thickness; ``inflate`` with any radius > 0 still blocks the cells on both sides).
+        ``size`` may have 2 entries for a 2-D map (one layer, ``resolution`` thick); on a
+        one-layer map the boxes' z extent is ignored. Every
         box must lie inside the world ``[origin, origin + size]``. The grid keeps the boxes
         (``grid.boxes``) so that ``inflate`` can work from the exact geometry.
         """
         r = _resolution(resolution)
         size_arr = _vec3(size, "size", allow2=True, positive=True)
-        two_d = np.isnan(size_arr[2])
-        if two_d:
+        if np.isnan(size_arr[2]):
             size_arr[2] = r
         o = _vec3(origin, "origin")
         n_float = size_arr / r
@@ -106,6 +113,7 @@ class OccupancyGrid:
                 f"size[{ax}] = {size_arr[ax]:g} is not a positive whole multiple of resolution {r:g}"
             )
         shape = tuple(int(v) for v in n)
+        two_d = shape[2] == 1  # one layer: a 2-D map, box z ignored (as everywhere for nz == 1)
         b = as_boxes(boxes)
         lo, hi = o, o + size_arr
         tol = 1e-9 * max(1.0, float(np.abs(hi).max()))
@@ -133,9 +141,10 @@ class OccupancyGrid:
         """Slices of the cells whose open interior overlaps the box grown by ``pad`` metres."""
         lo = (row[:3] - pad - origin) / r
         hi = (row[3:] + pad - origin) / r
+        tol = _snap_tol(np.maximum(np.abs(row[:3]), np.abs(origin)) + pad, r)
         # Cells i with i < hi and i + 1 > lo: i in [floor(lo), ceil(hi) - 1] (faces snapped).
-        lo_s = np.where(np.abs(lo - np.rint(lo)) < _SNAP, np.rint(lo), lo)
-        hi_s = np.where(np.abs(hi - np.rint(hi)) < _SNAP, np.rint(hi), hi)
+        lo_s = np.where(np.abs(lo - np.rint(lo)) < tol, np.rint(lo), lo)
+        hi_s = np.where(np.abs(hi - np.rint(hi)) < tol, np.rint(hi), hi)
         i0 = np.floor(lo_s).astype(int)
         i1 = np.ceil(hi_s).astype(int) - 1
         # A flat box inside a cell gets i0 == i1; one lying on a face gets i1 < i0 (no cell).
@@ -204,15 +213,21 @@ class OccupancyGrid:
 
     # ------------------------------------------------------------------ coordinates
     def _points(self, points, name: str) -> tuple[np.ndarray, bool]:
-        p = np.asarray(points, dtype=float)
+        try:
+            p = np.asarray(points, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name}: expected a point (x, y, z) or points (M, 3) of numbers, got {points!r}") from None
         single = p.ndim == 1
         p = np.atleast_2d(p)
         if p.ndim != 2 or p.shape[1] not in (2, 3):
             raise ValueError(f"{name}: expected a point (3,) or points (M, 3), got shape {np.shape(points)}")
         if p.shape[1] == 2:
+            if not self.is_2d:
+                raise ValueError(f"{name}: (x, y) points need a 2-D map; this grid has {self.shape[2]} layers, give (x, y, z)")
             p = np.column_stack([p, np.full(len(p), self._origin[2] + 0.5 * self._res)])
         if not np.isfinite(p).all():
-            raise ValueError(f"{name}: coordinates must be finite")
+            i = int(np.flatnonzero(~np.isfinite(p).all(axis=1))[0])
+            raise ValueError(f"{name} {p[i].tolist()}: coordinates must be finite")
         if self.is_2d:
             p = p.copy()
             p[:, 2] = self._origin[2] + 0.5 * self._res
@@ -251,7 +266,7 @@ class OccupancyGrid:
                 f"[{lo[0]:g}, {hi[0]:g}] x [{lo[1]:g}, {hi[1]:g}] x [{lo[2]:g}, {hi[2]:g}]"
             )
         u = (p - self._origin) / self._res
-        idx = np.floor(u + _SNAP).astype(np.int64)
+        idx = np.floor(u + _snap_tol(np.maximum(np.abs(p), np.abs(self._origin)), self._res)).astype(np.int64)
         idx = np.clip(idx, 0, np.asarray(self.shape) - 1)
         return idx[0] if single else idx
 
@@ -261,7 +276,12 @@ class OccupancyGrid:
         return self._origin + (c.astype(float) + 0.5) * self._res
 
     def is_free(self, points) -> np.ndarray | bool:
-        """True where a point lies in the world and its cell is free."""
+        """True where a point lies in the world and its cell is free.
+
+        A point on a face belongs to the upper cell (``world_to_cell``), so a point on the face
+        of an occupied cell can be "free" while any segment from it touches that cell: line
+        of sight checks closed cubes.
+        """
         p, single = self._points(points, "points")
         inside = np.atleast_1d(self.contains(p))
         free = np.zeros(len(p), dtype=bool)
@@ -272,11 +292,18 @@ class OccupancyGrid:
 
     # ------------------------------------------------------------------ line of sight
     def _segment_units(self, p, q) -> tuple[np.ndarray, np.ndarray]:
-        pts, _ = self._points(np.vstack([np.atleast_2d(p), np.atleast_2d(q)]), "segment")
-        for name, pt in (("p", pts[0]), ("q", pts[1])):
-            if not self.contains(pt):
-                self.world_to_cell(pt, name=f"segment end {name}")  # raises with the reason
-        return (pts[0] - self._origin) / self._res, (pts[1] - self._origin) / self._res
+        ends = []
+        for name, pt in (("p", p), ("q", q)):
+            pt_arr, single = self._points(pt, f"segment end {name}")
+            if not single:
+                raise ValueError(f"segment end {name}: expected one point (x, y, z), got shape {np.shape(pt)}")
+            self.world_to_cell(pt_arr[0], name=f"segment end {name}")  # raises if outside the world
+            ends.append(pt_arr[0])
+        # contains() admits rounding error outside the world: clip so the kernel sees every cell
+        hi = np.asarray(self.shape, dtype=float)
+        a = np.clip((ends[0] - self._origin) / self._res, 0.0, hi)
+        b = np.clip((ends[1] - self._origin) / self._res, 0.0, hi)
+        return a, b
 
     def line_of_sight(self, p, q) -> bool:
         """True when the segment p-q (world, metres) meets no occupied cell.
@@ -313,10 +340,10 @@ class OccupancyGrid:
         """
         return float(self._occ[self._cell_box(p, q, "coverage_ratio")].mean())
 
-    def _window(self, radius: float) -> int:
-        if not np.isfinite(radius) or radius <= 0:
+    def _window(self, radius) -> int:
+        if isinstance(radius, bool) or not isinstance(radius, (int, float, np.integer, np.floating)) or not np.isfinite(radius) or radius <= 0:
             raise ValueError(f"radius: expected a number > 0, got {radius!r}")
-        return max(1, int(round(radius / self._res)))
+        return max(1, int(np.floor(radius / self._res + 0.5)))
 
     def _integral(self) -> np.ndarray:
         if "integral" not in self._cache:
@@ -328,12 +355,12 @@ class OccupancyGrid:
     def local_density(self, points, radius: float) -> np.ndarray | float:
         """Local obstacle density rho around each point (Eq. 29).
 
-        The local region is the block of cells within ``w = max(1, round(radius /
-        resolution))`` cells of the point's cell along each axis (x and y only on a 2-D map),
+        The local region is the block of cells within ``w = max(1, floor(radius / resolution
+        + 0.5))`` cells of the point's cell along each axis (x and y only on a 2-D map),
         clipped to the grid; rho = occupied cells / cells of that region, in [0, 1].
         Returns (M,) for (M, 3) points, a float for one point.
         """
-        w = self._window(float(radius))
+        w = self._window(radius)
         cells = np.atleast_2d(self.world_to_cell(points))
         s = self._integral()
         n = np.asarray(self.shape)
@@ -419,7 +446,9 @@ class OccupancyGrid:
         return dist < radius
 
     def _inflate_boxes(self, radius: float) -> np.ndarray:
-        occ = self._occ.copy()
+        # grow the real boxes by the total radius (inflating twice adds the radii)
+        radius = self._inflation + radius
+        occ = np.zeros(self.shape, dtype=np.bool_)
         r, o, shape = self._res, self._origin, self.shape
         for row in self._boxes:
             sl = self._box_slices(row, o, r, shape, self.is_2d, pad=radius)
@@ -439,7 +468,10 @@ class OccupancyGrid:
         return occ
 
     def layer(self, z: float) -> "OccupancyGrid":
-        """The 2-D map (nz = 1) of the layer containing height z, with cell centres at height z."""
+        """The 2-D map (nz = 1) of the layer containing height z, with cell centres at height z.
+
+        Its origin's z is moved so that the centres sit at z; x and y are unchanged.
+        """
         if self.is_2d:
             raise ValueError("layer: the grid is already a 2-D map")
         k = int(self.world_to_cell([self._origin[0], self._origin[1], z], name="layer height")[2])

@@ -2,9 +2,10 @@
 
 ``path_metrics`` scores a polyline: L (Eq. 1), N, S (Eq. 15), C, A. ``composite_score`` is the
 weighted min-max score F (Eq. 16-20) across the algorithms of one scenario.
-``payload_metrics`` reads a sampled trajectory: lateral acceleration (Eq. 2), heading rate,
-payload swing angle atan(v * omega / g), curvature (Eq. 38), climb angle (Eq. 12) and the
-clearance to obstacle boxes.
+``payload_metrics`` reads a sampled trajectory: lateral acceleration (Eq. 2, the acceleration
+normal to the velocity, as bounded by v^2 kappa <= a_lat_max), heading rate, payload swing
+angle atan(v * omega / g) (horizontal speed times heading rate), curvature (Eq. 38), climb
+angle (Eq. 12) and the clearance to obstacle boxes.
 
 Where the paper is inconsistent, we follow its tables:
 
@@ -40,8 +41,15 @@ PAPER_WEIGHTS = {"L": 0.30, "N": 0.15, "T": 0.10, "S": 0.25, "C": 0.05, "A": 0.1
 G = 9.80665  # m/s^2
 
 
+def _number(v) -> bool:
+    return not isinstance(v, (bool, np.bool_)) and isinstance(v, (int, float, np.integer, np.floating)) and math.isfinite(v)
+
+
 def _polyline(points, name: str = "points") -> np.ndarray:
-    p = np.asarray(points, dtype=float)
+    try:
+        p = np.asarray(points, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected an (M, 3) array of numbers, got {points!r:.80}") from None
     if p.ndim != 2 or p.shape[1] not in (2, 3):
         raise ValueError(f"{name}: expected an (M, 3) array of points, got shape {p.shape}")
     if p.shape[1] == 2:
@@ -104,7 +112,7 @@ def composite_score(rows: Sequence[Mapping], weights: Mapping | None = None) -> 
     if unknown or missing:
         raise ValueError(f"weights: expected the keys {', '.join(keys)}; unknown {unknown}, missing {missing}")
     for k in keys:
-        if not isinstance(w[k], (int, float)) or not math.isfinite(w[k]) or w[k] < 0:
+        if not _number(w[k]) or w[k] < 0:
             raise ValueError(f"weights[{k!r}] = {w[k]!r}: must be a finite number >= 0")
     total = sum(w.values())
     if abs(total - 1.0) > 1e-9:
@@ -118,7 +126,7 @@ def composite_score(rows: Sequence[Mapping], weights: Mapping | None = None) -> 
             if k not in row:
                 raise ValueError(f"rows[{i}]: missing metric {k!r} (each row needs {', '.join(keys)})")
             v = row[k]
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not math.isfinite(v):
+            if not _number(v):
                 raise ValueError(f"rows[{i}][{k!r}] = {v!r}: must be a finite number")
             X[i, j] = float(v)
     X[:, keys.index("S")] = 1.0 - X[:, keys.index("S")]  # Eq. 17
@@ -138,7 +146,9 @@ def payload_metrics(samples: Mapping, boxes=None, g: float = G, speed_eps: float
     Returns worst values (SI, radians):
     ``a_lat_max`` m/s^2: |v x a| / |v|, the acceleration normal to the velocity (= v * omega, Eq. 2);
     ``heading_rate_max`` rad/s: |d psi / dt| of the horizontal heading psi = atan2(vy, vx);
-    ``swing_angle_max`` rad: atan(v * omega / g) = atan(a_lat / g);
+    ``swing_angle_max`` rad: atan(v * omega / g) with v the horizontal speed and omega the
+    heading rate, i.e. atan(|vx ay - vy ax| / |v_xy| / g): the sideways pull a turn puts on a
+    slung load (a vertical pull-up changes the load's weight, not its swing, so it is not in);
     ``curvature_max`` 1/m: |v x a| / |v|^3 (Eq. 38);
     ``climb_angle_max`` rad: |atan(vz / |v_xy|)| (Eq. 12);
     ``speed_max`` m/s, ``clearance_min`` m (inf without boxes).
@@ -160,13 +170,14 @@ def payload_metrics(samples: Mapping, boxes=None, g: float = G, speed_eps: float
     horiz = np.sqrt(vh2) > speed_eps
     psi_dot = np.zeros(len(p))
     psi_dot[horiz] = (v[horiz, 0] * a[horiz, 1] - v[horiz, 1] * a[horiz, 0]) / vh2[horiz]
+    a_turn = np.sqrt(vh2) * np.abs(psi_dot)  # v * omega in the horizontal plane
     gamma = np.zeros(len(p))
     gamma[moving] = np.arctan2(np.abs(v[moving, 2]), np.sqrt(vh2[moving]))
     clearance = float(np.min(point_box_distance(p, boxes))) if boxes is not None and len(np.atleast_2d(boxes)) else math.inf
     return {
         "a_lat_max": float(a_lat.max()),
         "heading_rate_max": float(np.abs(psi_dot).max()),
-        "swing_angle_max": float(np.arctan(a_lat.max() / g)),
+        "swing_angle_max": float(np.arctan(a_turn.max() / g)),
         "curvature_max": float(kappa.max()),
         "climb_angle_max": float(gamma.max()),
         "speed_max": float(speed.max()),

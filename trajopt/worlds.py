@@ -110,7 +110,13 @@ class Domain:
 
 @dataclass(frozen=True)
 class Boundary:
-    """A boundary region B^(k,k+1) joining two domains, as the polyline (K, 3) to fly through."""
+    """A boundary region B^(k,k+1) joining two domains, as the polyline (K, 3) to fly through.
+
+    The polyline is flown as given, not searched: it is checked against the real obstacle
+    boxes (clearance), not against either grid. On the 20 m city grid the foot of the ascent
+    column, (100, 100), is the corner of the warehouse's cell, so the grid's closed-cube line
+    of sight calls it blocked although the nearest wall is 12 m away.
+    """
 
     name: str
     between: tuple[str, str]

@@ -183,7 +183,7 @@ def _cell_gap(g, a, b):
 def test_inflate_cells_against_brute_force(shape, radius):
     rng = np.random.default_rng(11)
     occ = rng.random(shape) < 0.06
-    g = OccupancyGrid(occ, resolution=0.8 if len(shape) else 1.0)
+    g = OccupancyGrid(occ, resolution=0.8)
     inflated = g.inflate(radius)
     cells = np.argwhere(np.ones(shape, bool))
     obstacles = np.argwhere(occ)
@@ -233,3 +233,34 @@ def test_layer_is_a_2d_map_at_that_height():
     assert np.allclose(low.cell_to_world((0, 0, 0)), [0.5, 0.5, 1.0])
     high = g.layer(4.5)
     assert high.occupied[6:8, 6:8, 0].all() and not high.occupied[2:4, 2:4, 0].any()
+
+
+def test_inflating_twice_adds_the_radii():
+    boxes = [(9.5, 9.5, 0, 10.5, 10.5, 1)]
+    g = OccupancyGrid.from_boxes((20, 20, 1), 1.0, boxes)
+    assert np.array_equal(g.inflate(1.0).inflate(1.0).occupied, g.inflate(2.0).occupied)
+    assert g.inflate(1.0).inflate(1.0).inflation_radius == 2.0
+    cells = OccupancyGrid(g.occupied)
+    # on cells: growing by 1 then 1 is a superset of growing by 2 (each step rounds up to whole cells)
+    assert (cells.inflate(1.0).inflate(1.0).occupied >= cells.inflate(2.0).occupied).all()
+
+
+def test_one_layer_map_ignores_box_z_everywhere():
+    g = OccupancyGrid.from_boxes((10, 10, 1), 1.0, [(2, 2, 1, 4, 4, 1)])  # flat in z, on the top face
+    assert g.occupied.sum() == 4
+    assert g.inflate(0.1).occupied.sum() == 16  # the 4 cells and the ring that touches them
+
+
+def test_large_origin_keeps_faces_on_faces():
+    o = np.array([0.0, 5e6, 0.0])
+    g = OccupancyGrid.from_boxes((1.0, 1.0, 0.1), 0.1, [(0.0, 5e6 + 0.3, 0.0, 0.1, 5e6 + 0.5, 0.1)], origin=o)
+    assert np.argwhere(g.occupied[0, :, 0]).ravel().tolist() == [3, 4]
+    assert g.world_to_cell(o + [0.05, 0.3, 0.05]).tolist() == [0, 3, 0]
+
+
+def test_xy_points_need_a_2d_map():
+    g = OccupancyGrid(np.zeros((3, 3, 3), bool))
+    with pytest.raises(ValueError, match="need a 2-D map; this grid has 3 layers"):
+        g.world_to_cell([1.0, 1.0])
+    with pytest.raises(ValueError, match=r"point \[1.0, nan, 1.0\]: coordinates must be finite"):
+        g.world_to_cell([1.0, float("nan"), 1.0])

@@ -44,21 +44,24 @@ coord = st.one_of(st.integers(0, 6).map(float), st.floats(0, 6, allow_nan=False)
 @given(
     seed=st.integers(0, 2**31 - 1),
     nz=st.sampled_from([1, 4]),
+    frame=st.sampled_from([(1.0, (0.0, 0.0, 0.0)), (0.5, (-3.0, 2.0, 1.0)), (20.0, (100.0, -40.0, 0.0))]),
     a=st.tuples(coord, coord, coord),
     b=st.tuples(coord, coord, coord),
 )
-def test_supercover_agrees_with_exact_oracle_and_dense_sampling(seed, nz, a, b):
+def test_supercover_agrees_with_exact_oracle_and_dense_sampling(seed, nz, frame, a, b):
     shape = (6, 6, nz)
     rng = np.random.default_rng(seed)
     occ = rng.random(shape) < 0.3
-    g = OccupancyGrid(occ, resolution=1.0)
+    res, origin = frame
+    g = OccupancyGrid(occ, resolution=res, origin=origin)
+    to_world = lambda u: np.asarray(origin) + res * u  # noqa: E731
     a = np.array(a)
     b = np.array(b)
     a[2] = min(a[2], nz)
     b[2] = min(b[2], nz)
     if nz == 1:
         a[2] = b[2] = 0.5  # a 2-D map puts query points on its layer
-    cells = {tuple(c) for c in g.segment_cells(a, b).tolist()}
+    cells = {tuple(c) for c in g.segment_cells(to_world(a), to_world(b)).tolist()}
     # never misses a cell the segment goes through: dense samples and strict crossings
     ts = np.linspace(0, 1, 4001)
     samples = a + ts[:, None] * (b - a)
@@ -68,7 +71,7 @@ def test_supercover_agrees_with_exact_oracle_and_dense_sampling(seed, nz, a, b):
     # never invents one it does not touch
     assert cells <= _oracle_cells(shape, a, b, pad=1e-7)
     blocked = any(occ[c] for c in cells)
-    assert g.line_of_sight(a, b) == (not blocked)
+    assert g.line_of_sight(to_world(a), to_world(b)) == (not blocked)
 
 
 def test_diagonal_through_a_corner_checks_both_side_cells():
@@ -96,3 +99,14 @@ def test_long_3d_segment_and_world_bounds():
     assert g.line_of_sight((1, 99, 1), (99, 99, 9))
     with pytest.raises(ValueError, match="segment end q .* is outside the world"):
         g.line_of_sight((1, 1, 1), (101, 1, 1))
+
+
+def test_ends_within_rounding_of_the_world_edge_still_see_the_edge_cells():
+    occ = np.zeros((5, 5, 1), bool)
+    occ[4, :, 0] = True  # the last column
+    g = OccupancyGrid(occ)
+    x = 5 + 4e-9  # accepted as inside the world (rounding), must not escape the check
+    assert not g.line_of_sight((x, 0.5, 0.5), (x, 4.5, 0.5))
+    assert len(g.segment_cells((x, 0.5, 0.5), (x, 4.5, 0.5))) == 5
+    city = OccupancyGrid(np.ones((3, 3, 1), bool), resolution=20.0)
+    assert not city.line_of_sight((-1.5e-9, 10, 10), (-1.5e-9, 50, 10))

@@ -59,6 +59,7 @@ def test_staircase_like_the_paper_astar():
         ([[0, 0, 0]], "at least 2 points, got 1"),
         ([[0, 0, 0], [1, float("nan"), 0]], r"points\[1\] = .*finite"),
         ([[0, 0, 0, 0], [1, 1, 1, 1]], r"expected an \(M, 3\) array"),
+        ([["a", "b", "c"], [1, 2, 3]], r"expected an \(M, 3\) array of numbers"),
     ],
 )
 def test_path_metrics_rejects_bad_input(pts, message):
@@ -79,6 +80,9 @@ def test_composite_score_against_a_hand_computed_table():
     assert composite_score(rows) == pytest.approx([0.025, 0.825, 0.65])
     only_L = {k: 0.0 for k in PAPER_WEIGHTS} | {"L": 1.0}
     assert composite_score(rows, only_L) == pytest.approx([0.0, 1.0, 0.5])
+    as_numpy = {k: np.float32(v) if k != "L" else np.float64(v) for k, v in PAPER_WEIGHTS.items()}
+    as_numpy["L"] = 1.0 - sum(float(v) for k, v in as_numpy.items() if k != "L")
+    assert composite_score(rows, as_numpy) == pytest.approx([0.025, 0.825, 0.65], abs=1e-6)
 
 
 def test_composite_score_constant_metric_and_single_row():
@@ -94,6 +98,7 @@ def test_composite_score_constant_metric_and_single_row():
         ({"L": 1.0}, "missing"),
         ({**PAPER_WEIGHTS, "X": 0.0}, "unknown"),
         ({**PAPER_WEIGHTS, "L": -0.1, "N": 0.55}, r"weights\['L'\]"),
+        ({"L": 0, "N": 0, "T": 0, "S": 0, "C": True, "A": 0}, r"weights\['C'\] = True"),
     ],
 )
 def test_composite_score_checks_weights(weights, message):
@@ -146,6 +151,14 @@ def test_payload_metrics_on_a_straight_climb_and_at_rest():
     m = payload_metrics(up)
     assert m["climb_angle_max"] == pytest.approx(math.pi / 2)
     assert m["heading_rate_max"] == 0.0
+
+
+def test_a_pull_up_is_lateral_acceleration_but_no_swing():
+    # level flight at 4 m/s pulling up at 2 m/s^2: normal acceleration 2, no heading change
+    samples = {"p": np.zeros((1, 3)), "v": np.array([[4.0, 0, 0]]), "a": np.array([[0, 0, 2.0]])}
+    m = payload_metrics(samples)
+    assert m["a_lat_max"] == pytest.approx(2.0)
+    assert m["heading_rate_max"] == 0.0 and m["swing_angle_max"] == 0.0
 
 
 def test_payload_metrics_rejects_bad_samples():

@@ -95,8 +95,9 @@ def _crosses(a, b, box):
     return t0 <= t1
 
 
-def test_city_heights_make_some_legs_go_around_and_some_over():
-    b = city_boxes(0)
+@pytest.mark.parametrize("seed", range(6))
+def test_city_heights_make_some_legs_go_around_and_some_over(seed):
+    b = city_boxes(seed)
     stops = np.vstack([TAKEOFF_POINT, DELIVERY_POINTS, TAKEOFF_POINT])
     around = over = 0
     for a, c in zip(stops[:-1], stops[1:]):
@@ -126,7 +127,10 @@ def test_delivery_joins_two_resolutions_at_the_exit():
     assert indoor.grid.inflate(RADIUS).is_free(w.points["indoor_goal"])
     og = outdoor.grid.inflate(RADIUS)
     assert og.is_free(TAKEOFF_POINT) and og.is_free(TRANSITION_POINT)
-    # the exit zone and the ascent column keep the clearance from every real box
+    # the exit zone and the ascent column keep the clearance from every real box; they are
+    # flown as given, not searched: on the 20 m grid the column's foot (100, 100) is the corner
+    # of the warehouse's cell, so the grid's closed-cube line of sight reports it blocked
+    assert not outdoor.grid.line_of_sight(TRANSITION_POINT, TAKEOFF_POINT)
     from search import point_box_distance
 
     s = np.linspace(0, 1, 200)[:, None]
