@@ -62,6 +62,13 @@ def _octile(i, j, k, gi, gj, gk):
 
 
 @njit(cache=True, inline="always")
+def _heap_swap(hf, hg, hn, i, j):
+    hf[i], hf[j] = hf[j], hf[i]
+    hg[i], hg[j] = hg[j], hg[i]
+    hn[i], hn[j] = hn[j], hn[i]
+
+
+@njit(cache=True, inline="always")
 def _heap_push(hf, hg, hn, size, f, g, n):
     i = size
     hf[i] = f
@@ -72,9 +79,7 @@ def _heap_push(hf, hg, hn, size, f, g, n):
         # order: smaller f first; equal f -> larger g first
         if hf[p] < hf[i] or (hf[p] == hf[i] and hg[p] >= hg[i]):
             break
-        hf[p], hf[i] = hf[i], hf[p]
-        hg[p], hg[i] = hg[i], hg[p]
-        hn[p], hn[i] = hn[i], hn[p]
+        _heap_swap(hf, hg, hn, i, p)
         i = p
     return size + 1
 
@@ -98,9 +103,7 @@ def _heap_pop(hf, hg, hn, size):
             c = r
         if hf[i] < hf[c] or (hf[i] == hf[c] and hg[i] >= hg[c]):
             break
-        hf[c], hf[i] = hf[i], hf[c]
-        hg[c], hg[i] = hg[i], hg[c]
-        hn[c], hn[i] = hn[i], hn[c]
+        _heap_swap(hf, hg, hn, i, c)
         i = c
     return n, g, size
 

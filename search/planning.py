@@ -78,7 +78,8 @@ def algorithms() -> list[str]:
     return sorted(_PLANNERS)
 
 
-def _query_cell(grid: OccupancyGrid, point, name: str) -> np.ndarray:
+def _query_cell(grid: OccupancyGrid, point, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """The query point as the grid reads it (3,) (z on the layer of a 2-D map) and its cell."""
     p = np.asarray(point, dtype=float).reshape(-1)
     if p.shape not in ((2,), (3,)) or not np.isfinite(p).all():
         raise ValueError(f"{name}: expected a finite point (x, y, z), got {np.asarray(point).tolist()!r}")
@@ -89,7 +90,7 @@ def _query_cell(grid: OccupancyGrid, point, name: str) -> np.ndarray:
             + (f", obstacles inflated by {grid.inflation_radius:g} m" if grid.inflation_radius else "")
             + ")"
         )
-    return cell
+    return grid.to_units(p) * grid.resolution + grid.origin, cell
 
 
 def plan(grid: OccupancyGrid, start, goal, algorithm: str, **options) -> SearchResult:
@@ -110,8 +111,8 @@ def plan(grid: OccupancyGrid, start, goal, algorithm: str, **options) -> SearchR
             f"{algorithm}: unknown option {unknown[0]!r} (its options: {', '.join(sorted(planner.defaults)) or 'none'})"
         )
     opts = {**planner.defaults, **options}
-    s = _query_cell(grid, start, "start")
-    t = _query_cell(grid, goal, "goal")
+    start_pt, s = _query_cell(grid, start, "start")
+    goal_pt, t = _query_cell(grid, goal, "goal")
     t0 = time.perf_counter()
     cells, expanded = planner.run(grid, s, t, **opts)
     elapsed = time.perf_counter() - t0
@@ -120,19 +121,14 @@ def plan(grid: OccupancyGrid, start, goal, algorithm: str, **options) -> SearchR
             f"{algorithm}: no path from start {np.asarray(start, float).tolist()} to goal "
             f"{np.asarray(goal, float).tolist()} ({expanded} nodes expanded; the free cell of the start does not connect to the goal's)"
         )
-    path = _path_through(grid, cells, start, goal)
+    path = _path_through(grid.cell_to_world(cells), start_pt, goal_pt)
     log.debug("%s: %d cells, %d expanded, %.3f ms", algorithm, len(cells), expanded, 1e3 * elapsed)
     return SearchResult(path, cells, int(expanded), elapsed, algorithm, opts)
 
 
-def _path_through(grid: OccupancyGrid, cells: np.ndarray, start, goal) -> np.ndarray:
-    centres = grid.cell_to_world(cells)
-    s = grid.to_units(start) * grid.resolution + grid.origin
-    g = grid.to_units(goal) * grid.resolution + grid.origin
-    pts = [s]
-    pts += [c for c in centres]
-    pts.append(g)
-    path = np.array(pts)
+def _path_through(centres: np.ndarray, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    """start, the cell centres (K, 3), goal; a centre equal to its end point is dropped."""
+    path = np.vstack([start, centres, goal])
     keep = np.ones(len(path), bool)
     keep[1:] = np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-12
     return path[keep]
