@@ -12,7 +12,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
 
 
-__all__ = ["move_graph", "shortest_length"]
+__all__ = ["move_graph", "shortest_length", "turn_state_objective"]
 
 
 def move_graph(occ: np.ndarray, corner_cutting: bool = False) -> sp.csr_matrix:
@@ -56,3 +56,50 @@ def shortest_length(occ, start_cell, goal_cell, corner_cutting: bool = False) ->
     s = np.ravel_multi_index(tuple(start_cell)[:2] + (tuple(start_cell)[2:] or (0,)), shape)
     t = np.ravel_multi_index(tuple(goal_cell)[:2] + (tuple(goal_cell)[2:] or (0,)), shape)
     return float(dijkstra(g, indices=s)[t])
+
+
+def turn_state_objective(occ, start_cell, goal_cell, offsets, turn, allowed_z=None) -> float:
+    """Least ``length + turn penalty`` (cells) from start to goal over (cell, incoming move)
+    states, by scipy Dijkstra on an explicit state graph (small grids only: cells x K^2 edges).
+
+    offsets: (K, 3) int moves; turn: (K + 1, K) penalty of move b after move a (row K: the start).
+    A move needs every cell of its bounding box free (no corner cutting) and its destination on
+    an allowed level (allowed_z (nz,) bool, default all).
+    """
+    occ = np.asarray(occ, bool)
+    if occ.ndim == 2:
+        occ = occ[:, :, None]
+    shape = occ.shape
+    nc = occ.size
+    offsets = np.asarray(offsets, int)
+    K = len(offsets)
+    S = K + 1
+    allowed = np.ones(shape[2], bool) if allowed_z is None else np.asarray(allowed_z, bool)
+    free = ~occ & allowed[None, None, :]
+    ii, jj, kk = np.meshgrid(*[np.arange(n) for n in shape], indexing="ij")
+    src_all = np.stack([ii.ravel(), jj.ravel(), kk.ravel()], axis=1)
+    rows, cols, w = [], [], []
+    for b, d in enumerate(offsets):
+        dst = src_all + d
+        inside = np.all((dst >= 0) & (dst < shape), axis=1)
+        ok = inside & ~occ.ravel()
+        ok[inside] &= free[tuple(dst[inside].T)]
+        for sub in itertools.product(*[range(min(0, v), max(0, v) + 1) for v in d]):
+            sub = np.array(sub)
+            mid = src_all + sub
+            inb = np.all((mid >= 0) & (mid < shape), axis=1)
+            ok &= inb
+            ok[ok] &= ~occ[tuple(mid[ok].T)]
+        src = np.flatnonzero(ok)
+        dstc = np.ravel_multi_index(tuple(dst[ok].T), shape)
+        length = float(np.linalg.norm(d))
+        for a in range(S):
+            rows.append(src * S + a)
+            cols.append(dstc * S + b)
+            w.append(np.full(len(src), length + turn[a, b]))
+    r = np.concatenate(rows)
+    g = sp.csr_matrix((np.concatenate(w) + 1e-300, (r, np.concatenate(cols))), shape=(nc * S, nc * S))
+    s = np.ravel_multi_index(tuple(start_cell), shape) * S + K
+    t = np.ravel_multi_index(tuple(goal_cell), shape) * S
+    dist = dijkstra(g, indices=s)
+    return float(dist[t:t + S].min())

@@ -1,9 +1,10 @@
 """One entry point for every discrete planner: ``plan(grid, start, goal, algorithm, **options)``.
 
-A planner is a function ``(grid, start_cell, goal_cell, **options) -> (cells (K, 3) int,
-nodes_expanded)`` registered under its name with its options and their defaults; ``plan``
-validates the query (points in the world and free, algorithm known, options known), times the
-search and builds the :class:`SearchResult`. Planners read the grid; they never change it.
+A planner is a function ``(query: Query, **options) -> Found`` registered under its name with
+its options and their defaults; ``plan`` validates the query (points in the world and free,
+algorithm known, options known), times the search and builds the :class:`SearchResult`.
+Planners read the grid; they never change it. The planners themselves live in
+:mod:`search.planners`.
 """
 
 from __future__ import annotations
@@ -17,17 +18,25 @@ import numpy as np
 
 from .grid import OccupancyGrid
 
-__all__ = ["plan", "SearchResult", "NoPathError", "algorithms"]
+__all__ = ["plan", "SearchResult", "NoPathError", "algorithms", "register", "Query", "Found"]
 
 log = logging.getLogger(__name__)
 
 
 class NoPathError(RuntimeError):
-    """The query is well formed but no path exists; ``reason`` says why."""
+    """The query is well formed but no path was found; ``reason`` says why.
 
-    def __init__(self, reason: str):
+    status: ``"no_path"`` (the goal is not connected to the start under the planner's moves
+    and filters), ``"stalled"`` (a potential-field planner stopped in a local minimum or ran
+    out of iterations) or ``"range"`` (every path found is longer than the range bound, Eq. 11).
+    partial: for ``"stalled"``, the :class:`SearchResult` of the path flown up to the stall.
+    """
+
+    def __init__(self, reason: str, status: str = "no_path", partial: "SearchResult | None" = None):
         super().__init__(reason)
         self.reason = reason
+        self.status = status
+        self.partial = partial
 
 
 @dataclass(frozen=True)
@@ -37,7 +46,11 @@ class SearchResult:
     path: (M, 3) world coordinates, metres, the exact start first and the exact goal last
     (the centres of the start and goal cells follow and precede them when the points are not
     at those centres, so every segment stays inside free cells).
-    cells: (K, 3) int, the grid cells the path visits in order.
+    cells: (K, 3) int, the grid cells the path visits in order (for the continuous planners,
+    the cells of the path's points).
+    status: ``"success"`` for every returned result; ``"stalled"`` only on
+    ``NoPathError.partial``.
+    info: what the planner reports beyond the path (objective, coverage ratio, re-plans, ...).
     """
 
     path: np.ndarray
@@ -47,11 +60,34 @@ class SearchResult:
     algorithm: str
     options: dict = field(default_factory=dict)
     status: str = "success"
+    info: dict = field(default_factory=dict)
 
     @property
     def length(self) -> float:
         """Length of ``path``, metres."""
         return float(np.linalg.norm(np.diff(self.path, axis=0), axis=1).sum())
+
+
+@dataclass(frozen=True)
+class Query:
+    """A validated query: the grid, the exact start and goal (3,) in metres and their cells."""
+
+    grid: OccupancyGrid
+    start: np.ndarray
+    goal: np.ndarray
+    start_cell: np.ndarray
+    goal_cell: np.ndarray
+
+
+@dataclass
+class Found:
+    """What a planner returns: the cells it visits, or a continuous ``path`` (M, 3) from the
+    exact start to the exact goal; the expanded nodes (or iterations) and anything to report."""
+
+    cells: np.ndarray
+    nodes_expanded: int
+    path: np.ndarray | None = None
+    info: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -64,7 +100,8 @@ _PLANNERS: dict[str, _Planner] = {}
 
 
 def register(name: str, **defaults):
-    """Register a planner function under ``name`` with its options and their defaults."""
+    """Register a planner ``fn(query, **options) -> Found`` under ``name`` with its options and
+    their defaults."""
 
     def wrap(fn):
         _PLANNERS[name] = _Planner(fn, defaults)
@@ -113,20 +150,22 @@ def plan(grid: OccupancyGrid, start, goal, algorithm: str, **options) -> SearchR
     opts = {**planner.defaults, **options}
     start_pt, s = _query_cell(grid, start, "start")
     goal_pt, t = _query_cell(grid, goal, "goal")
+    query = Query(grid, start_pt, goal_pt, s, t)
     t0 = time.perf_counter()
-    cells, expanded = planner.run(grid, s, t, **opts)
-    elapsed = time.perf_counter() - t0
-    if len(cells) == 0:
+    found = planner.run(query, **opts)
+    if found.path is None and len(found.cells) == 0:
         raise NoPathError(
-            f"{algorithm}: no path from start {np.asarray(start, float).tolist()} to goal "
-            f"{np.asarray(goal, float).tolist()} ({expanded} nodes expanded; the free cell of the start does not connect to the goal's)"
+            f"{algorithm}: no path from start {start_pt.tolist()} to goal {goal_pt.tolist()} "
+            f"({found.nodes_expanded} nodes expanded; the free cells reachable from the start "
+            "do not include the goal's" + (f", {found.info['filters']}" if "filters" in found.info else "") + ")"
         )
-    path = _path_through(grid.cell_to_world(cells), start_pt, goal_pt)
-    log.debug("%s: %d cells, %d expanded, %.3f ms", algorithm, len(cells), expanded, 1e3 * elapsed)
-    return SearchResult(path, cells, int(expanded), elapsed, algorithm, opts)
+    path = found.path if found.path is not None else path_through(grid.cell_to_world(found.cells), start_pt, goal_pt)
+    elapsed = time.perf_counter() - t0
+    log.debug("%s: %d points, %d expanded, %.3f ms", algorithm, len(path), found.nodes_expanded, 1e3 * elapsed)
+    return SearchResult(path, np.asarray(found.cells), int(found.nodes_expanded), elapsed, algorithm, opts, "success", found.info)
 
 
-def _path_through(centres: np.ndarray, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
+def path_through(centres: np.ndarray, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
     """start, the cell centres (K, 3), goal; a centre equal to its end point is dropped."""
     path = np.vstack([start, centres, goal])
     keep = np.ones(len(path), bool)
@@ -134,22 +173,6 @@ def _path_through(centres: np.ndarray, start: np.ndarray, goal: np.ndarray) -> n
     return path[keep]
 
 
-# ---------------------------------------------------------------------------- planners
-def _connectivity_level(grid: OccupancyGrid, connectivity) -> int:
-    """Max number of axes a move may change, from the connectivity (2-D: 4, 8; 3-D: 6, 18, 26)."""
-    table = {4: 1, 8: 2} if grid.is_2d else {6: 1, 18: 2, 26: 3}
-    if connectivity is None:
-        return 2 if grid.is_2d else 3
-    if connectivity not in table:
-        kind = "a 2-D map" if grid.is_2d else "a 3-D grid"
-        raise ValueError(f"connectivity: {connectivity!r} is not valid on {kind} (valid: {', '.join(map(str, table))})")
-    return table[connectivity]
 
 
-@register("astar", connectivity=None, corner_cutting=False)
-def _astar(grid, s, t, connectivity, corner_cutting):
-    from .astar import astar_cells
-
-    level = _connectivity_level(grid, connectivity)
-    cells, _, expanded = astar_cells(grid.occupied, s, t, corner_cutting=bool(corner_cutting), level=level)
-    return cells, expanded
+from . import planners as _planners  # noqa: E402,F401  (registers the planners)

@@ -1,0 +1,146 @@
+"""Move sets for the turn-aware planners: the lattice moves, plus gentle climbs under a climb bound.
+
+On a 26-connected lattice every move that changes level climbs at 35.3 deg (1, 1, 1), 45 deg
+(1, 0, 1) or 90 deg (0, 0, 1), so a climb-angle bound of 30 deg (Eq. 13) would forbid climbing
+altogether. Under a bound gamma_max the level-changing moves are instead the moves
+``(dx, dy, +-1)`` whose horizontal offset lies on the Chebyshev ring of radius
+``r = ceil(1 / tan(gamma_max))`` cells and whose angle ``atan(1 / hypot(dx, dy))`` is at most
+gamma_max (for 30 deg: r = 2, the 16 offsets (2, 0), (2, 1), (2, 2) and their mirror images,
+climbing at 26.6, 24.1 and 19.5 deg). In-level moves are the 8 (or 4) lattice moves. A vertical
+move is in the set only when gamma_max is 90 deg. With gamma_max >= 45 deg the set is the plain
+26-connected lattice restricted to angles <= gamma_max.
+
+Every move carries the cells that must be free for it (relative offsets, the destination
+included): without corner cutting, every cell of the move's bounding box (the Moving AI rule,
+which for the lattice moves is the usual one); with corner cutting, the destination for lattice
+moves and the supercover of the centre-to-centre segment for the longer climbs.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+__all__ = ["MoveSet", "move_set", "turn_costs", "TURN_KERNELS"]
+
+
+@dataclass(frozen=True)
+class MoveSet:
+    """offsets (K, 3) int64 cells; cost (K,) float64 cells (Euclidean length); guards (G, 3)
+    int64 relative cells that must be free, move m owning rows guard_start[m]:guard_start[m+1];
+    lattice: True when every move is a unit lattice move (the octile heuristic is then
+    consistent; otherwise the planners use the Euclidean one)."""
+
+    offsets: np.ndarray
+    cost: np.ndarray
+    guards: np.ndarray
+    guard_start: np.ndarray
+    lattice: bool
+
+    @property
+    def directions(self) -> np.ndarray:
+        """Unit vectors (K, 3) of the moves."""
+        return self.offsets / self.cost[:, None]
+
+    def __len__(self) -> int:
+        return len(self.offsets)
+
+
+def _bbox_cells(d) -> list[tuple[int, int, int]]:
+    ranges = [range(min(0, v), max(0, v) + 1) for v in d]
+    return [c for c in itertools.product(*ranges) if any(c)]
+
+
+def _supercover_cells(d) -> list[tuple[int, int, int]]:
+    from .line_of_sight import segment_cells_units
+
+    r = max(abs(v) for v in d) + 1
+    shape = (2 * r + 1,) * 3
+    a = np.full(3, r + 0.5)
+    cells = segment_cells_units(shape, a, a + np.asarray(d, float))
+    return [tuple(int(v) for v in c - r) for c in cells if any(c - r)]
+
+
+@lru_cache(maxsize=64)
+def move_set(is_2d: bool, corner_cutting: bool = False, level: int | None = None, gamma_max: float | None = None) -> MoveSet:
+    """The moves of a 2-D map (nz = 1) or a 3-D grid.
+
+    level: how many axes one lattice move may change (2-D: 1 or 2; 3-D: 1, 2 or 3; default
+    all). gamma_max: climb-angle bound in radians (None: no bound, the plain lattice); ignored
+    on a 2-D map.
+    """
+    dims = 2 if is_2d else 3
+    level = dims if level is None else int(level)
+    moves = []
+    for d in itertools.product((-1, 0, 1), repeat=dims):
+        if any(d) and sum(1 for v in d if v) <= level:
+            moves.append(tuple(d) + (0,) * (3 - dims))
+    lattice = True
+    if not is_2d and gamma_max is not None:
+        if not 0.0 < gamma_max <= math.pi / 2 + 1e-12:
+            raise ValueError(f"gamma_max: expected an angle in (0, 90] deg, got {math.degrees(gamma_max):g} deg")
+        flat = [d for d in moves if d[2] == 0]
+        tan_g = math.tan(min(gamma_max, math.pi / 2 - 1e-12))
+        r = max(1, math.ceil(1.0 / tan_g - 1e-9))
+        climbs = []
+        for dx, dy in itertools.product(range(-r, r + 1), repeat=2):
+            if max(abs(dx), abs(dy)) != r:
+                continue
+            if math.atan2(1.0, math.hypot(dx, dy)) > gamma_max + 1e-12:
+                continue
+            if r == 1 and abs(dx) + abs(dy) > level - 1:
+                continue  # respect the connectivity on the plain lattice
+            climbs += [(dx, dy, 1), (dx, dy, -1)]
+        if gamma_max >= math.pi / 2 - 1e-12 and level >= 1:
+            climbs += [(0, 0, 1), (0, 0, -1)]
+        moves = flat + climbs
+        lattice = r == 1
+    off = np.array(moves, dtype=np.int64).reshape(-1, 3)
+    cost = np.linalg.norm(off, axis=1)
+    guards, start = [], [0]
+    for d in moves:
+        if corner_cutting:
+            cells = [d] if max(abs(v) for v in d) == 1 else _supercover_cells(d)
+        else:
+            cells = _bbox_cells(d)
+        cells = sorted(set(cells) - {d}) + [d]  # destination last
+        guards += cells
+        start.append(len(guards))
+    arrays = [off, cost, np.array(guards, np.int64).reshape(-1, 3), np.array(start, np.int64)]
+    for a in arrays:
+        a.setflags(write=False)  # shared through the cache
+    return MoveSet(*arrays, lattice)
+
+
+def _cosine(theta):
+    """Eq. 22: 1 - cos(theta)."""
+    return 1.0 - np.cos(theta)
+
+
+def _step(theta):
+    """Eq. 10: 0 for a straight continuation, 0.5 up to 60 deg, 1 beyond."""
+    return np.where(theta <= 1e-9, 0.0, np.where(theta <= math.radians(60) + 1e-9, 0.5, 1.0))
+
+
+TURN_KERNELS = {"cosine": _cosine, "step": _step}
+
+
+def turn_costs(moves: MoveSet, lam: float, k: float, kernel: str = "cosine") -> np.ndarray:
+    """lambda * C_turn between consecutive moves (Eq. 21-22 or Eq. 10), in cell lengths.
+
+    Returns (K + 1, K) float64: entry [a, b] is the penalty for move b after move a; row K is
+    the start, which has no incoming direction and costs nothing.
+    """
+    if kernel not in TURN_KERNELS:
+        raise ValueError(f"turn_kernel: unknown {kernel!r} (valid: {', '.join(TURN_KERNELS)})")
+    u = moves.directions
+    cosang = np.clip(u @ u.T, -1.0, 1.0)
+    theta = np.arccos(cosang)
+    theta[np.isclose(cosang, 1.0, rtol=0, atol=1e-12)] = 0.0
+    table = np.zeros((len(u) + 1, len(u)))
+    table[:-1] = lam * k * TURN_KERNELS[kernel](theta)
+    return table

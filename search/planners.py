@@ -1,0 +1,169 @@
+"""The planners behind ``search.plan``, one registered function each; kernels live in their own
+modules (astar, improved_astar, jps, theta_star, apf, rdp)."""
+
+from __future__ import annotations
+
+import logging
+import math
+from types import SimpleNamespace
+
+import numpy as np
+
+from .planning import Found, NoPathError, Query, register
+
+log = logging.getLogger(__name__)
+
+#: The paper's Table 4 values the search filters read when no ``limits`` is given. They equal
+#: ``constraints.Limits()`` (tested); ``search`` may not import ``constraints``.
+PAPER_LIMITS = SimpleNamespace(h_min=0.5, h_max=4.5, gamma_max=math.radians(30.0), range_max=15000.0)
+
+
+def connectivity_level(grid, connectivity) -> int:
+    """Max number of axes a move may change, from the connectivity (2-D: 4, 8; 3-D: 6, 18, 26)."""
+    table = {4: 1, 8: 2} if grid.is_2d else {6: 1, 18: 2, 26: 3}
+    if connectivity is None:
+        return 2 if grid.is_2d else 3
+    if connectivity not in table:
+        kind = "a 2-D map" if grid.is_2d else "a 3-D grid"
+        raise ValueError(f"connectivity: {connectivity!r} is not valid on {kind} (valid: {', '.join(map(str, table))})")
+    return table[connectivity]
+
+
+def read_limits(limits):
+    """The altitude band, climb bound and range the search filters use, from any object with
+    ``h_min``, ``h_max`` (m), ``gamma_max`` (rad) and ``range_max`` (m), e.g.
+    ``constraints.Limits``; None: the paper's values."""
+    if limits is None:
+        return PAPER_LIMITS
+    missing = [a for a in ("h_min", "h_max", "gamma_max", "range_max") if not hasattr(limits, a)]
+    if missing:
+        raise TypeError(f"limits: expected an object with h_min, h_max, gamma_max, range_max (constraints.Limits); "
+                        f"{type(limits).__name__} has no {', '.join(missing)}")
+    return limits
+
+
+def altitude_mask(query: Query, lim) -> np.ndarray:
+    """(nz,) bool: the levels whose cell centres lie in [h_min, h_max] (Eq. 14). Raises
+    ValueError when the start or goal is outside the band."""
+    grid = query.grid
+    z = grid.origin[2] + (np.arange(grid.shape[2]) + 0.5) * grid.resolution
+    allowed = (z >= lim.h_min - 1e-9) & (z <= lim.h_max + 1e-9)
+    for name, p, c in (("start", query.start, query.start_cell), ("goal", query.goal, query.goal_cell)):
+        if not (lim.h_min - 1e-9 <= p[2] <= lim.h_max + 1e-9) or not allowed[c[2]]:
+            raise ValueError(
+                f"{name} {p.tolist()}: altitude {p[2]:g} m (cell centre {z[c[2]]:g} m) is outside the altitude band "
+                f"[{lim.h_min:g}, {lim.h_max:g}] m of limits; pass limits with a band that contains it"
+            )
+    return allowed
+
+
+def check_range(query: Query, cells, lim, what: str) -> float:
+    """Length (m) of the path through these cells, start and goal included."""
+    from .planning import path_through
+
+    p = path_through(query.grid.cell_to_world(cells), query.start, query.goal)
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+
+
+# ------------------------------------------------------------------------------- A*
+@register("astar", connectivity=None, corner_cutting=False)
+def _astar(query: Query, connectivity, corner_cutting):
+    from .astar import astar_cells
+
+    level = connectivity_level(query.grid, connectivity)
+    cells, _, expanded = astar_cells(query.grid.occupied, query.start_cell, query.goal_cell,
+                                     corner_cutting=bool(corner_cutting), level=level)
+    return Found(cells, expanded)
+
+
+# ---------------------------------------------------------------------- improved A*
+IMPROVED_ASTAR_OPTIONS = dict(
+    connectivity=None, corner_cutting=False, lam=1.0, k=0.5, turn_kernel="cosine", adaptive_heuristic=False,
+    variable_step=False, step_divisor=5, jps=False, exact=True, limits=None,
+)
+
+#: Exact mode allocates (cells x (moves + 1)) states; above this it asks for exact=False.
+EXACT_STATE_BUDGET_BYTES = 3 * 2**30
+
+
+def improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn_kernel, adaptive_heuristic,
+                   variable_step, step_divisor, jps, exact, limits) -> Found:
+    """Improved A* (section 4.1): f = g + (1 - P) h + lambda C_turn (Eq. 21-24).
+
+    lam, k: the smoothness weight and scale (Eq. 21-22); turn_kernel: "cosine" (Eq. 22) or
+    "step" (Eq. 10); adaptive_heuristic: weight h by (1 - P), P the coverage ratio of the
+    start-goal box (Eq. 23); variable_step: Eq. 25 with the rollback of Algorithm 1, divisor
+    ``step_divisor``; jps: jump-point pruning (4.1.4) on the lattice; exact: search over (cell,
+    incoming move) states, which minimises length + lambda k sum f(theta) exactly when
+    variable_step and jps are off (False: the paper's greedy cell-state variant); limits: altitude
+    band and climb bound as hard filters (3-D only) and the range bound (Eq. 11) on the result,
+    re-planning with lambda halved (then 0) when the path is too long.
+    """
+    from .improved_astar import state_bytes, turn_astar_cells
+    from .moves import move_set, turn_costs
+
+    grid = query.grid
+    for name, v in (("lam", lam), ("k", k)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            raise ValueError(f"{name}: expected a finite number >= 0, got {v!r}")
+    if isinstance(step_divisor, bool) or not isinstance(step_divisor, (int, np.integer)) or step_divisor < 1:
+        raise ValueError(f"step_divisor: expected an integer >= 1, got {step_divisor!r}")
+    lim = read_limits(limits)
+    level = connectivity_level(grid, connectivity)
+    if grid.is_2d:
+        allowed, gamma = None, None
+    else:
+        allowed, gamma = altitude_mask(query, lim), float(lim.gamma_max)
+    moves = move_set(grid.is_2d, bool(corner_cutting), level, gamma)
+    P = grid.coverage_ratio(query.start, query.goal) if adaptive_heuristic else 0.0
+    info = {"coverage_ratio": P, "moves": len(moves), "exact": bool(exact) and not variable_step and not jps}
+    if jps:
+        from .jps import jps_cells
+
+        if not moves.lattice:
+            raise ValueError(
+                "jps: jump-point pruning needs the unit lattice, but the climb bound of "
+                f"{math.degrees(gamma):g} deg replaces the steep lattice climbs by longer gentle ones; "
+                "use jps=False, or limits with gamma_max >= 45 deg"
+            )
+    elif exact and state_bytes(grid.occupied.size, len(moves), True) > EXACT_STATE_BUDGET_BYTES:
+        raise ValueError(
+            f"exact: the (cell, incoming move) search would need {state_bytes(grid.occupied.size, len(moves), True) / 2**30:.1f} GiB "
+            f"for {grid.occupied.size} cells x {len(moves) + 1} directions; use exact=False (the paper's cell-state search) or a coarser grid"
+        )
+    lam_try = float(lam)
+    replans = []
+    expanded_total = 0
+    while True:
+        turn = turn_costs(moves, lam_try, float(k), turn_kernel)
+        if jps:
+            cells, obj, expanded = jps_cells(grid.occupied, query.start_cell, query.goal_cell, moves,
+                                             turn=turn, allowed_z=allowed, h_weight=1.0 - P)
+        else:
+            cells, obj, expanded = turn_astar_cells(
+                grid.occupied, query.start_cell, query.goal_cell, moves, turn, allowed, 1.0 - P,
+                bool(exact), int(step_divisor) if variable_step else 0,
+            )
+        expanded_total += expanded
+        if len(cells) == 0:
+            if allowed is not None:
+                info["filters"] = (f"with the altitude band [{lim.h_min:g}, {lim.h_max:g}] m and climbs of at most "
+                                   f"{math.degrees(gamma):g} deg")
+            return Found(cells, expanded_total, info=info)
+        length = check_range(query, cells, lim, "improved_astar")
+        if length <= lim.range_max:
+            break
+        replans.append({"lam": lam_try, "length_m": length})
+        if lam_try == 0.0:
+            raise NoPathError(
+                f"improved_astar: the shortest path found is {length:.1f} m, longer than the range bound "
+                f"{lim.range_max:g} m (Eq. 11), after re-planning with lam = {', '.join(str(r['lam']) for r in replans)}",
+                status="range",
+            )
+        lam_try = lam_try / 2 if lam_try > 1e-3 else 0.0
+        log.info("improved_astar: path %.1f m exceeds the range %.1f m; re-planning with lam=%g", length, lim.range_max, lam_try)
+    info.update(objective_cells=obj, lam_used=lam_try, replans=replans)
+    return Found(cells, expanded_total, info=info)
+
+
+register("improved_astar", **IMPROVED_ASTAR_OPTIONS)(improved_astar)
