@@ -120,7 +120,7 @@ def improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn_kern
     if jps:
         from .jps import jps_cells
 
-        if not moves.lattice:
+        if not moves.lattice or len(moves) != (8 if grid.is_2d else 26):
             raise ValueError(
                 "jps: jump-point pruning needs the unit lattice, but the climb bound of "
                 f"{math.degrees(gamma):g} deg replaces the steep lattice climbs by longer gentle ones; "
@@ -137,8 +137,8 @@ def improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn_kern
     while True:
         turn = turn_costs(moves, lam_try, float(k), turn_kernel)
         if jps:
-            cells, obj, expanded = jps_cells(grid.occupied, query.start_cell, query.goal_cell, moves,
-                                             turn=turn, allowed_z=allowed, h_weight=1.0 - P)
+            cells, obj, expanded = jps_cells(grid.occupied, query.start_cell, query.goal_cell, moves, turn=turn,
+                                             allowed_z=allowed, h_weight=1.0 - P, corner_cutting=bool(corner_cutting))
         else:
             cells, obj, expanded = turn_astar_cells(
                 grid.occupied, query.start_cell, query.goal_cell, moves, turn, allowed, 1.0 - P,
@@ -167,3 +167,16 @@ def improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn_kern
 
 
 register("improved_astar", **IMPROVED_ASTAR_OPTIONS)(improved_astar)
+
+
+# ------------------------------------------------------------------------------ JPS
+@register("jps", corner_cutting=False)
+def _jps(query: Query, corner_cutting):
+    """Jump Point Search (Eq. 26) on the full lattice; optimal, like astar."""
+    from .jps import jps_cells
+    from .moves import move_set
+
+    moves = move_set(query.grid.is_2d, bool(corner_cutting))
+    cells, _, expanded = jps_cells(query.grid.occupied, query.start_cell, query.goal_cell, moves,
+                                   corner_cutting=bool(corner_cutting))
+    return Found(cells, expanded)

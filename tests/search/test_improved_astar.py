@@ -1,0 +1,177 @@
+"""improved_astar: exact against a Dijkstra over (cell, incoming move) states; the filters."""
+
+import math
+
+import numpy as np
+import pytest
+
+from constraints import Limits
+from search import NoPathError, OccupancyGrid, plan
+from search.graph import shortest_length, turn_state_objective
+from search.improved_astar import turn_astar_cells
+from search.moves import move_set, turn_costs
+from search.planners import PAPER_LIMITS
+
+from .checks import assert_collision_free, turn_objective
+
+
+@pytest.mark.parametrize("seed", range(36))
+def test_exact_mode_equals_dijkstra_over_direction_states(seed):
+    rng = np.random.default_rng(100 + seed)
+    is_2d = seed % 2 == 0
+    shape = (13, 11, 1) if is_2d else (8, 7, 4)
+    occ = rng.random(shape) < rng.uniform(0.1, 0.35)
+    free = np.argwhere(~occ)
+    s, t = free[rng.integers(len(free))], free[rng.integers(len(free))]
+    gamma = None if is_2d else math.radians([30, 40, 60, 90][seed % 4])
+    moves = move_set(is_2d, False, None, gamma)
+    turn = turn_costs(moves, [0.0, 0.3, 1.0, 4.0][seed % 4], 0.5, ["cosine", "step"][(seed // 4) % 2])
+    cells, obj, _ = turn_astar_cells(occ, s, t, moves, turn, None, rng.uniform(0.3, 1.0))
+    ref = turn_state_objective(occ, s, t, moves.offsets, turn)
+    if np.isinf(ref):
+        assert len(cells) == 0
+        return
+    assert obj == pytest.approx(ref, rel=1e-12, abs=1e-12)
+    # the returned cells realise that objective
+    steps = np.diff(cells, axis=0)
+    idx = [int(np.flatnonzero((moves.offsets == d).all(axis=1))[0]) for d in steps]
+    length = moves.cost[idx].sum()
+    pen = sum(turn[a, b] for a, b in zip([len(moves)] + idx[:-1], idx))
+    assert length + pen == pytest.approx(obj, rel=1e-12)
+
+
+def test_move_set_under_the_paper_climb_bound():
+    m = move_set(False, False, None, math.radians(30))
+    climbs = m.offsets[m.offsets[:, 2] != 0]
+    assert len(m) == 8 + 32 and len(climbs) == 32
+    gamma = np.degrees(np.arctan2(np.abs(climbs[:, 2]), np.hypot(climbs[:, 0], climbs[:, 1])))
+    assert gamma.max() <= 30 and gamma.min() == pytest.approx(np.degrees(np.arctan(1 / math.sqrt(8))))
+    assert not m.lattice
+    full = move_set(False, False, None, math.radians(90))
+    assert len(full) == 26 and full.lattice
+    assert len(move_set(True)) == 8 and len(move_set(True, level=1)) == 4
+
+
+def test_paper_limits_equal_constraints_defaults():
+    lim = Limits()
+    for a in ("h_min", "h_max", "gamma_max", "range_max"):
+        assert getattr(PAPER_LIMITS, a) == pytest.approx(getattr(lim, a))
+
+
+def _tower_world():
+    """20 x 20 x 6 m, 1 m cells: a wall across y with a gap only at the top two levels."""
+    occ = np.zeros((20, 20, 6), bool)
+    occ[:, 9:11, :4] = True
+    return OccupancyGrid(occ, resolution=1.0)
+
+
+def test_altitude_band_and_climb_bound_hold_on_every_move():
+    g = _tower_world()
+    lim = Limits(h_min=0.5, h_max=5.5)
+    res = plan(g, (10.5, 2.5, 0.5), (10.5, 17.5, 0.5), "improved_astar", limits=lim)
+    c = res.path[1:-1]
+    assert (c[:, 2] >= 0.5).all() and (c[:, 2] <= 5.5).all()
+    d = np.diff(res.cells, axis=0).astype(float)
+    climb = np.degrees(np.arctan2(np.abs(d[:, 2]), np.hypot(d[:, 0], d[:, 1])))
+    assert climb.max() <= 30 + 1e-9
+    assert res.cells[:, 2].max() >= 4  # it had to climb over the wall
+    assert_collision_free(g, res.path)
+    # a band below the gap leaves no way over
+    with pytest.raises(NoPathError, match="altitude band"):
+        plan(g, (10.5, 2.5, 0.5), (10.5, 17.5, 0.5), "improved_astar", limits=Limits(h_min=0.5, h_max=3.5))
+
+
+def test_start_outside_the_altitude_band_is_named():
+    g = _tower_world()
+    with pytest.raises(ValueError, match=r"start .*altitude 5.5 m.*\[0.5, 4.5\]"):
+        plan(g, (10.5, 2.5, 5.5), (10.5, 17.5, 0.5), "improved_astar")
+
+
+def test_lam_zero_is_shortest_and_turn_penalty_never_worsens_the_objective():
+    rng = np.random.default_rng(7)
+    for _ in range(10):
+        occ = rng.random((40, 30)) < 0.3
+        occ[0, 0] = occ[-1, -1] = False
+        g = OccupancyGrid(occ, resolution=2.0)
+        s, t = g.cell_to_world((0, 0, 0)), g.cell_to_world((39, 29, 0))
+        ref = shortest_length(occ, (0, 0), (39, 29))
+        if np.isinf(ref):
+            continue
+        r0 = plan(g, s, t, "improved_astar", lam=0.0)
+        assert r0.length == pytest.approx(2.0 * ref)
+        exact = plan(g, s, t, "improved_astar", lam=2.0)
+        greedy = plan(g, s, t, "improved_astar", lam=2.0, exact=False)
+        astar = plan(g, s, t, "astar")
+        j = [turn_objective(r.path, 2.0, 2.0, 0.5) for r in (exact, greedy, astar)]
+        assert j[0] <= j[1] + 1e-9 and j[0] <= j[2] + 1e-9
+        assert exact.length >= astar.length - 1e-9
+
+
+def test_variable_step_paths_are_collision_free_and_reach_the_goal():
+    rng = np.random.default_rng(3)
+    for seed in range(8):
+        occ = rng.random((60, 50)) < 0.2
+        occ[:3, :3] = occ[-3:, -3:] = False
+        g = OccupancyGrid(occ, resolution=1.0)
+        try:
+            res = plan(g, (1.5, 1.5), (58.5, 48.5), "improved_astar", variable_step=True, step_divisor=[2, 5][seed % 2])
+        except NoPathError:
+            continue
+        assert_collision_free(g, res.path)
+        assert np.abs(np.diff(res.cells, axis=0)).max() > 1  # long steps were taken
+        assert np.allclose(res.path[-1], (58.5, 48.5, 0.5))
+
+
+def test_range_bound_replans_then_fails_with_status_range():
+    rng = np.random.default_rng(2)
+    occ = rng.random((40, 30)) < 0.25
+    occ[0, 0] = occ[-1, -1] = False
+    g = OccupancyGrid(occ)
+    s, t = (0.5, 0.5), (39.5, 29.5)
+    smooth = plan(g, s, t, "improved_astar", lam=20.0)
+    short = plan(g, s, t, "improved_astar", lam=0.0)
+    assert smooth.length > short.length + 1.0  # on this draw the penalty buys a longer, straighter path
+    lim = Limits(range_max=(smooth.length + short.length) / 2)
+    res = plan(g, s, t, "improved_astar", lam=20.0, limits=lim)
+    assert res.length <= lim.range_max and res.info["replans"] and res.info["lam_used"] < 20.0
+    with pytest.raises(NoPathError) as e:
+        plan(g, s, t, "improved_astar", limits=Limits(range_max=short.length - 1.0))
+    assert e.value.status == "range" and "range bound" in e.value.reason
+
+
+def test_bad_options_are_named():
+    g = OccupancyGrid(np.zeros((10, 10), bool))
+    with pytest.raises(ValueError, match="turn_kernel"):
+        plan(g, (0.5, 0.5), (9.5, 9.5), "improved_astar", turn_kernel="cubic")
+    with pytest.raises(ValueError, match="lam"):
+        plan(g, (0.5, 0.5), (9.5, 9.5), "improved_astar", lam=-1)
+    with pytest.raises(TypeError, match="lamda"):
+        plan(g, (0.5, 0.5), (9.5, 9.5), "improved_astar", lamda=1.0)
+    with pytest.raises(TypeError, match="limits"):
+        plan(g, (0.5, 0.5), (9.5, 9.5), "improved_astar", limits={"h_min": 0})
+    g3 = OccupancyGrid(np.zeros((10, 10, 5), bool))
+    with pytest.raises(ValueError, match="jps"):
+        plan(g3, (0.5, 0.5, 0.5), (9.5, 9.5, 0.5), "improved_astar", jps=True)
+
+
+def test_exact_mode_memory_guard(monkeypatch):
+    import search.planners as planners
+
+    monkeypatch.setattr(planners, "EXACT_STATE_BUDGET_BYTES", 1000)
+    g = OccupancyGrid(np.zeros((30, 30), bool))
+    with pytest.raises(ValueError, match="exact=False"):
+        plan(g, (0.5, 0.5), (29.5, 29.5), "improved_astar")
+    assert plan(g, (0.5, 0.5), (29.5, 29.5), "improved_astar", exact=False).length > 0
+
+
+def test_same_query_same_path():
+    rng = np.random.default_rng(11)
+    occ = rng.random((50, 50)) < 0.3
+    occ[0, 0] = occ[-1, -1] = False
+    g = OccupancyGrid(occ)
+    try:
+        a = plan(g, (0.5, 0.5), (49.5, 49.5), "improved_astar")
+    except NoPathError:
+        pytest.skip("unreachable draw")
+    b = plan(g, (0.5, 0.5), (49.5, 49.5), "improved_astar")
+    assert np.array_equal(a.path, b.path)
