@@ -180,3 +180,64 @@ def _jps(query: Query, corner_cutting):
     cells, _, expanded = jps_cells(query.grid.occupied, query.start_cell, query.goal_cell, moves,
                                    corner_cutting=bool(corner_cutting))
     return Found(cells, expanded)
+
+
+# --------------------------------------------------------------------------- Theta*
+@register("theta_star", connectivity=None, corner_cutting=False)
+def _theta_star(query: Query, connectivity, corner_cutting):
+    """Any-angle Theta*; every segment of the path has grid line of sight."""
+    from .moves import move_set
+    from .theta_star import theta_star_cells
+
+    moves = move_set(query.grid.is_2d, bool(corner_cutting), connectivity_level(query.grid, connectivity))
+    cells, length, expanded = theta_star_cells(query.grid.occupied, query.start_cell, query.goal_cell, moves)
+    return Found(cells, expanded, info={"length_cells": length})
+
+
+# ------------------------------------------------------------------------------ APF
+def _path_cells(grid, path) -> np.ndarray:
+    """The cells (K, 3) of a polyline's points, consecutive repeats dropped."""
+    cells = grid.world_to_cell(path)
+    keep = np.ones(len(cells), bool)
+    keep[1:] = np.any(np.diff(cells, axis=0) != 0, axis=1)
+    return cells[keep]
+
+
+def _run_field(query: Query, enhanced: bool, limits, **params) -> Found:
+    from .apf import apf_path
+    from .planning import SearchResult
+
+    grid = query.grid
+    lim = read_limits(limits)
+    z_band = gamma = None
+    if not grid.is_2d:
+        altitude_mask(query, lim)
+        z_band, gamma = (lim.h_min, lim.h_max), float(lim.gamma_max)
+    for name in ("influence", "step", "eta", "xi"):
+        if name in params and not (isinstance(params[name], (int, float)) and params[name] > 0):
+            raise ValueError(f"{name}: expected a number > 0, got {params[name]!r}")
+    path, status, iters, n_virtual, n_jumps = apf_path(grid, query.start, query.goal, enhanced, z_band=z_band,
+                                                        gamma_max=gamma, **params)
+    info = {"iterations": iters, "virtual_targets": n_virtual, "random_jumps": n_jumps}
+    if status != "success":
+        name = "enhanced_apf" if enhanced else "apf"
+        partial = SearchResult(path, _path_cells(grid, path), iters, 0.0, name, params, "stalled", info)
+        raise NoPathError(
+            f"{name}: {status} at {np.round(path[-1], 3).tolist()} after {iters} iterations "
+            f"({np.linalg.norm(path[-1] - query.goal):.2f} m from the goal)",
+            status="stalled", partial=partial,
+        )
+    return Found(_path_cells(grid, path), iters, path=path, info=info)
+
+
+@register("apf", influence=3.0, eta=2.0, step=0.5, patience=40, max_iter=None, limits=None)
+def _apf(query: Query, limits, **params):
+    """The classic potential field (distances in cells). Stalls raise NoPathError(status="stalled")."""
+    return _run_field(query, False, limits, **params)
+
+
+@register("enhanced_apf", influence=3.0, eta=2.0, patience=40, max_iter=None, memory_weight=1.0,
+          turn_weight=0.2, seed=0, limits=None)
+def _enhanced_apf(query: Query, limits, **params):
+    """The enhanced potential field of section 4.2 (distances in cells); seeded."""
+    return _run_field(query, True, limits, **params)
