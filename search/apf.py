@@ -193,7 +193,7 @@ def _escape_route(occ, c0, goal, d_stall, off, guards, gstart, z_lo, z_hi, max_e
 
 
 @njit(cache=True)
-def _apf(occ, near, has_obst, rho, start, goal, enhanced, xi, eta, d_base, step0, patience, max_iter,
+def _apf(occ, near, has_obst, rho, start, targets, switch_r, enhanced, xi, eta, d_base, step0, patience, max_iter,
          memory_weight, w_turn, seed, z_lo, z_hi, tan_g, off, guards, gstart):
     nx, ny, nz = occ.shape
     three_d = nz > 1
@@ -204,7 +204,12 @@ def _apf(occ, near, has_obst, rho, start, goal, enhanced, xi, eta, d_base, step0
     pts[0] = p
     n = 1
     memory = np.zeros(nx * ny * nz if enhanced else 1)  # learned potential of visited cells
-    tgt = goal.copy()
+    # pursuit: the targets are taken in turn, the next one once within switch_r of the current
+    T = targets.shape[0]
+    goal = targets[T - 1].copy()
+    ti = 0
+    aim = targets[0].copy()
+    tgt = aim.copy()
     following_virtual = False
     tmp = np.empty(3)
     a = np.empty(3)
@@ -232,8 +237,15 @@ def _apf(occ, near, has_obst, rho, start, goal, enhanced, xi, eta, d_base, step0
     r_idx = 0
     c0 = np.empty(3, np.int64)
     for it in range(max_iter):
+        if ti < T - 1 and _norm(p[0] - aim[0], p[1] - aim[1], p[2] - aim[2]) <= switch_r:
+            ti += 1
+            aim[:] = targets[ti]
+            if not following_virtual:
+                tgt[:] = aim
+                best_d = _norm(p[0] - tgt[0], p[1] - tgt[1], p[2] - tgt[2])
+                last_improve = it
         dg = _norm(p[0] - goal[0], p[1] - goal[1], p[2] - goal[2])
-        if dg <= max(step0, 0.8) + 1e-9:
+        if ti == T - 1 and dg <= max(step0, 0.8) + 1e-9:
             for c in range(3):
                 a[c] = p[c]
                 b[c] = goal[c]
@@ -250,6 +262,8 @@ def _apf(occ, near, has_obst, rho, start, goal, enhanced, xi, eta, d_base, step0
                     b[c] = route[r_idx + 1, c] + 0.5
                 if not three_d:
                     b[2] = p[2]
+                elif tan_g >= 0 and abs(b[2] - a[2]) > tan_g * _norm(b[0] - a[0], b[1] - a[1], 0.0) + 1e-12:
+                    break  # in sight but too steep to fly straight at
                 if segment_blocked(occ, a, b):
                     break
                 r_idx += 1
@@ -257,14 +271,14 @@ def _apf(occ, near, has_obst, rho, start, goal, enhanced, xi, eta, d_base, step0
             for c in range(3):
                 tgt[c] = route[r_idx, c] + 0.5
             if not three_d:
-                tgt[2] = goal[2]
+                tgt[2] = aim[2]
             if moved_on:  # progress is measured towards the new target
                 best_d = _norm(p[0] - tgt[0], p[1] - tgt[1], p[2] - tgt[2])
                 last_improve = it
             if r_idx == route.shape[0] - 1 and _norm(p[0] - tgt[0], p[1] - tgt[1], p[2] - tgt[2]) <= 0.5:
                 following_virtual = False
-                tgt[:] = goal
-                best_d = dg
+                tgt[:] = aim
+                best_d = _norm(p[0] - tgt[0], p[1] - tgt[1], p[2] - tgt[2])
                 last_improve = it
         # the force at p: minus the gradient of the attractive and repulsive potentials
         d = _clearance(near, has_obst, p, nx, ny, nz, tmp)
@@ -368,21 +382,21 @@ def _apf(occ, near, has_obst, rho, start, goal, enhanced, xi, eta, d_base, step0
                     jumps += 1
                     break
             following_virtual = False
-            tgt[:] = goal
+            tgt[:] = aim
         else:
             # a virtual target (Eq. 28): the vehicle is led out along the shortest route to
             # ground at least a cell closer to the goal than where it stalled
             for c in range(3):
                 c0[c] = min(max(int(math.floor(p[c])), 0), occ.shape[c] - 1)
-            d_stall = _norm(p[0] - goal[0], p[1] - goal[1], p[2] - goal[2])
-            route = _escape_route(occ, c0, goal, d_stall, off, guards, gstart, z_lo, z_hi, n_cells, parent, stamp,
+            d_stall = _norm(p[0] - aim[0], p[1] - aim[1], p[2] - aim[2])
+            route = _escape_route(occ, c0, aim, d_stall, off, guards, gstart, z_lo, z_hi, n_cells, parent, stamp,
                                   virtual_count + 1, queue)
             if route.shape[0] > 0:
                 r_idx = 0
                 for c in range(3):
                     tgt[c] = route[0, c] + 0.5
                 if not three_d:
-                    tgt[2] = goal[2]
+                    tgt[2] = aim[2]
                 following_virtual = True
                 virtual_count += 1
         best_d = _norm(p[0] - tgt[0], p[1] - tgt[1], p[2] - tgt[2])
@@ -420,9 +434,13 @@ def _obstacle_maps(grid, d_base_cells: float, need_density: bool):
 
 
 def apf_path(grid, start, goal, enhanced: bool, xi=1.0, eta=2.0, influence=3.0, step=0.5, patience=40,
-             max_iter=None, memory_weight=1.0, turn_weight=0.2, seed=0, z_band=None, gamma_max=None):
+             max_iter=None, memory_weight=1.0, turn_weight=0.2, seed=0, z_band=None, gamma_max=None,
+             via=None, switch_radius=2.0):
     """Run the field from start to goal (metres, (3,)); returns (path (M, 3) metres, status,
     iterations, virtual targets used, random jumps).
+
+    via: (W, 3) metres, intermediate targets pursued in turn before the goal, each handed over
+    once within switch_radius (cells) of it (how the hybrid rounds a corner).
 
     influence (cells): the repulsion distance d0 (the base D_base of Eq. 30 when enhanced);
     step (cells): the classic field's step; patience: steps without 0.25 cells of progress that
@@ -433,10 +451,12 @@ def apf_path(grid, start, goal, enhanced: bool, xi=1.0, eta=2.0, influence=3.0, 
     occ = np.ascontiguousarray(grid.occupied)
     s = grid.to_units(start)
     t = grid.to_units(goal)
+    targets = t[None, :] if via is None or len(via) == 0 else np.vstack([grid.to_units(np.asarray(via, float)), t])
     if grid.is_2d:
-        s[2] = t[2] = 0.5
+        s[2] = 0.5
+        targets[:, 2] = 0.5
     if max_iter is None:
-        max_iter = int(50 * np.linalg.norm(t - s)) + 2000
+        max_iter = int(50 * np.linalg.norm(np.diff(np.vstack([s, targets]), axis=0), axis=1).sum()) + 2000
     near, rho = _obstacle_maps(grid, float(influence), enhanced)
     if z_band is None or grid.is_2d:
         z_lo, z_hi = -1e18, 1e18
@@ -447,7 +467,8 @@ def apf_path(grid, start, goal, enhanced: bool, xi=1.0, eta=2.0, influence=3.0, 
 
     moves = move_set(grid.is_2d, False, None, None if grid.is_2d or gamma_max is None else float(gamma_max))
     pts, status, iters, n_virtual, n_jumps = _apf(
-        occ, near, bool(occ.any()), rho, s.astype(np.float64), t.astype(np.float64), bool(enhanced), float(xi),
+        occ, near, bool(occ.any()), rho, s.astype(np.float64), np.ascontiguousarray(targets, np.float64),
+        float(switch_radius), bool(enhanced), float(xi),
         float(eta), float(influence), float(step), int(patience), int(max_iter), float(memory_weight),
         float(turn_weight), int(seed), float(z_lo), float(z_hi), float(tan_g), moves.offsets, moves.guards,
         moves.guard_start,

@@ -241,3 +241,77 @@ def _apf(query: Query, limits, **params):
 def _enhanced_apf(query: Query, limits, **params):
     """The enhanced potential field of section 4.2 (distances in cells); seeded."""
     return _run_field(query, True, limits, **params)
+
+
+# --------------------------------------------------------------------------- hybrid
+HYBRID_OPTIONS = dict(IMPROVED_ASTAR_OPTIONS, refine=True, corner_radius=2.0, rdp_epsilon=1.0, influence=3.0,
+                      eta=2.0, seed=0)
+
+
+def _corner_pieces(grid, waypoints, radius_cells, gamma, influence, eta, seed):
+    """Round every interior corner of the waypoints with the enhanced field: from a point
+    ``radius`` before the corner, pursue the corner, hand over to a point ``radius`` after it.
+    A refined piece replaces the two straight pieces only when the field reaches its end and the
+    piece is no longer than they are; otherwise the global corner is kept. Returns the path and
+    the number of corners refined."""
+    from .apf import apf_path
+
+    lim = None
+    out = [waypoints[0]]
+    refined = 0
+    for i in range(1, len(waypoints) - 1):
+        a, w, b = waypoints[i - 1], waypoints[i], waypoints[i + 1]
+        la, lb = np.linalg.norm(w - a), np.linalg.norm(b - w)
+        r = min(radius_cells * grid.resolution, 0.5 * la, 0.5 * lb)
+        if r < 0.5 * grid.resolution:
+            out.append(w)
+            continue
+        e = w + (a - w) * (r / la)
+        x = w + (b - w) * (r / lb)
+        out.append(e)
+        try:
+            piece, status, *_ = apf_path(grid, e, x, True, influence=influence, eta=eta, seed=seed + i,
+                                         via=[w], switch_radius=0.7 * r / grid.resolution, gamma_max=gamma,
+                                         z_band=lim, max_iter=int(40 * r / grid.resolution) + 200)
+        except ValueError:
+            status = "error"
+        if status == "success" and np.linalg.norm(np.diff(piece, axis=0), axis=1).sum() <= 2 * r + 1e-9:
+            out.extend(piece[1:-1])
+            refined += 1
+        else:
+            out.append(w)
+        out.append(x)
+    out.append(waypoints[-1])
+    return np.array(out), refined
+
+
+@register("hybrid", **HYBRID_OPTIONS)
+def _hybrid(query: Query, refine, corner_radius, rdp_epsilon, influence, eta, seed, **astar_options):
+    """The paper's hybrid (Figure 3): improved A* for the global path, collision-aware RDP, the
+    enhanced APF rounding its corners (the global waypoints as successive targets), RDP again.
+
+    Every piece of the result has line of sight on the grid: the global pieces because RDP keeps
+    only free chords, the refined ones because the field takes only free steps; a refined corner
+    that stalls or comes out longer than the global one is dropped for the global corner.
+    corner_radius (cells): how far before and after a corner the refinement starts and ends;
+    rdp_epsilon (cells): the RDP tolerance (Eq. 33).
+    """
+    from .planning import path_through
+    from .rdp import simplify
+
+    found = improved_astar(query, **astar_options)
+    if len(found.cells) == 0:
+        return found
+    grid = query.grid
+    lim = read_limits(astar_options["limits"])
+    gamma = None if grid.is_2d else float(lim.gamma_max)
+    global_path = path_through(grid.cell_to_world(found.cells), query.start, query.goal)
+    waypoints = simplify(grid, global_path, rdp_epsilon, gamma)
+    info = dict(found.info, global_length=float(np.linalg.norm(np.diff(global_path, axis=0), axis=1).sum()),
+                global_waypoints=len(waypoints), corners_refined=0)
+    path = waypoints
+    if refine and len(waypoints) > 2:
+        rounded, info["corners_refined"] = _corner_pieces(grid, waypoints, float(corner_radius), gamma,
+                                                          float(influence), float(eta), int(seed))
+        path = simplify(grid, rounded, rdp_epsilon, gamma)
+    return Found(_path_cells(grid, path), found.nodes_expanded, path=path, info=info)
