@@ -3,7 +3,8 @@
 Step costs 1, sqrt 2, sqrt 3 (in cells). Without corner cutting (the default, the Moving AI
 rule) a diagonal move needs every cell of its bounding box free. The heuristic is the octile
 distance (its 3-D form in 3-D), which is consistent for these moves, so the first time the goal
-is popped its cost is optimal. Ties in f are broken towards larger g (deeper nodes first).
+is popped its cost is optimal. Ties in f are broken towards smaller h (deeper nodes first), see
+:mod:`search.heap`.
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from .heap import TIE, heap_new, heap_pop, heap_push
 
 __all__ = ["move_set", "astar_cells"]
 
@@ -61,117 +64,62 @@ def _octile(i, j, k, gi, gj, gk):
     return SQRT3 * c + SQRT2 * (b - c) + (a - b)
 
 
-@njit(cache=True, inline="always")
-def _heap_swap(hf, hg, hn, i, j):
-    hf[i], hf[j] = hf[j], hf[i]
-    hg[i], hg[j] = hg[j], hg[i]
-    hn[i], hn[j] = hn[j], hn[i]
-
-
-@njit(cache=True, inline="always")
-def _heap_push(hf, hg, hn, size, f, g, n):
-    i = size
-    hf[i] = f
-    hg[i] = g
-    hn[i] = n
-    while i > 0:
-        p = (i - 1) >> 1
-        # order: smaller f first; equal f -> larger g first
-        if hf[p] < hf[i] or (hf[p] == hf[i] and hg[p] >= hg[i]):
-            break
-        _heap_swap(hf, hg, hn, i, p)
-        i = p
-    return size + 1
-
-
-@njit(cache=True, inline="always")
-def _heap_pop(hf, hg, hn, size):
-    n = hn[0]
-    g = hg[0]
-    size -= 1
-    hf[0] = hf[size]
-    hg[0] = hg[size]
-    hn[0] = hn[size]
-    i = 0
-    while True:
-        l = 2 * i + 1
-        if l >= size:
-            break
-        r = l + 1
-        c = l
-        if r < size and (hf[r] < hf[l] or (hf[r] == hf[l] and hg[r] > hg[l])):
-            c = r
-        if hf[i] < hf[c] or (hf[i] == hf[c] and hg[i] >= hg[c]):
-            break
-        _heap_swap(hf, hg, hn, i, c)
-        i = c
-    return n, g, size
-
-
 @njit(cache=True)
-def _astar(occ, s, t, off, cost, guards, n_guards, h_weight):
-    nx, ny, nz = occ.shape
-    N = nx * ny * nz
+def _astar(blocked, dims, s, t, dflat, doff, cost, gflat, gstart, h_weight):
+    """A* on a padded, flattened grid: a move is an index offset, the blocked border stops it,
+    so the inner loop has no bounds checks and no index arithmetic beyond one add."""
+    NX, NY, NZ = dims[0], dims[1], dims[2]
+    N = NX * NY * NZ
     g_best = np.full(N, np.inf)
     parent = np.full(N, -1, np.int32)
     closed = np.zeros(N, np.bool_)
-    cap = 1024
-    hf = np.empty(cap)
-    hg = np.empty(cap)
-    hn = np.empty(cap, np.int64)
-    start = (s[0] * ny + s[1]) * nz + s[2]
-    goal = (t[0] * ny + t[1]) * nz + t[2]
+    H = heap_new(1024)
+    start = (s[0] * NY + s[1]) * NZ + s[2]
+    goal = (t[0] * NY + t[1]) * NZ + t[2]
     g_best[start] = 0.0
-    size = _heap_push(hf, hg, hn, 0, h_weight * _octile(s[0], s[1], s[2], t[0], t[1], t[2]), 0.0, start)
+    H, size = heap_push(H, 0, 0.0, start)
     expanded = 0
-    K = off.shape[0]
+    K = dflat.shape[0]
+    hw = h_weight * (1.0 + TIE)
     while size > 0:
-        n, g, size = _heap_pop(hf, hg, hn, size)
+        n, size = heap_pop(H, size)
         if closed[n]:
-            continue
-        if g > g_best[n]:
-            continue
+            continue  # a stale row: the node was reached more cheaply and expanded already
         closed[n] = True
+        g = g_best[n]
         expanded += 1
         if n == goal:
             break
-        k = n % nz
-        j = (n // nz) % ny
-        i = n // (nz * ny)
+        if NZ == 1:
+            k = 0
+            j = n % NY
+            i = n // NY
+        else:
+            k = n % NZ
+            j = (n // NZ) % NY
+            i = n // (NZ * NY)
         for m in range(K):
-            i2 = i + off[m, 0]
-            j2 = j + off[m, 1]
-            k2 = k + off[m, 2]
-            if i2 < 0 or j2 < 0 or k2 < 0 or i2 >= nx or j2 >= ny or k2 >= nz:
-                continue
-            if occ[i2, j2, k2]:
+            n2 = n + dflat[m]
+            if blocked[n2] or closed[n2]:
                 continue
             ok = True
-            for q in range(n_guards[m]):
-                if occ[i + guards[m, q, 0], j + guards[m, q, 1], k + guards[m, q, 2]]:
+            for q in range(gstart[m], gstart[m + 1]):
+                if blocked[n + gflat[q]]:
                     ok = False
                     break
             if not ok:
-                continue
-            n2 = (i2 * ny + j2) * nz + k2
-            if closed[n2]:
                 continue
             g2 = g + cost[m]
             if g2 < g_best[n2]:
                 g_best[n2] = g2
                 parent[n2] = n
-                if size == cap:
-                    cap *= 2
-                    hf2 = np.empty(cap)
-                    hg2 = np.empty(cap)
-                    hn2 = np.empty(cap, np.int64)
-                    hf2[:size] = hf[:size]
-                    hg2[:size] = hg[:size]
-                    hn2[:size] = hn[:size]
-                    hf = hf2
-                    hg = hg2
-                    hn = hn2
-                size = _heap_push(hf, hg, hn, size, g2 + h_weight * _octile(i2, j2, k2, t[0], t[1], t[2]), g2, n2)
+                if NZ == 1:
+                    a = abs(i + doff[m, 0] - t[0])
+                    b = abs(j + doff[m, 1] - t[1])
+                    h = (a + b) + (SQRT2 - 2.0) * min(a, b)
+                else:
+                    h = _octile(i + doff[m, 0], j + doff[m, 1], k + doff[m, 2], t[0], t[1], t[2])
+                H, size = heap_push(H, size, g2 + hw * h, n2)
     if not closed[goal]:
         return np.empty((0, 3), np.int64), np.inf, expanded
     count = 1
@@ -182,23 +130,48 @@ def _astar(occ, s, t, off, cost, guards, n_guards, h_weight):
     cells = np.empty((count, 3), np.int64)
     n = goal
     for q in range(count - 1, -1, -1):
-        cells[q, 0] = n // (nz * ny)
-        cells[q, 1] = (n // nz) % ny
-        cells[q, 2] = n % nz
+        cells[q, 0] = n // (NZ * NY)
+        cells[q, 1] = (n // NZ) % NY
+        cells[q, 2] = n % NZ
         if q > 0:
             n = parent[n]
     return cells, g_best[goal], expanded
+
+
+def padded(occ: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The grid with a blocked border (on z only in 3-D), flattened: (blocked (N,) bool,
+    dims (3,) int64 of the padded grid, pad (3,) int64 offset of cell (0, 0, 0))."""
+    pad = np.array([1, 1, 0 if occ.shape[2] == 1 else 1], np.int64)
+    blocked = np.pad(occ, [(p, p) for p in pad], constant_values=True)
+    return blocked.ravel(), np.array(blocked.shape, np.int64), pad
+
+
+def flat_moves(dims, off, guards, n_guards):
+    """Moves and their guard cells as index offsets in the padded flat grid."""
+    NY, NZ = int(dims[1]), int(dims[2])
+    flat = lambda d: (d[..., 0] * NY + d[..., 1]) * NZ + d[..., 2]  # noqa: E731
+    dflat = flat(off).astype(np.int64)
+    gl, start = [], [0]
+    for m in range(len(off)):
+        gl.extend(flat(guards[m, : n_guards[m]]).tolist())
+        start.append(len(gl))
+    return dflat, np.array(gl, np.int64), np.array(start, np.int64)
 
 
 def astar_cells(occ, start_cell, goal_cell, corner_cutting: bool = False, level: int = 3, h_weight: float = 1.0):
     """Optimal cell path (M, 3) int, its length in cells and the number of expanded nodes.
 
     An empty path and an infinite length mean the goal cannot be reached. h_weight <= 1 keeps
-    the heuristic admissible (and the path optimal).
+    the heuristic admissible (and the path optimal). Memory: 13 bytes per cell (g float64,
+    parent int32, closed) plus the padded copy of the grid.
     """
     occ = np.ascontiguousarray(occ, dtype=np.bool_)
     off, cost, guards, n_guards = move_set(occ.shape[2] == 1, corner_cutting, level)
-    s = np.asarray(start_cell, dtype=np.int64)
-    t = np.asarray(goal_cell, dtype=np.int64)
-    cells, length, expanded = _astar(occ, s, t, off, cost, guards, n_guards, float(h_weight))
+    blocked, dims, pad = padded(occ)
+    dflat, gflat, gstart = flat_moves(dims, off, guards, n_guards)
+    s = np.asarray(start_cell, dtype=np.int64) + pad
+    t = np.asarray(goal_cell, dtype=np.int64) + pad
+    cells, length, expanded = _astar(blocked, dims, s, t, dflat, off, cost, gflat, gstart, float(h_weight))
+    if len(cells):
+        cells = cells - pad
     return cells, float(length), int(expanded)

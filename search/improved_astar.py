@@ -32,7 +32,8 @@ import math
 import numpy as np
 from numba import njit
 
-from .astar import _heap_pop, _heap_push, _octile
+from .astar import _octile
+from .heap import TIE, heap_new, heap_pop, heap_push
 
 __all__ = ["turn_astar_cells", "state_bytes"]
 
@@ -67,10 +68,8 @@ def _turn_astar(occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_we
     nx, ny, nz = occ.shape
     K = off.shape[0]
     S = K + 1 if exact else 1
-    cap = 1024
-    hf = np.empty(cap)
-    hg = np.empty(cap)
-    hn = np.empty(cap, np.int64)
+    H = heap_new(1024)
+    hw = h_weight * (1.0 + TIE)
     start_cell = (s[0] * ny + s[1]) * nz + s[2]
     goal_cell = (t[0] * ny + t[1]) * nz + t[2]
     st0 = start_cell * S + (K if exact else 0)
@@ -85,16 +84,15 @@ def _turn_astar(occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_we
         h0 = _octile(s[0], s[1], s[2], t[0], t[1], t[2])
     else:
         h0 = _euclid(s[0], s[1], s[2], t[0], t[1], t[2])
-    size = _heap_push(hf, hg, hn, 0, h_weight * h0, 0.0, st0)
+    H, size = heap_push(H, 0, hw * h0, st0)
     expanded = 0
     found = -1
     while size > 0:
-        st, g, size = _heap_pop(hf, hg, hn, size)
+        st, size = heap_pop(H, size)
         if closed[st]:
             continue
-        if g > g_arr[st]:
-            continue
         closed[st] = True
+        g = g_arr[st]
         c = st // S
         if exact:
             a = st % S
@@ -150,22 +148,11 @@ def _turn_astar(occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_we
                 par[st2] = st
                 if not exact:
                     dir_of[c2] = m
-                if size == cap:
-                    cap *= 2
-                    hf2 = np.empty(cap)
-                    hg2 = np.empty(cap)
-                    hn2 = np.empty(cap, np.int64)
-                    hf2[:size] = hf[:size]
-                    hg2[:size] = hg[:size]
-                    hn2[:size] = hn[:size]
-                    hf = hf2
-                    hg = hg2
-                    hn = hn2
                 if lattice:
                     h = _octile(i2, j2, k2, t[0], t[1], t[2])
                 else:
                     h = _euclid(i2, j2, k2, t[0], t[1], t[2])
-                size = _heap_push(hf, hg, hn, size, g2 + h_weight * h, g2, st2)
+                H, size = heap_push(H, size, g2 + hw * h, st2)
     if found < 0:
         return np.empty((0, 3), np.int64), np.inf, expanded
     count = 1

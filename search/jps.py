@@ -21,7 +21,8 @@ import math
 import numpy as np
 from numba import njit
 
-from .astar import _heap_pop, _heap_push, _octile
+from .astar import _octile
+from .heap import TIE, heap_new, heap_pop, heap_push
 
 __all__ = ["jps_cells"]
 
@@ -230,21 +231,20 @@ def _jps(occ, s, t, off, cost, guards, gstart, natural, subs, order, turn, h_wei
     parent = np.full(N, -1, np.int64)
     dir_in = np.full(N, K, np.int16)
     closed = np.zeros(N, np.bool_)
-    cap = 1024
-    hf = np.empty(cap)
-    hg = np.empty(cap)
-    hn = np.empty(cap, np.int64)
+    H = heap_new(1024)
+    hw = h_weight * (1.0 + TIE)
     start = (s[0] * ny + s[1]) * nz + s[2]
     goal = (t[0] * ny + t[1]) * nz + t[2]
     g_best[start] = 0.0
-    size = _heap_push(hf, hg, hn, 0, h_weight * _octile(s[0], s[1], s[2], t[0], t[1], t[2]), 0.0, start)
+    H, size = heap_push(H, 0, hw * _octile(s[0], s[1], s[2], t[0], t[1], t[2]), start)
     all_moves = (1 << K) - 1
     expanded = 0
     while size > 0:
-        n, g, size = _heap_pop(hf, hg, hn, size)
-        if closed[n] or g > g_best[n]:
+        n, size = heap_pop(H, size)
+        if closed[n]:
             continue
         closed[n] = True
+        g = g_best[n]
         expanded += 1
         if n == goal:
             break
@@ -270,18 +270,7 @@ def _jps(occ, s, t, off, cost, guards, gstart, natural, subs, order, turn, h_wei
                 g_best[n2] = g2
                 parent[n2] = n
                 dir_in[n2] = m
-                if size == cap:
-                    cap *= 2
-                    hf2 = np.empty(cap)
-                    hg2 = np.empty(cap)
-                    hn2 = np.empty(cap, np.int64)
-                    hf2[:size] = hf[:size]
-                    hg2[:size] = hg[:size]
-                    hn2[:size] = hn[:size]
-                    hf = hf2
-                    hg = hg2
-                    hn = hn2
-                size = _heap_push(hf, hg, hn, size, g2 + h_weight * _octile(i2, j2, k2, t[0], t[1], t[2]), g2, n2)
+                H, size = heap_push(H, size, g2 + hw * _octile(i2, j2, k2, t[0], t[1], t[2]), n2)
     if not closed[goal]:
         return np.empty((0, 3), np.int64), np.inf, expanded
     # unroll the straight runs between jump points

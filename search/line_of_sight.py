@@ -91,12 +91,59 @@ def _traverse(occ, nx, ny, nz, a, b, cells, collect):
     return count
 
 
+@njit(cache=True, inline="always")
+def _axis_range(c, n):
+    """[lo, hi) of the cells of one axis whose closed interval contains c (clipped to [0, n))."""
+    m = np.floor(c + 0.5)
+    if abs(c - m) <= _EPS:
+        lo = int(m) - 1
+        hi = int(m) + 1
+    else:
+        lo = int(np.floor(c))
+        hi = lo + 1
+    return max(lo, 0), min(hi, n)
+
+
+@njit(cache=True)
+def _touches_occupied(occ, nx, ny, nz, x, y, z):
+    i0, i1 = _axis_range(x, nx)
+    j0, j1 = _axis_range(y, ny)
+    k0, k1 = _axis_range(z, nz)
+    for i in range(i0, i1):
+        for j in range(j0, j1):
+            for k in range(k0, k1):
+                if occ[i, j, k]:
+                    return True
+    return False
+
+
 @njit(cache=True)
 def segment_blocked(occ, a, b):
-    """True when the segment a-b (cell units, float64 (3,)) meets an occupied cell of occ."""
+    """True when the segment a-b (cell units, float64 (3,)) meets an occupied cell of occ.
+
+    The same events as :func:`_traverse`, without allocating (the planners call it per node).
+    """
     nx, ny, nz = occ.shape
-    dummy = np.empty((0, 3), np.int64)
-    return _traverse(occ, nx, ny, nz, a, b, dummy, False) < 0
+    d0 = b[0] - a[0]
+    d1 = b[1] - a[1]
+    d2 = b[2] - a[2]
+    if _touches_occupied(occ, nx, ny, nz, a[0], a[1], a[2]) or _touches_occupied(occ, nx, ny, nz, b[0], b[1], b[2]):
+        return True
+    for ax in range(3):
+        dax = d0 if ax == 0 else (d1 if ax == 1 else d2)
+        if dax == 0.0:
+            continue
+        aa = a[ax]
+        bb = b[ax]
+        lo = min(aa, bb)
+        hi = max(aa, bb)
+        m = np.floor(lo) + 1.0
+        while m < hi:
+            t = (m - aa) / dax
+            if _touches_occupied(occ, nx, ny, nz, a[0] + t * d0, a[1] + t * d1, a[2] + t * d2):
+                return True
+            m += 1.0
+    return False
 
 
 @njit(cache=True)

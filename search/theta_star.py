@@ -1,8 +1,11 @@
-"""Theta* (any-angle A*, Nash et al. 2007) on the grid, numba.
+"""Theta* (any-angle A*) on the grid, numba: the lazy variant (Nash, Koenig and Tovey 2010).
 
-Successors are the lattice moves (the astar move set); when a successor can see the current
-node's parent (grid line of sight, the closed-cube supercover), it is linked to that parent
-directly with the straight-line cost. The heuristic is the Euclidean distance, consistent for
+Successors are the lattice moves (the astar move set). A successor is linked to the current
+node's parent with the straight-line cost on the assumption that it can see it; the line of
+sight (the closed-cube supercover) is checked once, when the successor is expanded, and if it
+fails the successor falls back to its best expanded lattice neighbour. That is one line-of-sight
+check per expansion instead of one per generated node (the eager Theta*), the difference that
+matters on long corridors. The heuristic is the Euclidean distance, consistent for
 straight-line costs. Every returned segment has line of sight.
 """
 
@@ -13,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .astar import _heap_pop, _heap_push
+from .heap import TIE, heap_new, heap_pop, heap_push
 from .line_of_sight import segment_blocked
 
 __all__ = ["theta_star_cells"]
@@ -30,6 +33,18 @@ def _dist(a, b, nz, ny):
     return math.sqrt(float((ai - bi) ** 2 + (aj - bj) ** 2 + (ak - bk) ** 2))
 
 
+@njit(cache=True, inline="always")
+def _move_ok(occ, i, j, k, m, guards, gstart):
+    nx, ny, nz = occ.shape
+    for q in range(gstart[m], gstart[m + 1]):
+        a = i + guards[q, 0]
+        b = j + guards[q, 1]
+        c = k + guards[q, 2]
+        if a < 0 or b < 0 or c < 0 or a >= nx or b >= ny or c >= nz or occ[a, b, c]:
+            return False
+    return True
+
+
 @njit(cache=True)
 def _theta_star(occ, s, t, off, cost, guards, gstart):
     nx, ny, nz = occ.shape
@@ -40,73 +55,59 @@ def _theta_star(occ, s, t, off, cost, guards, gstart):
     closed = np.zeros(N, np.bool_)
     pa = np.empty(3)
     pb = np.empty(3)
-    cap = 1024
-    hf = np.empty(cap)
-    hg = np.empty(cap)
-    hn = np.empty(cap, np.int64)
+    H = heap_new(1024)
+    hw = 1.0 + TIE
     start = (s[0] * ny + s[1]) * nz + s[2]
     goal = (t[0] * ny + t[1]) * nz + t[2]
     g_best[start] = 0.0
     parent[start] = start
-    size = _heap_push(hf, hg, hn, 0, _dist(start, goal, nz, ny), 0.0, start)
+    H, size = heap_push(H, 0, hw * _dist(start, goal, nz, ny), start)
     expanded = 0
     while size > 0:
-        n, g, size = _heap_pop(hf, hg, hn, size)
-        if closed[n] or g > g_best[n]:
+        n, size = heap_pop(H, size)
+        if closed[n]:
             continue
-        closed[n] = True
-        expanded += 1
-        if n == goal:
-            break
+        g = g_best[n]
         k = n % nz
         j = (n // nz) % ny
         i = n // (nz * ny)
         p = parent[n]
-        pa[0] = p // (nz * ny) + 0.5
-        pa[1] = (p // nz) % ny + 0.5
-        pa[2] = p % nz + 0.5
+        if p != n:
+            # lazy: the link to the parent was assumed; check it now, once per expansion
+            pa[0] = p // (nz * ny) + 0.5
+            pa[1] = (p // nz) % ny + 0.5
+            pa[2] = p % nz + 0.5
+            pb[0] = i + 0.5
+            pb[1] = j + 0.5
+            pb[2] = k + 0.5
+            if segment_blocked(occ, pa, pb):
+                # fall back to the best closed lattice neighbour
+                best = np.inf
+                for m in range(K):
+                    if not _move_ok(occ, i, j, k, m, guards, gstart):
+                        continue
+                    n2 = ((i + off[m, 0]) * ny + (j + off[m, 1])) * nz + (k + off[m, 2])
+                    if closed[n2] and g_best[n2] + cost[m] < best:
+                        best = g_best[n2] + cost[m]
+                        parent[n] = n2
+                g_best[n] = best
+                g = best
+        closed[n] = True
+        expanded += 1
+        if n == goal:
+            break
+        p = parent[n]
         for m in range(K):
-            ok = True
-            for q in range(gstart[m], gstart[m + 1]):
-                a = i + guards[q, 0]
-                b = j + guards[q, 1]
-                c = k + guards[q, 2]
-                if a < 0 or b < 0 or c < 0 or a >= nx or b >= ny or c >= nz or occ[a, b, c]:
-                    ok = False
-                    break
-            if not ok:
+            if not _move_ok(occ, i, j, k, m, guards, gstart):
                 continue
-            i2 = i + off[m, 0]
-            j2 = j + off[m, 1]
-            k2 = k + off[m, 2]
-            n2 = (i2 * ny + j2) * nz + k2
+            n2 = ((i + off[m, 0]) * ny + (j + off[m, 1])) * nz + (k + off[m, 2])
             if closed[n2]:
                 continue
-            # path 2: straight from the parent when it is in sight
-            pb[0] = i2 + 0.5
-            pb[1] = j2 + 0.5
-            pb[2] = k2 + 0.5
-            if p != n and not segment_blocked(occ, pa, pb):
-                g2 = g_best[p] + _dist(p, n2, nz, ny)
-                par2 = p
-            else:
-                g2 = g + cost[m]
-                par2 = n
+            g2 = g_best[p] + _dist(p, n2, nz, ny)  # path 2, checked when n2 is expanded
             if g2 < g_best[n2]:
                 g_best[n2] = g2
-                parent[n2] = par2
-                if size == cap:
-                    cap *= 2
-                    hf2 = np.empty(cap)
-                    hg2 = np.empty(cap)
-                    hn2 = np.empty(cap, np.int64)
-                    hf2[:size] = hf[:size]
-                    hg2[:size] = hg[:size]
-                    hn2[:size] = hn[:size]
-                    hf = hf2
-                    hg = hg2
-                    hn = hn2
-                size = _heap_push(hf, hg, hn, size, g2 + _dist(n2, goal, nz, ny), g2, n2)
+                parent[n2] = p
+                H, size = heap_push(H, size, g2 + hw * _dist(n2, goal, nz, ny), n2)
     if not closed[goal]:
         return np.empty((0, 3), np.int64), np.inf, expanded
     count = 1

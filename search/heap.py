@@ -1,0 +1,73 @@
+"""The open list of the grid searches: a 4-ary min-heap of (key, node) rows in one array, numba.
+
+One (cap, 2) float64 array keeps a row's key and node in the same cache line, and four children
+per node halve the depth; together they made A* about twice as fast as three parallel arrays
+with a binary heap (benchmarks/search.py, maze512). Ties are broken by the key itself: the
+planners push ``g + h * (1 + TIE)``, which orders equal f towards smaller h (deeper nodes) and
+shifts f by at most ``TIE * h``, i.e. about 1e-9 of the path length, far below any difference
+between two distinct lattice path lengths of practical size. Nodes are stored as float64, exact
+below 2**53.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["TIE", "heap_new", "heap_push", "heap_pop"]
+
+TIE = 2.0**-30
+
+
+@njit(cache=True)
+def heap_new(cap):
+    return np.empty((max(cap, 16), 2))
+
+
+@njit(cache=True, inline="always")
+def heap_push(H, size, key, node):
+    """Insert (key, node); returns the heap (grown when full) and the new size."""
+    if size == H.shape[0]:
+        H2 = np.empty((2 * H.shape[0], 2))
+        H2[:size] = H[:size]
+        H = H2
+    i = size
+    while i > 0:
+        p = (i - 1) >> 2
+        if H[p, 0] <= key:
+            break
+        H[i, 0] = H[p, 0]
+        H[i, 1] = H[p, 1]
+        i = p
+    H[i, 0] = key
+    H[i, 1] = node
+    return H, size + 1
+
+
+@njit(cache=True, inline="always")
+def heap_pop(H, size):
+    """Remove the row with the least key; returns its node and the new size."""
+    n = np.int64(H[0, 1])
+    size -= 1
+    if size > 0:
+        lk = H[size, 0]
+        ln = H[size, 1]
+        i = 0
+        while True:
+            c0 = 4 * i + 1
+            if c0 >= size:
+                break
+            best = c0
+            bk = H[c0, 0]
+            for c in range(c0 + 1, min(c0 + 4, size)):
+                if H[c, 0] < bk:
+                    best = c
+                    bk = H[c, 0]
+            if lk <= bk:
+                break
+            H[i, 0] = bk
+            H[i, 1] = H[best, 1]
+            i = best
+        H[i, 0] = lk
+        H[i, 1] = ln
+    return n, size
