@@ -15,7 +15,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .heap import TIE, heap_new, heap_pop, heap_push
+from .heap import TIE, heap_grow, heap_pop, heap_push
 
 __all__ = ["move_set", "astar_cells"]
 
@@ -73,14 +73,16 @@ def _astar(blocked, dims, s, t, dflat, doff, cost, gflat, gstart, h_weight):
     g_best = np.full(N, np.inf)
     parent = np.full(N, -1, np.int32)
     closed = np.zeros(N, np.bool_)
-    H = heap_new(1024)
+    H = np.empty((4096, 2))
     start = (s[0] * NY + s[1]) * NZ + s[2]
     goal = (t[0] * NY + t[1]) * NZ + t[2]
     g_best[start] = 0.0
-    H, size = heap_push(H, 0, 0.0, start)
+    H[0, 0] = 0.0
+    H[0, 1] = start
+    size = 1
     expanded = 0
     K = dflat.shape[0]
-    hw = h_weight * (1.0 + TIE)
+    tx, ty, tz = t[0], t[1], t[2]
     while size > 0:
         n, size = heap_pop(H, size)
         if closed[n]:
@@ -113,15 +115,23 @@ def _astar(blocked, dims, s, t, dflat, doff, cost, gflat, gstart, h_weight):
             if g2 < g_best[n2]:
                 g_best[n2] = g2
                 parent[n2] = n
+                if size == H.shape[0]:
+                    H = heap_grow(H, size)
                 if NZ == 1:
-                    a = abs(i + doff[m, 0] - t[0])
-                    b = abs(j + doff[m, 1] - t[1])
+                    a = abs(i + doff[m, 0] - tx)
+                    b = abs(j + doff[m, 1] - ty)
                     h = (a + b) + (SQRT2 - 2.0) * min(a, b)
                 else:
-                    h = _octile(i + doff[m, 0], j + doff[m, 1], k + doff[m, 2], t[0], t[1], t[2])
-                H, size = heap_push(H, size, g2 + hw * h, n2)
+                    h = _octile(i + doff[m, 0], j + doff[m, 1], k + doff[m, 2], tx, ty, tz)
+                size = heap_push(H, size, g2 + h_weight * h * (1.0 + TIE), n2)
     if not closed[goal]:
         return np.empty((0, 3), np.int64), np.inf, expanded
+    return unwind(parent, start, goal, NY, NZ), g_best[goal], expanded
+
+
+@njit(cache=True)
+def unwind(parent, start, goal, NY, NZ):
+    """Cells (M, 3) from start to goal following parent pointers (flat indices, grid (., NY, NZ))."""
     count = 1
     n = goal
     while n != start:
@@ -135,7 +145,7 @@ def _astar(blocked, dims, s, t, dflat, doff, cost, gflat, gstart, h_weight):
         cells[q, 2] = n % NZ
         if q > 0:
             n = parent[n]
-    return cells, g_best[goal], expanded
+    return cells
 
 
 def padded(occ: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

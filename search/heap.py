@@ -1,6 +1,7 @@
 """The open list of the grid searches: a 4-ary min-heap of (key, node) rows in one array, numba.
 
-One (cap, 2) float64 array keeps a row's key and node in the same cache line, and four children
+The callers allocate the (cap, 2) float64 array (``np.empty((4096, 2))``) in their own kernel;
+one array keeps a row's key and node in the same cache line, and four children
 per node halve the depth; together they made A* about twice as fast as three parallel arrays
 with a binary heap (benchmarks/search.py, maze512). Ties are broken by the key itself: the
 planners push ``g + h * (1 + TIE)``, which orders equal f towards smaller h (deeper nodes) and
@@ -14,23 +15,24 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["TIE", "heap_new", "heap_push", "heap_pop"]
+__all__ = ["TIE", "heap_grow", "heap_push", "heap_pop"]
 
 TIE = 2.0**-30
 
 
 @njit(cache=True)
-def heap_new(cap):
-    return np.empty((max(cap, 16), 2))
+def heap_grow(H, size):
+    """A heap array of twice the capacity holding the same rows."""
+    H2 = np.empty((2 * H.shape[0], 2))
+    H2[:size] = H[:size]
+    return H2
 
 
 @njit(cache=True, inline="always")
 def heap_push(H, size, key, node):
-    """Insert (key, node); returns the heap (grown when full) and the new size."""
-    if size == H.shape[0]:
-        H2 = np.empty((2 * H.shape[0], 2))
-        H2[:size] = H[:size]
-        H = H2
+    """Insert (key, node) into a heap with room for it (the caller grows it with
+    :func:`heap_grow` when ``size == len(H)``: returning the array from here would cost a
+    reference-count round trip per push); returns the new size."""
     i = size
     while i > 0:
         p = (i - 1) >> 2
@@ -41,7 +43,7 @@ def heap_push(H, size, key, node):
         i = p
     H[i, 0] = key
     H[i, 1] = node
-    return H, size + 1
+    return size + 1
 
 
 @njit(cache=True, inline="always")

@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit
 
 from .astar import _octile
-from .heap import TIE, heap_new, heap_pop, heap_push
+from .heap import TIE, heap_grow, heap_pop, heap_push
 
 __all__ = ["turn_astar_cells", "state_bytes"]
 
@@ -68,7 +68,7 @@ def _turn_astar(occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_we
     nx, ny, nz = occ.shape
     K = off.shape[0]
     S = K + 1 if exact else 1
-    H = heap_new(1024)
+    H = np.empty((4096, 2))  # the heap rows (key, node), see search.heap
     hw = h_weight * (1.0 + TIE)
     start_cell = (s[0] * ny + s[1]) * nz + s[2]
     goal_cell = (t[0] * ny + t[1]) * nz + t[2]
@@ -84,7 +84,7 @@ def _turn_astar(occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_we
         h0 = _octile(s[0], s[1], s[2], t[0], t[1], t[2])
     else:
         h0 = _euclid(s[0], s[1], s[2], t[0], t[1], t[2])
-    H, size = heap_push(H, 0, hw * h0, st0)
+    size = heap_push(H, 0, hw * h0, st0)
     expanded = 0
     found = -1
     while size > 0:
@@ -152,7 +152,9 @@ def _turn_astar(occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_we
                     h = _octile(i2, j2, k2, t[0], t[1], t[2])
                 else:
                     h = _euclid(i2, j2, k2, t[0], t[1], t[2])
-                H, size = heap_push(H, size, g2 + hw * h, st2)
+                if size == H.shape[0]:
+                    H = heap_grow(H, size)
+                size = heap_push(H, size, g2 + hw * h, st2)
     if found < 0:
         return np.empty((0, 3), np.int64), np.inf, expanded
     count = 1

@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 
 from .astar import _octile
-from .heap import TIE, heap_new, heap_pop, heap_push
+from .heap import TIE, heap_grow, heap_pop, heap_push
 
 __all__ = ["jps_cells"]
 
@@ -231,12 +231,12 @@ def _jps(occ, s, t, off, cost, guards, gstart, natural, subs, order, turn, h_wei
     parent = np.full(N, -1, np.int64)
     dir_in = np.full(N, K, np.int16)
     closed = np.zeros(N, np.bool_)
-    H = heap_new(1024)
+    H = np.empty((4096, 2))  # the heap rows (key, node), see search.heap
     hw = h_weight * (1.0 + TIE)
     start = (s[0] * ny + s[1]) * nz + s[2]
     goal = (t[0] * ny + t[1]) * nz + t[2]
     g_best[start] = 0.0
-    H, size = heap_push(H, 0, hw * _octile(s[0], s[1], s[2], t[0], t[1], t[2]), start)
+    size = heap_push(H, 0, hw * _octile(s[0], s[1], s[2], t[0], t[1], t[2]), start)
     all_moves = (1 << K) - 1
     expanded = 0
     while size > 0:
@@ -270,7 +270,9 @@ def _jps(occ, s, t, off, cost, guards, gstart, natural, subs, order, turn, h_wei
                 g_best[n2] = g2
                 parent[n2] = n
                 dir_in[n2] = m
-                H, size = heap_push(H, size, g2 + hw * _octile(i2, j2, k2, t[0], t[1], t[2]), n2)
+                if size == H.shape[0]:
+                    H = heap_grow(H, size)
+                size = heap_push(H, size, g2 + hw * _octile(i2, j2, k2, t[0], t[1], t[2]), n2)
     if not closed[goal]:
         return np.empty((0, 3), np.int64), np.inf, expanded
     # unroll the straight runs between jump points

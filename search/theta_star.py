@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .heap import TIE, heap_new, heap_pop, heap_push
+from .heap import TIE, heap_grow, heap_pop, heap_push
 from .line_of_sight import segment_blocked
 
 __all__ = ["theta_star_cells"]
@@ -55,13 +55,13 @@ def _theta_star(occ, s, t, off, cost, guards, gstart):
     closed = np.zeros(N, np.bool_)
     pa = np.empty(3)
     pb = np.empty(3)
-    H = heap_new(1024)
+    H = np.empty((4096, 2))  # the heap rows (key, node), see search.heap
     hw = 1.0 + TIE
     start = (s[0] * ny + s[1]) * nz + s[2]
     goal = (t[0] * ny + t[1]) * nz + t[2]
     g_best[start] = 0.0
     parent[start] = start
-    H, size = heap_push(H, 0, hw * _dist(start, goal, nz, ny), start)
+    size = heap_push(H, 0, hw * _dist(start, goal, nz, ny), start)
     expanded = 0
     while size > 0:
         n, size = heap_pop(H, size)
@@ -107,7 +107,9 @@ def _theta_star(occ, s, t, off, cost, guards, gstart):
             if g2 < g_best[n2]:
                 g_best[n2] = g2
                 parent[n2] = p
-                H, size = heap_push(H, size, g2 + hw * _dist(n2, goal, nz, ny), n2)
+                if size == H.shape[0]:
+                    H = heap_grow(H, size)
+                size = heap_push(H, size, g2 + hw * _dist(n2, goal, nz, ny), n2)
     if not closed[goal]:
         return np.empty((0, 3), np.int64), np.inf, expanded
     count = 1
