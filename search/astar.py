@@ -65,18 +65,19 @@ def _octile(i, j, k, gi, gj, gk):
 
 
 @njit(cache=True)
-def _astar(blocked, dims, s, t, dflat, doff, cost, gflat, gstart, h_weight):
+def _astar(blocked, dims, s, t, dflat, doff, cost, gflat, gstart, h_weight, state, g_best, parent):
     """A* on a padded, flattened grid: a move is an index offset, the blocked border stops it,
-    so the inner loop has no bounds checks and no index arithmetic beyond one add."""
+    so the inner loop has no bounds checks and no index arithmetic beyond one add.
+
+    state (N,) uint8: 3 where blocked, 0 elsewhere (then 1 open, 2 closed); g_best (N,) float64
+    and parent (N,) int32 come uninitialised from the caller: only the cells the search touches are written, so
+    a short query on a huge grid costs memory for what it visits, not for the grid."""
     NX, NY, NZ = dims[0], dims[1], dims[2]
-    N = NX * NY * NZ
-    g_best = np.full(N, np.inf)
-    parent = np.full(N, -1, np.int32)
-    closed = np.zeros(N, np.bool_)
     H = np.empty((4096, 2))
     start = (s[0] * NY + s[1]) * NZ + s[2]
     goal = (t[0] * NY + t[1]) * NZ + t[2]
     g_best[start] = 0.0
+    state[start] = 1
     H[0, 0] = 0.0
     H[0, 1] = start
     size = 1
@@ -85,9 +86,9 @@ def _astar(blocked, dims, s, t, dflat, doff, cost, gflat, gstart, h_weight):
     tx, ty, tz = t[0], t[1], t[2]
     while size > 0:
         n, size = heap_pop(H, size)
-        if closed[n]:
+        if state[n] == 2:
             continue  # a stale row: the node was reached more cheaply and expanded already
-        closed[n] = True
+        state[n] = 2
         g = g_best[n]
         expanded += 1
         if n == goal:
@@ -102,17 +103,19 @@ def _astar(blocked, dims, s, t, dflat, doff, cost, gflat, gstart, h_weight):
             i = n // (NZ * NY)
         for m in range(K):
             n2 = n + dflat[m]
-            if blocked[n2] or closed[n2]:
-                continue
+            st2 = state[n2]
+            if st2 >= 2:
+                continue  # closed or blocked
             ok = True
             for q in range(gstart[m], gstart[m + 1]):
-                if blocked[n + gflat[q]]:
+                if state[n + gflat[q]] == 3:
                     ok = False
                     break
             if not ok:
                 continue
             g2 = g + cost[m]
-            if g2 < g_best[n2]:
+            if st2 == 0 or g2 < g_best[n2]:
+                state[n2] = 1
                 g_best[n2] = g2
                 parent[n2] = n
                 if size == H.shape[0]:
@@ -124,7 +127,7 @@ def _astar(blocked, dims, s, t, dflat, doff, cost, gflat, gstart, h_weight):
                 else:
                     h = _octile(i + doff[m, 0], j + doff[m, 1], k + doff[m, 2], tx, ty, tz)
                 size = heap_push(H, size, g2 + h_weight * h * (1.0 + TIE), n2)
-    if not closed[goal]:
+    if state[goal] != 2:
         return np.empty((0, 3), np.int64), np.inf, expanded
     return unwind(parent, start, goal, NY, NZ), g_best[goal], expanded
 
@@ -168,20 +171,27 @@ def flat_moves(dims, off, guards, n_guards):
     return dflat, np.array(gl, np.int64), np.array(start, np.int64)
 
 
-def astar_cells(occ, start_cell, goal_cell, corner_cutting: bool = False, level: int = 3, h_weight: float = 1.0):
+def astar_cells(occ, start_cell, goal_cell, corner_cutting: bool = False, level: int = 3, h_weight: float = 1.0,
+                padded_grid=None):
     """Optimal cell path (M, 3) int, its length in cells and the number of expanded nodes.
 
     An empty path and an infinite length mean the goal cannot be reached. h_weight <= 1 keeps
-    the heuristic admissible (and the path optimal). Memory: 13 bytes per cell (g float64,
-    parent int32, closed) plus the padded copy of the grid.
+    the heuristic admissible (and the path optimal). padded_grid: ``padded(occ)`` when the
+    caller keeps it (the grid caches it). Memory: at most 13 bytes per cell (g float64, parent
+    int32, state), touched only where the search goes, plus the padded copy of the grid.
     """
     occ = np.ascontiguousarray(occ, dtype=np.bool_)
     off, cost, guards, n_guards = move_set(occ.shape[2] == 1, corner_cutting, level)
-    blocked, dims, pad = padded(occ)
+    blocked, dims, pad = padded(occ) if padded_grid is None else padded_grid
     dflat, gflat, gstart = flat_moves(dims, off, guards, n_guards)
     s = np.asarray(start_cell, dtype=np.int64) + pad
     t = np.asarray(goal_cell, dtype=np.int64) + pad
-    cells, length, expanded = _astar(blocked, dims, s, t, dflat, off, cost, gflat, gstart, float(h_weight))
+    n = blocked.size
+    # empty is malloc: its pages are only paid for where the search writes
+    state = blocked.view(np.uint8) * np.uint8(3)
+    g_best, parent = np.empty(n), np.empty(n, np.int32)
+    cells, length, expanded = _astar(blocked, dims, s, t, dflat, off, cost, gflat, gstart, float(h_weight),
+                                     state, g_best, parent)
     if len(cells):
         cells = cells - pad
     return cells, float(length), int(expanded)

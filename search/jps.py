@@ -27,6 +27,7 @@ from .heap import TIE, heap_grow, heap_pop, heap_push
 __all__ = ["jps_cells"]
 
 _BIG = 1e18
+_OUT_OF_PLANE = sum(1 << q for q in range(27) if q % 3 != 1)  # block positions with dz != 0
 
 
 @njit(cache=True, inline="always")
@@ -38,6 +39,16 @@ def _bpos(dx, dy, dz):
 def _pattern(occ, i, j, k):
     """27-bit mask of the 3 x 3 x 3 block around (i, j, k): bit set = blocked or outside."""
     nx, ny, nz = occ.shape
+    if nz == 1:
+        # a 2-D map: the out-of-plane positions are always outside; read only the 3 x 3 ring
+        pat = _OUT_OF_PLANE
+        for dx in range(-1, 2):
+            a = i + dx
+            for dy in range(-1, 2):
+                b = j + dy
+                if a < 0 or b < 0 or a >= nx or b >= ny or occ[a, b, 0]:
+                    pat |= 1 << ((dx + 1) * 9 + (dy + 1) * 3 + 1)
+        return pat
     pat = 0
     for dx in range(-1, 2):
         for dy in range(-1, 2):
@@ -152,6 +163,34 @@ def _step_ok(occ, i, j, k, m, off, guards, gstart):
 def _jump_straight(occ, i, j, k, m, t, off, guards, gstart, natural, memo, cc, K):
     """Steps along straight move m to the next jump point; (-1, 0) when there is none."""
     n = 0
+    nx, ny, nz = occ.shape
+    if nz == 1 and not cc:
+        # 2-D without corner cutting the general rule reduces to: x (reached from p) has a
+        # forced neighbour on a side where the cell beside p is blocked and the cell beside x
+        # is free (tested against the general rule through the Dijkstra oracle)
+        dx = off[m, 0]
+        dy = off[m, 1]
+        px = abs(dy)
+        py = abs(dx)
+        while True:
+            i2 = i + dx
+            j2 = j + dy
+            if i2 < 0 or j2 < 0 or i2 >= nx or j2 >= ny or occ[i2, j2, 0]:
+                return -1, 0, 0, 0
+            n += 1
+            if i2 == t[0] and j2 == t[1]:
+                return n, i2, j2, 0
+            for sgn in (-1, 1):
+                si = i + sgn * px
+                sj = j + sgn * py
+                xi = i2 + sgn * px
+                xj = j2 + sgn * py
+                p_blocked = si < 0 or sj < 0 or si >= nx or sj >= ny or occ[si, sj, 0]
+                x_free = 0 <= xi < nx and 0 <= xj < ny and not occ[xi, xj, 0]
+                if p_blocked and x_free:
+                    return n, i2, j2, 0
+            i = i2
+            j = j2
     while True:
         if not _step_ok(occ, i, j, k, m, off, guards, gstart):
             return -1, 0, 0, 0
@@ -169,6 +208,7 @@ def _jump_straight(occ, i, j, k, m, t, off, guards, gstart, natural, memo, cc, K
 @njit(cache=True)
 def _jump_diag2(occ, i, j, k, m, t, off, guards, gstart, natural, memo, cc, K, subs):
     n = 0
+    flat = occ.shape[2] == 1
     while True:
         if not _step_ok(occ, i, j, k, m, off, guards, gstart):
             return -1, 0, 0, 0
@@ -178,9 +218,12 @@ def _jump_diag2(occ, i, j, k, m, t, off, guards, gstart, natural, memo, cc, K, s
         n += 1
         if i == t[0] and j == t[1] and k == t[2]:
             return n, i, j, k
-        _, forced = _kept(occ, i, j, k, m, off, natural, memo, cc, K)
-        if forced:
-            return n, i, j, k
+        # in 2-D without corner cutting a diagonal move never has a forced neighbour (the
+        # cells beside it are free, or the move would be illegal)
+        if not (flat and not cc):
+            _, forced = _kept(occ, i, j, k, m, off, natural, memo, cc, K)
+            if forced:
+                return n, i, j, k
         for q in range(subs.shape[1]):
             s = subs[m, q]
             if s < 0:
@@ -315,11 +358,7 @@ def _tables(moves, corner_cutting, is_2d):
     order (K,) number of axes each move changes."""
     off = moves.offsets
     K = len(off)
-    base = 0
-    if is_2d:
-        for q in range(27):
-            if q % 3 != 1:  # dz != 0
-                base |= 1 << q
+    base = _OUT_OF_PLANE if is_2d else 0
     # natural[K] holds the empty block's pattern
     natural = np.array([_kept_local(base, d, off, corner_cutting) for d in range(K)] + [base], np.int64)
     order = np.count_nonzero(off, axis=1).astype(np.int64)

@@ -72,8 +72,17 @@ def _astar(query: Query, connectivity, corner_cutting):
 
     level = connectivity_level(query.grid, connectivity)
     cells, _, expanded = astar_cells(query.grid.occupied, query.start_cell, query.goal_cell,
-                                     corner_cutting=bool(corner_cutting), level=level)
+                                     corner_cutting=bool(corner_cutting), level=level, padded_grid=padded_grid(query.grid))
     return Found(cells, expanded)
+
+
+def padded_grid(grid):
+    """The grid's padded flat copy for the A* kernel, kept with the (immutable) grid."""
+    from .astar import padded
+
+    if "padded" not in grid._cache:
+        grid._cache["padded"] = padded(grid.occupied)
+    return grid._cache["padded"]
 
 
 # ---------------------------------------------------------------------- improved A*
