@@ -28,19 +28,29 @@ the move set.
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 from numba import njit
 
-from .astar import _octile
+from .astar import SQRT2, _octile
 from .heap import TIE, heap_grow, heap_pop, heap_push
 
 __all__ = ["turn_astar_cells", "state_bytes"]
 
 
 @njit(cache=True, inline="always")
-def _euclid(i, j, k, gi, gj, gk):
-    return math.sqrt(float((i - gi) ** 2 + (j - gj) ** 2 + (k - gk) ** 2))
+def _gentle(i, j, k, gi, gj, gk, climb):
+    """A consistent heuristic for the gentle-climb move set (cells): the largest of the
+    Euclidean distance, the in-plane octile distance (no move covers its horizontal offset more
+    cheaply than in-plane moves do) and |dz| times the cheapest climb, ``climb`` =
+    sqrt(1 + r^2) (every level changed costs at least one climb)."""
+    a = abs(i - gi)
+    b = abs(j - gj)
+    c = abs(k - gk)
+    e = math.sqrt(float(a * a + b * b + c * c))
+    o = (a + b) + (SQRT2 - 2.0) * min(a, b)
+    return max(e, max(o, c * climb))
 
 
 @njit(cache=True, inline="always")
@@ -64,16 +74,22 @@ def _steps_free(occ, i, j, k, m, d, off, guards, gstart):
 
 @njit(cache=True)
 def _turn_astar(occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_weight, lattice, exact, step_div,
-                seen, closed, g_arr, par, dir_of, rep):
+                mark, base, g_arr, par, dir_of, rep, vmask):
     nx, ny, nz = occ.shape
     K = off.shape[0]
     S = K + 1 if exact else 1
+    climb = 1e18
+    for m in range(K):
+        if off[m, 2] != 0:
+            climb = min(climb, cost[m])
+    if climb > 1e17:
+        climb = 0.0
     H = np.empty((4096, 2))  # the heap rows (key, node), see search.heap
     hw = h_weight * (1.0 + TIE)
     start_cell = (s[0] * ny + s[1]) * nz + s[2]
     goal_cell = (t[0] * ny + t[1]) * nz + t[2]
     st0 = start_cell * S + (K if exact else 0)
-    seen[st0] = True
+    mark[st0] = base
     g_arr[st0] = 0.0
     par[st0] = -1
     if exact:
@@ -83,15 +99,15 @@ def _turn_astar(occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_we
     if lattice:
         h0 = _octile(s[0], s[1], s[2], t[0], t[1], t[2])
     else:
-        h0 = _euclid(s[0], s[1], s[2], t[0], t[1], t[2])
+        h0 = _gentle(s[0], s[1], s[2], t[0], t[1], t[2], climb)
     size = heap_push(H, 0, hw * h0, st0)
     expanded = 0
     found = -1
     while size > 0:
         st, size = heap_pop(H, size)
-        if closed[st]:
+        if mark[st] == base + 1:
             continue
-        closed[st] = True
+        mark[st] = base + 1
         g = g_arr[st]
         c = st // S
         if exact:
@@ -114,6 +130,21 @@ def _turn_astar(occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_we
         if step_div > 0:
             cheb = max(abs(i - t[0]), max(abs(j - t[1]), abs(k - t[2])))
             dstep = max(1, cheb // step_div)
+        # the unit moves legal from this cell, worked out once per cell (bit K: done); a cell is
+        # expanded once per incoming direction in exact mode, so this pays off many times
+        use_mask = vmask.shape[0] > 1
+        if use_mask:
+            mask = vmask[c]
+            if mask == 0:
+                mask = np.uint64(1) << np.uint64(K)
+                for m in range(K):
+                    i2 = i + off[m, 0]
+                    j2 = j + off[m, 1]
+                    k2 = k + off[m, 2]
+                    if 0 <= i2 < nx and 0 <= j2 < ny and 0 <= k2 < nz and allowed_z[k2]:
+                        if _steps_free(occ, i, j, k, m, 1, off, guards, gstart):
+                            mask |= np.uint64(1) << np.uint64(m)
+                vmask[c] = mask
         for m in range(K):
             d = dstep
             ok = False
@@ -121,7 +152,9 @@ def _turn_astar(occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_we
                 i2 = i + d * off[m, 0]
                 j2 = j + d * off[m, 1]
                 k2 = k + d * off[m, 2]
-                if 0 <= i2 < nx and 0 <= j2 < ny and 0 <= k2 < nz and allowed_z[k2]:
+                if d == 1 and use_mask:
+                    ok = (mask >> np.uint64(m)) & np.uint64(1) != 0
+                elif 0 <= i2 < nx and 0 <= j2 < ny and 0 <= k2 < nz and allowed_z[k2]:
                     ok = _steps_free(occ, i, j, k, m, d, off, guards, gstart)
                 if ok or d == 1:
                     break
@@ -130,7 +163,7 @@ def _turn_astar(occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_we
                 continue
             c2 = (i2 * ny + j2) * nz + k2
             st2 = c2 * S + (m if exact else 0)
-            if closed[st2]:
+            if mark[st2] == base + 1:
                 continue
             g2 = g + d * cost[m] + turn[a, m]
             if exact:
@@ -142,8 +175,8 @@ def _turn_astar(occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_we
                         rep[c2] = m + 1
                 else:
                     rep[c2] = m + 1
-            if (not seen[st2]) or g2 < g_arr[st2]:
-                seen[st2] = True
+            if mark[st2] < base or g2 < g_arr[st2]:
+                mark[st2] = base
                 g_arr[st2] = g2
                 par[st2] = st
                 if not exact:
@@ -151,7 +184,7 @@ def _turn_astar(occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_we
                 if lattice:
                     h = _octile(i2, j2, k2, t[0], t[1], t[2])
                 else:
-                    h = _euclid(i2, j2, k2, t[0], t[1], t[2])
+                    h = _gentle(i2, j2, k2, t[0], t[1], t[2], climb)
                 if size == H.shape[0]:
                     H = heap_grow(H, size)
                 size = heap_push(H, size, g2 + hw * h, st2)
@@ -174,9 +207,29 @@ def _turn_astar(occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_we
 
 
 def state_bytes(n_cells: int, n_moves: int, exact: bool) -> int:
-    """Bytes the search arrays take (seen, closed: 1; g: 8; parent: 8 per state; 2 per cell)."""
+    """Bytes the search arrays take (mark: 4; g: 8; parent: 8 per state; 12 per cell)."""
     states = n_cells * (n_moves + 1 if exact else 1)
-    return states * 18 + 2 * n_cells
+    return states * 20 + 12 * n_cells
+
+
+#: per-state arrays up to this size are kept between calls (per thread): faulting fresh pages
+#: in cost more than the search itself on the city (3 ms of a 4 ms query)
+POOL_BYTES = 256 * 2**20
+_pool = threading.local()
+
+
+def _state_arrays(n_states: int):
+    """(mark int32, base, g float64, parent int64) for n_states states. A state is seen when
+    mark == base and closed when mark == base + 1; anything below base is unseen, so reused
+    arrays need no clearing, only a new base."""
+    if n_states * 20 > POOL_BYTES:
+        return np.zeros(n_states, np.int32), 2, np.empty(n_states), np.empty(n_states, np.int64)
+    pool = getattr(_pool, "arrays", None)
+    if pool is None or pool[0].size < n_states or pool[1] > 2**30:
+        pool = [np.zeros(n_states, np.int32), 0, np.empty(n_states), np.empty(n_states, np.int64)]
+    pool[1] += 2
+    _pool.arrays = pool
+    return pool[0], pool[1], pool[2], pool[3]
 
 
 def turn_astar_cells(occ, start_cell, goal_cell, moves, turn, allowed_z=None, h_weight: float = 1.0,
@@ -194,12 +247,9 @@ def turn_astar_cells(occ, start_cell, goal_cell, moves, turn, allowed_z=None, h_
     K = len(moves)
     S = K + 1 if exact else 1
     allowed = np.ones(occ.shape[2], np.bool_) if allowed_z is None else np.ascontiguousarray(allowed_z, np.bool_)
-    # zeros is calloc'ed and empty is not touched: only the states the search reaches cost memory
-    seen = np.zeros(n_cells * S, np.bool_)
-    closed = np.zeros(n_cells * S, np.bool_)
-    g_arr = np.empty(n_cells * S)
-    par = np.empty(n_cells * S, np.int64)
+    mark, base, g_arr, par = _state_arrays(n_cells * S)
     dir_of = np.empty(n_cells if not exact else 1, np.int16)
+    vmask = np.zeros(n_cells if K < 64 else 1, np.uint64)  # per cell: legal unit moves, bit K = computed
     rep = np.zeros(n_cells if exact else 1, np.int16)  # per cell: incoming move + 1 of its least-g state
     turn = np.ascontiguousarray(turn, np.float64)
     # dom[b, a] = max over moves m of turn[b, m] - turn[a, m] (rows and columns: K moves + start)
@@ -209,6 +259,6 @@ def turn_astar_cells(occ, start_cell, goal_cell, moves, turn, allowed_z=None, h_
         occ, allowed, np.asarray(start_cell, np.int64), np.asarray(goal_cell, np.int64),
         moves.offsets, moves.cost, moves.guards, moves.guard_start, turn, dom,
         float(h_weight), bool(moves.lattice), bool(exact), int(step_divisor),
-        seen, closed, g_arr, par, dir_of, rep,
+        mark, base, g_arr, par, dir_of, rep, vmask,
     )
     return cells, float(obj), int(expanded)

@@ -33,7 +33,7 @@ class MoveSet:
     """offsets (K, 3) int64 cells; cost (K,) float64 cells (Euclidean length); guards (G, 3)
     int64 relative cells that must be free, move m owning rows guard_start[m]:guard_start[m+1];
     lattice: True when every move is a unit lattice move (the octile heuristic is then
-    consistent; otherwise the planners use the Euclidean one)."""
+    consistent; otherwise the planners use a consistent bound built for the gentle climbs)."""
 
     offsets: np.ndarray
     cost: np.ndarray
