@@ -227,24 +227,18 @@ def memory_rows():
     return rows
 
 
-TARGETS = {
-    ("maze512", "astar 8-conn"): "<= pyastar2d",
-    ("warehouse", "improved_astar (exact)"): "< 2 ms",
-    ("city", "astar"): "< 4 ms",
-    ("city", "jps"): "< 4 ms",
-    ("city", "improved_astar (exact)"): "< 4 ms",
-    ("random", "astar"): "< 300 ms",
-    ("random", "jps"): "< 300 ms",
-    ("random", "improved_astar (exact)"): "< 300 ms",
-    ("city at 2 m", "astar"): "< 2 GB",
+TARGETS = {  # case prefix -> planner -> the target
+    "maze512": {"astar 8-conn": "<= pyastar2d", "jps": "<= pyastar2d"},
+    "warehouse": {"improved_astar (exact)": "< 2 ms"},
+    "city 2 km": {"astar": "< 4 ms", "jps": "< 4 ms", "improved_astar (exact)": "< 4 ms"},
+    "random": {"astar": "< 300 ms", "jps": "< 300 ms", "improved_astar (exact)": "< 300 ms"},
+    "city at 2 m": {"astar": "< 2 GB", "jps": "< 2 GB", "theta_star": "< 2 GB"},
 }
 
 
 def target_for(case, label):
-    for (c, l), v in sorted(TARGETS.items(), key=lambda kv: -len(kv[0][0])):  # longest case prefix first
-        if case.startswith(c):
-            return v if label == l else ""
-    return ""
+    prefix = max((c for c in TARGETS if case.startswith(c)), key=len, default=None)
+    return TARGETS[prefix].get(label, "") if prefix else ""
 
 
 def main(argv=None):

@@ -130,10 +130,12 @@ def _query_cell(grid: OccupancyGrid, point, name: str) -> tuple[np.ndarray, np.n
     return grid.to_units(p) * grid.resolution + grid.origin, cell
 
 
-def plan(grid: OccupancyGrid, start, goal, algorithm: str, **options) -> SearchResult:
+def plan(grid: OccupancyGrid, start, goal, algorithm: str = "improved_astar", **options) -> SearchResult:
     """Plan from ``start`` to ``goal`` (world coordinates, metres) on ``grid`` as given.
 
-    Inflating the obstacles for the vehicle is the caller's step (``grid.inflate(radius)``).
+    algorithm: one of :func:`algorithms` (default the paper's improved A*); options: that
+    planner's options (``plan`` rejects any other name). Inflating the obstacles for the
+    vehicle is the caller's step (``grid.inflate(radius)``).
     Raises ``ValueError`` for an unknown algorithm or a start/goal outside the world or in an
     obstacle, ``TypeError`` for an unknown option, :class:`NoPathError` when there is no path.
     """
