@@ -235,6 +235,7 @@ def _apf(occ, near, has_obst, rho, start, targets, switch_r, enhanced, xi, eta, 
     queue = np.empty(n_cells, np.int64)
     route = np.empty((0, 3), np.int64)
     r_idx = 0
+    searches = 0  # escape-route searches so far: each stamps its visited cells with its own id
     c0 = np.empty(3, np.int64)
     for it in range(max_iter):
         if ti < T - 1 and _norm(p[0] - aim[0], p[1] - aim[1], p[2] - aim[2]) <= switch_r:
@@ -249,7 +250,8 @@ def _apf(occ, near, has_obst, rho, start, targets, switch_r, enhanced, xi, eta, 
             for c in range(3):
                 a[c] = p[c]
                 b[c] = goal[c]
-            if not segment_blocked(occ, a, b):
+            # the last step obeys the same filters as every other (free, band, climb)
+            if _step_ok(occ, p, goal, z_lo, z_hi, tan_g, three_d, a, b):
                 pts[n] = goal
                 n += 1
                 return pts[:n], SUCCESS, it, virtual_count, jumps
@@ -363,8 +365,28 @@ def _apf(occ, near, has_obst, rho, start, targets, switch_r, enhanced, xi, eta, 
         # a local minimum (or no free step)
         if not enhanced:
             return pts[:n], STALLED, it, 0, 0
-        if following_virtual or not moved:
-            # the virtual target did not help: a seeded random jump of 1-3 cells
+        need_jump = following_virtual or not moved
+        if not need_jump:
+            # a virtual target (Eq. 28): the vehicle is led out along the shortest route to
+            # ground at least a cell closer to the goal than where it stalled
+            for c in range(3):
+                c0[c] = min(max(int(math.floor(p[c])), 0), occ.shape[c] - 1)
+            d_stall = _norm(p[0] - aim[0], p[1] - aim[1], p[2] - aim[2])
+            searches += 1
+            route = _escape_route(occ, c0, aim, d_stall, off, guards, gstart, z_lo, z_hi, n_cells, parent, stamp,
+                                  searches, queue)
+            if route.shape[0] > 0:
+                r_idx = 0
+                for c in range(3):
+                    tgt[c] = route[0, c] + 0.5
+                if not three_d:
+                    tgt[2] = aim[2]
+                following_virtual = True
+                virtual_count += 1
+            else:
+                need_jump = True
+        if need_jump:
+            # the virtual target did not help (or there is none): a seeded random jump of 1-3 cells
             for _ in range(32):
                 vx, vy = np.random.normal(), np.random.normal()
                 vz = 0.3 * np.random.normal() if three_d else 0.0
@@ -383,22 +405,6 @@ def _apf(occ, near, has_obst, rho, start, targets, switch_r, enhanced, xi, eta, 
                     break
             following_virtual = False
             tgt[:] = aim
-        else:
-            # a virtual target (Eq. 28): the vehicle is led out along the shortest route to
-            # ground at least a cell closer to the goal than where it stalled
-            for c in range(3):
-                c0[c] = min(max(int(math.floor(p[c])), 0), occ.shape[c] - 1)
-            d_stall = _norm(p[0] - aim[0], p[1] - aim[1], p[2] - aim[2])
-            route = _escape_route(occ, c0, aim, d_stall, off, guards, gstart, z_lo, z_hi, n_cells, parent, stamp,
-                                  virtual_count + 1, queue)
-            if route.shape[0] > 0:
-                r_idx = 0
-                for c in range(3):
-                    tgt[c] = route[0, c] + 0.5
-                if not three_d:
-                    tgt[2] = aim[2]
-                following_virtual = True
-                virtual_count += 1
         best_d = _norm(p[0] - tgt[0], p[1] - tgt[1], p[2] - tgt[2])
         last_improve = it
     return pts[:n], MAX_ITER, max_iter, virtual_count, jumps

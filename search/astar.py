@@ -189,7 +189,7 @@ def astar_cells(occ, start_cell, goal_cell, corner_cutting: bool = False, level:
     n = blocked.size
     # empty is malloc: its pages are only paid for where the search writes
     state = blocked.view(np.uint8) * np.uint8(3)
-    g_best, parent = np.empty(n), np.empty(n, np.int32)
+    g_best, parent = np.empty(n), np.empty(n, np.int32 if n < 2**31 - 1 else np.int64)
     cells, length, expanded = _astar(blocked, dims, s, t, dflat, off, cost, gflat, gstart, float(h_weight),
                                      state, g_best, parent)
     if len(cells):

@@ -5,9 +5,11 @@ one array keeps a row's key and node in the same cache line, and four children
 per node halve the depth; together they made A* about twice as fast as three parallel arrays
 with a binary heap (benchmarks/search.py, maze512). Ties are broken by the key itself: the
 planners push ``g + h * (1 + TIE)``, which orders equal f towards smaller h (deeper nodes) and
-shifts f by at most ``TIE * h``, i.e. about 1e-9 of the path length, far below any difference
-between two distinct lattice path lengths of practical size. Nodes are stored as float64, exact
-below 2**53.
+shifts f by at most ``TIE * h``. What that costs: the path found is at most a relative
+``TIE`` (about 1e-9) longer than the optimum. On 2-D lattices it is exactly optimal as long as
+paths are shorter than about 2e4 cells (two distinct lengths a + b sqrt 2 differ by at least
+1 / (2 L)); in 3-D, lengths a + b sqrt 2 + c sqrt 3 can come closer than that, so only the
+relative bound holds. Nodes are stored as float64, exact below 2**53.
 """
 
 from __future__ import annotations

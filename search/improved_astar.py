@@ -40,17 +40,18 @@ __all__ = ["turn_astar_cells", "state_bytes"]
 
 
 @njit(cache=True, inline="always")
-def _gentle(i, j, k, gi, gj, gk, climb):
+def _gentle(i, j, k, gi, gj, gk, climb, rho):
     """A consistent heuristic for the gentle-climb move set (cells): the largest of the
-    Euclidean distance, the in-plane octile distance (no move covers its horizontal offset more
-    cheaply than in-plane moves do) and |dz| times the cheapest climb, ``climb`` =
-    sqrt(1 + r^2) (every level changed costs at least one climb)."""
+    Euclidean distance, ``rho`` times the in-plane octile distance (rho = the least ratio of a
+    move's cost to the octile length of its horizontal offset: 1 up to ring radius 2, below 1
+    from radius 3, where (3, 1, 1) costs sqrt 11 < 1 + 2 sqrt 2) and |dz| times the cheapest
+    climb (every level changed costs at least one climb)."""
     a = abs(i - gi)
     b = abs(j - gj)
     c = abs(k - gk)
     e = math.sqrt(float(a * a + b * b + c * c))
     o = (a + b) + (SQRT2 - 2.0) * min(a, b)
-    return max(e, max(o, c * climb))
+    return max(e, max(rho * o, c * climb))
 
 
 @njit(cache=True, inline="always")
@@ -79,9 +80,15 @@ def _turn_astar(occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_we
     K = off.shape[0]
     S = K + 1 if exact else 1
     climb = 1e18
+    rho = 1.0
     for m in range(K):
         if off[m, 2] != 0:
             climb = min(climb, cost[m])
+        a = abs(off[m, 0])
+        b = abs(off[m, 1])
+        o = (a + b) + (SQRT2 - 2.0) * min(a, b)
+        if o > 0:
+            rho = min(rho, cost[m] / o)
     if climb > 1e17:
         climb = 0.0
     H = np.empty((4096, 2))  # the heap rows (key, node), see search.heap
@@ -99,7 +106,7 @@ def _turn_astar(occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_we
     if lattice:
         h0 = _octile(s[0], s[1], s[2], t[0], t[1], t[2])
     else:
-        h0 = _gentle(s[0], s[1], s[2], t[0], t[1], t[2], climb)
+        h0 = _gentle(s[0], s[1], s[2], t[0], t[1], t[2], climb, rho)
     size = heap_push(H, 0, hw * h0, st0)
     expanded = 0
     found = -1
@@ -184,7 +191,7 @@ def _turn_astar(occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_we
                 if lattice:
                     h = _octile(i2, j2, k2, t[0], t[1], t[2])
                 else:
-                    h = _gentle(i2, j2, k2, t[0], t[1], t[2], climb)
+                    h = _gentle(i2, j2, k2, t[0], t[1], t[2], climb, rho)
                 if size == H.shape[0]:
                     H = heap_grow(H, size)
                 size = heap_push(H, size, g2 + hw * h, st2)

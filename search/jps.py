@@ -389,7 +389,7 @@ def jps_cells(occ, start_cell, goal_cell, moves, turn=None, allowed_z=None, h_we
     if not moves.lattice or K != (8 if is_2d else 26):
         raise ValueError("jps: needs the full lattice (8-connected in 2-D, 26-connected in 3-D)")
     cc = bool(corner_cutting)
-    key = (is_2d, cc)
+    key = (cc, moves.offsets.tobytes())  # the tables are indexed by move position
     if key not in _TABLES:
         _TABLES[key] = _tables(moves, cc, is_2d)
     natural, subs, order = _TABLES[key]

@@ -81,8 +81,11 @@ def move_set(is_2d: bool, corner_cutting: bool = False, level: int | None = None
             moves.append(tuple(d) + (0,) * (3 - dims))
     lattice = True
     if not is_2d and gamma_max is not None:
-        if not 0.0 < gamma_max <= math.pi / 2 + 1e-12:
-            raise ValueError(f"gamma_max: expected an angle in (0, 90] deg, got {math.degrees(gamma_max):g} deg")
+        if not math.radians(5.0) - 1e-12 <= gamma_max <= math.pi / 2 + 1e-12:
+            raise ValueError(
+                f"gamma_max: expected a climb bound in [5, 90] deg, got {math.degrees(gamma_max):g} deg "
+                "(below 5 deg a climb would need a horizontal run of more than 11 cells per level)"
+            )
         flat = [d for d in moves if d[2] == 0]
         tan_g = math.tan(min(gamma_max, math.pi / 2 - 1e-12))
         r = max(1, math.ceil(1.0 / tan_g - 1e-9))

@@ -18,12 +18,36 @@ log = logging.getLogger(__name__)
 PAPER_LIMITS = SimpleNamespace(h_min=0.5, h_max=4.5, gamma_max=math.radians(30.0), range_max=15000.0)
 
 
+def number(name, v, lo=None, hi=None, integer=False, above=False, none_ok=False):
+    """v as a float (int when integer), or a ValueError naming the option and the value."""
+    if v is None and none_ok:
+        return None
+    kinds = (int, np.integer) if integer else (int, float, np.integer, np.floating)
+    what = "an integer" if integer else "a finite number"
+    if lo is not None:
+        what += f" {'>' if above else '>='} {lo:g}"
+    if hi is not None:
+        what += f" <= {hi:g}"
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, kinds) or not math.isfinite(float(v)):
+        raise ValueError(f"{name}: expected {what}, got {v!r}")
+    if lo is not None and (v < lo or (above and v == lo)) or hi is not None and v > hi:
+        raise ValueError(f"{name}: expected {what}, got {v!r}")
+    return int(v) if integer else float(v)
+
+
+def flag(name, v) -> bool:
+    """v as a bool, or a TypeError naming the option."""
+    if not isinstance(v, (bool, np.bool_)):
+        raise TypeError(f"{name}: expected True or False, got {v!r}")
+    return bool(v)
+
+
 def connectivity_level(grid, connectivity) -> int:
     """Max number of axes a move may change, from the connectivity (2-D: 4, 8; 3-D: 6, 18, 26)."""
     table = {4: 1, 8: 2} if grid.is_2d else {6: 1, 18: 2, 26: 3}
     if connectivity is None:
         return 2 if grid.is_2d else 3
-    if connectivity not in table:
+    if isinstance(connectivity, (bool, np.bool_)) or not isinstance(connectivity, (int, np.integer)) or connectivity not in table:
         kind = "a 2-D map" if grid.is_2d else "a 3-D grid"
         raise ValueError(f"connectivity: {connectivity!r} is not valid on {kind} (valid: {', '.join(map(str, table))})")
     return table[connectivity]
@@ -57,7 +81,7 @@ def altitude_mask(query: Query, lim) -> np.ndarray:
     return allowed
 
 
-def check_range(query: Query, cells, lim, what: str) -> float:
+def path_length(query: Query, cells) -> float:
     """Length (m) of the path through these cells, start and goal included."""
     from .planning import path_through
 
@@ -72,7 +96,8 @@ def _astar(query: Query, connectivity, corner_cutting):
 
     level = connectivity_level(query.grid, connectivity)
     cells, _, expanded = astar_cells(query.grid.occupied, query.start_cell, query.goal_cell,
-                                     corner_cutting=bool(corner_cutting), level=level, padded_grid=padded_grid(query.grid))
+                                     corner_cutting=flag("corner_cutting", corner_cutting), level=level,
+                                     padded_grid=padded_grid(query.grid))
     return Found(cells, expanded)
 
 
@@ -106,52 +131,59 @@ def improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn_kern
     incoming move) states, which minimises length + lambda k sum f(theta) exactly when
     variable_step and jps are off (False: the paper's greedy cell-state variant); limits: altitude
     band and climb bound as hard filters (3-D only) and the range bound (Eq. 11) on the result,
-    re-planning with lambda halved (then 0) when the path is too long.
+    re-planning with lambda halved (then 0) when the path is too long. The filters act on the
+    moves between cell centres; the connectors from the exact start and goal to their cells'
+    centres (within one cell) are not filtered, the trajectory layer smooths them.
     """
     from .improved_astar import state_bytes, turn_astar_cells
     from .moves import move_set, turn_costs
 
     grid = query.grid
-    for name, v in (("lam", lam), ("k", k)):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-            raise ValueError(f"{name}: expected a finite number >= 0, got {v!r}")
-    if isinstance(step_divisor, bool) or not isinstance(step_divisor, (int, np.integer)) or step_divisor < 1:
-        raise ValueError(f"step_divisor: expected an integer >= 1, got {step_divisor!r}")
+    lam, k = number("lam", lam, 0.0), number("k", k, 0.0)
+    step_divisor = number("step_divisor", step_divisor, 1, integer=True)
+    corner_cutting, adaptive_heuristic = flag("corner_cutting", corner_cutting), flag("adaptive_heuristic", adaptive_heuristic)
+    variable_step, jps, exact = flag("variable_step", variable_step), flag("jps", jps), flag("exact", exact)
+    if not isinstance(turn_kernel, str):
+        raise ValueError(f"turn_kernel: expected a name, got {turn_kernel!r}")
     lim = read_limits(limits)
     level = connectivity_level(grid, connectivity)
     if grid.is_2d:
         allowed, gamma = None, None
     else:
         allowed, gamma = altitude_mask(query, lim), float(lim.gamma_max)
-    moves = move_set(grid.is_2d, bool(corner_cutting), level, gamma)
+    moves = move_set(grid.is_2d, corner_cutting, level, gamma)
     P = grid.coverage_ratio(query.start, query.goal) if adaptive_heuristic else 0.0
     info = {"coverage_ratio": P, "moves": len(moves), "exact": bool(exact) and not variable_step and not jps}
     if jps:
         from .jps import jps_cells
 
-        if not moves.lattice or len(moves) != (8 if grid.is_2d else 26):
+        full = 2 if grid.is_2d else 3
+        if level != full:
+            raise ValueError(f"jps: jump-point pruning needs the full lattice (connectivity {8 if grid.is_2d else 26}), "
+                             f"got connectivity={connectivity!r}")
+        if len(moves) != (8 if grid.is_2d else 26):
             raise ValueError(
-                "jps: jump-point pruning needs the unit lattice, but the climb bound of "
-                f"{math.degrees(gamma):g} deg replaces the steep lattice climbs by longer gentle ones; "
-                "use jps=False, or limits with gamma_max >= 45 deg"
+                "jps: jump-point pruning needs the 26-connected lattice, but the climb bound of "
+                f"{math.degrees(gamma):g} deg (limits.gamma_max) removes or replaces its steep moves; "
+                "use jps=False, or limits with gamma_max_deg=90"
             )
     elif exact and state_bytes(grid.occupied.size, len(moves), True) > EXACT_STATE_BUDGET_BYTES:
         raise ValueError(
             f"exact: the (cell, incoming move) search would need {state_bytes(grid.occupied.size, len(moves), True) / 2**30:.1f} GiB "
             f"for {grid.occupied.size} cells x {len(moves) + 1} directions; use exact=False (the paper's cell-state search) or a coarser grid"
         )
-    lam_try = float(lam)
+    lam_try = lam
     replans = []
     expanded_total = 0
     while True:
-        turn = turn_costs(moves, lam_try, float(k), turn_kernel)
+        turn = turn_costs(moves, lam_try, k, turn_kernel)
         if jps:
             cells, obj, expanded = jps_cells(grid.occupied, query.start_cell, query.goal_cell, moves, turn=turn,
-                                             allowed_z=allowed, h_weight=1.0 - P, corner_cutting=bool(corner_cutting))
+                                             allowed_z=allowed, h_weight=1.0 - P, corner_cutting=corner_cutting)
         else:
             cells, obj, expanded = turn_astar_cells(
                 grid.occupied, query.start_cell, query.goal_cell, moves, turn, allowed, 1.0 - P,
-                bool(exact), int(step_divisor) if variable_step else 0,
+                exact, step_divisor if variable_step else 0,
             )
         expanded_total += expanded
         if len(cells) == 0:
@@ -159,7 +191,7 @@ def improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn_kern
                 info["filters"] = (f"with the altitude band [{lim.h_min:g}, {lim.h_max:g}] m and climbs of at most "
                                    f"{math.degrees(gamma):g} deg")
             return Found(cells, expanded_total, info=info)
-        length = check_range(query, cells, lim, "improved_astar")
+        length = path_length(query, cells)
         if length <= lim.range_max:
             break
         replans.append({"lam": lam_try, "length_m": length})
@@ -185,9 +217,9 @@ def _jps(query: Query, corner_cutting):
     from .jps import jps_cells
     from .moves import move_set
 
-    moves = move_set(query.grid.is_2d, bool(corner_cutting))
-    cells, _, expanded = jps_cells(query.grid.occupied, query.start_cell, query.goal_cell, moves,
-                                   corner_cutting=bool(corner_cutting))
+    cc = flag("corner_cutting", corner_cutting)
+    moves = move_set(query.grid.is_2d, cc)
+    cells, _, expanded = jps_cells(query.grid.occupied, query.start_cell, query.goal_cell, moves, corner_cutting=cc)
     return Found(cells, expanded)
 
 
@@ -198,7 +230,7 @@ def _theta_star(query: Query, connectivity, corner_cutting):
     from .moves import move_set
     from .theta_star import theta_star_cells
 
-    moves = move_set(query.grid.is_2d, bool(corner_cutting), connectivity_level(query.grid, connectivity))
+    moves = move_set(query.grid.is_2d, flag("corner_cutting", corner_cutting), connectivity_level(query.grid, connectivity))
     cells, length, expanded = theta_star_cells(query.grid.occupied, query.start_cell, query.goal_cell, moves)
     return Found(cells, expanded, info={"length_cells": length})
 
@@ -222,9 +254,18 @@ def _run_field(query: Query, enhanced: bool, limits, **params) -> Found:
     if not grid.is_2d:
         altitude_mask(query, lim)
         z_band, gamma = (lim.h_min, lim.h_max), float(lim.gamma_max)
-    for name in ("influence", "step", "eta", "xi"):
-        if name in params and not (isinstance(params[name], (int, float)) and params[name] > 0):
-            raise ValueError(f"{name}: expected a number > 0, got {params[name]!r}")
+    for name in ("influence", "step", "eta"):
+        if name in params:
+            params[name] = number(name, params[name], 0.0, above=True)
+    if "step" in params and params["step"] > 0.8:
+        raise ValueError(f"step: expected at most 0.8 cells (the field's steps stay inside a cell's reach), got {params['step']!r}")
+    params["patience"] = number("patience", params["patience"], 1, integer=True)
+    params["max_iter"] = number("max_iter", params["max_iter"], 1, 10**8, integer=True, none_ok=True)
+    for name in ("memory_weight", "turn_weight"):
+        if name in params:
+            params[name] = number(name, params[name], 0.0)
+    if "seed" in params:
+        params["seed"] = number("seed", params["seed"], 0, integer=True)
     path, status, iters, n_virtual, n_jumps = apf_path(grid, query.start, query.goal, enhanced, z_band=z_band,
                                                         gamma_max=gamma, **params)
     info = {"iterations": iters, "virtual_targets": n_virtual, "random_jumps": n_jumps}
@@ -257,7 +298,7 @@ HYBRID_OPTIONS = dict(IMPROVED_ASTAR_OPTIONS, refine=True, corner_radius=2.0, rd
                       eta=2.0, seed=0)
 
 
-def _corner_pieces(grid, waypoints, radius_cells, gamma, influence, eta, seed):
+def _corner_pieces(grid, waypoints, radius_cells, gamma, z_band, influence, eta, seed):
     """Round every interior corner of the waypoints with the enhanced field: from a point
     ``radius`` before the corner, pursue the corner, hand over to a point ``radius`` after it.
     A refined piece replaces the two straight pieces only when the field reaches its end and the
@@ -265,7 +306,6 @@ def _corner_pieces(grid, waypoints, radius_cells, gamma, influence, eta, seed):
     the number of corners refined."""
     from .apf import apf_path
 
-    lim = None
     out = [waypoints[0]]
     refined = 0
     for i in range(1, len(waypoints) - 1):
@@ -281,7 +321,7 @@ def _corner_pieces(grid, waypoints, radius_cells, gamma, influence, eta, seed):
         try:
             piece, status, *_ = apf_path(grid, e, x, True, influence=influence, eta=eta, seed=seed + i,
                                          via=[w], switch_radius=0.7 * r / grid.resolution, gamma_max=gamma,
-                                         z_band=lim, max_iter=int(40 * r / grid.resolution) + 200)
+                                         z_band=z_band, max_iter=int(40 * r / grid.resolution) + 200)
         except ValueError:
             status = "error"
         if status == "success" and np.linalg.norm(np.diff(piece, axis=0), axis=1).sum() <= 2 * r + 1e-9:
@@ -308,6 +348,11 @@ def _hybrid(query: Query, refine, corner_radius, rdp_epsilon, influence, eta, se
     from .planning import path_through
     from .rdp import simplify
 
+    refine = flag("refine", refine)
+    corner_radius = number("corner_radius", corner_radius, 0.0, above=True)
+    rdp_epsilon = number("rdp_epsilon", rdp_epsilon, 0.0)
+    influence, eta = number("influence", influence, 0.0, above=True), number("eta", eta, 0.0, above=True)
+    seed = number("seed", seed, 0, integer=True)
     found = improved_astar(query, **astar_options)
     if len(found.cells) == 0:
         return found
@@ -320,7 +365,8 @@ def _hybrid(query: Query, refine, corner_radius, rdp_epsilon, influence, eta, se
                 global_waypoints=len(waypoints), corners_refined=0)
     path = waypoints
     if refine and len(waypoints) > 2:
-        rounded, info["corners_refined"] = _corner_pieces(grid, waypoints, float(corner_radius), gamma,
+        z_band = None if grid.is_2d else (lim.h_min, lim.h_max)
+        rounded, info["corners_refined"] = _corner_pieces(grid, waypoints, float(corner_radius), gamma, z_band,
                                                           float(influence), float(eta), int(seed))
         path = simplify(grid, rounded, rdp_epsilon, gamma)
     return Found(_path_cells(grid, path), found.nodes_expanded, path=path, info=info)

@@ -121,13 +121,15 @@ def _query_cell(grid: OccupancyGrid, point, name: str) -> tuple[np.ndarray, np.n
     if p.shape not in ((2,), (3,)) or not np.isfinite(p).all():
         raise ValueError(f"{name}: expected a finite point (x, y, z), got {np.asarray(point).tolist()!r}")
     cell = grid.world_to_cell(p, name=name)
+    inflated = f", obstacles inflated by {grid.inflation_radius:g} m" if grid.inflation_radius else ""
     if grid.occupied[tuple(cell)]:
-        raise ValueError(
-            f"{name} {p.tolist()} is inside an obstacle (cell {tuple(int(c) for c in cell)}"
-            + (f", obstacles inflated by {grid.inflation_radius:g} m" if grid.inflation_radius else "")
-            + ")"
-        )
-    return grid.to_units(p) * grid.resolution + grid.origin, cell
+        raise ValueError(f"{name} {p.tolist()} is inside an obstacle (cell {tuple(int(c) for c in cell)}{inflated})")
+    q = grid.to_units(p) * grid.resolution + grid.origin
+    if not grid.line_of_sight(q, q):
+        # on a face, edge or corner of an occupied cell: under the closed-cube rule the point
+        # already touches the obstacle, and so would any path leaving it
+        raise ValueError(f"{name} {p.tolist()} lies on the boundary of an obstacle cell{inflated}; move it into free space")
+    return q, cell
 
 
 def plan(grid: OccupancyGrid, start, goal, algorithm: str = "improved_astar", **options) -> SearchResult:

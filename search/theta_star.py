@@ -6,7 +6,9 @@ sight (the closed-cube supercover) is checked once, when the successor is expand
 fails the successor falls back to its best expanded lattice neighbour. That is one line-of-sight
 check per expansion instead of one per generated node (the eager Theta*), the difference that
 matters on long corridors. The heuristic is the Euclidean distance, consistent for
-straight-line costs. Every returned segment has line of sight.
+straight-line costs. Every returned segment has line of sight, without corner cutting (the
+default): with ``corner_cutting=True`` the lattice fallback may squeeze diagonally between two
+blocked cells, as astar then does, which the closed-cube line of sight calls blocked.
 """
 
 from __future__ import annotations

@@ -23,7 +23,7 @@ def test_exact_mode_equals_dijkstra_over_direction_states(seed):
     occ = rng.random(shape) < rng.uniform(0.1, 0.35)
     free = np.argwhere(~occ)
     s, t = free[rng.integers(len(free))], free[rng.integers(len(free))]
-    gamma = None if is_2d else math.radians([30, 40, 60, 90][seed % 4])
+    gamma = None if is_2d else math.radians([30, 40, 60, 90, 20, 15][(seed // 2) % 6])
     moves = move_set(is_2d, False, None, gamma)
     turn = turn_costs(moves, [0.0, 0.3, 1.0, 4.0][seed % 4], 0.5, ["cosine", "step"][(seed // 4) % 2])
     cells, obj, _ = turn_astar_cells(occ, s, t, moves, turn, None, rng.uniform(0.3, 1.0))
@@ -137,6 +137,35 @@ def test_range_bound_replans_then_fails_with_status_range():
     with pytest.raises(NoPathError) as e:
         plan(g, s, t, "improved_astar", limits=Limits(range_max=short.length - 1.0))
     assert e.value.status == "range" and "range bound" in e.value.reason
+
+
+def test_jps_option_errors_name_the_cause():
+    g2 = OccupancyGrid(np.zeros((10, 10), bool))
+    with pytest.raises(ValueError, match="connectivity"):
+        plan(g2, (0.5, 0.5), (9.5, 9.5), "improved_astar", jps=True, connectivity=4)
+    g3 = OccupancyGrid(np.zeros((10, 10, 5), bool))
+    with pytest.raises(ValueError, match="gamma_max_deg=90"):
+        plan(g3, (0.5, 0.5, 0.5), (9.5, 9.5, 0.5), "improved_astar", jps=True, limits=Limits(gamma_max_deg=45))
+
+
+def test_bad_option_values_are_named():
+    g = OccupancyGrid(np.zeros((10, 10), bool))
+    s, t = (0.5, 0.5), (9.5, 9.5)
+    for alg, opts, match in [
+        ("apf", {"max_iter": -5}, "max_iter"), ("enhanced_apf", {"seed": None}, "seed"),
+        ("enhanced_apf", {"patience": 0}, "patience"), ("hybrid", {"influence": 0}, "influence"),
+        ("hybrid", {"corner_radius": float("nan")}, "corner_radius"), ("hybrid", {"rdp_epsilon": -1}, "rdp_epsilon"),
+        ("astar", {"connectivity": [8]}, "connectivity"), ("improved_astar", {"step_divisor": 0}, "step_divisor"),
+        ("apf", {"eta": True}, "eta"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            plan(g, s, t, alg, **opts)
+    with pytest.raises(TypeError, match="exact"):
+        plan(g, s, t, "improved_astar", exact="yes")
+    assert plan(g, s, t, "improved_astar", lam=np.float32(1.0)).length > 0
+    with pytest.raises(ValueError, match="gamma_max"):
+        plan(OccupancyGrid(np.zeros((10, 10, 5), bool)), (0.5, 0.5, 0.5), (9.5, 9.5, 0.5), "improved_astar",
+             limits=Limits(gamma_max_deg=2))
 
 
 def test_bad_options_are_named():
