@@ -114,8 +114,10 @@ def maze_rows(repeat):
         sec, (_, p) = best_of(pa, repeat)
         length = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
         label = "pyastar2d diagonal (peer)" if diag else "pyastar2d 4-conn (peer)"
-        rows.append((case, label, {"ms": 1e3 * sec, "nodes": 0, "length": length,
-                                   "vs": ours[mine]["ms"] / (1e3 * sec), "vs_of": mine}))
+        row = {"ms": 1e3 * sec, "nodes": 0, "length": length, "vs": ours[mine]["ms"] / (1e3 * sec), "vs_of": mine}
+        if diag:
+            row["note"] = f"jps/peer {ours['jps']['ms'] / (1e3 * sec):.2f}"
+        rows.append((case, label, row))
     return rows
 
 
@@ -255,8 +257,8 @@ def main(argv=None):
         rows += memory_rows()
     import platform
 
-    print(f"$ python benchmarks/search.py{' --quick' if args.quick else ''}   "
-          f"({platform.processor() or platform.machine()}, {os.cpu_count()} cpus, numpy {np.__version__})")
+    print(f"`python benchmarks/search.py{' --quick' if args.quick else ''}` "
+          f"({platform.processor() or platform.machine()}, {os.cpu_count()} cpus, numpy {np.__version__}):")
     print()
     print("| case | planner | time (ms) | nodes | length (m) | ratio | target |")
     print("| --- | --- | ---: | ---: | ---: | --- | --- |")

@@ -31,7 +31,7 @@ PAPER = {  # Table 5: length m, nodes, 1 - S, turns, mean turn deg
 def main():
     w = warehouse()
     s, t = w.points["start"], w.points["goal"]
-    print("$ python benchmarks/warehouse_paths.py\n")
+    print("`python benchmarks/warehouse_paths.py`:\n")
     print("| grid | planner | L (m) | nodes | time (ms) | 1 - S | C | A (deg) | paper L / nodes / 1-S / C / A |")
     print("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |")
     for label, grid in (("raw", w.grid.layer(1.0)), ("inflated 1.1 m", w.grid.inflate(1.1).layer(1.0))):
