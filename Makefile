@@ -18,5 +18,11 @@ run: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q --nbmake tests notebooks
 
+# the benchmark tables (measurements, not tests); installs the peers of the `bench` extra
+bench: $(STAMP)
+	$(PY) -m pip install -e ".[dev,bench]"
+	$(PY) benchmarks/search.py
+	$(PY) benchmarks/warehouse_paths.py
+
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis
