@@ -1,0 +1,259 @@
+"""One object per constraint (paper section 3.2 and the payload bounds), each checking a
+sampled trajectory.
+
+A sampled trajectory is a dict with ``t`` (M,) s and ``p``, ``v``, ``a`` (M, 3) in SI units
+(``j`` (M, 3) for the jerk). Quantities that need a direction of travel (heading rate,
+curvature, climb angle) are only defined where the vehicle moves: they are checked where the
+relevant speed is at least ``v_min`` (default 0.5 m/s, a tenth of the paper's cruise speed);
+at a standstill a multirotor can turn on the spot without swinging its load, and the
+curvature of a path at rest is not a property of the flight.
+
+Each object's ``check(samples)`` returns :class:`~constraints.report.Check` rows; their QP,
+CasADi and toppra forms live with the solvers that use them for now (``trajopt.minsnap``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .report import Check, Report
+
+__all__ = [
+    "Speed", "Acceleration", "Jerk", "LateralAcceleration", "HeadingRate", "Curvature", "ClimbAngle",
+    "Altitude", "Corridor", "Clearance", "Range", "from_limits", "check",
+]
+
+V_MIN = 0.5  # m/s, below this heading rate, curvature and climb angle are not evaluated
+
+
+def _norm(x):
+    return np.linalg.norm(x, axis=1)
+
+
+def _worst(values, t, upper=True):
+    if len(values) == 0:
+        return (0.0 if upper else math.inf), None
+    i = int(np.argmax(values) if upper else np.argmin(values))
+    return float(values[i]), float(t[i])
+
+
+class _Bound:
+    name = ""
+    unit = ""
+    upper = True
+    note = ""
+
+    def values(self, s):
+        """(values (K,), times (K,)) the bound applies to."""
+        raise NotImplementedError
+
+    def check(self, s) -> list[Check]:
+        v, t = self.values(s)
+        worst, at = _worst(v, t, self.upper)
+        return [Check(self.name, worst, self.limit, self.upper, self.unit, at, self.note)]
+
+
+class Speed(_Bound):
+    """|v| <= v_max (a norm, not per axis)."""
+
+    name, unit = "speed", "m/s"
+
+    def __init__(self, v_max):
+        self.limit = float(v_max)
+
+    def values(self, s):
+        return _norm(s["v"]), s["t"]
+
+
+class Acceleration(_Bound):
+    """Acceleration along the path |a . v / |v|| <= a_max (|a| at a standstill)."""
+
+    name, unit = "acceleration", "m/s^2"
+    note = "tangential: a . v / |v|"
+
+    def __init__(self, a_max):
+        self.limit = float(a_max)
+
+    def values(self, s):
+        v, a = s["v"], s["a"]
+        speed = _norm(v)
+        tang = np.where(speed > 1e-9, np.abs((a * v).sum(axis=1)) / np.maximum(speed, 1e-12), _norm(a))
+        return tang, s["t"]
+
+
+class Jerk(_Bound):
+    """|j| <= jerk_max."""
+
+    name, unit = "jerk", "m/s^3"
+
+    def __init__(self, jerk_max):
+        self.limit = float(jerk_max)
+
+    def values(self, s):
+        return _norm(s["j"]), s["t"]
+
+
+class LateralAcceleration(_Bound):
+    """The acceleration normal to the path |v x a| / |v| <= a_lat_max (= v^2 kappa, Eq. 2-3)."""
+
+    name, unit = "lateral_acceleration", "m/s^2"
+
+    def __init__(self, a_lat_max):
+        self.limit = float(a_lat_max)
+
+    def values(self, s):
+        v, a = s["v"], s["a"]
+        speed = _norm(v)
+        lat = np.where(speed > 1e-9, _norm(np.cross(v, a)) / np.maximum(speed, 1e-12), 0.0)
+        return lat, s["t"]
+
+
+class HeadingRate(_Bound):
+    """|d psi / dt| = |v_x a_y - v_y a_x| / v_h^2 <= the yaw-rate bound (Eq. 4, 9), where the
+    horizontal speed v_h >= v_min."""
+
+    name, unit = "heading_rate", "rad/s"
+
+    def __init__(self, yaw_rate_max, v_min=V_MIN):
+        self.limit = float(yaw_rate_max)
+        self.v_min = float(v_min)
+        self.note = f"where the horizontal speed >= {self.v_min:g} m/s"
+
+    def values(self, s):
+        v, a = s["v"], s["a"]
+        vh2 = v[:, 0] ** 2 + v[:, 1] ** 2
+        m = vh2 >= self.v_min**2
+        rate = np.abs(v[m, 0] * a[m, 1] - v[m, 1] * a[m, 0]) / vh2[m]
+        return rate, s["t"][m]
+
+
+class Curvature(_Bound):
+    """kappa = |v x a| / |v|^3 <= 1 / R_min (Eq. 38-39), where |v| >= v_min."""
+
+    name, unit = "curvature", "1/m"
+
+    def __init__(self, kappa_max, v_min=V_MIN):
+        self.limit = float(kappa_max)
+        self.v_min = float(v_min)
+        self.note = f"where the speed >= {self.v_min:g} m/s"
+
+    def values(self, s):
+        v, a = s["v"], s["a"]
+        speed = _norm(v)
+        m = speed >= self.v_min
+        return _norm(np.cross(v[m], a[m])) / speed[m] ** 3, s["t"][m]
+
+
+class ClimbAngle(_Bound):
+    """gamma = atan(|v_z| / v_h) <= gamma_max (Eq. 12-13), where |v| >= v_min and outside the
+    exempt time intervals (a vertical ascent or descent, which no climb bound can apply to)."""
+
+    name, unit = "climb_angle", "rad"
+
+    def __init__(self, gamma_max, v_min=V_MIN, exempt=()):
+        self.limit = float(gamma_max)
+        self.v_min = float(v_min)
+        self.exempt = [tuple(map(float, e)) for e in exempt]
+        self.note = f"where the speed >= {self.v_min:g} m/s" + (
+            "; exempt: " + ", ".join(f"{a:.2f}-{b:.2f} s" for a, b in self.exempt) if self.exempt else "")
+
+    def values(self, s):
+        v, t = s["v"], s["t"]
+        m = _norm(v) >= self.v_min
+        for a, b in self.exempt:
+            m &= ~((t >= a) & (t <= b))
+        gamma = np.arctan2(np.abs(v[m, 2]), np.hypot(v[m, 0], v[m, 1]))
+        return gamma, t[m]
+
+
+class Altitude:
+    """h_min <= z <= h_max (Eq. 14): two checks, ``altitude_min`` and ``altitude_max``."""
+
+    def __init__(self, h_min, h_max):
+        self.h_min, self.h_max = float(h_min), float(h_max)
+
+    def check(self, s):
+        z, t = s["p"][:, 2], s["t"]
+        lo, tlo = _worst(z, t, upper=False)
+        hi, thi = _worst(z, t, upper=True)
+        return [Check("altitude_min", lo, self.h_min, False, "m", tlo), Check("altitude_max", hi, self.h_max, True, "m", thi)]
+
+
+class Corridor(_Bound):
+    """Every sample inside the box of its segment: the largest distance outside (m) <= 0.
+
+    boxes: (N, 6) (xmin, ymin, zmin, xmax, ymax, zmax); knots: (N + 1,) segment times, s.
+    """
+
+    name, unit = "corridor", "m"
+
+    def __init__(self, boxes, knots):
+        self.boxes = np.asarray(boxes, float).reshape(-1, 6)
+        self.knots = np.asarray(knots, float)
+        self.limit = 0.0
+
+    def values(self, s):
+        t, p = s["t"], s["p"]
+        i = np.clip(np.searchsorted(self.knots, t, side="right") - 1, 0, len(self.boxes) - 1)
+        lo, hi = self.boxes[i, :3], self.boxes[i, 3:]
+        out = np.maximum(np.maximum(lo - p, p - hi), 0.0)
+        return _norm(out), t
+
+
+class Clearance(_Bound):
+    """The distance from every sample to every obstacle box >= radius (m): the vehicle's
+    bounding sphere plus the safety distance."""
+
+    name, unit, upper = "clearance", "m", False
+
+    def __init__(self, boxes, radius):
+        self.boxes = np.asarray(boxes, float).reshape(-1, 6)
+        self.limit = float(radius)
+
+    def values(self, s):
+        p, t = s["p"], s["t"]
+        if len(self.boxes) == 0:
+            return np.full(len(p), math.inf), t
+        best = np.full(len(p), math.inf)
+        for k in range(0, len(p), 4096):  # chunks keep the (samples, boxes, 3) array small
+            q = p[k:k + 4096, None, :]
+            d = np.maximum(np.maximum(self.boxes[None, :, :3] - q, q - self.boxes[None, :, 3:]), 0.0)
+            best[k:k + 4096] = np.linalg.norm(d, axis=2).min(axis=1)
+        return best, t
+
+
+class Range(_Bound):
+    """The flown length (sum of |dp| over the samples) <= range_max (Eq. 11)."""
+
+    name, unit = "range", "m"
+
+    def __init__(self, range_max):
+        self.limit = float(range_max)
+
+    def values(self, s):
+        return np.array([float(_norm(np.diff(s["p"], axis=0)).sum())]), np.array([float(s["t"][-1])])
+
+
+def from_limits(limits, boxes=None, corridor=None, knots=None, climb_exempt=(), v_min=V_MIN) -> list:
+    """The constraint objects a trajectory flown under ``limits`` must meet; obstacle boxes
+    add the clearance check, a corridor (with its segment knots) the containment check."""
+    cons = [
+        Speed(limits.v_max), Acceleration(limits.a_max), Jerk(limits.jerk_max),
+        LateralAcceleration(limits.a_lat_max), HeadingRate(limits.yaw_rate_max, v_min), Curvature(limits.kappa_max, v_min),
+        ClimbAngle(limits.gamma_max, v_min, climb_exempt), Altitude(limits.h_min, limits.h_max), Range(limits.range_max),
+    ]
+    if corridor is not None:
+        cons.append(Corridor(corridor, knots))
+    if boxes is not None and len(boxes):
+        cons.append(Clearance(boxes, limits.body_radius + limits.safety_distance))
+    return cons
+
+
+def check(samples, constraints) -> Report:
+    """Run every constraint's check over the samples into one :class:`Report`."""
+    rows = []
+    for c in constraints:
+        rows.extend(c.check(samples))
+    return Report(rows)

@@ -1,0 +1,79 @@
+"""Each constraint's check against hand-computed values and uniform circular motion."""
+
+import math
+
+import numpy as np
+import pytest
+
+from constraints import (
+    Acceleration, Altitude, ClimbAngle, Clearance, Corridor, Curvature, HeadingRate, Jerk, LateralAcceleration, Limits,
+    Range, Report, Speed, check, from_limits,
+)
+
+
+def _one(v, a=(0, 0, 0), p=(0, 0, 0), j=(0, 0, 0), t=0.0):
+    return {"t": np.array([t]), "p": np.array([p], float), "v": np.array([v], float), "a": np.array([a], float),
+            "j": np.array([j], float)}
+
+
+def test_hand_computed_values():
+    s = _one(v=(1, 0, 0), a=(2, 3, 0), j=(0, 6, 8))
+    assert Speed(5).check(_one(v=(3, 4, 0)))[0].worst == pytest.approx(5.0)
+    assert Acceleration(5).check(s)[0].worst == pytest.approx(2.0)  # along the path only
+    assert LateralAcceleration(5).check(s)[0].worst == pytest.approx(3.0)
+    assert HeadingRate(5, v_min=0.5).check(s)[0].worst == pytest.approx(3.0)
+    assert Curvature(5, v_min=0.5).check(s)[0].worst == pytest.approx(3.0)
+    assert Jerk(5).check(s)[0].worst == pytest.approx(10.0)
+    c = ClimbAngle(math.radians(45), v_min=0.5).check(_one(v=(3, 0, math.sqrt(3))))[0]
+    assert c.worst == pytest.approx(math.radians(30)) and c.ok
+    assert Acceleration(5).check(_one(v=(0, 0, 0), a=(0, 3, 4)))[0].worst == pytest.approx(5.0)  # at rest: |a|
+
+
+def test_circle_gives_v2_over_r_and_v_over_r():
+    R, v = 4.0, 2.0
+    t = np.linspace(0, 10, 200)
+    w = v / R
+    s = {"t": t, "p": np.c_[R * np.cos(w * t), R * np.sin(w * t), np.ones_like(t)],
+         "v": np.c_[-v * np.sin(w * t), v * np.cos(w * t), 0 * t],
+         "a": np.c_[-v * w * np.cos(w * t), -v * w * np.sin(w * t), 0 * t], "j": np.zeros((200, 3))}
+    rep = check(s, [LateralAcceleration(1.0), Curvature(0.5), HeadingRate(0.5), Acceleration(1.0)])
+    assert rep["lateral_acceleration"].worst == pytest.approx(v * v / R)
+    assert rep["curvature"].worst == pytest.approx(1 / R)
+    assert rep["heading_rate"].worst == pytest.approx(v / R)
+    assert rep["acceleration"].worst == pytest.approx(0.0, abs=1e-12)
+    assert rep.ok  # every value sits on or inside its limit
+    tight = check(s, [LateralAcceleration(0.9), HeadingRate(0.6)])
+    assert tight.failed() == ["lateral_acceleration"]
+
+
+def test_low_speed_samples_are_not_judged_on_direction():
+    s = _one(v=(0.1, 0, 0), a=(0, 5, 5))
+    assert HeadingRate(0.1).check(s)[0].ok and Curvature(0.1).check(s)[0].ok and ClimbAngle(0.1).check(s)[0].ok
+
+
+def test_climb_exemption_by_time():
+    s = {"t": np.array([0.0, 1.0, 2.0]), "v": np.array([[1, 0, 0], [0, 0, 2], [1, 0, 0]], float)}
+    assert not ClimbAngle(math.radians(30)).check(s)[0].ok
+    c = ClimbAngle(math.radians(30), exempt=[(0.5, 1.5)]).check(s)[0]
+    assert c.ok and "exempt" in c.note
+
+
+def test_altitude_corridor_clearance_range():
+    s = {"t": np.array([0.0, 1.0, 2.0]), "p": np.array([[0, 0, 1], [1, 0, 5], [2, 0, 0.2]], float)}
+    lo, hi = Altitude(0.5, 4.5).check(s)
+    assert (lo.worst, lo.ok, hi.worst, hi.ok) == (0.2, False, 5.0, False)
+    c = Corridor([[0, -1, 0, 1.5, 1, 4], [-1, -1, 0, 1, 1, 2]], [0.0, 1.5, 3.0]).check(s)[0]
+    assert c.worst == pytest.approx(1.0)  # the third sample is 1 m beyond its box in x
+    cl = Clearance([[3, 2, 2, 4, 4, 4]], 1.1).check({"t": np.array([0.0]), "p": np.array([[0.0, 0, 0]])})[0]
+    assert cl.worst == pytest.approx(math.sqrt(9 + 4 + 4)) and cl.ok and not cl.upper
+    assert Range(2.0).check(s)[0].worst == pytest.approx(math.sqrt(17) + math.sqrt(1 + 4.8**2))
+
+
+def test_report_from_limits_and_to_dict():
+    lim = Limits()
+    s = _one(v=(6, 0, 0), p=(0, 0, 1))
+    rep = check(s, from_limits(lim, boxes=[[10, 10, 0, 11, 11, 5]]))
+    assert isinstance(rep, Report) and not rep.ok and "speed" in rep.failed()
+    d = rep.to_dict()
+    assert d["speed"]["max"] == 6.0 and d["speed"]["limit"] == 5.0 and d["speed"]["ok"] is False
+    assert d["clearance"]["bound"] == "lower" and d["clearance"]["ok"]

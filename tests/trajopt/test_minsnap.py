@@ -1,0 +1,144 @@
+"""Trajectory and minimum snap: the closed form against an analytic optimum, the QP (qpsolvers)
+and cvxpy; continuity; Bernstein bounds; the corridor, band and climb inequalities on dense
+samples."""
+
+import math
+
+import numpy as np
+import pytest
+
+from constraints import ClimbAngle, Corridor, check
+from trajopt.minsnap import allocate_times, closed_form, qp, qp_cvxpy, snap_cost, trapezoid_time
+from trajopt.trajectory import Trajectory
+
+
+def _walk(seed, n):
+    rng = np.random.default_rng(seed)
+    return np.cumsum(rng.normal(0, 6, (n + 1, 3)), axis=0)
+
+
+def test_one_segment_rest_to_rest_is_the_degree_7_smoothstep():
+    """The analytic min-snap between two rest states: p0 + (p1 - p0)(35 s^4 - 84 s^5 + 70 s^6 - 20 s^7)."""
+    w = np.array([[1.0, 2.0, 3.0], [11.0, -4.0, 5.0]])
+    tr = closed_form(w, [7.0])
+    s = np.linspace(0, 1, 101)
+    ref = w[0] + (w[1] - w[0]) * (35 * s**4 - 84 * s**5 + 70 * s**6 - 20 * s**7)[:, None]
+    assert np.allclose(tr.position(7.0 * s), ref, atol=1e-10)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_closed_form_equals_the_qp_and_cvxpy(seed):
+    n = [1, 2, 3, 5, 8, 12, 20, 30][seed]
+    w = _walk(seed, n)
+    rng = np.random.default_rng(seed)
+    T = allocate_times(w, 5.0, 2.5) * rng.uniform(0.4, 2.5, n)  # uneven durations on purpose
+    cf = closed_form(w, T)
+    q, res = qp(w, T)
+    cv = qp_cvxpy(w, T)
+    assert res.status == "solved"
+    t = np.linspace(0, cf.duration, 2000)
+    scale = max(1.0, np.abs(w).max())
+    assert np.abs(cf.position(t) - q.position(t)).max() <= 1e-6 * scale
+    assert np.abs(cf.position(t) - cv.position(t)).max() <= 1e-6 * scale
+    assert snap_cost(cf) <= snap_cost(q) * (1 + 1e-6) + 1e-9
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_closed_form_passes_the_waypoints_at_rest_and_is_smooth_to_the_6th_derivative(seed):
+    w = _walk(seed, 2 + 3 * seed)
+    T = allocate_times(w, 5.0, 2.5)
+    tr = closed_form(w, T)
+    assert np.allclose(tr.position(tr.knots), w, atol=1e-8)
+    for d in (1, 2, 3):
+        assert np.allclose(tr.evaluate([0.0, tr.duration], d), 0.0, atol=1e-8)
+    for i in range(1, tr.n_segments):  # left and right limits at each interior knot
+        left = Trajectory(tr.coeffs[i - 1:i], tr.durations[i - 1:i])
+        right = Trajectory(tr.coeffs[i:i + 1], tr.durations[i:i + 1])
+        for d in range(7):
+            a, b = left.evaluate([left.duration], d)[0], right.evaluate([0.0], d)[0]
+            assert np.allclose(a, b, rtol=1e-6, atol=1e-6 * max(1.0, np.abs(a).max())), (i, d)
+
+
+def test_boundary_velocity_and_acceleration_are_met():
+    w = _walk(3, 4)
+    tr = closed_form(w, allocate_times(w, 5, 2.5), v0=[1, 0, 0], a0=[0, 0.5, 0], vT=[0, -1, 0.2], aT=[0.1, 0, 0])
+    assert np.allclose(tr.velocity([0.0])[0], [1, 0, 0]) and np.allclose(tr.acceleration([0.0])[0], [0, 0.5, 0])
+    assert np.allclose(tr.velocity([tr.duration])[0], [0, -1, 0.2]) and np.allclose(tr.acceleration([tr.duration])[0], [0.1, 0, 0])
+
+
+def test_sample_first_at_zero_last_at_the_end():
+    tr = closed_form(_walk(1, 3), [2.0, 3.0, 1.234])
+    s = tr.sample(0.5)
+    assert s["t"][0] == 0.0 and s["t"][-1] == pytest.approx(tr.duration) and np.all(np.diff(s["t"]) > 0)
+    assert np.all(np.diff(s["t"])[:-1] == pytest.approx(0.5))
+    assert s["p"].shape == s["v"].shape == s["a"].shape == s["j"].shape == (len(s["t"]), 3)
+    with pytest.raises(ValueError, match="dt"):
+        tr.sample(0)
+
+
+def test_bernstein_points_bound_the_curve_and_its_velocity():
+    tr = closed_form(_walk(5, 6), allocate_times(_walk(5, 6), 5, 2.5))
+    for d in (0, 1):
+        cps = tr.bernstein(d)
+        for i in range(tr.n_segments):
+            t = tr.knots[i] + np.linspace(0, 1, 300) * tr.durations[i]
+            x = tr.evaluate(t, d)
+            assert (x >= cps[i].min(axis=0) - 1e-9).all() and (x <= cps[i].max(axis=0) + 1e-9).all()
+        # the end control points are the curve's values
+        assert np.allclose(cps[:, 0], tr.evaluate(tr.knots[:-1], d), atol=1e-9)
+
+
+def test_length_of_a_straight_move():
+    tr = closed_form(np.array([[0.0, 0, 0], [3.0, 4.0, 0]]), [4.0])
+    assert tr.length() == pytest.approx(5.0, rel=1e-10)
+
+
+def test_trapezoid_time():
+    assert trapezoid_time(100.0, 5.0, 2.5) == pytest.approx(100 / 5 + 5 / 2.5)
+    assert trapezoid_time(4.0, 5.0, 2.5) == pytest.approx(2 * math.sqrt(4 / 2.5))
+
+
+def _zigzag():
+    w = np.array([[0, 0, 2], [10, 0, 2], [10, 10, 2], [20, 10, 2], [20, 20, 2.0]])
+    boxes = []
+    for a, b in zip(w[:-1], w[1:]):
+        lo, hi = np.minimum(a, b) - 0.6, np.maximum(a, b) + 0.6
+        boxes.append([*lo, *hi])
+    return w, np.array(boxes)
+
+
+def test_corridor_qp_stays_inside_where_the_closed_form_does_not():
+    w, boxes = _zigzag()
+    T = allocate_times(w, 5, 2.5)
+    cf = closed_form(w, T)
+    s_cf = cf.sample(0.01)
+    assert not check(s_cf, [Corridor(boxes, cf.knots)]).ok  # min snap overshoots the turns
+    tr, res = qp(w, T, boxes=boxes)
+    assert res.status == "solved"
+    rep = check(tr.sample(0.01), [Corridor(boxes, tr.knots)])
+    assert rep.ok, rep
+    assert np.allclose(tr.position(tr.knots), w, atol=1e-5)
+
+
+def test_qp_altitude_band_and_climb_bound_hold_on_dense_samples():
+    w = np.array([[0, 0, 1.0], [20, 0, 1.0], [50, 0, 9.0], [70, 0, 9.0]])  # climbs at 14.9 deg on average
+    T = allocate_times(w, 5, 2.5)
+    cf = closed_form(w, T)
+    gamma = math.radians(25)
+    assert not check(cf.sample(0.01), [ClimbAngle(gamma, v_min=0.01)]).ok  # it climbs steeper in between
+    tr, res = qp(w, T, z_band=(0.8, 9.2), tan_gamma=math.tan(gamma))
+    assert res.status == "solved"
+    s = tr.sample(0.01)
+    assert check(s, [ClimbAngle(gamma, v_min=0.01)]).ok
+    assert s["p"][:, 2].min() >= 0.8 - 1e-6 and s["p"][:, 2].max() <= 9.2 + 1e-6
+    same = qp_cvxpy(w, T, z_band=(0.8, 9.2), tan_gamma=math.tan(gamma))
+    assert np.abs(same.position(s["t"]) - s["p"]).max() < 1e-4
+
+
+def test_an_impossible_corridor_is_a_status_not_a_crash():
+    w, boxes = _zigzag()
+    boxes = boxes.copy()
+    boxes[1, :3] += 20  # box 1 no longer contains its waypoints
+    boxes[1, 3:] += 20
+    tr, res = qp(w, allocate_times(w, 5, 2.5), boxes=boxes)
+    assert tr is None and res.status != "solved"

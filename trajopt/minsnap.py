@@ -1,0 +1,316 @@
+"""Minimum-snap trajectories (paper section 4.3; DESIGN step 4): time allocation, the closed
+form, and the corridor QP.
+
+A trajectory is N segments of degree 7 (8 normalised coefficients per axis, see
+:mod:`trajopt.trajectory`) minimising the integral of squared snap.
+
+- **Closed form**: with the waypoints, the start and end states (p, v, a, j) and nothing else
+  imposed, the optimum is the piecewise degree-7 polynomial that is continuous up to the 6th
+  derivative at every interior waypoint (the optimality conditions of the snap energy, as in
+  MINCO); that is 8 N linear equations with a band of width 16, solved in O(N) by
+  ``scipy.linalg.solve_banded`` for the three axes at once.
+- **QP**: the same energy over the coefficients, with waypoint and boundary equalities and
+  continuity up to snap, plus inequalities: every Bernstein control point of segment i inside
+  box i of a corridor (so the whole curve is inside), the altitude band, and a linear inner
+  approximation of the climb-angle bound on the velocity control points. Solved through
+  qpsolvers (any installed backend); :func:`qp_cvxpy` states the same problem in cvxpy.
+
+Rows are scaled so that every equation is O(1) whatever the segment durations.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+import warnings
+
+import numpy as np
+import scipy.sparse as sp
+
+from .trajectory import Trajectory, _falling, bernstein_matrix
+
+__all__ = ["allocate_times", "closed_form", "snap_cost", "qp", "qp_cvxpy", "QPResult", "DEGREE"]
+
+log = logging.getLogger(__name__)
+
+DEGREE = 7
+NC = DEGREE + 1  # coefficients per segment and axis
+
+
+# ------------------------------------------------------------------ time allocation
+def trapezoid_time(distance, v_max: float, a_max: float):
+    """Rest-to-rest time (s) of a trapezoidal (or triangular) speed profile over distance (m)."""
+    d = np.asarray(distance, float)
+    ramp = v_max * v_max / a_max  # distance needed to reach v_max and stop again
+    return np.where(d >= ramp, d / v_max + v_max / a_max, 2.0 * np.sqrt(np.maximum(d, 0.0) / a_max))
+
+
+def allocate_times(waypoints, v_max: float, a_max: float, minimum: float = 1e-3) -> np.ndarray:
+    """Default time allocation: each segment's rest-to-rest trapezoidal time from v_max and
+    a_max (conservative: the optimised trajectory does not stop at the waypoints, the
+    retiming then makes it time-optimal). (N + 1, 3) waypoints -> (N,) seconds."""
+    w = np.asarray(waypoints, float)
+    return np.maximum(trapezoid_time(np.linalg.norm(np.diff(w, axis=0), axis=1), v_max, a_max), minimum)
+
+
+# ------------------------------------------------------------------ the closed form
+def _boundary(state, T, name):
+    """(4, 3) p, v, a, j of a boundary, each row scaled to the normalised time (times T^r)."""
+    out = np.zeros((4, 3))
+    for r, value in enumerate(state):
+        if value is not None:
+            out[r] = np.asarray(value, float) * T**r
+    return out
+
+
+def closed_form(waypoints, durations, v0=None, a0=None, vT=None, aT=None) -> Trajectory:
+    """The minimum-snap trajectory through the waypoints (N + 1, 3) with segment durations
+    (N,) s, at rest (or with the given velocity and acceleration, jerk 0) at both ends."""
+    from scipy.linalg import solve_banded
+
+    w = np.asarray(waypoints, float)
+    T = np.asarray(durations, float).reshape(-1)
+    N = len(T)
+    if w.ndim != 2 or w.shape[1] != 3 or len(w) != N + 1:
+        raise ValueError(f"waypoints: expected ({N + 1}, 3) for {N} durations, got {w.shape}")
+    z = np.zeros(3)
+    start = _boundary([w[0], z if v0 is None else v0, z if a0 is None else a0, z], T[0], "start")
+    end = _boundary([w[-1], z if vT is None else vT, z if aT is None else aT, z], T[-1], "end")
+    n = NC * N
+    # the rows of one interior knot (2 positions, 6 continuities) over the 16 coefficients of
+    # the two segments it joins, built once and scaled per knot; placed into the band by index
+    L, R, dpow = _KNOT_TEMPLATE
+    rho = T[1:] / T[:-1]  # (N - 1,)
+    blocks = np.concatenate([L[None] * rho[:, None, None] ** (dpow[None, :, None] / 2),
+                             R[None] * rho[:, None, None] ** (-dpow[None, :, None] / 2)], axis=2)  # (N-1, 8, 16)
+    lower, upper = 11, 3
+    ab = np.zeros((lower + upper + 1, n))
+    rr, kk = np.nonzero(np.concatenate([L, R], axis=1))
+    if N > 1:
+        c0 = NC * np.arange(N - 1)
+        ab[upper + 4 + rr[None, :] - kk[None, :], c0[:, None] + kk[None, :]] = blocks[:, rr, kk]
+    for d in range(4):
+        ab[upper, d] = math.factorial(d)  # start rows: d! a_{0,d}
+        for k in range(d, NC):  # end rows 8N - 4 + d
+            ab[upper + 4 + d - k, NC * (N - 1) + k] = _falling(k, d)
+    rhs = np.zeros((n, 3))
+    rhs[:4] = start
+    if N > 1:
+        knot_rows = 4 + NC * np.arange(N - 1)
+        rhs[knot_rows] = w[1:-1]
+        rhs[knot_rows + 1] = w[1:-1]
+    rhs[n - 4:] = end
+    x = solve_banded((lower, upper), ab, rhs, check_finite=False)
+    coeffs = x.reshape(N, NC, 3).transpose(0, 2, 1)
+    return Trajectory(coeffs, T, waypoints=w, info={"method": "closed_form"})
+
+
+def _knot_template():
+    """(L, R, d): the 8 x 8 left and right parts of an interior knot's rows and each row's
+    derivative order (for the (T_i / T_{i-1})^(d/2) scaling)."""
+    L = np.zeros((NC, NC))
+    R = np.zeros((NC, NC))
+    L[0, :] = 1.0  # p_{i-1}(1) = w_i
+    R[1, 0] = 1.0  # p_i(0) = w_i
+    dpow = np.zeros(NC)
+    for d in range(1, 2 * 4 - 1):
+        r = d + 1
+        dpow[r] = d
+        for k in range(d, NC):
+            L[r, k] = _falling(k, d)
+        R[r, d] = -math.factorial(d)
+    return L, R, dpow
+
+
+_KNOT_TEMPLATE = _knot_template()
+
+
+def snap_cost(traj: Trajectory) -> float:
+    """Integral of squared snap, summed over the axes, m^2/s^7."""
+    Q = _snap_gram()
+    total = 0.0
+    for i in range(traj.n_segments):
+        total += float(np.einsum("ak,kl,al->", traj.coeffs[i], Q, traj.coeffs[i])) / traj.durations[i] ** 7
+    return total
+
+
+def _snap_gram() -> np.ndarray:
+    """(8, 8) G with int_0^1 (d^4/ds^4 sum a_k s^k)^2 ds = a^T G a."""
+    G = np.zeros((NC, NC))
+    for k in range(4, NC):
+        for l in range(4, NC):
+            G[k, l] = _falling(k, 4) * _falling(l, 4) / (k + l - 7)
+    return G
+
+
+# ------------------------------------------------------------------ the QP
+class QPResult:
+    """What the QP solver did: ``status`` ("solved" or the reason), the solver, its time."""
+
+    def __init__(self, status, solver, time_s, x=None):
+        self.status, self.solver, self.time_s, self.x = status, solver, time_s, x
+
+    def __repr__(self):
+        return f"QPResult({self.status!r}, solver={self.solver!r}, {1e3 * self.time_s:.2f} ms)"
+
+
+def _index(N):
+    """Variable index of (segment i, axis a, coefficient k): x is ordered segment, axis, k."""
+    return lambda i, a, k: (i * 3 + a) * NC + k
+
+
+def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
+                v0=None, a0=None, vT=None, aT=None, pass_waypoints=True):
+    """P, q, A, b, G, h of the corridor QP (sparse) over x (N * 3 * 8,).
+
+    boxes: (N, 6) one axis-aligned box per segment (xmin, ymin, zmin, xmax, ymax, zmax) that
+    every position control point of that segment must lie in; z_band (lo, hi); tan_gamma: the
+    climb bound as tan(gamma_max), applied to the velocity control points of every segment not
+    in climb_exempt, along the segment's horizontal direction (a linear inner approximation:
+    |v_z| <= tan(gamma) v . d_h implies |v_z| <= tan(gamma) |v_h|).
+    """
+    w = np.asarray(waypoints, float)
+    T = np.asarray(durations, float).reshape(-1)
+    N = len(T)
+    idx = _index(N)
+    nx = N * 3 * NC
+    # objective: scaled by Tref^7 so that it is O(1)
+    Tref = float(np.exp(np.log(T).mean()))
+    G = _snap_gram()
+    blocks = [G * (Tref / T[i]) ** 7 for i in range(N) for _ in range(3)]
+    P = sp.block_diag(blocks, format="csc")
+    q = np.zeros(nx)
+    z = np.zeros(3)
+    start = _boundary([w[0], z if v0 is None else v0, z if a0 is None else a0, z], T[0], "start")
+    end = _boundary([w[-1], z if vT is None else vT, z if aT is None else aT, z], T[-1], "end")
+    Ar, Ac, Av, b = [], [], [], []
+
+    def row(entries, value):
+        r = len(b)
+        for c, v in entries:
+            Ar.append(r)
+            Ac.append(c)
+            Av.append(v)
+        b.append(value)
+
+    for a in range(3):
+        for d in range(4):
+            row([(idx(0, a, d), float(math.factorial(d)))], start[d, a])
+            row([(idx(N - 1, a, k), _falling(k, d)) for k in range(d, NC)], end[d, a])
+        for i in range(1, N):
+            if pass_waypoints:
+                row([(idx(i - 1, a, k), 1.0) for k in range(NC)], w[i, a])
+                row([(idx(i, a, 0), 1.0)], w[i, a])
+            else:
+                row([(idx(i - 1, a, k), 1.0) for k in range(NC)] + [(idx(i, a, 0), -1.0)], 0.0)
+            for d in range(1, 5):  # continuity up to snap
+                left = (T[i] / T[i - 1]) ** (d / 2)
+                right = (T[i - 1] / T[i]) ** (d / 2)
+                row([(idx(i - 1, a, k), _falling(k, d) * left) for k in range(d, NC)]
+                    + [(idx(i, a, d), -math.factorial(d) * right)], 0.0)
+    A = sp.csc_matrix((Av, (Ar, Ac)), shape=(len(b), nx))
+    b = np.array(b)
+    Gr, Gc, Gv, h = [], [], [], []
+
+    def ineq(entries, value):
+        r = len(h)
+        for c, v in entries:
+            Gr.append(r)
+            Gc.append(c)
+            Gv.append(v)
+        h.append(value)
+
+    M = bernstein_matrix(DEGREE)
+    Mv = bernstein_matrix(DEGREE - 1)
+    for i in range(N):
+        lo = np.full(3, -np.inf)
+        hi = np.full(3, np.inf)
+        if boxes is not None:
+            lo, hi = np.array(boxes[i][:3], float), np.array(boxes[i][3:], float)
+        if z_band is not None:
+            lo[2] = max(lo[2], z_band[0])
+            hi[2] = min(hi[2], z_band[1])
+        for a in range(3):
+            for j in range(NC):  # control point j of axis a: sum_k M[j, k] a_k
+                ent = [(idx(i, a, k), M[j, k]) for k in range(NC) if M[j, k] != 0.0]
+                if np.isfinite(hi[a]):
+                    ineq(ent, hi[a])
+                if np.isfinite(lo[a]):
+                    ineq([(c, -v) for c, v in ent], -lo[a])
+        if tan_gamma is not None and i not in climb_exempt:
+            dh = w[i + 1, :2] - w[i, :2]
+            L = float(np.linalg.norm(dh))
+            if L > 1e-9:
+                dh = dh / L
+                # velocity control points (x T_i): c_j = sum_k Mv[j, k'] (k'+1) a_{k'+1}
+                for j in range(NC - 1):
+                    vx = [(idx(i, 0, k + 1), Mv[j, k] * (k + 1)) for k in range(NC - 1) if Mv[j, k] != 0.0]
+                    vy = [(idx(i, 1, k + 1), Mv[j, k] * (k + 1)) for k in range(NC - 1) if Mv[j, k] != 0.0]
+                    vz = [(idx(i, 2, k + 1), Mv[j, k] * (k + 1)) for k in range(NC - 1) if Mv[j, k] != 0.0]
+                    horiz = [(c, -tan_gamma * dh[0] * v) for c, v in vx] + [(c, -tan_gamma * dh[1] * v) for c, v in vy]
+                    ineq(horiz + vz, 0.0)  # v_z - tan(g) v.d_h <= 0
+                    ineq(horiz + [(c, -v) for c, v in vz], 0.0)  # -v_z - tan(g) v.d_h <= 0
+    Gm = sp.csc_matrix((Gv, (Gr, Gc)), shape=(len(h), nx)) if h else None
+    return P, q, A, b, Gm, (np.array(h) if h else None)
+
+
+def _to_trajectory(x, durations, waypoints, info):
+    N = len(durations)
+    coeffs = np.asarray(x).reshape(N, 3, NC)
+    return Trajectory(coeffs, np.asarray(durations, float), waypoints=np.asarray(waypoints, float), info=info)
+
+
+def qp(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(), solver: str | None = None,
+       **boundary) -> tuple[Trajectory | None, QPResult]:
+    """Solve the corridor QP with qpsolvers; returns the trajectory (None when the solver did
+    not solve it) and a :class:`QPResult`. solver: a qpsolvers backend name (default
+    :data:`DEFAULT_SOLVER` when installed, else the first available)."""
+    import qpsolvers
+
+    P, q, A, b, G, h = qp_matrices(waypoints, durations, boxes, z_band, tan_gamma, climb_exempt, **boundary)
+    name = solver or default_solver()
+    t0 = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught:  # solver chatter becomes the status
+        warnings.simplefilter("always")
+        try:
+            x = qpsolvers.solve_qp(P, q, G, h, A, b, solver=name)
+        except Exception as exc:  # a backend failing is a status, not a crash
+            log.info("qp: %s failed: %s", name, exc)
+            return None, QPResult(f"{name} failed: {exc}", name, time.perf_counter() - t0)
+    elapsed = time.perf_counter() - t0
+    if x is None or not np.all(np.isfinite(x)):
+        why = "; ".join(str(w.message) for w in caught) or "no solution returned"
+        return None, QPResult(f"not solved ({why})", name, elapsed)
+    return _to_trajectory(x, durations, waypoints, {"method": "qp", "solver": name}), QPResult("solved", name, elapsed, x)
+
+
+def qp_cvxpy(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(), **boundary):
+    """The same QP stated in cvxpy (the cross-check); returns the trajectory or None."""
+    import cvxpy as cp
+
+    P, q, A, b, G, h = qp_matrices(waypoints, durations, boxes, z_band, tan_gamma, climb_exempt, **boundary)
+    x = cp.Variable(P.shape[0])
+    cons = [A @ x == b]
+    if G is not None:
+        cons.append(G @ x <= h)
+    prob = cp.Problem(cp.Minimize(0.5 * cp.quad_form(x, cp.psd_wrap(P)) + q @ x), cons)
+    prob.solve(solver=cp.CLARABEL)
+    if x.value is None:
+        return None
+    return _to_trajectory(x.value, durations, waypoints, {"method": "qp_cvxpy"})
+
+
+#: chosen by ``benchmarks/trajectory.py`` (corridor QPs of 10 / 50 / 100 segments)
+DEFAULT_SOLVER = "clarabel"
+
+
+def default_solver() -> str:
+    import qpsolvers
+
+    available = qpsolvers.available_solvers
+    if DEFAULT_SOLVER in available:
+        return DEFAULT_SOLVER
+    if not available:
+        raise RuntimeError("qp: no QP solver is installed (pip install clarabel or osqp)")
+    return available[0]

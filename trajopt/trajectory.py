@@ -1,0 +1,152 @@
+"""A piecewise polynomial trajectory in 3-D, sampled or evaluated at any time.
+
+Segment i lasts ``durations[i]`` seconds and is stored in its normalised time
+``s = (t - t_i) / T_i`` in [0, 1]: ``p_i(s) = sum_k coeffs[i, :, k] s^k`` (metres). Normalised
+coefficients keep the numbers O(1) whatever the durations (a 200 s city leg in the power basis
+of real time would need T^7 ~ 1e16). Derivative r in real time is ``T_i^-r d^r p_i / ds^r``.
+
+Bernstein control points of the same polynomial (``bernstein``) bound it: the curve of a
+segment lies in the convex hull of its control points, and so do its derivatives (of their
+own control points), which is how the corridor and the altitude band become guarantees.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["Trajectory", "bernstein_matrix"]
+
+DERIVATIVES = ("p", "v", "a", "j", "s")  # position, velocity, acceleration, jerk, snap
+
+
+def _falling(k: int, r: int) -> float:
+    """k (k - 1) ... (k - r + 1): the factor d^r/ds^r brings down from s^k."""
+    out = 1.0
+    for i in range(r):
+        out *= k - i
+    return out
+
+
+def bernstein_matrix(n: int) -> np.ndarray:
+    """(n + 1, n + 1) M with Bernstein control points b = M @ a for power coefficients a on
+    [0, 1]: b_j = sum_{k <= j} C(j, k) / C(n, k) a_k."""
+    M = np.zeros((n + 1, n + 1))
+    for j in range(n + 1):
+        for k in range(j + 1):
+            M[j, k] = math.comb(j, k) / math.comb(n, k)
+    return M
+
+
+@dataclass
+class Trajectory:
+    """coeffs: (n_seg, 3, n + 1) normalised power coefficients (metres); durations: (n_seg,)
+    seconds; waypoints: (n_seg + 1, 3) the points the segments join (metres); report: the
+    constraint check on dense samples (a :class:`constraints.Report`), set by whoever built it;
+    info: how it was made (method, solver, iterations, timings)."""
+
+    coeffs: np.ndarray
+    durations: np.ndarray
+    waypoints: np.ndarray | None = None
+    report: object = None
+    info: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.coeffs = np.asarray(self.coeffs, float)
+        self.durations = np.asarray(self.durations, float).reshape(-1)
+        if self.coeffs.ndim != 3 or self.coeffs.shape[1] != 3 or self.coeffs.shape[0] != len(self.durations):
+            raise ValueError(f"coeffs: expected (n_seg, 3, n + 1) for {len(self.durations)} segments, got {self.coeffs.shape}")
+        if not (np.isfinite(self.durations).all() and (self.durations > 0).all()):
+            raise ValueError("durations: every segment must last a finite time > 0")
+        self._knots = np.concatenate([[0.0], np.cumsum(self.durations)])
+
+    # ------------------------------------------------------------------ shape
+    @property
+    def degree(self) -> int:
+        return self.coeffs.shape[2] - 1
+
+    @property
+    def n_segments(self) -> int:
+        return len(self.durations)
+
+    @property
+    def duration(self) -> float:
+        """Total time, s."""
+        return float(self._knots[-1])
+
+    @property
+    def knots(self) -> np.ndarray:
+        """(n_seg + 1,) segment start times and the end time, s."""
+        return self._knots.copy()
+
+    # ------------------------------------------------------------- evaluation
+    def _locate(self, t):
+        t = np.clip(np.asarray(t, float).reshape(-1), 0.0, self.duration)
+        i = np.clip(np.searchsorted(self._knots, t, side="right") - 1, 0, self.n_segments - 1)
+        s = (t - self._knots[i]) / self.durations[i]
+        return i, np.clip(s, 0.0, 1.0)
+
+    def evaluate(self, t, derivative: int = 0) -> np.ndarray:
+        """Derivative ``derivative`` (0 position ... 4 snap) at times t (M,) s -> (M, 3);
+        times outside [0, duration] are clamped to it."""
+        i, s = self._locate(t)
+        n = self.degree
+        out = np.zeros((len(s), 3))
+        for k in range(derivative, n + 1):
+            out += _falling(k, derivative) * self.coeffs[i, :, k] * (s ** (k - derivative))[:, None]
+        return out / (self.durations[i] ** derivative)[:, None]
+
+    def position(self, t):
+        return self.evaluate(t, 0)
+
+    def velocity(self, t):
+        return self.evaluate(t, 1)
+
+    def acceleration(self, t):
+        return self.evaluate(t, 2)
+
+    def jerk(self, t):
+        return self.evaluate(t, 3)
+
+    def snap(self, t):
+        return self.evaluate(t, 4)
+
+    def sample(self, dt: float = 0.05) -> dict:
+        """Samples every dt seconds, the first at 0 and the last at the end (which may follow
+        the previous one by less than dt): a dict of ``t`` (M,) and ``p``, ``v``, ``a``, ``j``
+        (M, 3)."""
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt: expected a number of seconds > 0, got {dt!r}")
+        n = int(math.floor(self.duration / dt + 1e-9))
+        t = np.arange(n + 1) * dt
+        if self.duration - t[-1] > 1e-9 * max(1.0, self.duration):
+            t = np.append(t, self.duration)
+        else:
+            t[-1] = self.duration
+        return {"t": t, "p": self.evaluate(t, 0), "v": self.evaluate(t, 1), "a": self.evaluate(t, 2),
+                "j": self.evaluate(t, 3)}
+
+    def bernstein(self, derivative: int = 0) -> np.ndarray:
+        """Control points (n_seg, n + 1 - derivative, 3) of the derivative in real time (so
+        derivative 1 bounds the velocity in m/s)."""
+        n = self.degree - derivative
+        M = bernstein_matrix(n)
+        out = np.empty((self.n_segments, n + 1, 3))
+        for i in range(self.n_segments):
+            a = np.array([_falling(k, derivative) * self.coeffs[i, :, k] for k in range(derivative, self.degree + 1)])
+            out[i] = M @ a / self.durations[i] ** derivative
+        return out
+
+    def length(self, n: int = 64) -> float:
+        """Arc length, m (Gauss-Legendre quadrature of the speed, n points per segment)."""
+        x, w = np.polynomial.legendre.leggauss(n)
+        total = 0.0
+        for i in range(self.n_segments):
+            t = self._knots[i] + 0.5 * (x + 1.0) * self.durations[i]
+            total += 0.5 * self.durations[i] * float(w @ np.linalg.norm(self.evaluate(t, 1), axis=1))
+        return total
+
+    def __repr__(self) -> str:
+        return f"Trajectory({self.n_segments} segments, degree {self.degree}, {self.duration:.2f} s)"
