@@ -39,11 +39,45 @@ def _worst(values, t, upper=True):
     return float(values[i]), float(t[i])
 
 
+def _toppra_constraint(x_max=None, accel=None):
+    """A toppra LinearConstraint from path-derivative functions (toppra imported here only).
+
+    x_max(d1, d2) -> (N,) upper bounds on x = sdot^2; accel(d1, d2) -> (a, b, limit): the
+    bound |a u + b x| <= limit on u = sddot and x."""
+    import toppra
+
+    class PathConstraint(toppra.constraint.LinearConstraint):
+        def __init__(self):
+            super().__init__()
+            self.dof = 3
+            self.identical = accel is not None
+
+        def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
+            d1, d2 = path(gridpoints, 1), path(gridpoints, 2)
+            xbound = None
+            if x_max is not None:
+                hi = np.minimum(x_max(d1, d2), 1e12)
+                xbound = np.column_stack([np.zeros(len(gridpoints)), hi])
+            if accel is None:
+                return None, None, None, None, None, None, xbound
+            a, b, limit = accel(d1, d2)
+            F = np.array([[1.0], [-1.0]])
+            g = np.array([limit, limit])
+            return a[:, None], b[:, None], np.zeros((len(gridpoints), 1)), F, g, None, xbound
+
+    return PathConstraint()
+
+
 class _Bound:
     name = ""
     unit = ""
     upper = True
     note = ""
+
+    def toppra(self):
+        """This bound as a toppra constraint on the speed profile along a path, or None when
+        it does not bound the speed profile (geometric bounds: curvature, climb, corridor)."""
+        return None
 
     def values(self, s):
         """(values (K,), times (K,)) the bound applies to."""
@@ -63,6 +97,11 @@ class Speed(_Bound):
     def __init__(self, v_max):
         self.limit = float(v_max)
 
+    def toppra(self):
+        """|q'| sdot <= v_max, i.e. x <= v_max^2 / |q'|^2."""
+        lim = self.limit
+        return _toppra_constraint(x_max=lambda d1, d2: lim**2 / np.maximum(_norm(d1) ** 2, 1e-12))
+
     def values(self, s):
         return _norm(s["v"]), s["t"]
 
@@ -75,6 +114,16 @@ class Acceleration(_Bound):
 
     def __init__(self, a_max):
         self.limit = float(a_max)
+
+    def toppra(self):
+        """a_t = |q'| u + (q' . q'' / |q'|) x, linear in (u, x): |a_t| <= a_max."""
+        lim = self.limit
+
+        def accel(d1, d2):
+            n = np.maximum(_norm(d1), 1e-12)
+            return n, (d1 * d2).sum(axis=1) / n, lim
+
+        return _toppra_constraint(accel=accel)
 
     def values(self, s):
         v, a = s["v"], s["a"]
@@ -103,6 +152,12 @@ class LateralAcceleration(_Bound):
     def __init__(self, a_lat_max):
         self.limit = float(a_lat_max)
 
+    def toppra(self):
+        """a_n = |q' x q''| / |q'| x (the tangential part of q' u drops out): x <= a_lat |q'| / |q' x q''|."""
+        lim = self.limit
+        return _toppra_constraint(
+            x_max=lambda d1, d2: lim * _norm(d1) / np.maximum(_norm(np.cross(d1, d2)), 1e-12))
+
     def values(self, s):
         v, a = s["v"], s["a"]
         speed = _norm(v)
@@ -120,6 +175,20 @@ class HeadingRate(_Bound):
         self.limit = float(yaw_rate_max)
         self.v_min = float(v_min)
         self.note = f"where the horizontal speed >= {self.v_min:g} m/s"
+
+    def toppra(self):
+        """psi_dot = sdot (q' x q'')_z / |q'_h|^2: x <= (omega |q'_h|^2 / |(q' x q'')_z|)^2, or
+        slower than v_min horizontally (where the check does not apply either)."""
+        lim, vmin = self.limit, self.v_min
+
+        def x_max(d1, d2):
+            h2 = d1[:, 0] ** 2 + d1[:, 1] ** 2
+            cz = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+            turn = (lim * h2 / np.maximum(cz, 1e-12)) ** 2
+            slow = vmin**2 / np.maximum(h2, 1e-12)
+            return np.maximum(turn, slow)
+
+        return _toppra_constraint(x_max=x_max)
 
     def values(self, s):
         v, a = s["v"], s["a"]

@@ -1,0 +1,165 @@
+"""Time-optimal retiming with toppra, delivered as a smooth (jerk-continuous) trajectory.
+
+toppra (TOPP-RA, Pham and Pham 2018) finds the fastest speed profile along a fixed path under
+bounds on the speed profile; our bounds emit their toppra form (``constraints.*.toppra()``):
+speed as a norm, acceleration along the path, lateral acceleration v^2 kappa and heading rate.
+toppra enforces them only at its gridpoints, and its constant-acceleration profile jumps in
+acceleration at every gridpoint, which a payload feels. So the profile is used as the *time
+allocation*: the time it spends between two knots of the min-snap trajectory becomes that
+segment's duration, the min-snap (with its corridor, when there is one) is solved again on
+those durations, which keeps it continuous up to the 6th derivative, and the result is checked
+on dense samples. Where a time-dependent bound still fails, the failing segments are stretched
+and the min-snap solved again; as a last resort all durations are stretched together, which
+keeps the curve and scales speed by 1/alpha, accelerations by 1/alpha^2 and jerk by 1/alpha^3,
+so it always ends with those bounds met (see :func:`retime` for the two candidates).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+import numpy as np
+
+from constraints import Acceleration, HeadingRate, LateralAcceleration, Speed, check, from_limits
+
+from .minsnap import closed_form, qp
+from .trajectory import Trajectory
+
+__all__ = ["retime", "toppra_profile", "toppra_durations", "TIME_POWER"]
+
+log = logging.getLogger(__name__)
+
+#: how a bound scales when time stretches by alpha: value ~ alpha^-p (curve unchanged)
+TIME_POWER = {"speed": 1, "heading_rate": 1, "acceleration": 2, "lateral_acceleration": 2, "jerk": 3}
+
+
+def _arc_samples(traj: Trajectory, per_segment: int = 32):
+    """Times along traj (knots included), the points there and their cumulative chord length."""
+    ts = [traj.knots[i] + np.linspace(0, 1, per_segment, endpoint=False) * traj.durations[i] for i in range(traj.n_segments)]
+    t = np.concatenate(ts + [[traj.duration]])
+    p = traj.position(t)
+    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    return t, p, s
+
+
+def toppra_profile(traj: Trajectory, limits, n_grid: int = 400):
+    """The time-optimal speed profile along traj's curve under the limits' speed, acceleration,
+    lateral-acceleration and heading-rate bounds, rest to rest: a function mapping times on
+    traj (its own parameter) to the profile's times, the profile's duration, and what toppra did."""
+    import toppra as ta
+
+    t0 = time.perf_counter()
+    tau, p, s = _arc_samples(traj)
+    keep = np.concatenate([[True], np.diff(s) > 1e-9])
+    path = ta.SplineInterpolator(s[keep], p[keep])
+    grid = np.linspace(0.0, s[-1], int(n_grid) + 1)
+    bounds = [Speed(limits.v_max), Acceleration(limits.a_max), LateralAcceleration(limits.a_lat_max),
+              HeadingRate(limits.yaw_rate_max)]
+    instance = ta.algorithm.TOPPRA([b.toppra() for b in bounds], path, gridpoints=grid, solver_wrapper="seidel")
+    _, sd, _ = instance.compute_parameterization(0.0, 0.0)
+    if sd is None or np.isnan(sd).any():
+        raise RuntimeError("toppra: the path cannot be parametrised under these bounds")
+    sd = np.maximum(sd, 0.0)
+    # constant acceleration between gridpoints: dt = 2 ds / (sdot_i + sdot_i+1)
+    dt = 2.0 * np.diff(grid) / np.maximum(sd[:-1] + sd[1:], 1e-12)
+    t_grid = np.concatenate([[0.0], np.cumsum(dt)])
+
+    def new_time(t_old):
+        return np.interp(np.interp(t_old, tau, s), grid, t_grid)
+
+    return new_time, float(t_grid[-1]), {"toppra_s": time.perf_counter() - t0, "toppra_duration_s": float(t_grid[-1]),
+                                          "gridpoints": len(grid)}
+
+
+def toppra_durations(traj: Trajectory, limits, n_grid: int = 400):
+    """Segment durations (N,) s that traj's segments take on the time-optimal profile."""
+    new_time, _, info = toppra_profile(traj, limits, n_grid)
+    return np.maximum(np.diff(new_time(traj.knots)), 1e-3), info
+
+
+def _subdivide(traj, new_time, piece_s, min_spacing, corridor, climb_exempt):
+    """Knots every ~piece_s seconds of the new timing, but no closer than min_spacing metres
+    along the curve (dense knots where the flight is slow make the min-snap wiggle): old-curve
+    positions there (M + 1, 3), their durations (M,), each piece's box (its parent segment's)
+    and the exempt pieces."""
+    pts, dur, parent = [traj.position([0.0])[0]], [], []
+    for i in range(traj.n_segments):
+        a, b = traj.knots[i], traj.knots[i + 1]
+        ta_, tb_ = new_time(np.array([a, b]))
+        seg_len = float(np.linalg.norm(np.diff(traj.position(np.linspace(a, b, 33)), axis=0), axis=1).sum())
+        n = max(1, min(int(math.ceil((tb_ - ta_) / piece_s)), int(seg_len // min_spacing)))
+        # the old times whose new times are evenly spaced over the segment
+        old = np.linspace(a, b, 64)
+        want = np.linspace(ta_, tb_, n + 1)
+        t_old = np.interp(want, new_time(old), old)
+        pts.extend(traj.position(t_old[1:]))
+        dur.extend(np.maximum(np.diff(want), 1e-3))
+        parent.extend([i] * n)
+    parent = np.array(parent)
+    boxes = None if corridor is None else np.asarray(corridor)[parent]
+    exempt = tuple(int(j) for j in np.flatnonzero(np.isin(parent, list(climb_exempt))))
+    return np.array(pts), np.array(dur), boxes, exempt
+
+
+def _resolve(waypoints, durations, corridor, z_band, tan_gamma, climb_exempt, pass_waypoints):
+    if corridor is None and z_band is None and tan_gamma is None:
+        return closed_form(waypoints, durations), "closed_form"
+    out, res = qp(waypoints, durations, boxes=corridor, z_band=z_band, tan_gamma=tan_gamma, climb_exempt=climb_exempt,
+                  pass_waypoints=pass_waypoints)
+    return out, f"qp ({res.status})"
+
+
+def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
+           pass_waypoints=True, n_grid: int = 400, piece_s: float = 1.0, min_spacing: float = 1.0,
+           dt_check: float = 0.02) -> Trajectory:
+    """The trajectory along traj's curve, timed close to time-optimally and smooth, with its
+    report (checked on samples every dt_check seconds).
+
+    Two candidates, each then stretched or shrunk uniformly until the tightest time-dependent
+    bound (speed, acceleration, jerk, lateral acceleration, heading rate) is just met, which
+    keeps its curve: (1) the min-snap re-solved on toppra's timing, with a knot about every
+    piece_s seconds but at most one per min_spacing metres of curve, pinned to traj's curve
+    (pass_waypoints) and kept in the corridor; (2) traj itself. The faster candidate whose
+    report holds wins (else the one with fewer failures): re-solving can make the curve bend
+    harder than traj did, and then traj's own curve, merely retimed, is the safe answer.
+
+    corridor: (N, 6) boxes per segment of traj; boxes: obstacle boxes for the clearance check;
+    z_band, tan_gamma: the altitude band and climb bound of the QP; climb_exempt: segments of
+    traj exempt from the climb bound (a vertical ascent).
+    """
+    info = {}
+    new_time, total, tinfo = toppra_profile(traj, limits, n_grid)
+    info.update(tinfo)
+
+    def report_of(tr, cboxes, exempt):
+        times = [(tr.knots[i], tr.knots[i + 1]) for i in exempt]
+        cons = from_limits(limits, boxes=boxes, corridor=cboxes, knots=tr.knots, climb_exempt=times)
+        return check(tr.sample(dt_check), cons)
+
+    def fit_time(tr, cboxes, exempt):
+        rep = report_of(tr, cboxes, exempt)
+        alpha = max((rep[n].worst / rep[n].limit) ** (1.0 / TIME_POWER[n]) for n in TIME_POWER if rep[n].limit > 0)
+        alpha = max(alpha, 1e-3) * (1.0 + 1e-3)
+        out = Trajectory(tr.coeffs, tr.durations * alpha, tr.waypoints, info=dict(tr.info))
+        return out, report_of(out, cboxes, exempt), alpha
+
+    candidates = []
+    w, durations, cboxes, exempt = _subdivide(traj, new_time, piece_s, min_spacing, corridor, climb_exempt)
+    resolved, how = _resolve(w, durations, cboxes, z_band, tan_gamma, exempt, pass_waypoints)
+    if resolved is not None:
+        tr, rep, alpha = fit_time(resolved, cboxes, exempt)
+        candidates.append((tr, rep, {"candidate": f"re-solved on toppra's timing ({how})", "stretch": alpha,
+                                     "corridor": cboxes, "climb_exempt": exempt}))
+    tr, rep, alpha = fit_time(traj, corridor, tuple(climb_exempt))
+    candidates.append((tr, rep, {"candidate": "input curve, uniformly retimed", "stretch": alpha, "corridor": corridor,
+                                 "climb_exempt": tuple(climb_exempt)}))
+    best = min(candidates, key=lambda c: (len(c[1].failed()), c[0].duration))
+    cur, rep, extra = best
+    cur.report = rep
+    cur.info = {**traj.info, **info, **extra, "method": f"retimed {traj.info.get('method', '')}".strip(),
+                "candidates": [(c[2]["candidate"], round(c[0].duration, 3), c[1].failed()) for c in candidates]}
+    log.debug("retime: %.2f s (toppra %.2f s), %s, report ok=%s", cur.duration, total, extra["candidate"], rep.ok)
+    return cur
