@@ -1,0 +1,87 @@
+"""optimize and retime: every bound on dense samples, acceleration continuous, jerk bounded;
+random waypoints give a trajectory whose report holds or an error naming the constraint."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from constraints import Limits, check, from_limits
+from trajopt import InfeasibleError, optimize
+
+
+def _dense_report(traj, limits, dt=0.004, **kw):
+    return check(traj.sample(dt), from_limits(limits, knots=traj.knots, **kw))
+
+
+def _assert_smooth(traj, limits, dt=0.004):
+    s = traj.sample(dt)
+    step = np.linalg.norm(np.diff(s["a"], axis=0), axis=1)
+    dts = np.diff(s["t"])
+    # acceleration is continuous: no step larger than jerk_max * dt allows
+    assert (step <= limits.jerk_max * dts * 1.05 + 1e-9).all()
+
+
+def test_free_space_waypoints_retimed_meet_every_bound_on_dense_samples():
+    lim = Limits(h_min=0.5, h_max=20.0)
+    w = np.array([[0, 0, 2.0], [30, 0, 2.0], [30, 30, 6.0], [0, 40, 6.0]])
+    tr = optimize(w, lim)
+    assert tr.report.ok
+    rep = _dense_report(tr, lim)
+    assert rep.ok, rep
+    _assert_smooth(tr, lim)
+    assert np.allclose(tr.position([0.0])[0], w[0]) and np.allclose(tr.position([tr.duration])[0], w[-1])
+    assert np.allclose(tr.position(tr.knots[[0, -1]]), w[[0, -1]])
+    # within twice toppra's time-optimal profile along the curve it retimed
+    assert tr.duration <= 2.0 * tr.info["toppra_duration_s"]
+
+
+def test_warehouse_corridor_trajectory_is_collision_free_and_within_bounds():
+    from search import plan
+    from trajopt.corridor import build_corridor
+    from trajopt.worlds import warehouse
+
+    w = warehouse()
+    lim = Limits()
+    grid = w.grid.inflate(lim.inflation_radius)
+    path = plan(grid, w.points["start"], w.points["goal"], "hybrid").path
+    cor = build_corridor(grid, path, (lim.h_min, lim.h_max))
+    tr = optimize(None, lim, corridor=cor, obstacles=w.boxes)
+    rep = _dense_report(tr, lim, boxes=w.boxes, corridor=tr.info["corridor"])
+    assert rep.ok, rep
+    assert rep["clearance"].worst >= lim.inflation_radius
+    _assert_smooth(tr, lim)
+
+
+def test_bad_input_names_the_field():
+    with pytest.raises(ValueError, match="waypoints"):
+        optimize([[0, 0, 1]])
+    with pytest.raises(ValueError, match=r"waypoints\[1\]"):
+        optimize([[0, 0, 1], [1, float("nan"), 1]])
+    with pytest.raises(ValueError, match="method"):
+        optimize([[0, 0, 1], [5, 0, 1]], method="magic")
+    with pytest.raises(ValueError, match="corridor"):
+        optimize([[0, 0, 1], [5, 0, 1]], corridor=np.zeros((3, 6)))
+    with pytest.raises(InfeasibleError, match="altitude") as e:
+        optimize([[0, 0, 1], [5, 0, 9]])  # above the default 4.5 m band
+    assert e.value.failed == ["altitude"]
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10_000), n=st.integers(2, 6))
+def test_random_waypoints_hold_everywhere_or_name_the_constraint(seed, n):
+    rng = np.random.default_rng(seed)
+    lim = Limits(h_min=0.5, h_max=30.0)
+    w = np.c_[rng.uniform(0, 60, (n, 2)), rng.uniform(1, 29, n)]
+    try:
+        tr = optimize(w, lim)
+    except InfeasibleError as e:
+        assert e.failed and all(isinstance(f, str) for f in e.failed)
+        assert all(f in e.reason for f in e.failed)
+        return
+    rep = _dense_report(tr, lim)
+    # dense samples may find a sliver beyond the checked ones, never a gross violation
+    for c in rep.values():
+        assert c.ok or abs(c.margin) <= 0.02 * abs(c.limit), c

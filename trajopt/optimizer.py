@@ -1,0 +1,120 @@
+"""``trajopt.optimize``: waypoints from any planner -> a checked, retimed trajectory."""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+import numpy as np
+
+from constraints import Limits
+
+from .corridor import Corridor
+from .minsnap import allocate_times, closed_form, qp
+from .retime import retime
+
+__all__ = ["optimize", "InfeasibleError", "METHODS"]
+
+log = logging.getLogger(__name__)
+
+METHODS = ("auto", "closed_form", "qp")
+
+
+class InfeasibleError(RuntimeError):
+    """The task is well formed but the bounds cannot all hold; ``failed`` names them and
+    ``trajectory`` is the best attempt (its report says by how much)."""
+
+    def __init__(self, reason: str, failed=(), trajectory=None):
+        super().__init__(reason)
+        self.reason = reason
+        self.failed = list(failed)
+        self.trajectory = trajectory
+
+
+def _clean_waypoints(waypoints) -> np.ndarray:
+    try:
+        w = np.asarray(waypoints, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError("waypoints: expected a list of [x, y, z] points (numbers)") from None
+    if w.ndim != 2 or w.shape[1] != 3:
+        raise ValueError(f"waypoints: expected points [x, y, z] as rows, got an array of shape {w.shape}")
+    if not np.isfinite(w).all():
+        bad = int(np.flatnonzero(~np.isfinite(w).all(axis=1))[0])
+        raise ValueError(f"waypoints[{bad}]: coordinates must be finite, got {w[bad].tolist()}")
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(w, axis=0), axis=1) > 1e-9])
+    w = w[keep]
+    if len(w) < 2:
+        raise ValueError("waypoints: need at least two distinct points")
+    return w
+
+
+def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str = "auto", obstacles=None,
+             climb_exempt=(), dt_check: float = 0.02, timed: bool = True):
+    """A minimum-snap trajectory through (or, with a corridor, along) the waypoints (M, 3) m,
+    retimed under ``limits`` and checked on samples every dt_check s.
+
+    corridor: a :class:`trajopt.corridor.Corridor` (its waypoints replace ``waypoints``) or
+    (M - 1, 6) boxes, one per segment; with a corridor the knots may move inside the boxes,
+    without one the trajectory passes through every waypoint. method: "closed_form" (waypoints
+    and continuity only), "qp" (corridor, altitude band, climb-angle bound on top), "auto" (the
+    QP, or the closed form when the QP cannot be solved). obstacles: boxes (K, 6) for the
+    clearance check; climb_exempt: segment indices a climb bound cannot apply to (vertical).
+    timed: retime with toppra (False returns the min-snap on the trapezoid allocation).
+
+    Returns the :class:`Trajectory` with ``report``; raises :class:`InfeasibleError` naming the
+    bounds that fail, ValueError for bad input.
+    """
+    t0 = time.perf_counter()
+    limits = Limits() if limits is None else limits
+    if not isinstance(limits, Limits):
+        raise TypeError(f"limits: expected constraints.Limits, got {type(limits).__name__}")
+    if method not in METHODS:
+        raise ValueError(f"method: unknown {method!r} (valid: {', '.join(METHODS)})")
+    boxes = None
+    if isinstance(corridor, Corridor):
+        w, boxes = _clean_waypoints(corridor.waypoints), np.asarray(corridor.boxes, float)
+    else:
+        w = _clean_waypoints(waypoints)
+        if corridor is not None:
+            boxes = np.asarray(corridor, float)
+            if boxes.shape != (len(w) - 1, 6):
+                raise ValueError(f"corridor: expected ({len(w) - 1}, 6) boxes, one per segment, got {boxes.shape}")
+    band = (limits.h_min, limits.h_max)
+    outside = np.flatnonzero((w[:, 2] < band[0] - 1e-9) | (w[:, 2] > band[1] + 1e-9))
+    if len(outside):
+        i = int(outside[0])
+        raise InfeasibleError(
+            f"altitude: waypoint {i} {w[i].tolist()} is outside the altitude band [{band[0]:g}, {band[1]:g}] m of the limits",
+            failed=["altitude"])
+    tan_g = math.tan(limits.gamma_max) if limits.gamma_max < math.pi / 2 - 1e-9 else None
+    durations = allocate_times(w, limits.v_max, limits.a_max)
+    traj, how = None, method
+    if method in ("auto", "qp"):
+        traj, res = qp(w, durations, boxes=boxes, z_band=band, tan_gamma=tan_g, climb_exempt=climb_exempt,
+                       pass_waypoints=boxes is None)
+        if traj is None and method == "qp":
+            raise InfeasibleError(f"qp: {res.status} (corridor, altitude band or climb bound "
+                                  f"{limits.gamma_max_deg:g} deg cannot all hold)", failed=["corridor", "altitude", "climb_angle"])
+        how = f"qp ({res.solver})"
+        if traj is None:
+            log.info("optimize: QP not solved (%s); falling back to the closed form", res.status)
+    if traj is None:
+        traj = closed_form(w, durations)
+        how = "closed_form" if method == "closed_form" else "closed_form (QP not solved)"
+    if timed:
+        use_qp = how.startswith("qp")
+        traj = retime(traj, limits, corridor=boxes, boxes=obstacles, z_band=band if use_qp else None,
+                      tan_gamma=tan_g if use_qp else None, climb_exempt=climb_exempt, dt_check=dt_check)
+    else:
+        from constraints import check, from_limits
+
+        exempt = [(traj.knots[i], traj.knots[i + 1]) for i in climb_exempt]
+        traj.report = check(traj.sample(dt_check), from_limits(limits, boxes=obstacles, corridor=boxes, knots=traj.knots,
+                                                                 climb_exempt=exempt))
+    traj.info = {**traj.info, "optimizer": how, "optimize_s": time.perf_counter() - t0}
+    if not traj.report.ok:
+        failed = traj.report.failed()
+        detail = "; ".join(str(traj.report[n]) for n in failed)
+        raise InfeasibleError(f"bounds that do not hold: {detail}", failed=failed, trajectory=traj)
+    return traj
