@@ -11,9 +11,9 @@ from constraints import Limits
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 
 __version__ = "0.1.0"
-__all__ = ["Limits", "optimize", "InfeasibleError", "Trajectory", "__version__"]
+__all__ = ["Limits", "optimize", "plan_route", "InfeasibleError", "Trajectory", "__version__"]
 
-_LAZY = {"optimize": ".optimizer", "InfeasibleError": ".optimizer", "Trajectory": ".trajectory"}
+_LAZY = {"optimize": ".optimizer", "InfeasibleError": ".optimizer", "Trajectory": ".trajectory", "plan_route": ".route"}
 
 
 def __getattr__(name):

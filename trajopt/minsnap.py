@@ -168,13 +168,21 @@ def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, c
     every position control point of that segment must lie in; z_band (lo, hi); tan_gamma: the
     climb bound as tan(gamma_max), applied to the velocity control points of every segment not
     in climb_exempt, along the segment's horizontal direction (a linear inner approximation:
-    |v_z| <= tan(gamma) v . d_h implies |v_z| <= tan(gamma) |v_h|).
+    |v_z| <= tan(gamma) v . d_h implies |v_z| <= tan(gamma) |v_h|). pass_waypoints: True (every
+    interior knot at its waypoint), False (knots free inside the boxes) or the interior knot
+    indices to fix.
     """
     w = np.asarray(waypoints, float)
     T = np.asarray(durations, float).reshape(-1)
     N = len(T)
     idx = _index(N)
     nx = N * 3 * NC
+    if pass_waypoints is True:
+        fixed = set(range(1, N))
+    elif pass_waypoints is False or pass_waypoints is None:
+        fixed = set()
+    else:
+        fixed = {int(k) for k in pass_waypoints}
     # objective: scaled by Tref^7 so that it is O(1)
     Tref = float(np.exp(np.log(T).mean()))
     G = _snap_gram()
@@ -199,7 +207,7 @@ def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, c
             row([(idx(0, a, d), float(math.factorial(d)))], start[d, a])
             row([(idx(N - 1, a, k), _falling(k, d)) for k in range(d, NC)], end[d, a])
         for i in range(1, N):
-            if pass_waypoints:
+            if i in fixed:
                 row([(idx(i - 1, a, k), 1.0) for k in range(NC)], w[i, a])
                 row([(idx(i, a, 0), 1.0)], w[i, a])
             else:

@@ -49,18 +49,42 @@ def _clean_waypoints(waypoints) -> np.ndarray:
     return w
 
 
+def _split_long(w, durations, boxes, climb_exempt, max_piece_s):
+    """Cut segments longer than max_piece_s seconds into equal pieces (knots placed on the
+    segment, the same box): a long polynomial's Bernstein hull is a loose bound, and tight
+    boxes then make the QP infeasible. Returns the new waypoints, durations, boxes, exempt
+    pieces and the index of each old waypoint among the new ones."""
+    n = np.maximum(1, np.ceil(durations / max_piece_s).astype(int))
+    if (n == 1).all():
+        return w, durations, boxes, tuple(climb_exempt), np.arange(len(w))
+    pts, dur, parent = [w[0]], [], []
+    for i, k in enumerate(n):
+        f = np.arange(1, k + 1) / k
+        pts.extend(w[i] + f[:, None] * (w[i + 1] - w[i]))
+        dur.extend([durations[i] / k] * k)
+        parent.extend([i] * k)
+    parent = np.array(parent)
+    new_boxes = None if boxes is None else boxes[parent]
+    exempt = tuple(int(j) for j in np.flatnonzero(np.isin(parent, list(climb_exempt))))
+    index = np.concatenate([[0], np.cumsum(n)])
+    return np.array(pts), np.array(dur), new_boxes, exempt, index
+
+
 def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str = "auto", obstacles=None,
-             climb_exempt=(), dt_check: float = 0.02, timed: bool = True):
+             climb_exempt=(), visit=(), dt_check: float = 0.02, timed: bool = True, max_piece_s: float = 8.0):
     """A minimum-snap trajectory through (or, with a corridor, along) the waypoints (M, 3) m,
     retimed under ``limits`` and checked on samples every dt_check s.
 
     corridor: a :class:`trajopt.corridor.Corridor` (its waypoints replace ``waypoints``) or
     (M - 1, 6) boxes, one per segment; with a corridor the knots may move inside the boxes,
-    without one the trajectory passes through every waypoint. method: "closed_form" (waypoints
+    without one the trajectory passes through every waypoint; visit: indices of waypoints the
+    trajectory must pass through even with a corridor (the first and last always are). method: "closed_form" (waypoints
     and continuity only), "qp" (corridor, altitude band, climb-angle bound on top), "auto" (the
     QP, or the closed form when the QP cannot be solved). obstacles: boxes (K, 6) for the
     clearance check; climb_exempt: segment indices a climb bound cannot apply to (vertical).
-    timed: retime with toppra (False returns the min-snap on the trapezoid allocation).
+    timed: retime with toppra (False returns the min-snap on the trapezoid allocation);
+    max_piece_s: segments longer than this (in the initial allocation) are cut into pieces.
+    ``info["knot_map"]`` gives the index of each waypoint among the result's knots.
 
     Returns the :class:`Trajectory` with ``report``; raises :class:`InfeasibleError` naming the
     bounds that fail, ValueError for bad input.
@@ -89,10 +113,16 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
             failed=["altitude"])
     tan_g = math.tan(limits.gamma_max) if limits.gamma_max < math.pi / 2 - 1e-9 else None
     durations = allocate_times(w, limits.v_max, limits.a_max)
+    if boxes is not None:  # without boxes the knots are the waypoints, nothing to loosen
+        w, durations, boxes, climb_exempt, index = _split_long(w, durations, boxes, climb_exempt, max_piece_s)
+    else:
+        index = np.arange(len(w))
+    visit = [int(index[i]) for i in visit]
     traj, how = None, method
     if method in ("auto", "qp"):
+        fixed = True if boxes is None else {int(i) for i in visit if 0 < int(i) < len(w) - 1}
         traj, res = qp(w, durations, boxes=boxes, z_band=band, tan_gamma=tan_g, climb_exempt=climb_exempt,
-                       pass_waypoints=boxes is None)
+                       pass_waypoints=fixed)
         if traj is None and method == "qp":
             raise InfeasibleError(f"qp: {res.status} (corridor, altitude band or climb bound "
                                   f"{limits.gamma_max_deg:g} deg cannot all hold)", failed=["corridor", "altitude", "climb_angle"])
@@ -104,14 +134,17 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
         how = "closed_form" if method == "closed_form" else "closed_form (QP not solved)"
     if timed:
         use_qp = how.startswith("qp")
+        fixed = None if boxes is None else [0, len(w) - 1, *visit]
         traj = retime(traj, limits, corridor=boxes, boxes=obstacles, z_band=band if use_qp else None,
-                      tan_gamma=tan_g if use_qp else None, climb_exempt=climb_exempt, dt_check=dt_check)
+                      tan_gamma=tan_g if use_qp else None, climb_exempt=climb_exempt, fixed=fixed, dt_check=dt_check)
     else:
         from constraints import check, from_limits
 
         exempt = [(traj.knots[i], traj.knots[i + 1]) for i in climb_exempt]
         traj.report = check(traj.sample(dt_check), from_limits(limits, boxes=obstacles, corridor=boxes, knots=traj.knots,
                                                                  climb_exempt=exempt))
+    inner = np.asarray(traj.info.get("knot_map", np.arange(traj.n_segments + 1)))
+    traj.info["knot_map"] = inner[index]
     traj.info = {**traj.info, "optimizer": how, "optimize_s": time.perf_counter() - t0}
     if not traj.report.ok:
         failed = traj.report.failed()

@@ -101,7 +101,8 @@ def _subdivide(traj, new_time, piece_s, min_spacing, corridor, climb_exempt):
     parent = np.array(parent)
     boxes = None if corridor is None else np.asarray(corridor)[parent]
     exempt = tuple(int(j) for j in np.flatnonzero(np.isin(parent, list(climb_exempt))))
-    return np.array(pts), np.array(dur), boxes, exempt
+    knot_map = np.concatenate([np.searchsorted(parent, np.arange(traj.n_segments)), [len(parent)]])
+    return np.array(pts), np.array(dur), boxes, exempt, knot_map
 
 
 def _resolve(waypoints, durations, corridor, z_band, tan_gamma, climb_exempt, pass_waypoints):
@@ -113,7 +114,7 @@ def _resolve(waypoints, durations, corridor, z_band, tan_gamma, climb_exempt, pa
 
 
 def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
-           pass_waypoints=True, n_grid: int = 400, piece_s: float = 1.0, min_spacing: float = 1.0,
+           fixed=None, n_grid: int = 400, piece_s: float = 1.0, min_spacing: float = 1.0,
            dt_check: float = 0.02) -> Trajectory:
     """The trajectory along traj's curve, timed close to time-optimally and smooth, with its
     report (checked on samples every dt_check seconds).
@@ -147,15 +148,29 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
         return out, report_of(out, cboxes, exempt), alpha
 
     candidates = []
-    w, durations, cboxes, exempt = _subdivide(traj, new_time, piece_s, min_spacing, corridor, climb_exempt)
-    resolved, how = _resolve(w, durations, cboxes, z_band, tan_gamma, exempt, pass_waypoints)
+    length = traj.length()
+    # finer knots follow the profile better but make a bigger QP, which can stall: coarser next
+    attempts = [(piece_s, max(min_spacing, length / 200)), (4 * piece_s, max(16 * min_spacing, length / 50))]
+    for ps, ms in attempts:
+        w, durations, cboxes, exempt, knot_map = _subdivide(traj, new_time, ps, ms, corridor, climb_exempt)
+        # pinned to traj's curve first; in a corridor, then free but for the fixed knots
+        keep = [True]
+        if cboxes is not None:
+            keep.append(set(range(1, len(w) - 1)) if fixed is None else {int(knot_map[i]) for i in fixed})
+        for pin in keep:
+            resolved, how = _resolve(w, durations, cboxes, z_band, tan_gamma, exempt, pin)
+            info.setdefault("resolve_attempts", []).append(f"{len(durations)} pieces, {'pinned' if pin is True else 'free'}: {how}")
+            if resolved is not None:
+                break
+        if resolved is not None:
+            break
     if resolved is not None:
         tr, rep, alpha = fit_time(resolved, cboxes, exempt)
         candidates.append((tr, rep, {"candidate": f"re-solved on toppra's timing ({how})", "stretch": alpha,
-                                     "corridor": cboxes, "climb_exempt": exempt}))
+                                     "corridor": cboxes, "climb_exempt": exempt, "knot_map": knot_map}))
     tr, rep, alpha = fit_time(traj, corridor, tuple(climb_exempt))
     candidates.append((tr, rep, {"candidate": "input curve, uniformly retimed", "stretch": alpha, "corridor": corridor,
-                                 "climb_exempt": tuple(climb_exempt)}))
+                                 "climb_exempt": tuple(climb_exempt), "knot_map": np.arange(traj.n_segments + 1)}))
     best = min(candidates, key=lambda c: (len(c[1].failed()), c[0].duration))
     cur, rep, extra = best
     cur.report = rep

@@ -1,0 +1,42 @@
+"""plan_route on the warehouse: visits the points in order, keeps the clearance from the real
+shelves and walls, and holds every bound on dense samples."""
+
+import numpy as np
+import pytest
+
+from constraints import Limits, check, from_limits
+from search import NoPathError
+from trajopt import plan_route
+from trajopt.worlds import warehouse
+
+
+def test_warehouse_route_visits_the_points_and_keeps_clear():
+    w = warehouse()
+    lim = Limits()
+    pts = [w.points["start"], [50.0, 50.0, 1.5], w.points["goal"]]
+    tr = plan_route(w, pts, lim)
+    assert np.allclose(tr.position(tr.knots[tr.info["visit"]]), pts, atol=1e-6)
+    s = tr.sample(0.005)
+    rep = check(s, from_limits(lim, boxes=w.boxes, corridor=tr.info["corridor"], knots=tr.knots))
+    assert rep.ok, rep
+    assert rep["clearance"].worst >= lim.body_radius + lim.safety_distance
+    assert tr.info["planning_time_s"] > 0 and len(tr.info["legs"]) == 2
+
+
+def test_route_errors_name_the_point():
+    w = warehouse()
+    with pytest.raises(ValueError, match="inside an obstacle"):
+        plan_route(w, [w.points["start"], [20.0, 10.0, 1.0]])  # the middle of a shelf
+    with pytest.raises(ValueError, match="planner.algorithm"):
+        plan_route(w, [w.points["start"], w.points["goal"]], planner={"algorithm": "dijkstra"})
+
+
+def test_unreachable_point_is_no_path():
+    from search import OccupancyGrid
+    from trajopt.worlds import Domain, World
+
+    occ = np.zeros((20, 20, 5), bool)
+    occ[10, :, :] = True  # a full wall
+    world = World("walled", (Domain("world", OccupancyGrid(occ)),))
+    with pytest.raises(NoPathError):
+        plan_route(world, [[3.5, 3.5, 1.5], [16.5, 3.5, 1.5]], Limits())

@@ -1,0 +1,83 @@
+"""``trajopt.plan_route``: a world and points to visit in order -> a checked trajectory.
+
+search (the hybrid by default) on the grid inflated by the vehicle's bounding sphere plus the
+safety distance -> collision-aware RDP -> a corridor of free boxes -> the corridor QP (the
+points to visit are fixed knots, the others move inside their boxes) -> toppra retiming ->
+the report on dense samples, clearance measured to the world's real (not inflated) boxes.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+
+from constraints import Limits
+
+from .corridor import build_corridor
+from .optimizer import InfeasibleError, optimize
+
+__all__ = ["plan_route", "PLANNER_DEFAULTS"]
+
+log = logging.getLogger(__name__)
+
+PLANNER_DEFAULTS = {"algorithm": "hybrid"}
+
+
+def plan_route(world, points, limits: Limits | None = None, planner: dict | None = None, dt_check: float = 0.02):
+    """The trajectory that visits ``points`` (M, 3) m in order in ``world`` (a
+    :class:`trajopt.worlds.World` with one domain), under ``limits``.
+
+    planner: ``{"algorithm": name, **options}`` for :func:`search.plan` (default the hybrid;
+    the limits are passed to planners that take them). Raises ``NoPathError`` (search) or
+    :class:`InfeasibleError` when the task cannot be done, ValueError for bad input.
+    """
+    from search import NoPathError, plan
+    from search.planning import _PLANNERS
+    from search.rdp import simplify
+
+    t0 = time.perf_counter()
+    limits = Limits() if limits is None else limits
+    if len(world.domains) != 1:
+        raise ValueError(f"world: {world.name!r} has {len(world.domains)} domains; plan_route plans on one grid "
+                         "(warehouse, city or a custom world)")
+    pts = np.asarray(points, float)
+    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 2:
+        raise ValueError(f"waypoints: expected at least two points [x, y, z], got shape {pts.shape}")
+    opts = dict(PLANNER_DEFAULTS, **(planner or {}))
+    algorithm = opts.pop("algorithm")
+    if algorithm not in _PLANNERS:
+        raise ValueError(f"planner.algorithm: unknown {algorithm!r} (valid: {', '.join(sorted(_PLANNERS))})")
+    if "limits" in _PLANNERS[algorithm].defaults:
+        opts.setdefault("limits", limits)
+    grid = world.grid.inflate(limits.inflation_radius)
+    gamma = None if grid.is_2d else limits.gamma_max
+    path, visit, legs = [pts[0]], [0], []
+    for i, (a, b) in enumerate(zip(pts[:-1], pts[1:])):
+        try:
+            res = plan(grid, a, b, algorithm, **opts)
+        except NoPathError as e:
+            raise NoPathError(f"waypoints[{i}] -> waypoints[{i + 1}]: {e.reason}", e.status, e.partial) from None
+        except ValueError as e:
+            raise ValueError(f"waypoints: {e}") from None
+        leg = simplify(grid, res.path, 1.0, gamma)
+        legs.append({"algorithm": algorithm, "time_s": res.time_s, "nodes_expanded": res.nodes_expanded,
+                     "length_m": res.length, "points": len(leg)})
+        path.extend(leg[1:])
+        visit.append(len(path) - 1)
+    path = np.array(path)
+    search_s = time.perf_counter() - t0
+    band = None if grid.is_2d else (limits.h_min, limits.h_max)
+    corridor = build_corridor(grid, path, band)
+    # the corridor keeps every input point (it only inserts midpoints): find the visited ones
+    visit_c = [int(np.flatnonzero(np.all(np.abs(corridor.waypoints - path[k]) < 1e-9, axis=1))[0]) for k in visit]
+    try:
+        traj = optimize(None, limits, corridor=corridor, obstacles=world.boxes, visit=visit_c, dt_check=dt_check)
+    except InfeasibleError as e:
+        if e.trajectory is not None:
+            e.trajectory.info.update(path=path, legs=legs)
+        raise
+    traj.info.update(path=path, legs=legs, search_s=search_s, planning_time_s=time.perf_counter() - t0,
+                     visit=[int(k) for k in np.asarray(traj.info["knot_map"])[visit_c]])
+    return traj
