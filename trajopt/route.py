@@ -60,7 +60,13 @@ def plan_route(world, points, limits: Limits | None = None, planner: dict | None
         except NoPathError as e:
             raise NoPathError(f"waypoints[{i}] -> waypoints[{i + 1}]: {e.reason}", e.status, e.partial) from None
         except ValueError as e:
-            raise ValueError(f"waypoints: {e}") from None
+            msg = str(e)
+            for word, k in (("start", i), ("goal", i + 1)):
+                if msg.startswith(word):  # the planner names the leg's point: name the waypoint
+                    raise ValueError(f"waypoints[{k}]{msg[len(word):]}") from None
+            raise ValueError(f"planner.{msg}") from None
+        except TypeError as e:
+            raise TypeError(f"planner.{e}") from None
         leg = simplify(grid, res.path, 1.0, gamma)
         legs.append({"algorithm": algorithm, "time_s": res.time_s, "nodes_expanded": res.nodes_expanded,
                      "length_m": res.length, "points": len(leg)})
