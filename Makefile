@@ -23,6 +23,7 @@ bench: $(STAMP)
 	$(PY) -m pip install -e ".[dev,bench]"
 	$(PY) benchmarks/search.py
 	$(PY) benchmarks/warehouse_paths.py
+	$(PY) benchmarks/trajectory.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis

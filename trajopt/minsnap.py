@@ -270,10 +270,11 @@ def _to_trajectory(x, durations, waypoints, info):
 
 
 def qp(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(), solver: str | None = None,
-       **boundary) -> tuple[Trajectory | None, QPResult]:
+       solver_options: dict | None = None, **boundary) -> tuple[Trajectory | None, QPResult]:
     """Solve the corridor QP with qpsolvers; returns the trajectory (None when the solver did
     not solve it) and a :class:`QPResult`. solver: a qpsolvers backend name (default
-    :data:`DEFAULT_SOLVER` when installed, else the first available)."""
+    :data:`DEFAULT_SOLVER` when installed, else the first available); solver_options: passed
+    to that backend (for instance a time or iteration limit)."""
     import qpsolvers
 
     P, q, A, b, G, h = qp_matrices(waypoints, durations, boxes, z_band, tan_gamma, climb_exempt, **boundary)
@@ -282,7 +283,7 @@ def qp(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exem
     with warnings.catch_warnings(record=True) as caught:  # solver chatter becomes the status
         warnings.simplefilter("always")
         try:
-            x = qpsolvers.solve_qp(P, q, G, h, A, b, solver=name)
+            x = qpsolvers.solve_qp(P, q, G, h, A, b, solver=name, **(solver_options or {}))
         except Exception as exc:  # a backend failing is a status, not a crash
             log.info("qp: %s failed: %s", name, exc)
             return None, QPResult(f"{name} failed: {exc}", name, time.perf_counter() - t0)

@@ -1,0 +1,124 @@
+"""Trajectory benchmark: closed-form min-snap, the corridor QP per qpsolvers backend, toppra, and
+the three examples end to end.
+
+    python benchmarks/trajectory.py           # about a minute
+    python benchmarks/trajectory.py --quick   # fewer repeats, OSQP left out of the 100-segment QP
+
+Times are the best of ``--repeat`` warm runs, in milliseconds, measured in one process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from constraints import Limits  # noqa: E402
+from trajopt.minsnap import allocate_times, closed_form, qp  # noqa: E402
+from trajopt.retime import toppra_profile  # noqa: E402
+
+
+def best_of(fn, repeat):
+    fn()
+    best, out = np.inf, None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return 1e3 * best, out
+
+
+def walk(n, seed=0):
+    """n + 1 waypoints of a horizontal random walk at z = 2 m, steps of 8 m."""
+    rng = np.random.default_rng(seed)
+    heading = np.cumsum(rng.uniform(-1.2, 1.2, n))
+    xy = np.vstack([[0.0, 0.0], np.cumsum(8.0 * np.c_[np.cos(heading), np.sin(heading)], axis=0)])
+    return np.c_[xy, np.full(n + 1, 2.0)]
+
+
+def corridor_boxes(w, margin=1.5):
+    lo = np.minimum(w[:-1], w[1:]) - margin
+    hi = np.maximum(w[:-1], w[1:]) + margin
+    lo[:, 2], hi[:, 2] = 0.5, 4.5
+    return np.hstack([lo, hi])
+
+
+#: a 5 s budget per call, in each backend's own words (qpsolvers passes them through)
+LIMITS = {
+    "clarabel": {"time_limit": 5.0},
+    "osqp": {"time_limit": 5.0, "max_iter": 100000},
+    "scs": {"time_limit_secs": 5.0, "max_iters": 100000},
+    "highs": {"time_limit": 5.0, "output_flag": False},
+}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args(argv)
+    repeat = 2 if args.quick else args.repeat
+    rows = []
+    lim = Limits()
+    for n in (10, 100, 1000):
+        w = walk(n)
+        T = allocate_times(w, lim.v_max, lim.a_max)
+        ms, _ = best_of(lambda: closed_form(w, T), repeat)
+        rows.append(("closed-form min-snap", f"{n} segments", "scipy solve_banded", ms, "", "< 0.3 ms at 100" if n == 100 else ""))
+    import qpsolvers
+
+    slow = set()
+    for n in (10, 50, 100):
+        w = walk(n, seed=n)
+        T = allocate_times(w, lim.v_max, lim.a_max)
+        boxes = corridor_boxes(w)
+        for solver in sorted(qpsolvers.available_solvers):
+            if solver in slow:
+                rows.append(("corridor QP", f"{n} segments", solver, float("nan"), "skipped: over 5 s at a smaller size", ""))
+                continue
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                run = lambda: qp(w, T, boxes=boxes, z_band=(0.5, 4.5), tan_gamma=np.tan(lim.gamma_max),  # noqa: E731
+                                 pass_waypoints=False, solver=solver, solver_options=LIMITS.get(solver, {}))
+                t0 = time.perf_counter()
+                tr, res = run()
+                first = time.perf_counter() - t0
+                if first > 5.0:
+                    slow.add(solver)
+                    ms = 1e3 * first
+                else:
+                    ms, (tr, res) = best_of(run, max(1, repeat // 2))
+            rows.append(("corridor QP", f"{n} segments", solver, ms, res.status[:60], "< 30 ms at 100" if n == 100 else ""))
+    w = walk(50, seed=3)
+    base = closed_form(w, allocate_times(w, lim.v_max, lim.a_max))
+    for grid in (200, 1000):
+        ms, (_, total, info) = best_of(lambda: toppra_profile(base, lim, n_grid=grid), repeat)
+        rows.append(("toppra, speed + acceleration + lateral + heading rate", f"{grid} gridpoints, 50 segments", "seidel",
+                     ms, f"profile {total:.1f} s", "< 20 ms at 1000" if grid == 1000 else ""))
+    from trajopt.solve import read_task, solve
+
+    for name in ("free_space", "warehouse", "city"):
+        task = read_task(str(ROOT / "examples" / f"{name}.json"))
+        ms, (traj, *_rest) = best_of(lambda: solve(task), 1)
+        rows.append(("end to end (search, corridor, QP, retime, check)", f"examples/{name}.json", "", ms,
+                     f"{traj.duration:.1f} s flight, toppra bound {traj.info['toppra_duration_s']:.1f} s", ""))
+    print(f"`python benchmarks/trajectory.py{' --quick' if args.quick else ''}` "
+          f"({platform.machine()}, {os.cpu_count()} cpus, numpy {np.__version__}):\n")
+    print("| stage | size | solver | time (ms) | result | target |")
+    print("| --- | --- | --- | ---: | --- | --- |")
+    for stage, size, solver, ms, result, target in rows:
+        print(f"| {stage} | {size} | {solver} | {ms:.2f} | {result} | {target} |")
+
+
+if __name__ == "__main__":
+    main()
