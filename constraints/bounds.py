@@ -185,7 +185,7 @@ class HeadingRate(_Bound):
             h2 = d1[:, 0] ** 2 + d1[:, 1] ** 2
             cz = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
             turn = (lim * h2 / np.maximum(cz, 1e-12)) ** 2
-            slow = vmin**2 / np.maximum(h2, 1e-12)
+            slow = (0.9 * vmin) ** 2 / np.maximum(h2, 1e-12)  # clearly below the threshold, not on it
             return np.maximum(turn, slow)
 
         return _toppra_constraint(x_max=x_max)
@@ -207,6 +207,18 @@ class Curvature(_Bound):
         self.limit = float(kappa_max)
         self.v_min = float(v_min)
         self.note = f"where the speed >= {self.v_min:g} m/s"
+
+    def toppra(self):
+        """Curvature is a property of the curve; where it exceeds the bound, the only way to
+        meet the check is to pass there below v_min: x <= (0.9 v_min)^2 / |q'|^2."""
+        lim, vmin = self.limit, self.v_min
+
+        def x_max(d1, d2):
+            n = np.maximum(_norm(d1), 1e-12)
+            kappa = _norm(np.cross(d1, d2)) / n**3
+            return np.where(kappa > lim, (0.9 * vmin) ** 2 / n**2, np.inf)
+
+        return _toppra_constraint(x_max=x_max)
 
     def values(self, s):
         v, a = s["v"], s["a"]

@@ -97,7 +97,9 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
         raise ValueError(f"method: unknown {method!r} (valid: {', '.join(METHODS)})")
     boxes = None
     if isinstance(corridor, Corridor):
-        w, boxes = _clean_waypoints(corridor.waypoints), np.asarray(corridor.boxes, float)
+        w, boxes = np.asarray(corridor.waypoints, float), np.asarray(corridor.boxes, float)
+        if boxes.shape != (len(w) - 1, 6) or len(w) < 2 or (np.linalg.norm(np.diff(w, axis=0), axis=1) <= 1e-9).any():
+            raise ValueError(f"corridor: expected distinct waypoints and one box per segment, got {len(w)} points, {boxes.shape} boxes")
     else:
         w = _clean_waypoints(waypoints)
         if corridor is not None:

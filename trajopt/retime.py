@@ -8,10 +8,11 @@ acceleration at every gridpoint, which a payload feels. So the profile is used a
 allocation*: the time it spends between two knots of the min-snap trajectory becomes that
 segment's duration, the min-snap (with its corridor, when there is one) is solved again on
 those durations, which keeps it continuous up to the 6th derivative, and the result is checked
-on dense samples. Where a time-dependent bound still fails, the failing segments are stretched
-and the min-snap solved again; as a last resort all durations are stretched together, which
-keeps the curve and scales speed by 1/alpha, accelerations by 1/alpha^2 and jerk by 1/alpha^3,
-so it always ends with those bounds met (see :func:`retime` for the two candidates).
+on dense samples. Then all durations are stretched (or shrunk) together just enough for the
+tightest time-dependent bound, which keeps the curve and scales speed by 1/alpha,
+accelerations by 1/alpha^2 and jerk by 1/alpha^3 (see :func:`required_stretch` and, for the
+two candidates, :func:`retime`). The re-solved QP is continuous up to snap; the closed form,
+up to the 6th derivative.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import time
 
 import numpy as np
 
-from constraints import Acceleration, HeadingRate, LateralAcceleration, Speed, check, from_limits
+from constraints import Acceleration, Curvature, HeadingRate, LateralAcceleration, Speed, check, from_limits
 
 from .minsnap import closed_form, qp
 from .trajectory import Trajectory
@@ -57,7 +58,7 @@ def toppra_profile(traj: Trajectory, limits, n_grid: int = 400):
     path = ta.SplineInterpolator(s[keep], p[keep])
     grid = np.linspace(0.0, s[-1], int(n_grid) + 1)
     bounds = [Speed(limits.v_max), Acceleration(limits.a_max), LateralAcceleration(limits.a_lat_max),
-              HeadingRate(limits.yaw_rate_max)]
+              HeadingRate(limits.yaw_rate_max), Curvature(limits.kappa_max)]
     instance = ta.algorithm.TOPPRA([b.toppra() for b in bounds], path, gridpoints=grid, solver_wrapper="seidel")
     _, sd, _ = instance.compute_parameterization(0.0, 0.0)
     if sd is None or np.isnan(sd).any():
@@ -105,6 +106,41 @@ def _subdivide(traj, new_time, piece_s, min_spacing, corridor, climb_exempt):
     return np.array(pts), np.array(dur), boxes, exempt, knot_map
 
 
+def required_stretch(s, limits, climb_exempt_times=(), c: float = 0.95) -> float:
+    """The least alpha such that stretching every duration by alpha meets the time-dependent
+    bounds on these samples: speed, acceleration, jerk and lateral acceleration scale as
+    alpha^-1, -2, -3, -2; heading rate (alpha^-1), curvature and climb angle (unchanged) are
+    judged only above the speed ``V_MIN``, so a sample also passes once stretching brings it
+    below c * V_MIN. May be below 1 (a trajectory with room to spare is sped up)."""
+    from constraints.bounds import V_MIN
+
+    v, a, j, t = s["v"], s["a"], s["j"], s["t"]
+    speed = np.linalg.norm(v, axis=1)
+    safe = np.maximum(speed, 1e-12)
+    tang = np.abs((a * v).sum(axis=1)) / safe
+    tang = np.where(speed > 1e-9, tang, np.linalg.norm(a, axis=1))
+    cross = np.cross(v, a)
+    lat = np.where(speed > 1e-9, np.linalg.norm(cross, axis=1) / safe, 0.0)
+    need = [speed.max() / limits.v_max, math.sqrt(tang.max() / limits.a_max), math.sqrt(lat.max() / limits.a_lat_max),
+            (np.linalg.norm(j, axis=1).max() / limits.jerk_max) ** (1 / 3)]
+    slow = c * V_MIN
+    vh = np.hypot(v[:, 0], v[:, 1])
+    rate = np.abs(v[:, 0] * a[:, 1] - v[:, 1] * a[:, 0]) / np.maximum(vh, 1e-12) ** 2
+    m = vh > 1e-9
+    if m.any():
+        need.append(float(np.max(np.minimum(rate[m] / limits.yaw_rate_max, vh[m] / slow))))
+    kappa = np.linalg.norm(cross, axis=1) / safe**3
+    bad = (kappa > limits.kappa_max) & (speed > 1e-9)
+    gamma = np.arctan2(np.abs(v[:, 2]), np.maximum(vh, 1e-300))
+    exempt = np.zeros(len(t), bool)
+    for lo, hi in climb_exempt_times:
+        exempt |= (t >= lo) & (t <= hi)
+    bad |= (gamma > limits.gamma_max) & (speed > 1e-9) & ~exempt
+    if bad.any():
+        need.append(float(speed[bad].max() / slow))
+    return max(max(need), 1e-3) * (1.0 + 1e-3)
+
+
 def _resolve(waypoints, durations, corridor, z_band, tan_gamma, climb_exempt, pass_waypoints):
     if corridor is None and z_band is None and tan_gamma is None:
         return closed_form(waypoints, durations), "closed_form"
@@ -141,11 +177,15 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
         return check(tr.sample(dt_check), cons)
 
     def fit_time(tr, cboxes, exempt):
-        rep = report_of(tr, cboxes, exempt)
-        alpha = max((rep[n].worst / rep[n].limit) ** (1.0 / TIME_POWER[n]) for n in TIME_POWER if rep[n].limit > 0)
-        alpha = max(alpha, 1e-3) * (1.0 + 1e-3)
-        out = Trajectory(tr.coeffs, tr.durations * alpha, tr.waypoints, info=dict(tr.info))
-        return out, report_of(out, cboxes, exempt), alpha
+        times = [(tr.knots[i], tr.knots[i + 1]) for i in exempt]
+        alpha = required_stretch(tr.sample(dt_check), limits, times)
+        for _ in range(6):
+            out = Trajectory(tr.coeffs, tr.durations * alpha, tr.waypoints, info=dict(tr.info))
+            rep = report_of(out, cboxes, exempt)
+            if not any(n in rep.failed() for n in (*TIME_POWER, "curvature", "climb_angle")):
+                break
+            alpha *= 1.05  # the samples moved: a little more
+        return out, rep, alpha
 
     candidates = []
     length = traj.length()

@@ -45,6 +45,15 @@ def plan_route(world, points, limits: Limits | None = None, planner: dict | None
     pts = np.asarray(points, float)
     if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 2:
         raise ValueError(f"waypoints: expected at least two points [x, y, z], got shape {pts.shape}")
+    if world.grid.is_2d:
+        off = np.flatnonzero(np.abs(pts[:, 2] - pts[0, 2]) > 1e-9)
+        if len(off):
+            i = int(off[0])
+            raise ValueError(f"waypoints[{i}]: a 2-D world has one altitude; z = {pts[i, 2]:g} differs from waypoints[0]'s {pts[0, 2]:g}")
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9])  # a repeated point is one visit
+    pts = pts[keep]
+    if len(pts) < 2:
+        raise ValueError("waypoints: need at least two distinct points")
     opts = dict(PLANNER_DEFAULTS, **(planner or {}))
     algorithm = opts.pop("algorithm")
     if algorithm not in _PLANNERS:

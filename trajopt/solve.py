@@ -192,42 +192,83 @@ def figure_png(traj, world, dt) -> bytes:
     return buf.getvalue()
 
 
+def check_targets(targets: dict):
+    """Fail before any work is written: every output must be a file in an existing folder."""
+    for option, path in targets.items():
+        if path is None:
+            continue
+        p = Path(path)
+        if p.is_dir():
+            raise TaskError(f"{option}: {path} is a directory, expected a file name")
+        if not p.resolve().parent.is_dir():
+            raise TaskError(f"{option}: the folder of {path} does not exist")
+        if not os.access(p.resolve().parent, os.W_OK):
+            raise TaskError(f"{option}: cannot write into the folder of {path}")
+
+
 def write_all(outputs: dict):
     """Write {path: bytes} atomically: every file goes to a temporary name in its folder first
-    and is renamed only when all of them were written."""
-    temps = []
+    and is renamed only when all of them were written; a file replaced before a later rename
+    fails is restored."""
+    temps, done = [], []
+    umask = os.umask(0)
+    os.umask(umask)
     try:
         for path, data in outputs.items():
-            folder = Path(path).resolve().parent
-            folder.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=".trajopt-", dir=folder)
+            fd, tmp = tempfile.mkstemp(prefix=".trajopt-", dir=Path(path).resolve().parent)
             with os.fdopen(fd, "wb") as f:
                 f.write(data)
+            os.chmod(tmp, 0o666 & ~umask)
             temps.append((tmp, path))
         for tmp, path in temps:
+            backup = None
+            if os.path.exists(path):
+                backup = tmp + ".old"
+                os.replace(path, backup)
             os.replace(tmp, path)
+            done.append((path, backup))
+        for _, backup in done:
+            if backup:
+                os.unlink(backup)
     except BaseException:
+        for path, backup in reversed(done):
+            if backup:
+                os.replace(backup, path)
+            elif os.path.exists(path):
+                os.unlink(path)
         for tmp, _ in temps:
             if os.path.exists(tmp):
                 os.unlink(tmp)
         raise
 
 
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2, like every other input error
+        self.exit(EXIT_INPUT, f"error: {message} (see --help)\n")
+
+
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m trajopt.solve", description="Plan a payload-safe drone trajectory from a task file.",
-                                 epilog=TASK_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = _Parser(prog="python -m trajopt.solve", description="Plan a payload-safe drone trajectory from a task file.",
+                 epilog=TASK_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("task", help="the task file (JSON, see below)")
     ap.add_argument("-o", "--output", help="the trajectory JSON (default: standard output)")
     ap.add_argument("--csv", help="samples as CSV: t,x,y,z,vx,vy,vz,ax,ay,az")
     ap.add_argument("--plot", help="a top-view figure (PNG)")
     ap.add_argument("--dt", type=float, default=0.05, help="sample spacing in seconds (default 0.05)")
     args = ap.parse_args(argv)
+    import warnings
+
+    warnings.simplefilter("ignore")  # numerical warnings would add lines; errors say what went wrong
     try:
         if not (math.isfinite(args.dt) and args.dt > 0):
             raise TaskError(f"--dt: expected a number of seconds > 0, got {args.dt:g}")
+        check_targets({"-o": args.output, "--csv": args.csv, "--plot": args.plot})
         task = read_task(args.task)
         traj, world, path, limits, planning_s = solve(task)
-        doc = output_document(traj, world, path, task["waypoints"], limits, planning_s, args.dt)
+        try:
+            doc = output_document(traj, world, path, task["waypoints"], limits, planning_s, args.dt)
+        except ValueError as e:  # too many samples at this dt
+            raise TaskError(str(e).replace("dt:", "--dt:", 1)) from None
         text = json.dumps(doc, indent=1)
         outputs = {}
         if args.output:

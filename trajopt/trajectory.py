@@ -20,6 +20,7 @@ import numpy as np
 __all__ = ["Trajectory", "bernstein_matrix"]
 
 DERIVATIVES = ("p", "v", "a", "j", "s")  # position, velocity, acceleration, jerk, snap
+MAX_SAMPLES = 2_000_000  # what sample() will produce at most (about 100 MB of arrays)
 
 
 def _falling(k: int, r: int) -> float:
@@ -120,6 +121,9 @@ class Trajectory:
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt: expected a number of seconds > 0, got {dt!r}")
         n = int(math.floor(self.duration / dt + 1e-9))
+        if n > MAX_SAMPLES:
+            raise ValueError(f"dt: sampling {self.duration:.6g} s every {dt:g} s needs {n + 1} samples, more than "
+                             f"{MAX_SAMPLES}; use a larger dt (or check the limits: a tiny v_max makes a very long flight)")
         t = np.arange(n + 1) * dt
         if self.duration - t[-1] > 1e-9 * max(1.0, self.duration):
             t = np.append(t, self.duration)

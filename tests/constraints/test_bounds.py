@@ -47,8 +47,10 @@ def test_circle_gives_v2_over_r_and_v_over_r():
 
 
 def test_low_speed_samples_are_not_judged_on_direction():
-    s = _one(v=(0.1, 0, 0), a=(0, 5, 5))
+    s = _one(v=(0.1, 0, 0.3), a=(0, 5, 5))  # steep, turning hard, but at 0.32 m/s
     assert HeadingRate(0.1).check(s)[0].ok and Curvature(0.1).check(s)[0].ok and ClimbAngle(0.1).check(s)[0].ok
+    fast = _one(v=(1.0, 0, 3.0), a=(0, 5, 5))
+    assert not ClimbAngle(0.1).check(fast)[0].ok and not Curvature(0.1).check(fast)[0].ok
 
 
 def test_climb_exemption_by_time():

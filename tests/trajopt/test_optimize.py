@@ -32,7 +32,6 @@ def test_free_space_waypoints_retimed_meet_every_bound_on_dense_samples():
     rep = _dense_report(tr, lim)
     assert rep.ok, rep
     _assert_smooth(tr, lim)
-    assert np.allclose(tr.position([0.0])[0], w[0]) and np.allclose(tr.position([tr.duration])[0], w[-1])
     assert np.allclose(tr.position(tr.knots[[0, -1]]), w[[0, -1]])
     # within twice toppra's time-optimal profile along the curve it retimed
     assert tr.duration <= 2.0 * tr.info["toppra_duration_s"]
@@ -82,6 +81,16 @@ def test_random_waypoints_hold_everywhere_or_name_the_constraint(seed, n):
         assert all(f in e.reason for f in e.failed)
         return
     rep = _dense_report(tr, lim)
-    # dense samples may find a sliver beyond the checked ones, never a gross violation
+    # the report was made on 0.02 s samples; 0.004 s ones may find a sliver between them, no more
     for c in rep.values():
-        assert c.ok or abs(c.margin) <= 0.02 * abs(c.limit), c
+        assert c.ok or -c.margin <= 2e-3 * max(1.0, abs(c.limit)), c
+
+
+def test_out_and_back_is_not_stretched_by_a_sample_at_walking_pace():
+    """Review regression: one slow sample with a high heading rate once set the stretch of the
+    whole flight (429 s). A sample below the speed threshold is not judged on heading."""
+    from trajopt import plan_route
+    from trajopt.worlds import warehouse
+
+    tr = plan_route(warehouse(), [[5, 5, 1], [50, 50, 1.5], [5, 5, 1]], Limits())
+    assert tr.report.ok and tr.duration < 3.5 * tr.info["toppra_duration_s"]

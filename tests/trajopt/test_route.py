@@ -25,7 +25,7 @@ def test_warehouse_route_visits_the_points_and_keeps_clear():
 
 def test_route_errors_name_the_point():
     w = warehouse()
-    with pytest.raises(ValueError, match="inside an obstacle"):
+    with pytest.raises(ValueError, match=r"waypoints\[1\] .*inside an obstacle"):
         plan_route(w, [w.points["start"], [20.0, 10.0, 1.0]])  # the middle of a shelf
     with pytest.raises(ValueError, match="planner.algorithm"):
         plan_route(w, [w.points["start"], w.points["goal"]], planner={"algorithm": "dijkstra"})
@@ -40,3 +40,15 @@ def test_unreachable_point_is_no_path():
     world = World("walled", (Domain("world", OccupancyGrid(occ)),))
     with pytest.raises(NoPathError):
         plan_route(world, [[3.5, 3.5, 1.5], [16.5, 3.5, 1.5]], Limits())
+
+
+def test_repeated_points_are_one_visit_and_2d_worlds_have_one_altitude():
+    from search import OccupancyGrid
+    from trajopt.worlds import Domain, World
+
+    w = warehouse()
+    tr = plan_route(w, [w.points["start"], w.points["start"], w.points["goal"]], Limits())
+    assert tr.report.ok and len(tr.info["visit"]) == 2
+    flat = World("flat", (Domain("world", OccupancyGrid(np.zeros((20, 20), bool))),))
+    with pytest.raises(ValueError, match=r"waypoints\[1\]: a 2-D world has one altitude"):
+        plan_route(flat, [[1.5, 1.5, 0.2], [10.5, 10.5, 0.8]], Limits(h_min=0.0))

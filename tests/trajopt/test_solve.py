@@ -110,3 +110,22 @@ def test_module_entry_point_and_help():
     assert r.returncode == 0 and "waypoints" in r.stdout and "Exit status" in r.stdout
     r = subprocess.run([sys.executable, "-m", "trajopt.solve", "missing.json"], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 2 and "cannot read" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_failed_write_leaves_no_file(tmp_path, capsys):
+    (tmp_path / "adir").mkdir()
+    out = tmp_path / "p.json"
+    code = main([str(EXAMPLES / "free_space.json"), "-o", str(out), "--plot", str(tmp_path / "adir")])
+    err = capsys.readouterr().err
+    assert code == 2 and "--plot" in err and not out.exists()
+
+
+def test_without_output_the_json_goes_to_stdout_alone(tmp_path, capsys):
+    code = main([str(EXAMPLES / "free_space.json"), "--dt", "0.5"])
+    cap = capsys.readouterr()
+    assert code == 0 and json.loads(cap.out)["status"] == "success" and "trajopt:" in cap.err
+
+
+def test_too_many_samples_is_an_input_error(tmp_path, capsys):
+    code, out, err = _run(tmp_path, capsys, {"waypoints": [[0, 0, 1], [20, 0, 1]]}, "--dt", "1e-6")
+    assert code == 2 and "--dt" in err and not out.exists()
