@@ -283,15 +283,27 @@ def qp(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exem
     with warnings.catch_warnings(record=True) as caught:  # solver chatter becomes the status
         warnings.simplefilter("always")
         try:
-            x = qpsolvers.solve_qp(P, q, G, h, A, b, solver=name, **(solver_options or {}))
+            sol = qpsolvers.solve_problem(qpsolvers.Problem(P, q, G, h, A, b), solver=name, **(solver_options or {}))
         except Exception as exc:  # a backend failing is a status, not a crash
             log.info("qp: %s failed: %s", name, exc)
             return None, QPResult(f"{name} failed: {exc}", name, time.perf_counter() - t0)
     elapsed = time.perf_counter() - t0
-    if x is None or not np.all(np.isfinite(x)):
+    x = getattr(sol, "x", None)
+    status = "solved"
+    if not sol.found:
         why = "; ".join(str(w.message) for w in caught) or "no solution returned"
-        return None, QPResult(f"not solved ({why})", name, elapsed)
-    return _to_trajectory(x, durations, waypoints, {"method": "qp", "solver": name}), QPResult("solved", name, elapsed, x)
+        # an interior-point method that stalls just short of its tolerances ("AlmostSolved")
+        # often has a usable point: take it when it satisfies the constraints to 1e-6
+        scale = max(1.0, float(np.abs(b).max()) if len(b) else 1.0)
+        ok = x is not None and np.all(np.isfinite(x))
+        if ok:
+            eq = float(np.abs(A @ x - b).max()) if A is not None else 0.0
+            ineq = float(np.maximum(G @ x - h, 0.0).max()) if G is not None else 0.0
+            ok = max(eq, ineq) <= 1e-6 * scale and "Almost" in why
+        if not ok:
+            return None, QPResult(f"not solved ({why})", name, elapsed)
+        status = f"almost solved, residual {max(eq, ineq):.1e}"
+    return _to_trajectory(x, durations, waypoints, {"method": "qp", "solver": name}), QPResult(status, name, elapsed, x)
 
 
 def qp_cvxpy(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(), **boundary):

@@ -190,18 +190,18 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
     candidates = []
     length = traj.length()
     # finer knots follow the profile better but make a bigger QP, which can stall: coarser next
-    attempts = [(piece_s, max(min_spacing, length / 200)), (4 * piece_s, max(16 * min_spacing, length / 50))]
-    for ps, ms in attempts:
+    sizes = [(piece_s, max(min_spacing, length / 200)), (4 * piece_s, max(16 * min_spacing, length / 50))]
+    # pinned to traj's curve (fine, then coarse: a big QP can stall); in a corridor, then free
+    # but for the fixed knots (free knots can bunch up and leave the timing behind)
+    attempts = [(ps, ms, True) for ps, ms in sizes]
+    if corridor is not None:
+        attempts += [(ps, ms, False) for ps, ms in sizes]
+    resolved = None
+    for ps, ms, pinned in attempts:
         w, durations, cboxes, exempt, knot_map = _subdivide(traj, new_time, ps, ms, corridor, climb_exempt)
-        # pinned to traj's curve first; in a corridor, then free but for the fixed knots
-        keep = [True]
-        if cboxes is not None:
-            keep.append(set(range(1, len(w) - 1)) if fixed is None else {int(knot_map[i]) for i in fixed})
-        for pin in keep:
-            resolved, how = _resolve(w, durations, cboxes, z_band, tan_gamma, exempt, pin)
-            info.setdefault("resolve_attempts", []).append(f"{len(durations)} pieces, {'pinned' if pin is True else 'free'}: {how}")
-            if resolved is not None:
-                break
+        pin = True if pinned else (set(range(1, len(w) - 1)) if fixed is None else {int(knot_map[i]) for i in fixed})
+        resolved, how = _resolve(w, durations, cboxes, z_band, tan_gamma, exempt, pin)
+        info.setdefault("resolve_attempts", []).append(f"{len(durations)} pieces, {'pinned' if pinned else 'free'}: {how}")
         if resolved is not None:
             break
     if resolved is not None:
