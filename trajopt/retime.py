@@ -58,7 +58,11 @@ def toppra_profile(traj: Trajectory, limits, n_grid: int = 400):
     path = ta.SplineInterpolator(s[keep], p[keep])
     grid = np.linspace(0.0, s[-1], int(n_grid) + 1)
     bounds = [Speed(limits.v_max), Acceleration(limits.a_max), LateralAcceleration(limits.a_lat_max),
-              HeadingRate(limits.yaw_rate_max), Curvature(limits.kappa_max)]
+              HeadingRate(limits.yaw_rate_max)]
+    d1, d2 = path(grid, 1), path(grid, 2)
+    kappa = np.linalg.norm(np.cross(d1, d2), axis=1) / np.maximum(np.linalg.norm(d1, axis=1), 1e-12) ** 3
+    if (kappa > limits.kappa_max).any():  # only then does curvature bound the speed profile
+        bounds.append(Curvature(limits.kappa_max))
     instance = ta.algorithm.TOPPRA([b.toppra() for b in bounds], path, gridpoints=grid, solver_wrapper="seidel")
     _, sd, _ = instance.compute_parameterization(0.0, 0.0)
     if sd is None or np.isnan(sd).any():
