@@ -46,12 +46,34 @@ def trapezoid_time(distance, v_max: float, a_max: float):
     return np.where(d >= ramp, d / v_max + v_max / a_max, 2.0 * np.sqrt(np.maximum(d, 0.0) / a_max))
 
 
-def allocate_times(waypoints, v_max: float, a_max: float, minimum: float = 1e-3) -> np.ndarray:
-    """Default time allocation: each segment's rest-to-rest trapezoidal time from v_max and
-    a_max (conservative: the optimised trajectory does not stop at the waypoints, the
-    retiming then makes it time-optimal). (N + 1, 3) waypoints -> (N,) seconds."""
+def allocate_times(waypoints, v_max: float, a_max: float, minimum: float = 1e-3, strategy: str = "segment") -> np.ndarray:
+    """Time allocation, (N + 1, 3) waypoints -> (N,) seconds.
+
+    strategy "segment" (the default): each segment's rest-to-rest trapezoidal time from v_max
+    and a_max, conservative (the optimised trajectory does not stop at the waypoints; the
+    retiming makes it time-optimal). "path": one trapezoidal profile over the whole polyline,
+    each segment getting the time the profile spends on it, which suits corridors of many
+    short pieces (a per-segment allocation times them as if it stopped at every knot)."""
     w = np.asarray(waypoints, float)
-    return np.maximum(trapezoid_time(np.linalg.norm(np.diff(w, axis=0), axis=1), v_max, a_max), minimum)
+    seg = np.linalg.norm(np.diff(w, axis=0), axis=1)
+    if strategy == "segment":
+        return np.maximum(trapezoid_time(seg, v_max, a_max), minimum)
+    if strategy != "path":
+        raise ValueError(f"strategy: unknown {strategy!r} (valid: segment, path)")
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    L = s[-1]
+    v = min(v_max, math.sqrt(a_max * L))  # peak speed of the (possibly triangular) profile
+    ramp = v * v / (2.0 * a_max)  # distance to accelerate to v
+
+    def time_at(x):
+        x = np.asarray(x, float)
+        up = np.sqrt(2.0 * np.minimum(x, ramp) / a_max)
+        cruise = np.clip(x - ramp, 0.0, max(L - 2 * ramp, 0.0)) / v
+        down_x = np.clip(x - (L - ramp), 0.0, ramp)
+        down = (v - np.sqrt(np.maximum(v * v - 2.0 * a_max * down_x, 0.0))) / a_max
+        return up + cruise + down
+
+    return np.maximum(np.diff(time_at(s)), minimum)
 
 
 # ------------------------------------------------------------------ the closed form

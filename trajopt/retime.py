@@ -145,6 +145,20 @@ def required_stretch(s, limits, climb_exempt_times=(), c: float = 0.95) -> float
     return max(max(need), 1e-3) * (1.0 + 1e-3)
 
 
+def hull_inside(traj: Trajectory, boxes, z_band=None, tol: float = 1e-9) -> bool:
+    """Every Bernstein control point of piece i inside box i (and the band): the whole curve
+    then is (convex hull), an exact test, not a sampled one."""
+    cps = traj.bernstein(0)
+    if boxes is not None:
+        b = np.asarray(boxes, float)
+        if ((cps < b[:, None, :3] - tol) | (cps > b[:, None, 3:] + tol)).any():
+            return False
+    if z_band is not None:
+        if (cps[:, :, 2] < z_band[0] - tol).any() or (cps[:, :, 2] > z_band[1] + tol).any():
+            return False
+    return True
+
+
 def _resolve(waypoints, durations, corridor, z_band, tan_gamma, climb_exempt, pass_waypoints):
     if corridor is None and z_band is None and tan_gamma is None:
         return closed_form(waypoints, durations), "closed_form"
@@ -212,6 +226,17 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
         tr, rep, alpha = fit_time(resolved, cboxes, exempt)
         candidates.append((tr, rep, {"candidate": f"re-solved on toppra's timing ({how})", "stretch": alpha,
                                      "corridor": cboxes, "climb_exempt": exempt, "knot_map": knot_map}))
+    # the closed form through the pinned knots (always solvable, O(N)); it keeps the corridor
+    # guarantee only if every piece's Bernstein hull is inside its box, which is checked exactly
+    w, durations, cboxes_f, exempt_f, knot_map_f = _subdivide(traj, new_time, piece_s, max(min_spacing, length / 400),
+                                                              corridor, climb_exempt)
+    cf = closed_form(w, durations)
+    if hull_inside(cf, cboxes_f, z_band):
+        tr, rep, alpha = fit_time(cf, cboxes_f, exempt_f)
+        candidates.append((tr, rep, {"candidate": "closed form through the pinned knots on toppra's timing", "stretch": alpha,
+                                     "corridor": cboxes_f, "climb_exempt": exempt_f, "knot_map": knot_map_f}))
+    else:
+        info.setdefault("resolve_attempts", []).append(f"{len(durations)} pieces, closed form: leaves its boxes")
     tr, rep, alpha = fit_time(traj, corridor, tuple(climb_exempt))
     candidates.append((tr, rep, {"candidate": "input curve, uniformly retimed", "stretch": alpha, "corridor": corridor,
                                  "climb_exempt": tuple(climb_exempt), "knot_map": np.arange(traj.n_segments + 1)}))

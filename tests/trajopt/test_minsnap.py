@@ -142,3 +142,12 @@ def test_an_impossible_corridor_is_a_status_not_a_crash():
     boxes[1, 3:] += 20
     tr, res = qp(w, allocate_times(w, 5, 2.5), boxes=boxes)
     assert tr is None and res.status != "solved"
+
+
+def test_path_allocation_is_one_trapezoid_over_the_whole_polyline():
+    w = np.array([[0, 0, 0], [10, 0, 0], [20, 0, 0], [100, 0, 0]], float)
+    T = allocate_times(w, 5.0, 2.5, strategy="path")
+    assert T.sum() == pytest.approx(trapezoid_time(100.0, 5.0, 2.5))
+    assert T[0] == pytest.approx(math.sqrt(2 * 10 / 2.5))  # still accelerating over the first 10 m
+    with pytest.raises(ValueError, match="strategy"):
+        allocate_times(w, 5.0, 2.5, strategy="even")
