@@ -148,6 +148,6 @@ def test_path_allocation_is_one_trapezoid_over_the_whole_polyline():
     w = np.array([[0, 0, 0], [10, 0, 0], [20, 0, 0], [100, 0, 0]], float)
     T = allocate_times(w, 5.0, 2.5, strategy="path")
     assert T.sum() == pytest.approx(trapezoid_time(100.0, 5.0, 2.5))
-    assert T[0] == pytest.approx(math.sqrt(2 * 10 / 2.5))  # still accelerating over the first 10 m
+    assert T[0] == pytest.approx(2.0 + 1.0)  # 5 m to reach 5 m/s in 2 s, then 5 m at 5 m/s
     with pytest.raises(ValueError, match="strategy"):
         allocate_times(w, 5.0, 2.5, strategy="even")
