@@ -8,8 +8,11 @@ relevant speed is at least ``v_min`` (default 0.5 m/s, a tenth of the paper's cr
 at a standstill a multirotor can turn on the spot without swinging its load, and the
 curvature of a path at rest is not a property of the flight.
 
-Each object's ``check(samples)`` returns :class:`~constraints.report.Check` rows; their QP,
-CasADi and toppra forms live with the solvers that use them for now (``trajopt.minsnap``).
+Each object's ``check(samples)`` returns :class:`~constraints.report.Check` rows. Bounds that
+limit the speed profile emit a toppra constraint (``toppra()``); linear ones, or ones with a
+linear inner approximation, emit rows for the min-snap QP (``qp_rows(piece)``) over one piece's
+power coefficients, given the piece's :class:`Piece` (its Bernstein maps, duration, index and
+horizontal direction). They emit parameters; the solvers solve.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import numpy as np
 from .report import Check, Report
 
 __all__ = [
-    "Speed", "Acceleration", "Jerk", "LateralAcceleration", "HeadingRate", "Curvature", "ClimbAngle",
+    "Piece", "Speed", "Acceleration", "Jerk", "LateralAcceleration", "HeadingRate", "Curvature", "ClimbAngle",
     "Altitude", "Corridor", "Clearance", "Range", "from_limits", "check",
 ]
 
@@ -37,6 +40,27 @@ def _worst(values, t, upper=True):
         return (0.0 if upper else math.inf), None
     i = int(np.argmax(values) if upper else np.argmin(values))
     return float(values[i]), float(t[i])
+
+
+class Piece:
+    """What a QP face needs about piece i of a polynomial trajectory: ``index``; ``position``
+    (n + 1, n + 1), the power coefficients -> Bernstein control points map; ``velocity``
+    (n, n + 1), power coefficients -> control points of the derivative in normalised time
+    (T times the velocity's); ``direction`` (2,) the unit horizontal direction of the piece's
+    chord (None when it is vertical)."""
+
+    def __init__(self, index, position, velocity, direction):
+        self.index, self.position, self.velocity, self.direction = index, position, velocity, direction
+
+
+def _rows(rx=None, ry=None, rz=None, h=None, n=0):
+    """(R (m, 3, n + 1), h (m,)): rows sum_axis R[:, axis] @ a_axis <= h."""
+    m = len(h)
+    R = np.zeros((m, 3, n))
+    for axis, r in enumerate((rx, ry, rz)):
+        if r is not None:
+            R[:, axis] = r
+    return R, np.asarray(h, float)
 
 
 def _toppra_constraint(x_max=None, accel=None):
@@ -233,12 +257,25 @@ class ClimbAngle(_Bound):
 
     name, unit = "climb_angle", "rad"
 
-    def __init__(self, gamma_max, v_min=V_MIN, exempt=()):
+    def __init__(self, gamma_max, v_min=V_MIN, exempt=(), exempt_pieces=()):
         self.limit = float(gamma_max)
         self.v_min = float(v_min)
         self.exempt = [tuple(map(float, e)) for e in exempt]
+        self.exempt_pieces = {int(i) for i in exempt_pieces}
         self.note = f"where the speed >= {self.v_min:g} m/s" + (
             "; exempt: " + ", ".join(f"{a:.2f}-{b:.2f} s" for a, b in self.exempt) if self.exempt else "")
+
+    def qp_rows(self, piece):
+        """A linear inner approximation on the velocity control points c_j:
+        |c_z| <= tan(gamma) c . d, d the piece's horizontal direction; since the velocity is a
+        convex combination of the c_j, |v_z| <= tan(gamma) v . d <= tan(gamma) |v_h| follows
+        everywhere on the piece. None for exempt or vertical pieces."""
+        if piece.index in self.exempt_pieces or piece.direction is None or self.limit >= math.pi / 2 - 1e-9:
+            return None
+        V = piece.velocity
+        tg = math.tan(self.limit)
+        hx, hy = -tg * piece.direction[0] * V, -tg * piece.direction[1] * V
+        return _rows(np.vstack([hx, hx]), np.vstack([hy, hy]), np.vstack([V, -V]), h=np.zeros(2 * len(V)), n=V.shape[1])
 
     def values(self, s):
         v, t = s["v"], s["t"]
@@ -255,6 +292,13 @@ class Altitude:
     def __init__(self, h_min, h_max):
         self.h_min, self.h_max = float(h_min), float(h_max)
 
+    def qp_rows(self, piece):
+        """Every position control point's z in [h_min, h_max] (so the whole piece is)."""
+        M = piece.position
+        n = M.shape[1]
+        m = len(M)
+        return _rows(rz=np.vstack([M, -M]), h=np.concatenate([np.full(m, self.h_max), np.full(m, -self.h_min)]), n=n)
+
     def check(self, s):
         z, t = s["p"][:, 2], s["t"]
         lo, tlo = _worst(z, t, upper=False)
@@ -270,10 +314,24 @@ class Corridor(_Bound):
 
     name, unit = "corridor", "m"
 
-    def __init__(self, boxes, knots):
+    def __init__(self, boxes, knots=None):
         self.boxes = np.asarray(boxes, float).reshape(-1, 6)
-        self.knots = np.asarray(knots, float)
+        self.knots = None if knots is None else np.asarray(knots, float)
         self.limit = 0.0
+
+    def qp_rows(self, piece):
+        """Every position control point of piece i inside box i (convex hull: the piece is)."""
+        M = piece.position
+        n, m = M.shape[1], len(M)
+        lo, hi = self.boxes[piece.index, :3], self.boxes[piece.index, 3:]
+        Rs, hs = [], []
+        for axis in range(3):
+            r = [None, None, None]
+            r[axis] = np.vstack([M, -M])
+            R, h = _rows(*r, h=np.concatenate([np.full(m, hi[axis]), np.full(m, -lo[axis])]), n=n)
+            Rs.append(R)
+            hs.append(h)
+        return np.concatenate(Rs), np.concatenate(hs)
 
     def values(self, s):
         t, p = s["t"], s["p"]

@@ -183,7 +183,7 @@ def _index(N):
 
 
 def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
-                v0=None, a0=None, vT=None, aT=None, pass_waypoints=True):
+                v0=None, a0=None, vT=None, aT=None, pass_waypoints=True, extra=()):
     """P, q, A, b, G, h of the corridor QP (sparse) over x (N * 3 * 8,).
 
     boxes: (N, 6) one axis-aligned box per segment (xmin, ymin, zmin, xmax, ymax, zmax) that
@@ -192,7 +192,8 @@ def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, c
     in climb_exempt, along the segment's horizontal direction (a linear inner approximation:
     |v_z| <= tan(gamma) v . d_h implies |v_z| <= tan(gamma) |v_h|). pass_waypoints: True (every
     interior knot at its waypoint), False (knots free inside the boxes) or the interior knot
-    indices to fix.
+    indices to fix. extra: more constraint objects with a ``qp_rows(piece)`` face. The rows
+    come from the constraint objects (``constraints.bounds``): corridor, altitude, climb.
     """
     w = np.asarray(waypoints, float)
     T = np.asarray(durations, float).reshape(-1)
@@ -251,36 +252,31 @@ def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, c
             Gv.append(v)
         h.append(value)
 
+    from constraints.bounds import Altitude, ClimbAngle, Corridor, Piece
+
+    # the inequality faces: each constraint object emits its rows for each piece
+    faces = []
+    if boxes is not None:
+        faces.append(Corridor(boxes))
+    if z_band is not None:
+        faces.append(Altitude(*z_band))
+    if tan_gamma is not None:
+        faces.append(ClimbAngle(math.atan(tan_gamma), exempt_pieces=climb_exempt))
+    faces += list(extra)
     M = bernstein_matrix(DEGREE)
-    Mv = bernstein_matrix(DEGREE - 1)
+    Mv = bernstein_matrix(DEGREE - 1) @ np.array([[(k + 1) if c == k + 1 else 0.0 for c in range(NC)]
+                                                  for k in range(NC - 1)])  # a -> T * velocity control points
     for i in range(N):
-        lo = np.full(3, -np.inf)
-        hi = np.full(3, np.inf)
-        if boxes is not None:
-            lo, hi = np.array(boxes[i][:3], float), np.array(boxes[i][3:], float)
-        if z_band is not None:
-            lo[2] = max(lo[2], z_band[0])
-            hi[2] = min(hi[2], z_band[1])
-        for a in range(3):
-            for j in range(NC):  # control point j of axis a: sum_k M[j, k] a_k
-                ent = [(idx(i, a, k), M[j, k]) for k in range(NC) if M[j, k] != 0.0]
-                if np.isfinite(hi[a]):
-                    ineq(ent, hi[a])
-                if np.isfinite(lo[a]):
-                    ineq([(c, -v) for c, v in ent], -lo[a])
-        if tan_gamma is not None and i not in climb_exempt:
-            dh = w[i + 1, :2] - w[i, :2]
-            L = float(np.linalg.norm(dh))
-            if L > 1e-9:
-                dh = dh / L
-                # velocity control points (x T_i): c_j = sum_k Mv[j, k'] (k'+1) a_{k'+1}
-                for j in range(NC - 1):
-                    vx = [(idx(i, 0, k + 1), Mv[j, k] * (k + 1)) for k in range(NC - 1) if Mv[j, k] != 0.0]
-                    vy = [(idx(i, 1, k + 1), Mv[j, k] * (k + 1)) for k in range(NC - 1) if Mv[j, k] != 0.0]
-                    vz = [(idx(i, 2, k + 1), Mv[j, k] * (k + 1)) for k in range(NC - 1) if Mv[j, k] != 0.0]
-                    horiz = [(c, -tan_gamma * dh[0] * v) for c, v in vx] + [(c, -tan_gamma * dh[1] * v) for c, v in vy]
-                    ineq(horiz + vz, 0.0)  # v_z - tan(g) v.d_h <= 0
-                    ineq(horiz + [(c, -v) for c, v in vz], 0.0)  # -v_z - tan(g) v.d_h <= 0
+        dh = w[i + 1, :2] - w[i, :2]
+        L = float(np.linalg.norm(dh))
+        piece = Piece(i, M, Mv, dh / L if L > 1e-9 else None)
+        for face in faces:
+            out = face.qp_rows(piece)
+            if out is None:
+                continue
+            R, hh = out
+            for r in range(len(hh)):
+                ineq([(idx(i, ax, k), R[r, ax, k]) for ax in range(3) for k in range(NC) if R[r, ax, k] != 0.0], hh[r])
     Gm = sp.csc_matrix((Gv, (Gr, Gc)), shape=(len(h), nx)) if h else None
     return P, q, A, b, Gm, (np.array(h) if h else None)
 
