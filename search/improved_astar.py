@@ -35,6 +35,7 @@ from numba import njit
 
 from .astar import SQRT2, _octile
 from .heap import TIE, heap_grow, heap_pop, heap_push
+from .moves import steps_free
 
 __all__ = ["turn_astar_cells", "state_bytes"]
 
@@ -52,25 +53,6 @@ def _gentle(i, j, k, gi, gj, gk, climb, rho):
     e = math.sqrt(float(a * a + b * b + c * c))
     o = (a + b) + (SQRT2 - 2.0) * min(a, b)
     return max(e, max(rho * o, c * climb))
-
-
-@njit(cache=True, inline="always")
-def _steps_free(occ, i, j, k, m, d, off, guards, gstart):
-    """d repetitions of move m from (i, j, k), each with its own free-cell rule. For a lattice
-    move this is exactly the segment's closed-cube supercover; for a gentle climb it is a
-    superset of it (the conservative side)."""
-    nx, ny, nz = occ.shape
-    for r in range(d):
-        bi = i + r * off[m, 0]
-        bj = j + r * off[m, 1]
-        bk = k + r * off[m, 2]
-        for q in range(gstart[m], gstart[m + 1]):
-            gi = bi + guards[q, 0]
-            gj = bj + guards[q, 1]
-            gk = bk + guards[q, 2]
-            if gi < 0 or gj < 0 or gk < 0 or gi >= nx or gj >= ny or gk >= nz or occ[gi, gj, gk]:
-                return False
-    return True
 
 
 @njit(cache=True)
@@ -149,7 +131,7 @@ def _turn_astar(occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_we
                     j2 = j + off[m, 1]
                     k2 = k + off[m, 2]
                     if 0 <= i2 < nx and 0 <= j2 < ny and 0 <= k2 < nz and allowed_z[k2]:
-                        if _steps_free(occ, i, j, k, m, 1, off, guards, gstart):
+                        if steps_free(occ, i, j, k, m, 1, off, guards, gstart):
                             mask |= np.uint64(1) << np.uint64(m)
                 vmask[c] = mask
         for m in range(K):
@@ -162,7 +144,7 @@ def _turn_astar(occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_we
                 if d == 1 and use_mask:
                     ok = (mask >> np.uint64(m)) & np.uint64(1) != 0
                 elif 0 <= i2 < nx and 0 <= j2 < ny and 0 <= k2 < nz and allowed_z[k2]:
-                    ok = _steps_free(occ, i, j, k, m, d, off, guards, gstart)
+                    ok = steps_free(occ, i, j, k, m, d, off, guards, gstart)
                 if ok or d == 1:
                     break
                 d = max(1, d // 2)

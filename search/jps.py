@@ -23,6 +23,7 @@ from numba import njit
 
 from .astar import _octile
 from .heap import TIE, heap_grow, heap_pop, heap_push
+from .moves import move_free
 
 __all__ = ["jps_cells"]
 
@@ -148,18 +149,6 @@ def _kept(occ, i, j, k, d, off, natural, memo, corner_cutting, K):
 
 
 @njit(cache=True)
-def _step_ok(occ, i, j, k, m, off, guards, gstart):
-    nx, ny, nz = occ.shape
-    for q in range(gstart[m], gstart[m + 1]):
-        a = i + guards[q, 0]
-        b = j + guards[q, 1]
-        c = k + guards[q, 2]
-        if a < 0 or b < 0 or c < 0 or a >= nx or b >= ny or c >= nz or occ[a, b, c]:
-            return False
-    return True
-
-
-@njit(cache=True)
 def _jump_straight(occ, i, j, k, m, t, off, guards, gstart, natural, memo, cc, K):
     """Steps along straight move m to the next jump point; (-1, 0) when there is none."""
     n = 0
@@ -192,7 +181,7 @@ def _jump_straight(occ, i, j, k, m, t, off, guards, gstart, natural, memo, cc, K
             i = i2
             j = j2
     while True:
-        if not _step_ok(occ, i, j, k, m, off, guards, gstart):
+        if not move_free(occ, i, j, k, m, guards, gstart):
             return -1, 0, 0, 0
         i += off[m, 0]
         j += off[m, 1]
@@ -210,7 +199,7 @@ def _jump_diag2(occ, i, j, k, m, t, off, guards, gstart, natural, memo, cc, K, s
     n = 0
     flat = occ.shape[2] == 1
     while True:
-        if not _step_ok(occ, i, j, k, m, off, guards, gstart):
+        if not move_free(occ, i, j, k, m, guards, gstart):
             return -1, 0, 0, 0
         i += off[m, 0]
         j += off[m, 1]
@@ -241,7 +230,7 @@ def _jump(occ, i, j, k, m, t, off, guards, gstart, natural, memo, cc, K, subs, o
         return _jump_diag2(occ, i, j, k, m, t, off, guards, gstart, natural, memo, cc, K, subs)
     n = 0
     while True:
-        if not _step_ok(occ, i, j, k, m, off, guards, gstart):
+        if not move_free(occ, i, j, k, m, guards, gstart):
             return -1, 0, 0, 0
         i += off[m, 0]
         j += off[m, 1]

@@ -24,8 +24,9 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+from numba import njit
 
-__all__ = ["MoveSet", "move_set", "turn_costs", "TURN_KERNELS"]
+__all__ = ["MoveSet", "move_set", "turn_costs", "TURN_KERNELS", "move_free", "steps_free"]
 
 
 @dataclass(frozen=True)
@@ -147,3 +148,27 @@ def turn_costs(moves: MoveSet, lam: float, k: float, kernel: str = "cosine") -> 
     table = np.zeros((len(u) + 1, len(u)))
     table[:-1] = lam * k * TURN_KERNELS[kernel](theta)
     return table
+
+
+@njit(cache=True, inline="always")
+def move_free(occ, i, j, k, m, guards, gstart):
+    """Move m from cell (i, j, k) is legal: every cell it needs (guards of m) is inside and free."""
+    nx, ny, nz = occ.shape
+    for q in range(gstart[m], gstart[m + 1]):
+        a = i + guards[q, 0]
+        b = j + guards[q, 1]
+        c = k + guards[q, 2]
+        if a < 0 or b < 0 or c < 0 or a >= nx or b >= ny or c >= nz or occ[a, b, c]:
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def steps_free(occ, i, j, k, m, d, off, guards, gstart):
+    """d repetitions of move m from (i, j, k), each with its own free-cell rule. For a lattice
+    move this is exactly the segment's closed-cube supercover; for a gentle climb it is a
+    superset of it (the conservative side)."""
+    for r in range(d):
+        if not move_free(occ, i + r * off[m, 0], j + r * off[m, 1], k + r * off[m, 2], m, guards, gstart):
+            return False
+    return True

@@ -18,7 +18,9 @@ import math
 import numpy as np
 from numba import njit
 
+from .astar import unwind
 from .heap import TIE, heap_grow, heap_pop, heap_push
+from .moves import move_free
 from .line_of_sight import segment_blocked
 
 __all__ = ["theta_star_cells"]
@@ -33,18 +35,6 @@ def _dist(a, b, nz, ny):
     bj = (b // nz) % ny
     bk = b % nz
     return math.sqrt(float((ai - bi) ** 2 + (aj - bj) ** 2 + (ak - bk) ** 2))
-
-
-@njit(cache=True, inline="always")
-def _move_ok(occ, i, j, k, m, guards, gstart):
-    nx, ny, nz = occ.shape
-    for q in range(gstart[m], gstart[m + 1]):
-        a = i + guards[q, 0]
-        b = j + guards[q, 1]
-        c = k + guards[q, 2]
-        if a < 0 or b < 0 or c < 0 or a >= nx or b >= ny or c >= nz or occ[a, b, c]:
-            return False
-    return True
 
 
 @njit(cache=True)
@@ -86,7 +76,7 @@ def _theta_star(occ, s, t, off, cost, guards, gstart):
                 # fall back to the best closed lattice neighbour
                 best = np.inf
                 for m in range(K):
-                    if not _move_ok(occ, i, j, k, m, guards, gstart):
+                    if not move_free(occ, i, j, k, m, guards, gstart):
                         continue
                     n2 = ((i + off[m, 0]) * ny + (j + off[m, 1])) * nz + (k + off[m, 2])
                     if closed[n2] and g_best[n2] + cost[m] < best:
@@ -100,7 +90,7 @@ def _theta_star(occ, s, t, off, cost, guards, gstart):
             break
         p = parent[n]
         for m in range(K):
-            if not _move_ok(occ, i, j, k, m, guards, gstart):
+            if not move_free(occ, i, j, k, m, guards, gstart):
                 continue
             n2 = ((i + off[m, 0]) * ny + (j + off[m, 1])) * nz + (k + off[m, 2])
             if closed[n2]:
@@ -114,19 +104,7 @@ def _theta_star(occ, s, t, off, cost, guards, gstart):
                 size = heap_push(H, size, g2 + hw * _dist(n2, goal, nz, ny), n2)
     if not closed[goal]:
         return np.empty((0, 3), np.int64), np.inf, expanded
-    count = 1
-    n = goal
-    while n != start:
-        n = parent[n]
-        count += 1
-    cells = np.empty((count, 3), np.int64)
-    n = goal
-    for q in range(count - 1, -1, -1):
-        cells[q, 0] = n // (nz * ny)
-        cells[q, 1] = (n // nz) % ny
-        cells[q, 2] = n % nz
-        n = parent[n]
-    return cells, g_best[goal], expanded
+    return unwind(parent, start, goal, ny, nz), g_best[goal], expanded
 
 
 def theta_star_cells(occ, start_cell, goal_cell, moves):

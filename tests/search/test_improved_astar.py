@@ -196,11 +196,9 @@ def test_exact_mode_memory_guard(monkeypatch):
 def test_same_query_same_path():
     rng = np.random.default_rng(11)
     occ = rng.random((50, 50)) < 0.3
-    occ[0, 0] = occ[-1, -1] = False
+    i = np.arange(50)
+    occ[i, i] = occ[np.minimum(i + 1, 49), i] = False  # a staircase keeps the goal reachable
     g = OccupancyGrid(occ)
-    try:
-        a = plan(g, (0.5, 0.5), (49.5, 49.5), "improved_astar")
-    except NoPathError:
-        pytest.skip("unreachable draw")
+    a = plan(g, (0.5, 0.5), (49.5, 49.5), "improved_astar")
     b = plan(g, (0.5, 0.5), (49.5, 49.5), "improved_astar")
     assert np.array_equal(a.path, b.path)
