@@ -17,6 +17,7 @@ horizontal direction). They emit parameters; the solvers solve.
 
 from __future__ import annotations
 
+import abc
 import math
 
 import numpy as np
@@ -92,7 +93,7 @@ def _toppra_constraint(x_max=None, accel=None):
     return PathConstraint()
 
 
-class _Bound:
+class _Bound(abc.ABC):
     name = ""
     unit = ""
     upper = True
@@ -103,9 +104,9 @@ class _Bound:
         it does not bound the speed profile (geometric bounds: curvature, climb, corridor)."""
         return None
 
+    @abc.abstractmethod
     def values(self, s):
         """(values (K,), times (K,)) the bound applies to."""
-        raise NotImplementedError
 
     def check(self, s) -> list[Check]:
         v, t = self.values(s)
