@@ -18,7 +18,7 @@ __all__ = ["optimize", "InfeasibleError", "METHODS"]
 
 log = logging.getLogger(__name__)
 
-METHODS = ("auto", "closed_form", "qp")
+METHODS = ("auto", "closed_form", "qp", "nlp")
 
 
 class InfeasibleError(RuntimeError):
@@ -68,6 +68,16 @@ def _split_long(w, durations, boxes, climb_exempt, max_piece_s):
     exempt = tuple(int(j) for j in np.flatnonzero(np.isin(parent, list(climb_exempt))))
     index = np.concatenate([[0], np.cumsum(n)])
     return np.array(pts), np.array(dur), new_boxes, exempt, index
+
+
+def _bends_too_hard(traj, limits, climb_exempt, dt):
+    """The curve's geometric bounds (curvature, climb) or lateral acceleration fail on samples."""
+    from constraints import ClimbAngle, Curvature, LateralAcceleration, check
+
+    times = [(traj.knots[i], traj.knots[i + 1]) for i in climb_exempt]
+    rep = check(traj.sample(dt), [Curvature(limits.kappa_max), ClimbAngle(limits.gamma_max, exempt=times),
+                                  LateralAcceleration(limits.a_lat_max)])
+    return not rep.ok
 
 
 def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str = "auto", obstacles=None,
@@ -131,11 +141,22 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
         how = f"qp ({res.solver})"
         if traj is None:
             log.info("optimize: QP not solved (%s); falling back to the closed form", res.status)
+        elif method == "nlp" or _bends_too_hard(traj, limits, climb_exempt, dt_check):
+            from .nlp import nlp
+
+            better, nres = nlp(w, durations, limits, boxes=boxes, z_band=band, x0=res.x, climb_exempt=climb_exempt,
+                               pass_waypoints=fixed)
+            if better is not None:
+                traj, how = better, "nlp (ipopt)"
+            elif method == "nlp":
+                raise InfeasibleError(f"nlp: {nres.status}", failed=["curvature", "climb_angle", "lateral_acceleration"])
+            else:
+                log.info("optimize: NLP not solved (%s); keeping the QP", nres.status)
     if traj is None:
         traj = closed_form(w, durations)
         how = "closed_form" if method == "closed_form" else "closed_form (QP not solved)"
     if timed:
-        use_qp = how.startswith("qp")
+        use_qp = how.startswith(("qp", "nlp"))
         fixed = None if boxes is None else [0, len(w) - 1, *visit]
         traj = retime(traj, limits, corridor=boxes, boxes=obstacles, z_band=band if use_qp else None,
                       tan_gamma=tan_g if use_qp else None, climb_exempt=climb_exempt, fixed=fixed, dt_check=dt_check)

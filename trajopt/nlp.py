@@ -1,0 +1,172 @@
+"""The NLP stage (CasADi + IPOPT): the corridor QP plus the bounds that are not linear.
+
+Same variables, energy and linear constraints as :func:`trajopt.minsnap.qp` (waypoints,
+continuity up to snap, corridor boxes on the Bernstein control points, the altitude band),
+plus at collocation points of every piece:
+
+- curvature kappa <= 1 / R_min (Eq. 38-39, 44) as |v x a|^2 <= kappa_max^2 |v|^6,
+- the exact climb angle (Eq. 12-13) as v_z^2 <= tan^2(gamma) (v_x^2 + v_y^2),
+- lateral acceleration |v x a|^2 <= a_lat^2 |v|^2 at the QP's timing,
+
+squared so that no square root or division appears. It is warm-started from the QP solution,
+with the objective scaled to O(1) by the QP's energy; the QP's linear inner approximation of
+the climb bound is dropped, since the exact one replaces it. casadi is imported here only.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+import numpy as np
+
+from .minsnap import NC, _to_trajectory, qp_matrices
+from .trajectory import _falling
+
+__all__ = ["nlp", "NLPResult"]
+
+log = logging.getLogger(__name__)
+
+
+class NLPResult:
+    """What IPOPT did: ``status`` (its return status, or why the result was refused), time,
+    iterations; ``x`` the solution and ``report`` its dense check when it solved."""
+
+    def __init__(self, status, time_s, iterations=None):
+        self.status, self.time_s, self.iterations = status, time_s, iterations
+        self.x, self.report = None, None
+
+    def __repr__(self):
+        return f"NLPResult({self.status!r}, {1e3 * self.time_s:.0f} ms, {self.iterations} iterations)"
+
+
+def _sparse_dm(M):
+    """A scipy sparse (or dense) matrix as a sparse casadi DM: dense products of the big
+    constraint matrices would make CasADi's derivatives crawl."""
+    import casadi as ca
+    import scipy.sparse as sp
+
+    C = sp.coo_matrix(M)
+    return ca.DM.triplet(C.row.tolist(), C.col.tolist(), C.data.tolist(), C.shape[0], C.shape[1])
+
+
+def _collocation_rows(N, durations, n_points):
+    """For each piece i and collocation point s_j, the maps x -> velocity and x -> acceleration
+    (3 axes, real time), as (N * n_points, 3, nx) arrays."""
+    nx = N * 3 * NC
+    s = (np.arange(n_points) + 0.5) / n_points
+    V = np.zeros((N * n_points, 3, nx))
+    A = np.zeros((N * n_points, 3, nx))
+    for i in range(N):
+        T = durations[i]
+        for j, sj in enumerate(s):
+            r = i * n_points + j
+            for ax in range(3):
+                base = (i * 3 + ax) * NC
+                for k in range(1, NC):
+                    V[r, ax, base + k] = _falling(k, 1) * sj ** (k - 1) / T
+                for k in range(2, NC):
+                    A[r, ax, base + k] = _falling(k, 2) * sj ** (k - 2) / T**2
+    return V, A
+
+
+def nlp(waypoints, durations, limits, boxes=None, z_band=None, x0=None, climb_exempt=(), pass_waypoints=True,
+        n_points: int = 16, margin: float = 0.03, max_iter: int = 300, refine: int = 1, dt_check: float = 0.005,
+        time_limit_s: float = 2.0):
+    """Solve the NLP; returns (trajectory or None, :class:`NLPResult`).
+
+    The bounds hold at n_points collocation points per piece (where the warm start moves at
+    0.45 m/s or more), tightened by ``margin`` so that they also hold between them. The result
+    is checked on samples every dt_check s; while a bound still fails there, the collocation
+    is doubled and the NLP solved again from the last point (``refine`` times at most). Each
+    IPOPT run stops after max_iter iterations or time_limit_s seconds of CPU."""
+    from constraints import ClimbAngle, Curvature, LateralAcceleration, check
+
+    x, res, n = x0, None, int(n_points)
+    for _ in range(refine + 1):
+        tr, res = _solve(waypoints, durations, limits, boxes, z_band, x, climb_exempt, pass_waypoints, n, margin, max_iter,
+                         time_limit_s)
+        if tr is None:
+            return None, res
+        times = [(tr.knots[i], tr.knots[i + 1]) for i in climb_exempt]
+        rep = check(tr.sample(dt_check), [Curvature(limits.kappa_max), ClimbAngle(limits.gamma_max, exempt=times),
+                                          LateralAcceleration(limits.a_lat_max)])
+        res.report = rep
+        if rep.ok:
+            return tr, res
+        x, n = res.x, 2 * n
+    return None, NLPResult(f"bounds still fail between collocation points: {', '.join(rep.failed())}", res.time_s,
+                           res.iterations)
+
+
+def _solve(waypoints, durations, limits, boxes, z_band, x0, climb_exempt, pass_waypoints, n_points, margin, max_iter,
+           time_limit_s):
+    import casadi as ca
+
+    t0 = time.perf_counter()
+    P, q, Aeq, beq, G, h = qp_matrices(waypoints, durations, boxes, z_band, None, (), pass_waypoints=pass_waypoints)
+    T = np.asarray(durations, float)
+    N = len(T)
+    nx = P.shape[0]
+    V, Acc = _collocation_rows(N, T, n_points)
+    x = ca.MX.sym("x", nx)
+    Pd = _sparse_dm(P)
+    f0 = 0.5 * float(np.asarray(x0) @ (P @ np.asarray(x0))) if x0 is not None else 1.0
+    f = 0.5 * ca.mtimes([x.T, Pd, x]) / max(f0, 1e-9)  # an O(1) objective: IPOPT's tolerances are absolute
+    g_parts, lbg, ubg = [ca.mtimes(_sparse_dm(Aeq), x) - ca.DM(beq)], [np.zeros(len(beq))], [np.zeros(len(beq))]
+    if G is not None:
+        g_parts.append(ca.mtimes(_sparse_dm(G), x) - ca.DM(h))
+        lbg.append(np.full(len(h), -np.inf))
+        ubg.append(np.zeros(len(h)))
+    if x0 is not None:
+        # the bounds are judged above V_MIN (constraints.bounds); near rest their squared forms
+        # degenerate (both sides vanish), which stalls IPOPT, so those points are left out
+        from constraints.bounds import V_MIN
+
+        speed0 = np.linalg.norm(np.stack([V[:, a, :] @ np.asarray(x0) for a in range(3)], axis=1), axis=1)
+        rows = np.flatnonzero(speed0 >= 0.9 * V_MIN)
+        V, Acc = V[rows], Acc[rows]
+        kept_piece = rows // n_points
+    else:
+        kept_piece = np.arange(V.shape[0]) // n_points
+    v = [ca.mtimes(_sparse_dm(V[:, a, :]), x) for a in range(3)]
+    acc = [ca.mtimes(_sparse_dm(Acc[:, a, :]), x) for a in range(3)]
+    cross = [v[1] * acc[2] - v[2] * acc[1], v[2] * acc[0] - v[0] * acc[2], v[0] * acc[1] - v[1] * acc[0]]
+    c2 = cross[0] ** 2 + cross[1] ** 2 + cross[2] ** 2
+    v2 = v[0] ** 2 + v[1] ** 2 + v[2] ** 2
+    vh2 = v[0] ** 2 + v[1] ** 2
+    m = V.shape[0]
+    # scale every row to O(1) so IPOPT's tolerances mean the same for all of them
+    vs = max(limits.v_max, 1e-3)
+    k = 1.0 - margin
+    g_parts.append((c2 - (k * limits.kappa_max) ** 2 * v2**3) / vs**6)  # curvature
+    g_parts.append((c2 - (k * limits.a_lat_max) ** 2 * v2) / (vs**2 * limits.a_lat_max**2))  # lateral acceleration
+    lbg += [np.full(m, -np.inf)] * 2
+    ubg += [np.zeros(m)] * 2
+    climb_rows = ~np.isin(kept_piece, list(climb_exempt))
+    if limits.gamma_max < math.pi / 2 - 1e-9 and climb_rows.any():
+        tg2 = math.tan(k * limits.gamma_max) ** 2
+        climb = (v[2] ** 2 - tg2 * vh2) / vs**2
+        idx = np.flatnonzero(climb_rows).tolist()
+        g_parts.append(climb[idx])
+        lbg.append(np.full(len(idx), -np.inf))
+        ubg.append(np.zeros(len(idx)))
+    g = ca.vertcat(*g_parts)
+    opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.max_iter": int(max_iter), "ipopt.tol": 1e-6,
+            "ipopt.constr_viol_tol": 1e-6, "ipopt.sb": "yes", "ipopt.mu_strategy": "adaptive",
+            "ipopt.warm_start_init_point": "yes", "ipopt.nlp_scaling_method": "gradient-based",
+            "ipopt.max_cpu_time": float(time_limit_s)}
+    solver = ca.nlpsol("trajopt_nlp", "ipopt", {"x": x, "f": f, "g": g}, opts)
+    start = np.zeros(nx) if x0 is None else np.asarray(x0, float)
+    sol = solver(x0=start, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
+    stats = solver.stats()
+    elapsed = time.perf_counter() - t0
+    ok = bool(stats.get("success", False))
+    res = NLPResult(stats.get("return_status", "unknown"), elapsed, stats.get("iter_count"))
+    if not ok:
+        log.info("nlp: IPOPT %s", res.status)
+        return None, res
+    xs = np.asarray(sol["x"]).ravel()
+    res.x = xs
+    return _to_trajectory(xs, T, waypoints, {"method": "nlp", "solver": "ipopt", "collocation": n_points}), res
