@@ -105,6 +105,21 @@ def main(argv=None):
         ms, (_, total, info) = best_of(lambda: toppra_profile(base, lim, n_grid=grid), repeat)
         rows.append(("toppra, speed + acceleration + lateral + heading rate", f"{grid} gridpoints, 50 segments", "seidel",
                      ms, f"profile {total:.1f} s", "< 20 ms at 1000" if grid == 1000 else ""))
+    from trajopt.nlp import nlp
+
+    cases = {
+        "corner, corridor +-0.6 m": (np.array([[0, 0, 2.0], [20, 0, 2.0], [20, 20, 2.0]]),
+                                     np.array([[-0.6, -0.6, 1, 20.6, 0.6, 3.0], [19.4, -0.6, 1, 20.6, 20.6, 3.0]]), 1.5),
+        "climb, 14.9 deg average": (np.array([[0, 0, 1.0], [20, 0, 1.0], [50, 0, 9.0], [70, 0, 9.0]]), None, 1.0),
+    }
+    nlim = Limits(h_max=20.0)
+    for label, (w, boxes, scale) in cases.items():
+        T = allocate_times(w, nlim.v_max, nlim.a_max) * scale
+        tq, res = qp(w, T, boxes=boxes, z_band=(0.5, 20.0), pass_waypoints=True)
+        ms, (tn, nres) = best_of(lambda: nlp(w, T, nlim, boxes=boxes, z_band=(0.5, 20.0), x0=res.x, pass_waypoints=True),
+                                 max(1, repeat // 2))
+        rows.append(("NLP (CasADi + IPOPT), curvature + climb + lateral", label, "ipopt", ms,
+                     f"{nres.status}, {nres.iterations} iterations", ""))
     from trajopt.solve import read_task, solve
 
     for name in ("free_space", "warehouse", "city"):
