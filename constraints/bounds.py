@@ -12,7 +12,8 @@ Each object's ``check(samples)`` returns :class:`~constraints.report.Check` rows
 limit the speed profile emit a toppra constraint (``toppra()``); linear ones, or ones with a
 linear inner approximation, emit rows for the min-snap QP (``qp_rows(piece)``) over one piece's
 power coefficients, given the piece's :class:`Piece` (its Bernstein maps, duration, index and
-horizontal direction). They emit parameters; the solvers solve.
+horizontal direction); the nonlinear ones emit a CasADi expression for the NLP
+(``casadi(v, a, v_ref)``, g <= 0 at collocation points). They emit; the solvers solve.
 """
 
 from __future__ import annotations
@@ -169,6 +170,13 @@ class Jerk(_Bound):
         return _norm(s["j"]), s["t"]
 
 
+def _casadi_parts(v, a):
+    """|v x a|^2, |v|^2 and |v_h|^2 of casadi velocity and acceleration triples."""
+    cross = [v[1] * a[2] - v[2] * a[1], v[2] * a[0] - v[0] * a[2], v[0] * a[1] - v[1] * a[0]]
+    return (cross[0] ** 2 + cross[1] ** 2 + cross[2] ** 2, v[0] ** 2 + v[1] ** 2 + v[2] ** 2,
+            v[0] ** 2 + v[1] ** 2)
+
+
 class LateralAcceleration(_Bound):
     """The acceleration normal to the path |v x a| / |v| <= a_lat_max (= v^2 kappa, Eq. 2-3)."""
 
@@ -176,6 +184,13 @@ class LateralAcceleration(_Bound):
 
     def __init__(self, a_lat_max):
         self.limit = float(a_lat_max)
+
+    def casadi(self, v, a, v_ref, margin=0.0):
+        """g <= 0: (|v x a|^2 - a_lat^2 |v|^2) / (v_ref a_lat)^2, for casadi expressions v, a
+        (three each) at collocation points; the bound tightened by ``margin``."""
+        c2, v2, _ = _casadi_parts(v, a)
+        lim = (1.0 - margin) * self.limit
+        return (c2 - lim**2 * v2) / (v_ref**2 * self.limit**2)
 
     def toppra(self):
         """a_n = |q' x q''| / |q'| x (the tangential part of q' u drops out): x <= a_lat |q'| / |q' x q''|."""
@@ -233,6 +248,12 @@ class Curvature(_Bound):
         self.v_min = float(v_min)
         self.note = f"where the speed >= {self.v_min:g} m/s"
 
+    def casadi(self, v, a, v_ref, margin=0.0):
+        """g <= 0: (|v x a|^2 - kappa^2 |v|^6) / v_ref^6 (Eq. 38-39, squared: no root or division)."""
+        c2, v2, _ = _casadi_parts(v, a)
+        lim = (1.0 - margin) * self.limit
+        return (c2 - lim**2 * v2**3) / v_ref**6
+
     def toppra(self):
         """Curvature is a property of the curve; where it exceeds the bound, the only way to
         meet the check is to pass there below v_min: x <= (0.9 v_min)^2 / |q'|^2."""
@@ -265,6 +286,12 @@ class ClimbAngle(_Bound):
         self.exempt_pieces = {int(i) for i in exempt_pieces}
         self.note = f"where the speed >= {self.v_min:g} m/s" + (
             "; exempt: " + ", ".join(f"{a:.2f}-{b:.2f} s" for a, b in self.exempt) if self.exempt else "")
+
+    def casadi(self, v, a, v_ref, margin=0.0):
+        """g <= 0: (v_z^2 - tan^2(gamma) |v_h|^2) / v_ref^2, the exact bound (Eq. 12-13) squared."""
+        _, _, vh2 = _casadi_parts(v, a)
+        tg2 = math.tan((1.0 - margin) * self.limit) ** 2
+        return (v[2] ** 2 - tg2 * vh2) / v_ref**2
 
     def qp_rows(self, piece):
         """A linear inner approximation on the velocity control points c_j:

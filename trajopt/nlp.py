@@ -132,24 +132,20 @@ def _solve(waypoints, durations, limits, boxes, z_band, x0, climb_exempt, pass_w
         kept_piece = np.arange(V.shape[0]) // n_points
     v = [ca.mtimes(_sparse_dm(V[:, a, :]), x) for a in range(3)]
     acc = [ca.mtimes(_sparse_dm(Acc[:, a, :]), x) for a in range(3)]
-    cross = [v[1] * acc[2] - v[2] * acc[1], v[2] * acc[0] - v[0] * acc[2], v[0] * acc[1] - v[1] * acc[0]]
-    c2 = cross[0] ** 2 + cross[1] ** 2 + cross[2] ** 2
-    v2 = v[0] ** 2 + v[1] ** 2 + v[2] ** 2
-    vh2 = v[0] ** 2 + v[1] ** 2
+    # the nonlinear bounds come from the constraint objects' casadi faces, each row scaled to
+    # O(1) by the cruise speed so that IPOPT's tolerances mean the same for all of them
+    from constraints import ClimbAngle, Curvature, LateralAcceleration
+
     m = V.shape[0]
-    # scale every row to O(1) so IPOPT's tolerances mean the same for all of them
     vs = max(limits.v_max, 1e-3)
-    k = 1.0 - margin
-    g_parts.append((c2 - (k * limits.kappa_max) ** 2 * v2**3) / vs**6)  # curvature
-    g_parts.append((c2 - (k * limits.a_lat_max) ** 2 * v2) / (vs**2 * limits.a_lat_max**2))  # lateral acceleration
-    lbg += [np.full(m, -np.inf)] * 2
-    ubg += [np.zeros(m)] * 2
+    for bound in (Curvature(limits.kappa_max), LateralAcceleration(limits.a_lat_max)):
+        g_parts.append(bound.casadi(v, acc, vs, margin))
+        lbg.append(np.full(m, -np.inf))
+        ubg.append(np.zeros(m))
     climb_rows = ~np.isin(kept_piece, list(climb_exempt))
     if limits.gamma_max < math.pi / 2 - 1e-9 and climb_rows.any():
-        tg2 = math.tan(k * limits.gamma_max) ** 2
-        climb = (v[2] ** 2 - tg2 * vh2) / vs**2
         idx = np.flatnonzero(climb_rows).tolist()
-        g_parts.append(climb[idx])
+        g_parts.append(ClimbAngle(limits.gamma_max).casadi(v, acc, vs, margin)[idx])
         lbg.append(np.full(len(idx), -np.inf))
         ubg.append(np.zeros(len(idx)))
     g = ca.vertcat(*g_parts)

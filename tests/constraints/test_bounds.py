@@ -79,3 +79,17 @@ def test_report_from_limits_and_to_dict():
     d = rep.to_dict()
     assert d["speed"]["max"] == 6.0 and d["speed"]["limit"] == 5.0 and d["speed"]["ok"] is False
     assert d["clearance"]["bound"] == "lower" and d["clearance"]["ok"]
+
+
+def test_casadi_faces_agree_with_the_checks():
+    """g <= 0 exactly when the sampled check holds (the faces are the same bound, squared)."""
+    import casadi as ca
+
+    for v, a in [((1, 0, 0), (2, 3, 0)), ((3, 0, math.sqrt(3)), (0, 1, 0)), ((2, 1, 0.5), (0.3, -1, 0.2))]:
+        V = [ca.DM(x) for x in v]
+        A = [ca.DM(x) for x in a]
+        s = _one(v=v, a=a)
+        for obj in (Curvature(0.9), Curvature(4.0), LateralAcceleration(1.0), LateralAcceleration(5.0),
+                    ClimbAngle(math.radians(20)), ClimbAngle(math.radians(40))):
+            g = float(obj.casadi(V, A, 5.0))
+            assert (g <= 1e-12) == obj.check(s)[0].ok, (obj.name, v, a)
