@@ -249,7 +249,9 @@ class Curvature(_Bound):
         self.note = f"where the speed >= {self.v_min:g} m/s"
 
     def casadi(self, v, a, v_ref, margin=0.0):
-        """g <= 0: (|v x a|^2 - kappa^2 |v|^6) / v_ref^6 (Eq. 38-39, squared: no root or division)."""
+        """g <= 0: (|v x a|^2 - kappa^2 |v|^6) / v_ref^6 (Eq. 38-39, squared: no root or
+        division). The rows come out of order kappa^2, not 1: scaled to 1 they steered IPOPT to
+        a worse local solution on the tests' corner, so they stay as measured."""
         c2, v2, _ = _casadi_parts(v, a)
         lim = (1.0 - margin) * self.limit
         return (c2 - lim**2 * v2**3) / v_ref**6

@@ -53,21 +53,23 @@ def _sparse_dm(M):
 
 def _collocation_rows(N, durations, n_points):
     """For each piece i and collocation point s_j, the maps x -> velocity and x -> acceleration
-    (3 axes, real time), as (N * n_points, 3, nx) arrays."""
+    per axis (real time), as 3 + 3 sparse (N * n_points, nx) matrices."""
+    import scipy.sparse as sp
+
     nx = N * 3 * NC
     s = (np.arange(n_points) + 0.5) / n_points
-    V = np.zeros((N * n_points, 3, nx))
-    A = np.zeros((N * n_points, 3, nx))
-    for i in range(N):
-        T = durations[i]
-        for j, sj in enumerate(s):
-            r = i * n_points + j
-            for ax in range(3):
-                base = (i * 3 + ax) * NC
-                for k in range(1, NC):
-                    V[r, ax, base + k] = _falling(k, 1) * sj ** (k - 1) / T
-                for k in range(2, NC):
-                    A[r, ax, base + k] = _falling(k, 2) * sj ** (k - 2) / T**2
+    k = np.arange(NC)
+    dv = np.array([[_falling(kk, 1) * sj ** (kk - 1) if kk >= 1 else 0.0 for kk in k] for sj in s])  # (n, NC)
+    da = np.array([[_falling(kk, 2) * sj ** (kk - 2) if kk >= 2 else 0.0 for kk in k] for sj in s])
+    rows = (np.arange(N)[:, None, None] * n_points + np.arange(n_points)[None, :, None]) + 0 * k  # (N, n, NC)
+    V, A = [], []
+    for ax in range(3):
+        cols = ((np.arange(N)[:, None, None] * 3 + ax) * NC + k[None, None, :]) + 0 * rows
+        vals_v = dv[None] / durations[:, None, None]
+        vals_a = da[None] / durations[:, None, None] ** 2
+        shape = (N * n_points, nx)
+        V.append(sp.csr_matrix((np.broadcast_to(vals_v, rows.shape).ravel(), (rows.ravel(), cols.ravel())), shape=shape))
+        A.append(sp.csr_matrix((np.broadcast_to(vals_a, rows.shape).ravel(), (rows.ravel(), cols.ravel())), shape=shape))
     return V, A
 
 
@@ -81,23 +83,28 @@ def nlp(waypoints, durations, limits, boxes=None, z_band=None, x0=None, climb_ex
     is checked on samples every dt_check s; while a bound still fails there, the collocation
     is doubled and the NLP solved again from the last point (``refine`` times at most). Each
     IPOPT run stops after max_iter iterations or time_limit_s seconds of CPU."""
-    from constraints import ClimbAngle, Curvature, LateralAcceleration, check
+    from constraints import ClimbAngle, Curvature, check
 
     x, res, n = x0, None, int(n_points)
-    for _ in range(refine + 1):
+    spent = 0.0
+    for _ in range(max(0, int(refine)) + 1):
         tr, res = _solve(waypoints, durations, limits, boxes, z_band, x, climb_exempt, pass_waypoints, n, margin, max_iter,
                          time_limit_s)
+        spent += res.time_s
         if tr is None:
+            res.time_s = spent
             return None, res
+        # the curve's own bounds; lateral acceleration depends on the timing, which retiming sets
         times = [(tr.knots[i], tr.knots[i + 1]) for i in climb_exempt]
-        rep = check(tr.sample(dt_check), [Curvature(limits.kappa_max), ClimbAngle(limits.gamma_max, exempt=times),
-                                          LateralAcceleration(limits.a_lat_max)])
+        rep = check(tr.sample(dt_check), [Curvature(limits.kappa_max), ClimbAngle(limits.gamma_max, exempt=times)])
         res.report = rep
         if rep.ok:
+            res.time_s = spent
             return tr, res
         x, n = res.x, 2 * n
-    return None, NLPResult(f"bounds still fail between collocation points: {', '.join(rep.failed())}", res.time_s,
-                           res.iterations)
+    out = NLPResult(f"bounds still fail between collocation points: {', '.join(rep.failed())}", spent, res.iterations)
+    out.x, out.report = res.x, rep
+    return None, out
 
 
 def _solve(waypoints, durations, limits, boxes, z_band, x0, climb_exempt, pass_waypoints, n_points, margin, max_iter,
@@ -124,19 +131,19 @@ def _solve(waypoints, durations, limits, boxes, z_band, x0, climb_exempt, pass_w
         # degenerate (both sides vanish), which stalls IPOPT, so those points are left out
         from constraints.bounds import V_MIN
 
-        speed0 = np.linalg.norm(np.stack([V[:, a, :] @ np.asarray(x0) for a in range(3)], axis=1), axis=1)
+        speed0 = np.linalg.norm(np.stack([V[a] @ np.asarray(x0) for a in range(3)], axis=1), axis=1)
         rows = np.flatnonzero(speed0 >= 0.9 * V_MIN)
-        V, Acc = V[rows], Acc[rows]
+        V, Acc = [m_[rows] for m_ in V], [m_[rows] for m_ in Acc]
         kept_piece = rows // n_points
     else:
-        kept_piece = np.arange(V.shape[0]) // n_points
-    v = [ca.mtimes(_sparse_dm(V[:, a, :]), x) for a in range(3)]
-    acc = [ca.mtimes(_sparse_dm(Acc[:, a, :]), x) for a in range(3)]
-    # the nonlinear bounds come from the constraint objects' casadi faces, each row scaled to
-    # O(1) by the cruise speed so that IPOPT's tolerances mean the same for all of them
+        kept_piece = np.arange(V[0].shape[0]) // n_points
+    v = [ca.mtimes(_sparse_dm(V[a]), x) for a in range(3)]
+    acc = [ca.mtimes(_sparse_dm(Acc[a]), x) for a in range(3)]
+    # the nonlinear bounds come from the constraint objects' casadi faces, scaled by the cruise
+    # speed (see each face for its scale)
     from constraints import ClimbAngle, Curvature, LateralAcceleration
 
-    m = V.shape[0]
+    m = V[0].shape[0]
     vs = max(limits.v_max, 1e-3)
     for bound in (Curvature(limits.kappa_max), LateralAcceleration(limits.a_lat_max)):
         g_parts.append(bound.casadi(v, acc, vs, margin))
@@ -158,11 +165,19 @@ def _solve(waypoints, durations, limits, boxes, z_band, x0, climb_exempt, pass_w
     sol = solver(x0=start, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
     stats = solver.stats()
     elapsed = time.perf_counter() - t0
-    ok = bool(stats.get("success", False))
-    res = NLPResult(stats.get("return_status", "unknown"), elapsed, stats.get("iter_count"))
-    if not ok:
+    status = stats.get("return_status", "unknown")
+    res = NLPResult(status, elapsed, stats.get("iter_count"))
+    xs = np.asarray(sol["x"]).ravel()
+    # "Solved_To_Acceptable_Level" also reports success, with constraint violations up to 1e-2:
+    # only a solved point that meets the linear rows (waypoints, continuity, corridor) to 1e-6 is taken
+    scale = max(1.0, float(np.abs(beq).max()) if len(beq) else 1.0)
+    resid = float(np.abs(Aeq @ xs - beq).max()) if len(beq) else 0.0
+    if G is not None:
+        resid = max(resid, float(np.maximum(G @ xs - h, 0.0).max()))
+    if status != "Solve_Succeeded" or resid > 1e-6 * scale:
+        if status == "Solve_Succeeded":
+            res.status = f"solved but the linear rows are off by {resid:.1e}"
         log.info("nlp: IPOPT %s", res.status)
         return None, res
-    xs = np.asarray(sol["x"]).ravel()
     res.x = xs
     return _to_trajectory(xs, T, waypoints, {"method": "nlp", "solver": "ipopt", "collocation": n_points}), res

@@ -71,12 +71,12 @@ def _split_long(w, durations, boxes, climb_exempt, max_piece_s):
 
 
 def _bends_too_hard(traj, limits, climb_exempt, dt):
-    """The curve's geometric bounds (curvature, climb) or lateral acceleration fail on samples."""
-    from constraints import ClimbAngle, Curvature, LateralAcceleration, check
+    """The curve's geometric bounds (curvature, climb) fail on samples; timing (lateral
+    acceleration, heading rate) is the retiming's to fix."""
+    from constraints import ClimbAngle, Curvature, check
 
     times = [(traj.knots[i], traj.knots[i + 1]) for i in climb_exempt]
-    rep = check(traj.sample(dt), [Curvature(limits.kappa_max), ClimbAngle(limits.gamma_max, exempt=times),
-                                  LateralAcceleration(limits.a_lat_max)])
+    rep = check(traj.sample(dt), [Curvature(limits.kappa_max), ClimbAngle(limits.gamma_max, exempt=times)])
     return not rep.ok
 
 
@@ -116,6 +116,10 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
             boxes = np.asarray(corridor, float)
             if boxes.shape != (len(w) - 1, 6):
                 raise ValueError(f"corridor: expected ({len(w) - 1}, 6) boxes, one per segment, got {boxes.shape}")
+    for name, idx, n in (("climb_exempt", climb_exempt, len(w) - 1), ("visit", visit, len(w))):
+        for j, i in enumerate(idx):
+            if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or not 0 <= int(i) < n:
+                raise ValueError(f"{name}[{j}]: expected an index in 0..{n - 1}, got {i!r}")
     band = (limits.h_min, limits.h_max)
     outside = np.flatnonzero((w[:, 2] < band[0] - 1e-9) | (w[:, 2] > band[1] + 1e-9))
     if len(outside):
@@ -131,7 +135,7 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
         index = np.arange(len(w))
     visit = [int(index[i]) for i in visit]
     traj, how = None, method
-    if method in ("auto", "qp"):
+    if method in ("auto", "qp", "nlp"):
         fixed = True if boxes is None else {int(i) for i in visit if 0 < int(i) < len(w) - 1}
         traj, res = qp(w, durations, boxes=boxes, z_band=band, tan_gamma=tan_g, climb_exempt=climb_exempt,
                        pass_waypoints=fixed)
@@ -158,8 +162,11 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
     if timed:
         use_qp = how.startswith(("qp", "nlp"))
         fixed = None if boxes is None else [0, len(w) - 1, *visit]
-        traj = retime(traj, limits, corridor=boxes, boxes=obstacles, z_band=band if use_qp else None,
-                      tan_gamma=tan_g if use_qp else None, climb_exempt=climb_exempt, fixed=fixed, dt_check=dt_check)
+        try:
+            traj = retime(traj, limits, corridor=boxes, boxes=obstacles, z_band=band if use_qp else None,
+                          tan_gamma=tan_g if use_qp else None, climb_exempt=climb_exempt, fixed=fixed, dt_check=dt_check)
+        except RuntimeError as e:  # toppra found no admissible speed profile along the curve
+            raise InfeasibleError(f"retiming: {e}", failed=["speed profile"]) from None
     else:
         from constraints import check, from_limits
 

@@ -78,9 +78,15 @@ def read_task(path: str) -> dict:
     if not isinstance(wp, list) or len(wp) < 2:
         raise TaskError("waypoints: expected a list of at least two points [x, y, z]")
     for i, p in enumerate(wp):
-        if (not isinstance(p, list) or len(p) != 3
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in p)):
-            raise TaskError(f"waypoints[{i}]: expected [x, y, z] with three finite numbers, got {json.dumps(p)}")
+        def finite(v):
+            try:
+                return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(float(v)) and abs(v) < 1e9
+            except OverflowError:  # an integer too large for a float
+                return False
+
+        if not isinstance(p, list) or len(p) != 3 or not all(finite(v) for v in p):
+            raise TaskError(f"waypoints[{i}]: expected [x, y, z] with three finite numbers (metres, below 1e9), "
+                            f"got {json.dumps(p)[:80]}")
     if "planner" in task and not isinstance(task["planner"], dict):
         raise TaskError("planner: expected an object such as {\"algorithm\": \"hybrid\", \"lam\": 1.0}")
     if "planner" in task and "world" not in task:
@@ -193,7 +199,16 @@ def figure_png(traj, world, dt) -> bytes:
 
 
 def check_targets(targets: dict):
-    """Fail before any work is written: every output must be a file in an existing folder."""
+    """Fail before any work is written: every output must be a file in an existing folder,
+    and no two outputs the same file."""
+    seen = {}
+    for option, path in targets.items():
+        if path is None:
+            continue
+        key = Path(path).resolve()
+        if key in seen:
+            raise TaskError(f"{option}: {path} is also the file of {seen[key]}")
+        seen[key] = option
     for option, path in targets.items():
         if path is None:
             continue
@@ -225,16 +240,16 @@ def write_all(outputs: dict):
             if os.path.exists(path):
                 backup = tmp + ".old"
                 os.replace(path, backup)
+            done.append((path, backup))  # recorded before the rename, so a failure restores it
             os.replace(tmp, path)
-            done.append((path, backup))
         for _, backup in done:
             if backup:
                 os.unlink(backup)
     except BaseException:
         for path, backup in reversed(done):
-            if backup:
+            if backup and os.path.exists(backup):
                 os.replace(backup, path)
-            elif os.path.exists(path):
+            elif not backup and os.path.exists(path):
                 os.unlink(path)
         for tmp, _ in temps:
             if os.path.exists(tmp):

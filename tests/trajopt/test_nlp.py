@@ -46,6 +46,8 @@ def test_optimize_with_method_nlp_and_auto():
     for method in ("nlp", "auto"):
         tr = optimize(w, LIM, method=method)
         assert tr.report.ok
+        # "auto" needs no NLP here: the QP's inner approximation already keeps the climb
+        assert tr.info["optimizer"].startswith("nlp" if method == "nlp" else "qp"), tr.info["optimizer"]
         s = tr.sample(0.004)
         assert check(s, CONS).ok
 

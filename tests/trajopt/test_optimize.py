@@ -63,6 +63,8 @@ def test_bad_input_names_the_field():
         optimize([[0, 0, 1], [5, 0, 1]], method="magic")
     with pytest.raises(ValueError, match="corridor"):
         optimize([[0, 0, 1], [5, 0, 1]], corridor=np.zeros((3, 6)))
+    with pytest.raises(ValueError, match=r"climb_exempt\[0\]"):
+        optimize([[0, 0, 1], [5, 0, 1]], climb_exempt=[3])
     with pytest.raises(InfeasibleError, match="altitude") as e:
         optimize([[0, 0, 1], [5, 0, 9]])  # above the default 4.5 m band
     assert e.value.failed == ["altitude"]

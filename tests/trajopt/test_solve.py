@@ -129,3 +129,10 @@ def test_without_output_the_json_goes_to_stdout_alone(tmp_path, capsys):
 def test_too_many_samples_is_an_input_error(tmp_path, capsys):
     code, out, err = _run(tmp_path, capsys, {"waypoints": [[0, 0, 1], [20, 0, 1]]}, "--dt", "1e-6")
     assert code == 2 and "--dt" in err and not out.exists()
+
+
+def test_two_outputs_on_one_file_and_huge_numbers_are_input_errors(tmp_path, capsys):
+    code = main([str(EXAMPLES / "free_space.json"), "-o", str(tmp_path / "a.json"), "--csv", str(tmp_path / "a.json")])
+    assert code == 2 and "--csv" in capsys.readouterr().err and not (tmp_path / "a.json").exists()
+    code, out, err = _run(tmp_path, capsys, {"waypoints": [[0, 0, 1], [10**400, 0, 1]]})
+    assert code == 2 and "waypoints[1]" in err and len(err.strip().splitlines()) == 1
