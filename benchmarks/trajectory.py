@@ -10,7 +10,6 @@ Times are the best of ``--repeat`` warm runs, in milliseconds, measured in one p
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import sys

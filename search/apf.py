@@ -359,7 +359,6 @@ def _apf(occ, near, has_obst, rho, start, targets, switch_r, enhanced, xi, eta, 
         if dtn < best_d - 0.25:
             best_d = dtn
             last_improve = it
-            reach = 2.0
         if it - last_improve < patience and moved:
             continue
         # a local minimum (or no free step)

@@ -72,7 +72,7 @@ def _astar(blocked, dims, s, t, dflat, doff, cost, gflat, gstart, h_weight, stat
     state (N,) uint8: 3 where blocked, 0 elsewhere (then 1 open, 2 closed); g_best (N,) float64
     and parent (N,) int32 come uninitialised from the caller: only the cells the search touches are written, so
     a short query on a huge grid costs memory for what it visits, not for the grid."""
-    NX, NY, NZ = dims[0], dims[1], dims[2]
+    NY, NZ = dims[1], dims[2]
     H = np.empty((4096, 2))
     start = (s[0] * NY + s[1]) * NZ + s[2]
     goal = (t[0] * NY + t[1]) * NZ + t[2]

@@ -59,7 +59,6 @@ def _theta_star(occ, s, t, off, cost, guards, gstart):
         n, size = heap_pop(H, size)
         if closed[n]:
             continue
-        g = g_best[n]
         k = n % nz
         j = (n // nz) % ny
         i = n // (nz * ny)
@@ -83,7 +82,6 @@ def _theta_star(occ, s, t, off, cost, guards, gstart):
                         best = g_best[n2] + cost[m]
                         parent[n] = n2
                 g_best[n] = best
-                g = best
         closed[n] = True
         expanded += 1
         if n == goal:

@@ -128,6 +128,17 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
             f"altitude: waypoint {i} {w[i].tolist()} is outside the altitude band [{band[0]:g}, {band[1]:g}] m of the limits",
             failed=["altitude"])
     tan_g = math.tan(limits.gamma_max) if limits.gamma_max < math.pi / 2 - 1e-9 else None
+    if tan_g is not None:
+        d = np.diff(w, axis=0)
+        steep = np.abs(d[:, 2]) > tan_g * np.hypot(d[:, 0], d[:, 1]) + 1e-9
+        steep[list(climb_exempt)] = False
+        if steep.any():
+            i = int(np.flatnonzero(steep)[0])
+            angle = math.degrees(math.atan2(abs(d[i, 2]), math.hypot(d[i, 0], d[i, 1])))
+            raise InfeasibleError(
+                f"climb_angle: waypoints[{i}] -> waypoints[{i + 1}] climbs at {angle:.1f} deg, above the bound "
+                f"{limits.gamma_max_deg:g} deg: a trajectory through both cannot keep it (exempt a vertical segment "
+                "with climb_exempt, or add waypoints that climb more gently)", failed=["climb_angle"])
     durations = allocate_times(w, limits.v_max, limits.a_max)
     if boxes is not None:  # without boxes the knots are the waypoints, nothing to loosen
         w, durations, boxes, climb_exempt, index = _split_long(w, durations, boxes, climb_exempt, max_piece_s)

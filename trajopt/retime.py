@@ -110,12 +110,14 @@ def _subdivide(traj, new_time, piece_s, min_spacing, corridor, climb_exempt):
     return np.array(pts), np.array(dur), boxes, exempt, knot_map
 
 
-def required_stretch(s, limits, climb_exempt_times=(), c: float = 0.95) -> float:
+def required_stretch(s, limits, climb_exempt_times=(), c: float = 0.85) -> float:
     """The least alpha such that stretching every duration by alpha meets the time-dependent
     bounds on these samples: speed, acceleration, jerk and lateral acceleration scale as
     alpha^-1, -2, -3, -2; heading rate (alpha^-1), curvature and climb angle (unchanged) are
     judged only above the speed ``V_MIN``, so a sample also passes once stretching brings it
-    below c * V_MIN. May be below 1 (a trajectory with room to spare is sped up)."""
+    below c * V_MIN (c = 0.85: between two check samples 0.02 s apart the speed can change by
+    a_max * 0.02 = 0.05 m/s, a tenth of V_MIN). May be below 1 (a trajectory with room to spare
+    is sped up)."""
     from constraints.bounds import V_MIN
 
     v, a, j, t = s["v"], s["a"], s["j"], s["t"]

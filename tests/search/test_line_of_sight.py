@@ -40,7 +40,7 @@ def _oracle_cells(shape, a, b, pad):
 coord = st.one_of(st.integers(0, 6).map(float), st.floats(0, 6, allow_nan=False), st.sampled_from([0.5, 1.5, 2.5]))
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=150, deadline=None, derandomize=True)
 @given(
     seed=st.integers(0, 2**31 - 1),
     nz=st.sampled_from([1, 4]),

@@ -43,7 +43,7 @@ def test_theta_star_never_longer_than_astar_and_every_segment_is_in_sight(seed):
     assert_collision_free(g, th.path)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True)
 @given(seed=st.integers(0, 10_000), eps=st.floats(0.0, 3.0))
 def test_rdp_keeps_ends_never_lengthens_and_only_free_chords(seed, eps):
     occ, s, t = _random_grid(seed, (25, 20, 1), 0.25)

@@ -2,7 +2,6 @@
 the NLP warm-started from it meets them on dense samples."""
 
 import numpy as np
-import pytest
 
 from constraints import ClimbAngle, Curvature, LateralAcceleration, Limits, check
 from trajopt.minsnap import allocate_times, qp

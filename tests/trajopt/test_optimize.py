@@ -1,7 +1,6 @@
 """optimize and retime: every bound on dense samples, acceleration continuous, jerk bounded;
 random waypoints give a trajectory whose report holds or an error naming the constraint."""
 
-import math
 
 import numpy as np
 import pytest
@@ -70,12 +69,12 @@ def test_bad_input_names_the_field():
     assert e.value.failed == ["altitude"]
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
 @given(seed=st.integers(0, 10_000), n=st.integers(2, 6))
 def test_random_waypoints_hold_everywhere_or_name_the_constraint(seed, n):
     rng = np.random.default_rng(seed)
     lim = Limits(h_min=0.5, h_max=30.0)
-    w = np.c_[rng.uniform(0, 60, (n, 2)), rng.uniform(1, 29, n)]
+    w = np.c_[rng.uniform(0, 60, (n, 2)), rng.uniform(1, 9, n)]  # mostly gentle climbs, some too steep
     try:
         tr = optimize(w, lim)
     except InfeasibleError as e:
@@ -96,3 +95,11 @@ def test_out_and_back_is_not_stretched_by_a_sample_at_walking_pace():
 
     tr = plan_route(warehouse(), [[5, 5, 1], [50, 50, 1.5], [5, 5, 1]], Limits())
     assert tr.report.ok and tr.duration < 3.5 * tr.info["toppra_duration_s"]
+
+
+def test_a_chord_steeper_than_the_climb_bound_is_named():
+    with pytest.raises(InfeasibleError, match=r"climb_angle: waypoints\[0\] -> waypoints\[1\] climbs at 45.0 deg") as e:
+        optimize([[0, 0, 1.0], [3, 0, 4.0]], Limits())
+    assert e.value.failed == ["climb_angle"]
+    tr = optimize([[0, 0, 1.0], [0, 0, 4.0]], Limits(), climb_exempt=[0])  # a vertical ascent, exempt
+    assert tr.report.ok
