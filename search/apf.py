@@ -39,6 +39,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .astar import unwind
 from .line_of_sight import segment_blocked
 
 __all__ = ["apf_path"]
@@ -177,19 +178,7 @@ def _escape_route(occ, c0, goal, d_stall, off, guards, gstart, z_lo, z_hi, max_e
                 tail += 1
     if found < 0:
         return np.empty((0, 3), np.int64)
-    count = 0
-    c = found
-    while c >= 0:
-        count += 1
-        c = parent[c]
-    route = np.empty((count, 3), np.int64)
-    c = found
-    for q in range(count - 1, -1, -1):
-        route[q, 0] = c // (nz * ny)
-        route[q, 1] = (c // nz) % ny
-        route[q, 2] = c % nz
-        c = parent[c]
-    return route
+    return unwind(parent, s, found, ny, nz)
 
 
 @njit(cache=True)

@@ -224,6 +224,8 @@ def _jump_diag2(occ, i, j, k, m, t, off, guards, gstart, natural, memo, cc, K, s
 
 @njit(cache=True)
 def _jump(occ, i, j, k, m, t, off, guards, gstart, natural, memo, cc, K, subs, order):
+    # the 3-D diagonal repeats _jump_diag2's walk with a wider choice of sub-jumps: the jump is
+    # recursive by nature, and one kernel per order keeps numba from compiling self-recursion
     if order[m] == 1:
         return _jump_straight(occ, i, j, k, m, t, off, guards, gstart, natural, memo, cc, K)
     if order[m] == 2:

@@ -182,6 +182,24 @@ def _index(N):
     return lambda i, a, k: (i * 3 + a) * NC + k
 
 
+class _Rows:
+    """Sparse rows collected one at a time: add(entries [(column, value)], right-hand side)."""
+
+    def __init__(self):
+        self.r, self.c, self.v, self.rhs = [], [], [], []
+
+    def add(self, entries, value):
+        n = len(self.rhs)
+        for col, val in entries:
+            self.r.append(n)
+            self.c.append(col)
+            self.v.append(val)
+        self.rhs.append(value)
+
+    def matrix(self, ncols):
+        return sp.csc_matrix((self.v, (self.r, self.c)), shape=(len(self.rhs), ncols)), np.array(self.rhs, float)
+
+
 def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
                 v0=None, a0=None, vT=None, aT=None, pass_waypoints=True, extra=()):
     """P, q, A, b, G, h of the corridor QP (sparse) over x (N * 3 * 8,).
@@ -215,15 +233,8 @@ def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, c
     z = np.zeros(3)
     start = _boundary([w[0], z if v0 is None else v0, z if a0 is None else a0, z], T[0], "start")
     end = _boundary([w[-1], z if vT is None else vT, z if aT is None else aT, z], T[-1], "end")
-    Ar, Ac, Av, b = [], [], [], []
-
-    def row(entries, value):
-        r = len(b)
-        for c, v in entries:
-            Ar.append(r)
-            Ac.append(c)
-            Av.append(v)
-        b.append(value)
+    eqs = _Rows()
+    row = eqs.add
 
     for a in range(3):
         for d in range(4):
@@ -240,17 +251,9 @@ def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, c
                 right = (T[i - 1] / T[i]) ** (d / 2)
                 row([(idx(i - 1, a, k), _falling(k, d) * left) for k in range(d, NC)]
                     + [(idx(i, a, d), -math.factorial(d) * right)], 0.0)
-    A = sp.csc_matrix((Av, (Ar, Ac)), shape=(len(b), nx))
-    b = np.array(b)
-    Gr, Gc, Gv, h = [], [], [], []
-
-    def ineq(entries, value):
-        r = len(h)
-        for c, v in entries:
-            Gr.append(r)
-            Gc.append(c)
-            Gv.append(v)
-        h.append(value)
+    A, b = eqs.matrix(nx)
+    ineqs = _Rows()
+    ineq = ineqs.add
 
     from constraints.bounds import Altitude, ClimbAngle, Corridor, Piece
 
@@ -277,8 +280,8 @@ def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, c
             R, hh = out
             for r in range(len(hh)):
                 ineq([(idx(i, ax, k), R[r, ax, k]) for ax in range(3) for k in range(NC) if R[r, ax, k] != 0.0], hh[r])
-    Gm = sp.csc_matrix((Gv, (Gr, Gc)), shape=(len(h), nx)) if h else None
-    return P, q, A, b, Gm, (np.array(h) if h else None)
+    G, h = ineqs.matrix(nx) if ineqs.rhs else (None, None)
+    return P, q, A, b, G, h
 
 
 def _to_trajectory(x, durations, waypoints, info):

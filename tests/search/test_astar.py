@@ -6,21 +6,15 @@ import pytest
 from search import NoPathError, OccupancyGrid, SearchResult, algorithms, plan
 from search.graph import shortest_length
 
+from .checks import random_query
 from .movingai import MOVINGAI, needs_movingai, read_3dmap, read_3dscen, read_map, read_scen
-
-
-def _random_query(rng, shape, density):
-    occ = rng.random(shape) < density
-    free = np.argwhere(~occ)
-    s, t = free[rng.integers(len(free))], free[rng.integers(len(free))]
-    return occ, s, t
 
 
 @pytest.mark.parametrize("seed", range(32))
 def test_astar_equals_dijkstra_on_random_grids(seed):
     rng = np.random.default_rng(seed)
     shape = [(30, 24, 1), (12, 10, 8)][seed % 2]
-    occ, s, t = _random_query(rng, shape, 0.25 + 0.1 * (seed % 3))
+    occ, s, t = random_query(rng, shape, 0.25 + 0.1 * (seed % 3))
     g = OccupancyGrid(occ, resolution=0.5, origin=(3.0, -1.0, 2.0))
     for cut in (False, True):
         ref = shortest_length(occ, s, t, corner_cutting=cut)
@@ -40,7 +34,7 @@ def test_astar_equals_dijkstra_on_random_grids(seed):
 @pytest.mark.parametrize("connectivity, level", [(4, 1), (8, 2)])
 def test_connectivity_on_2d_maps(connectivity, level):
     rng = np.random.default_rng(99)
-    occ, s, t = _random_query(rng, (20, 20, 1), 0.2)
+    occ, s, t = random_query(rng, (20, 20, 1), 0.2)
     g = OccupancyGrid(occ)
     res = plan(g, g.cell_to_world(s), g.cell_to_world(t), "astar", connectivity=connectivity)
     assert (np.abs(np.diff(res.cells, axis=0)).sum(axis=1) <= level).all()

@@ -6,7 +6,7 @@ import pytest
 from search import NoPathError, OccupancyGrid, plan
 from search.graph import shortest_length
 
-from .checks import assert_collision_free
+from .checks import assert_collision_free, random_query
 from .movingai import MOVINGAI, needs_movingai, read_map, read_scen
 
 
@@ -14,9 +14,7 @@ from .movingai import MOVINGAI, needs_movingai, read_map, read_scen
 def test_jps_equals_dijkstra_on_random_grids(seed):
     rng = np.random.default_rng(500 + seed)
     shape = [(31, 23, 1), (12, 10, 8)][seed % 2]
-    occ = rng.random(shape) < 0.15 + 0.1 * (seed % 3)
-    free = np.argwhere(~occ)
-    s, t = free[rng.integers(len(free))], free[rng.integers(len(free))]
+    occ, s, t = random_query(rng, shape, 0.15 + 0.1 * (seed % 3))
     g = OccupancyGrid(occ, resolution=2.0, origin=(-4.0, 1.0, 0.0))
     for cut in (False, True):
         ref = shortest_length(occ, s, t, corner_cutting=cut)

@@ -9,17 +9,13 @@ from constraints import Limits
 from search import NoPathError, OccupancyGrid, algorithms, plan
 from search.rdp import simplify
 
-from .checks import assert_collision_free
+from .checks import assert_collision_free, random_query
 
 ALL = ["astar", "improved_astar", "jps", "theta_star", "apf", "enhanced_apf", "hybrid"]
 
 
 def _random_grid(seed, shape, density):
-    rng = np.random.default_rng(seed)
-    occ = rng.random(shape) < density
-    free = np.argwhere(~occ)
-    s, t = free[rng.integers(len(free))], free[rng.integers(len(free))]
-    return occ, s, t
+    return random_query(np.random.default_rng(seed), shape, density)
 
 
 def test_every_design_name_is_registered():
