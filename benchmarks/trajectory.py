@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from constraints import Limits  # noqa: E402
-from trajopt.minsnap import allocate_times, closed_form, qp  # noqa: E402
+from trajopt.minsnap import allocate_times, closed_form, default_solver, qp  # noqa: E402
 from trajopt.retime import toppra_profile  # noqa: E402
 
 
@@ -97,7 +97,13 @@ def main(argv=None):
                     ms = 1e3 * first
                 else:
                     ms, (tr, res) = best_of(run, max(1, repeat // 2))
-            rows.append(("corridor QP", f"{n} segments", solver, ms, res.status[:60], "< 30 ms at 100" if n == 100 else ""))
+            rows.append(("corridor QP, knots free in their boxes", f"{n} segments", solver, ms, res.status[:60],
+                         "< 30 ms at 100" if n == 100 else ""))
+        # the default backend with every knot at its waypoint (as the retiming re-solves it)
+        ms, (tr, res) = best_of(lambda: qp(w, T, boxes=boxes, z_band=(0.5, 4.5), tan_gamma=np.tan(lim.gamma_max),
+                                           pass_waypoints=True), repeat)
+        rows.append(("corridor QP, knots at the waypoints", f"{n} segments", default_solver(), ms, res.status[:60],
+                     "< 30 ms at 100" if n == 100 else ""))
     w = walk(50, seed=3)
     base = closed_form(w, allocate_times(w, lim.v_max, lim.a_max))
     for grid in (200, 1000):

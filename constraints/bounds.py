@@ -353,15 +353,15 @@ class Corridor(_Bound):
         """Every position control point of piece i inside box i (convex hull: the piece is)."""
         M = piece.position
         n, m = M.shape[1], len(M)
+        if getattr(self, "_template", (None,))[0] is not M:  # the rows are the same for every piece
+            R = np.zeros((6 * m, 3, n))
+            for axis in range(3):
+                R[2 * m * axis:2 * m * axis + m, axis] = M
+                R[2 * m * axis + m:2 * m * (axis + 1), axis] = -M
+            self._template = (M, R)
         lo, hi = self.boxes[piece.index, :3], self.boxes[piece.index, 3:]
-        Rs, hs = [], []
-        for axis in range(3):
-            r = [None, None, None]
-            r[axis] = np.vstack([M, -M])
-            R, h = _rows(*r, h=np.concatenate([np.full(m, hi[axis]), np.full(m, -lo[axis])]), n=n)
-            Rs.append(R)
-            hs.append(h)
-        return np.concatenate(Rs), np.concatenate(hs)
+        h = np.repeat(np.column_stack([hi, -lo]), m, axis=1).ravel()
+        return self._template[1], h
 
     def values(self, s):
         t, p = s["t"], s["p"]
@@ -386,10 +386,18 @@ class Clearance(_Bound):
         if len(self.boxes) == 0:
             return np.full(len(p), math.inf), t
         best = np.full(len(p), math.inf)
-        for k in range(0, len(p), 4096):  # chunks keep the (samples, boxes, 3) array small
-            q = p[k:k + 4096, None, :]
-            d = np.maximum(np.maximum(self.boxes[None, :, :3] - q, q - self.boxes[None, :, 3:]), 0.0)
-            best[k:k + 4096] = np.linalg.norm(d, axis=2).min(axis=1)
+        lo_b, hi_b = self.boxes[:, :3], self.boxes[:, 3:]
+        for k in range(0, len(p), 256):
+            q = p[k:k + 256]
+            lo, hi = q.min(axis=0), q.max(axis=0)
+            # exact culling: every sample here is within the chunk's diameter of q[0], so a box
+            # farther from the chunk's bounding box than q[0]'s nearest box plus that diameter
+            # is nobody's nearest
+            reach = _norm(np.maximum(np.maximum(lo_b - q[0], q[0] - hi_b), 0.0)).min() + float(np.linalg.norm(hi - lo))
+            gap = _norm(np.maximum(np.maximum(lo_b - hi, lo - hi_b), 0.0))
+            near = self.boxes[gap <= reach + 1e-9]
+            d = np.maximum(np.maximum(near[None, :, :3] - q[:, None], q[:, None] - near[None, :, 3:]), 0.0)
+            best[k:k + 256] = np.linalg.norm(d, axis=2).min(axis=1)
         return best, t
 
 

@@ -85,29 +85,100 @@ def toppra_durations(traj: Trajectory, limits, n_grid: int = 400):
     return np.maximum(np.diff(new_time(traj.knots)), 1e-3), info
 
 
-def _subdivide(traj, new_time, piece_s, min_spacing, corridor, climb_exempt):
-    """Knots every ~piece_s seconds of the new timing, but no closer than min_spacing metres
-    along the curve (dense knots where the flight is slow make the min-snap wiggle): old-curve
-    positions there (M + 1, 3), their durations (M,), each piece's box (its parent segment's)
-    and the exempt pieces."""
-    pts, dur, parent = [traj.position([0.0])[0]], [], []
+def _groups(traj, new_time, piece_s, corridor, climb_exempt, fixed):
+    """Runs of consecutive segments of traj to re-solve as one stretch, with the box that holds
+    the old curve over the whole run: a segment the profile crosses in under piece_s / 2 joins
+    its neighbour when one of their boxes holds both (a piece much shorter in time than the
+    others makes the QP ill-conditioned: its snap weight grows as 1 / T^7). Knots in fixed,
+    and exempt segments, are never merged. Returns [(first, last, box or None)]."""
+    T_new = np.diff(new_time(traj.knots))
+    keep_knot = np.zeros(traj.n_segments + 1, bool)
+    keep_knot[[0, -1]] = True
+    for k in fixed or ():
+        keep_knot[int(k)] = True
+    for i in climb_exempt:
+        keep_knot[[int(i), int(i) + 1]] = True
+    corridor = None if corridor is None else np.asarray(corridor, float)
+
+    def holds(box, a, b):
+        p = traj.position(np.linspace(traj.knots[a], traj.knots[b + 1], 16 * (b - a + 1) + 1))
+        return bool(np.all(p >= box[:3] - 1e-9) and np.all(p <= box[3:] + 1e-9))
+
+    groups = []
     for i in range(traj.n_segments):
-        a, b = traj.knots[i], traj.knots[i + 1]
+        if groups and not keep_knot[i]:
+            a, b, box = groups[-1]
+            short = min(T_new[a:b + 1].sum(), T_new[i]) < 0.5 * piece_s
+            if short:
+                if corridor is None:
+                    groups[-1] = (a, i, None)
+                    continue
+                for cand in (box, corridor[i]):
+                    if holds(cand, a, i):
+                        groups[-1] = (a, i, cand)
+                        break
+                else:
+                    groups.append((i, i, corridor[i]))
+                continue
+        groups.append((i, i, None if corridor is None else corridor[i]))
+    return groups
+
+
+def _subdivide(traj, new_time, piece_s, min_spacing, corridor, climb_exempt, fixed=None):
+    """Knots every ~piece_s seconds of the new timing, but no closer than min_spacing metres
+    along the curve (dense knots where the flight is slow make the min-snap wiggle), over the
+    runs of :func:`_groups`: old-curve positions there (M + 1, 3), their durations (M,), each
+    piece's box, the exempt pieces and the new index of each knot of traj (a knot merged
+    away maps to the next kept one)."""
+    pts, dur, box, parent = [traj.position([0.0])[0]], [], [], []
+    knot_map = np.zeros(traj.n_segments + 1, int)
+    for g, (i, j, gbox) in enumerate(_groups(traj, new_time, piece_s, corridor, climb_exempt, fixed)):
+        a, b = traj.knots[i], traj.knots[j + 1]
         ta_, tb_ = new_time(np.array([a, b]))
         seg_len = float(np.linalg.norm(np.diff(traj.position(np.linspace(a, b, 33)), axis=0), axis=1).sum())
         n = max(1, min(int(math.ceil((tb_ - ta_) / piece_s)), int(seg_len // min_spacing)))
-        # the old times whose new times are evenly spaced over the segment
+        # the old times whose new times are evenly spaced over the run
         old = np.linspace(a, b, 64)
         want = np.linspace(ta_, tb_, n + 1)
         t_old = np.interp(want, new_time(old), old)
+        knot_map[i:j + 1] = len(dur)
         pts.extend(traj.position(t_old[1:]))
         dur.extend(np.maximum(np.diff(want), 1e-3))
+        box.extend([gbox] * n)
         parent.extend([i] * n)
+    knot_map[-1] = len(dur)
     parent = np.array(parent)
-    boxes = None if corridor is None else np.asarray(corridor)[parent]
+    boxes = None if corridor is None else np.array(box)
     exempt = tuple(int(j) for j in np.flatnonzero(np.isin(parent, list(climb_exempt))))
-    knot_map = np.concatenate([np.searchsorted(parent, np.arange(traj.n_segments)), [len(parent)]])
     return np.array(pts), np.array(dur), boxes, exempt, knot_map
+
+
+def stretch_need(s, limits, climb_exempt_times=(), c: float = 0.85) -> np.ndarray:
+    """(n,) per sample: the uniform stretch alpha that sample needs (see
+    :func:`required_stretch`); below 1 where it has room to spare."""
+    from constraints.bounds import V_MIN
+
+    v, a, j, t = s["v"], s["a"], s["j"], s["t"]
+    speed = np.linalg.norm(v, axis=1)
+    safe = np.maximum(speed, 1e-12)
+    tang = np.abs((a * v).sum(axis=1)) / safe
+    tang = np.where(speed > 1e-9, tang, np.linalg.norm(a, axis=1))
+    cross = np.cross(v, a)
+    lat = np.where(speed > 1e-9, np.linalg.norm(cross, axis=1) / safe, 0.0)
+    need = np.maximum.reduce([speed / limits.v_max, np.sqrt(tang / limits.a_max), np.sqrt(lat / limits.a_lat_max),
+                              np.cbrt(np.linalg.norm(j, axis=1) / limits.jerk_max)])
+    slow = c * V_MIN
+    vh = np.hypot(v[:, 0], v[:, 1])
+    rate = np.abs(v[:, 0] * a[:, 1] - v[:, 1] * a[:, 0]) / np.maximum(vh, 1e-12) ** 2
+    need = np.maximum(need, np.where(vh > 1e-9, np.minimum(rate / limits.yaw_rate_max, vh / slow), 0.0))
+    kappa = np.linalg.norm(cross, axis=1) / safe**3
+    bad = (kappa > limits.kappa_max) & (speed > 1e-9)
+    gamma = np.arctan2(np.abs(v[:, 2]), np.maximum(vh, 1e-300))
+    exempt = np.zeros(len(t), bool)
+    for lo, hi in climb_exempt_times:
+        exempt |= (t >= lo) & (t <= hi)
+    bad |= (gamma > limits.gamma_max) & (speed > 1e-9) & ~exempt
+    return np.where(bad, np.maximum(need, speed / slow), need)
 
 
 def required_stretch(s, limits, climb_exempt_times=(), c: float = 0.85) -> float:
@@ -118,33 +189,52 @@ def required_stretch(s, limits, climb_exempt_times=(), c: float = 0.85) -> float
     below c * V_MIN (c = 0.85: between two check samples 0.02 s apart the speed can change by
     a_max * 0.02 = 0.05 m/s, a tenth of V_MIN). May be below 1 (a trajectory with room to spare
     is sped up)."""
-    from constraints.bounds import V_MIN
+    need = stretch_need(s, limits, climb_exempt_times, c)
+    return max(float(need.max()) if len(need) else 0.0, 1e-3) * (1.0 + 1e-3)
 
-    v, a, j, t = s["v"], s["a"], s["j"], s["t"]
-    speed = np.linalg.norm(v, axis=1)
-    safe = np.maximum(speed, 1e-12)
-    tang = np.abs((a * v).sum(axis=1)) / safe
-    tang = np.where(speed > 1e-9, tang, np.linalg.norm(a, axis=1))
-    cross = np.cross(v, a)
-    lat = np.where(speed > 1e-9, np.linalg.norm(cross, axis=1) / safe, 0.0)
-    need = [speed.max() / limits.v_max, math.sqrt(tang.max() / limits.a_max), math.sqrt(lat.max() / limits.a_lat_max),
-            (np.linalg.norm(j, axis=1).max() / limits.jerk_max) ** (1 / 3)]
-    slow = c * V_MIN
-    vh = np.hypot(v[:, 0], v[:, 1])
-    rate = np.abs(v[:, 0] * a[:, 1] - v[:, 1] * a[:, 0]) / np.maximum(vh, 1e-12) ** 2
-    m = vh > 1e-9
-    if m.any():
-        need.append(float(np.max(np.minimum(rate[m] / limits.yaw_rate_max, vh[m] / slow))))
-    kappa = np.linalg.norm(cross, axis=1) / safe**3
-    bad = (kappa > limits.kappa_max) & (speed > 1e-9)
-    gamma = np.arctan2(np.abs(v[:, 2]), np.maximum(vh, 1e-300))
-    exempt = np.zeros(len(t), bool)
-    for lo, hi in climb_exempt_times:
-        exempt |= (t >= lo) & (t <= hi)
-    bad |= (gamma > limits.gamma_max) & (speed > 1e-9) & ~exempt
-    if bad.any():
-        need.append(float(speed[bad].max() / slow))
-    return max(max(need), 1e-3) * (1.0 + 1e-3)
+
+def segment_need(traj: Trajectory, limits, climb_exempt=(), dt: float = 0.02) -> np.ndarray:
+    """(N,) the stretch each segment of traj needs on its own (its samples' worst
+    :func:`stretch_need`, with at least 16 samples per segment)."""
+    n = np.maximum(16, np.ceil(traj.durations / dt).astype(int))
+    seg = np.repeat(np.arange(traj.n_segments), n)
+    frac = np.concatenate([np.arange(k) / k for k in n])
+    t = traj.knots[seg] + frac * traj.durations[seg]
+    s = {"t": t, "v": traj.evaluate(t, 1), "a": traj.evaluate(t, 2), "j": traj.evaluate(t, 3)}
+    times = [(traj.knots[i], traj.knots[i + 1]) for i in climb_exempt]
+    need = stretch_need(s, limits, times)
+    return np.maximum.reduceat(need, np.concatenate([[0], np.cumsum(n)[:-1]]))
+
+
+def _local_fit(limits, durations, climb_exempt, resolve, dt, rounds: int = 10, target: float = 0.95):
+    """Re-solve on durations (N,), then scale each piece's duration by the stretch it needs on
+    its own (:func:`segment_need`, aiming at target) and re-solve again, up to rounds times; a
+    local, not uniform, stretch. Changing one duration reshapes its neighbours too, so each
+    step is damped (power 0.8, factor within [0.5, 2]). Returns the round whose duration
+    after the final uniform stretch (sum T * worst need) is least, how it was solved and the
+    rounds taken; (None, reason, 0) when the first re-solve fails."""
+    T = np.asarray(durations, float).copy()
+    best, best_est, how_best, how = None, math.inf, "", ""
+    for k in range(rounds):
+        out, how = resolve(T)
+        if out is None:
+            return best, (how_best if best is not None else how), k
+        need = segment_need(out, limits, climb_exempt, dt)
+        est = float(T.sum() * need.max())
+        log.debug("local fit round %d: %.1f s, worst need %.2f at piece %d", k, T.sum(), need.max(), need.argmax())
+        if est > 2.0 * best_est:  # diverging: the re-solved curves bend harder each round
+            break
+        if est < best_est:
+            improved = est < 0.99 * best_est
+            best, best_est, how_best = out, est, how
+            if not improved and k >= 2 and need.max() <= 1.05:  # converged
+                return best, how_best, k + 1
+        # a piece over its bounds drags its neighbours' time up with it: slowing one piece alone
+        # bends it and them harder (the knots stay put), so the pieces next to it stretch too
+        over = np.maximum(need, target)
+        spread = np.maximum(over, np.maximum(np.r_[over[1:], target], np.r_[target, over[:-1]]))
+        T = T * np.clip(np.where(need > target, spread, np.maximum(need, spread)) / target, 0.5, 2.0) ** 0.8
+    return best, how_best, rounds
 
 
 def hull_inside(traj: Trajectory, boxes, z_band=None, tol: float = 1e-9) -> bool:
@@ -218,10 +308,12 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
         attempts += [(ps, ms, False) for ps, ms in sizes]
     resolved = None
     for ps, ms, pinned in attempts:
-        w, durations, cboxes, exempt, knot_map = _subdivide(traj, new_time, ps, ms, corridor, climb_exempt)
+        w, durations, cboxes, exempt, knot_map = _subdivide(traj, new_time, ps, ms, corridor, climb_exempt, fixed)
         pin = True if pinned else (set(range(1, len(w) - 1)) if fixed is None else {int(knot_map[i]) for i in fixed})
-        resolved, how = _resolve(w, durations, cboxes, z_band, tan_gamma, exempt, pin)
-        info.setdefault("resolve_attempts", []).append(f"{len(durations)} pieces, {'pinned' if pinned else 'free'}: {how}")
+        resolved, how, rounds = _local_fit(
+            limits, durations, exempt, lambda T: _resolve(w, T, cboxes, z_band, tan_gamma, exempt, pin), dt_check)
+        info.setdefault("resolve_attempts", []).append(
+            f"{len(durations)} pieces, {'pinned' if pinned else 'free'}: {how}, {rounds} local rounds")
         if resolved is not None:
             break
     if resolved is not None:
@@ -231,8 +323,8 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
     # the closed form through the pinned knots (always solvable, O(N)); it keeps the corridor
     # guarantee only if every piece's Bernstein hull is inside its box, which is checked exactly
     w, durations, cboxes_f, exempt_f, knot_map_f = _subdivide(traj, new_time, piece_s, max(min_spacing, length / 400),
-                                                              corridor, climb_exempt)
-    cf = closed_form(w, durations)
+                                                              corridor, climb_exempt, fixed)
+    cf, _, rounds = _local_fit(limits, durations, exempt_f, lambda T: (closed_form(w, T), "closed_form"), dt_check)
     if hull_inside(cf, cboxes_f, z_band):
         tr, rep, alpha = fit_time(cf, cboxes_f, exempt_f)
         candidates.append((tr, rep, {"candidate": "closed form through the pinned knots on toppra's timing", "stretch": alpha,

@@ -93,3 +93,15 @@ def test_casadi_faces_agree_with_the_checks():
                     ClimbAngle(math.radians(20)), ClimbAngle(math.radians(40))):
             g = float(obj.casadi(V, A, 5.0))
             assert (g <= 1e-12) == obj.check(s)[0].ok, (obj.name, v, a)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_clearance_culling_equals_the_distance_to_every_box(seed):
+    # the chunked check skips boxes that cannot be any sample's nearest: compare with brute force
+    rng = np.random.default_rng(seed)
+    lo = rng.uniform(0, 400, (150, 3))
+    boxes = np.hstack([lo, lo + rng.uniform(2, 40, (150, 3))])
+    p = 200 + np.cumsum(rng.normal(0, 0.3, (3000, 3)), axis=0)
+    got, _ = Clearance(boxes, 1.0).values({"t": np.arange(len(p)), "p": p})
+    d = np.maximum(np.maximum(boxes[None, :, :3] - p[:, None], p[:, None] - boxes[None, :, 3:]), 0.0)
+    assert np.array_equal(got, np.linalg.norm(d, axis=2).min(axis=1))

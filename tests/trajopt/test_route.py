@@ -52,3 +52,16 @@ def test_repeated_points_are_one_visit_and_2d_worlds_have_one_altitude():
     flat = World("flat", (Domain("world", OccupancyGrid(np.zeros((20, 20), bool))),))
     with pytest.raises(ValueError, match=r"waypoints\[1\]: a 2-D world has one altitude"):
         plan_route(flat, [[1.5, 1.5, 0.2], [10.5, 10.5, 0.8]], Limits(h_min=0.0))
+
+
+def test_long_city_leg_is_timed_close_to_the_toppra_bound():
+    # the retiming stretches each piece by what it needs, not the whole flight by the worst piece
+    from trajopt.worlds import city
+
+    w = city(seed=0)
+    lim = Limits(h_min=10.0, h_max=95.0)
+    tr = plan_route(w, [w.points["D1"], w.points["D2"]], lim)
+    assert tr.report.ok, tr.report
+    # toppra's time-optimal profile along the QP's curve: measured 1.04 times it (the uniform
+    # stretch of the input curve alone: 1.9)
+    assert tr.duration <= 1.15 * tr.info["toppra_duration_s"], tr.info["candidates"]
