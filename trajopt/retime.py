@@ -7,11 +7,12 @@ toppra enforces them only at its gridpoints, and its constant-acceleration profi
 acceleration at every gridpoint, which a payload feels. So the profile is used as the *time
 allocation*: the time it spends between two knots of the min-snap trajectory becomes that
 segment's duration, the min-snap (with its corridor, when there is one) is solved again on
-those durations, which keeps it continuous up to the 6th derivative, and the result is checked
-on dense samples. Then all durations are stretched (or shrunk) together just enough for the
-tightest time-dependent bound, which keeps the curve and scales speed by 1/alpha,
+those durations, which keeps it continuous up to snap, and the result is checked on dense
+samples; each piece's duration is then scaled by what its own samples need and the min-snap
+solved again, a few rounds. Finally all durations are stretched (or shrunk) together just
+enough for the tightest time-dependent bound, which keeps the curve and scales speed by 1/alpha,
 accelerations by 1/alpha^2 and jerk by 1/alpha^3 (see :func:`required_stretch` and, for the
-two candidates, :func:`retime`). The re-solved QP is continuous up to snap; the closed form,
+candidates, :func:`retime`). The re-solved QP is continuous up to snap; the closed form,
 up to the 6th derivative.
 """
 
@@ -265,13 +266,17 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
     """The trajectory along traj's curve, timed close to time-optimally and smooth, with its
     report (checked on samples every dt_check seconds).
 
-    Two candidates, each then stretched or shrunk uniformly until the tightest time-dependent
+    Candidates, each finally stretched or shrunk uniformly until the tightest time-dependent
     bound (speed, acceleration, jerk, lateral acceleration, heading rate) is just met, which
     keeps its curve: (1) the min-snap re-solved on toppra's timing, with a knot about every
     piece_s seconds but at most one per min_spacing metres of curve, pinned to traj's curve
-    (pass_waypoints) and kept in the corridor; (2) traj itself. The faster candidate whose
-    report holds wins (else the one with fewer failures): re-solving can make the curve bend
-    harder than traj did, and then traj's own curve, merely retimed, is the safe answer.
+    (pass_waypoints) and kept in the corridor, then each piece's duration scaled by the
+    stretch it needs on its own and re-solved, for a few rounds (:func:`_local_fit`): one
+    tight corner then slows its own neighbourhood instead of the whole flight; (2) the same
+    through the closed form, kept only if every piece's Bernstein hull is inside its box;
+    (3) traj itself. The faster candidate whose report holds wins (else the one with fewer
+    failures): re-solving can make the curve bend harder than traj did, and then traj's own
+    curve, merely retimed, is the safe answer.
 
     corridor: (N, 6) boxes per segment of traj; boxes: obstacle boxes for the clearance check;
     z_band, tan_gamma: the altitude band and climb bound of the QP; climb_exempt: segments of
