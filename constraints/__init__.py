@@ -4,7 +4,7 @@ constraint that checks a sampled trajectory, and the report those checks make.""
 import logging
 
 from .bounds import (
-    Acceleration, Altitude, ClimbAngle, Clearance, Corridor, Curvature, HeadingRate, Jerk, LateralAcceleration,
+    Acceleration, Altitude, AscentAcceleration, AscentSpeed, ClimbAngle, Clearance, Corridor, Curvature, HeadingRate, Jerk, LateralAcceleration,
     Range, Speed, check, from_limits,
 )
 from .limits import Limits
@@ -14,5 +14,6 @@ logging.getLogger(__name__).addHandler(logging.NullHandler())
 
 __all__ = [
     "Limits", "Check", "Report", "check", "from_limits", "Speed", "Acceleration", "Jerk", "LateralAcceleration",
-    "HeadingRate", "Curvature", "ClimbAngle", "Altitude", "Corridor", "Clearance", "Range",
+    "HeadingRate", "Curvature", "ClimbAngle", "Altitude", "AscentSpeed", "AscentAcceleration", "Corridor", "Clearance",
+    "Range",
 ]

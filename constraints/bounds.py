@@ -27,7 +27,7 @@ from .report import Check, Report
 
 __all__ = [
     "Piece", "Speed", "Acceleration", "Jerk", "LateralAcceleration", "HeadingRate", "Curvature", "ClimbAngle",
-    "Altitude", "Corridor", "Clearance", "Range", "from_limits", "check",
+    "Altitude", "AscentSpeed", "AscentAcceleration", "Corridor", "Clearance", "Range", "from_limits", "check",
 ]
 
 V_MIN = 0.5  # m/s, below this heading rate, curvature and climb angle are not evaluated
@@ -316,11 +316,57 @@ class ClimbAngle(_Bound):
         return gamma, t[m]
 
 
-class Altitude:
-    """h_min <= z <= h_max (Eq. 14): two checks, ``altitude_min`` and ``altitude_max``."""
+class _Windowed(_Bound):
+    """A bound judged only inside time windows [(t0, t1), ...] s (an ascent column)."""
 
-    def __init__(self, h_min, h_max):
+    def __init__(self, limit, windows=()):
+        self.limit = float(limit)
+        self.windows = [(float(a), float(b)) for a, b in windows]
+
+    def _mask(self, t):
+        m = np.zeros(len(t), bool)
+        for a, b in self.windows:
+            m |= (t >= a) & (t <= b)
+        return m
+
+
+class AscentSpeed(_Windowed):
+    """|v_z| <= ascent_speed_max inside the ascent and descent columns (the climb-angle bound
+    is exempt there)."""
+
+    name, unit = "ascent_speed", "m/s"
+
+    def values(self, s):
+        m = self._mask(s["t"])
+        return np.abs(s["v"][m, 2]), s["t"][m]
+
+
+class AscentAcceleration(_Windowed):
+    """|a_z| <= ascent_accel_max inside the ascent and descent columns."""
+
+    name, unit = "ascent_acceleration", "m/s^2"
+
+    def values(self, s):
+        m = self._mask(s["t"])
+        return np.abs(s["a"][m, 2]), s["t"][m]
+
+
+class Altitude:
+    """h_min <= z <= h_max (Eq. 14): two checks, ``altitude_min`` and ``altitude_max``.
+
+    bands (N, 2) with knots (N + 1,) s: a band per segment instead (a mission flies indoors
+    and out, each domain with its own band); the checks then report the worst margin, as
+    ``altitude_min`` = h_min + min(z - band low) and ``altitude_max`` = h_max + max(z - band
+    high), against h_min and h_max, the lowest low and the highest high."""
+
+    def __init__(self, h_min, h_max, bands=None, knots=None):
         self.h_min, self.h_max = float(h_min), float(h_max)
+        self.bands = None if bands is None else np.asarray(bands, float).reshape(-1, 2)
+        self.knots = None if knots is None else np.asarray(knots, float)
+        if self.bands is not None:
+            if self.knots is None or len(self.knots) != len(self.bands) + 1:
+                raise ValueError("altitude: bands need knots, one more than bands")
+            self.h_min, self.h_max = float(self.bands[:, 0].min()), float(self.bands[:, 1].max())
 
     def qp_rows(self, piece):
         """Every position control point's z in [h_min, h_max] (so the whole piece is)."""
@@ -331,6 +377,12 @@ class Altitude:
 
     def check(self, s):
         z, t = s["p"][:, 2], s["t"]
+        if self.bands is not None:
+            i = np.clip(np.searchsorted(self.knots, t, side="right") - 1, 0, len(self.bands) - 1)
+            lo, tlo = _worst(self.h_min + z - self.bands[i, 0], t, upper=False)
+            hi, thi = _worst(self.h_max + z - self.bands[i, 1], t, upper=True)
+            return [Check("altitude_min", lo, self.h_min, False, "m", tlo, "worst margin over the segment bands"),
+                    Check("altitude_max", hi, self.h_max, True, "m", thi, "worst margin over the segment bands")]
         lo, tlo = _worst(z, t, upper=False)
         hi, thi = _worst(z, t, upper=True)
         return [Check("altitude_min", lo, self.h_min, False, "m", tlo), Check("altitude_max", hi, self.h_max, True, "m", thi)]
@@ -413,14 +465,19 @@ class Range(_Bound):
         return np.array([float(_norm(np.diff(s["p"], axis=0)).sum())]), np.array([float(s["t"][-1])])
 
 
-def from_limits(limits, boxes=None, corridor=None, knots=None, climb_exempt=(), v_min=V_MIN) -> list:
+def from_limits(limits, boxes=None, corridor=None, knots=None, climb_exempt=(), v_min=V_MIN, bands=None) -> list:
     """The constraint objects a trajectory flown under ``limits`` must meet; obstacle boxes
-    add the clearance check, a corridor (with its segment knots) the containment check."""
+    add the clearance check, a corridor (with its segment knots) the containment check,
+    climb-exempt windows (an ascent column) the vertical speed and acceleration checks there,
+    bands (N, 2) with knots an altitude band per segment."""
     cons = [
         Speed(limits.v_max), Acceleration(limits.a_max), Jerk(limits.jerk_max),
         LateralAcceleration(limits.a_lat_max), HeadingRate(limits.yaw_rate_max, v_min), Curvature(limits.kappa_max, v_min),
-        ClimbAngle(limits.gamma_max, v_min, climb_exempt), Altitude(limits.h_min, limits.h_max), Range(limits.range_max),
+        ClimbAngle(limits.gamma_max, v_min, climb_exempt),
+        Altitude(limits.h_min, limits.h_max, bands, knots if bands is not None else None), Range(limits.range_max),
     ]
+    if len(climb_exempt):
+        cons += [AscentSpeed(limits.ascent_speed_max, climb_exempt), AscentAcceleration(limits.ascent_accel_max, climb_exempt)]
     if corridor is not None:
         cons.append(Corridor(corridor, knots))
     if boxes is not None and len(boxes):

@@ -7,6 +7,10 @@ no longitudinal acceleration or jerk bound; we take a_max = 2.5 m/s^2 (the same 
 braking payload feels no more than a turning one) and jerk_max = 10 m/s^3 (a 0 -> a_max ramp
 in 0.25 s). The altitude band defaults to the warehouse's (0.5 to 4.5 m under a 5 m roof).
 
+A vertical ascent (or descent) column, where the climb-angle bound cannot apply, has its own
+bounds instead: vertical speed ascent_speed_max = 2 m/s and vertical acceleration
+ascent_accel_max = 1 m/s^2 (the paper gives none; a slow, gentle lift for a slung load).
+
 Angles are given in degrees at this edge (``*_deg`` fields) and read in radians through the
 properties of the same name without the suffix.
 """
@@ -34,9 +38,12 @@ class Limits:
     range_max: float = 15000.0  # m, flight range (Eq. 11)
     safety_distance: float = 0.5  # m, kept between the vehicle's body and any obstacle
     uav_size: tuple[float, float, float] = field(default=(0.8, 0.8, 0.4))  # m, L x W x H
+    ascent_speed_max: float = 2.0  # m/s, vertical speed in an ascent or descent column
+    ascent_accel_max: float = 1.0  # m/s^2, vertical acceleration there
 
     def __post_init__(self):
-        positive = ("v_max", "a_max", "jerk_max", "a_lat_max", "yaw_rate_max_deg", "r_min", "range_max")
+        positive = ("v_max", "a_max", "jerk_max", "a_lat_max", "yaw_rate_max_deg", "r_min", "range_max",
+                    "ascent_speed_max", "ascent_accel_max")
         for name in positive:
             _check_number(self, name, lo=0.0, lo_open=True)
         _check_number(self, "gamma_max_deg", lo=0.0, lo_open=True, hi=90.0)

@@ -34,7 +34,8 @@ __all__ = ["retime", "toppra_profile", "toppra_durations", "TIME_POWER"]
 log = logging.getLogger(__name__)
 
 #: how a bound scales when time stretches by alpha: value ~ alpha^-p (curve unchanged)
-TIME_POWER = {"speed": 1, "heading_rate": 1, "acceleration": 2, "lateral_acceleration": 2, "jerk": 3}
+TIME_POWER = {"speed": 1, "heading_rate": 1, "acceleration": 2, "lateral_acceleration": 2, "jerk": 3,
+              "ascent_speed": 1, "ascent_acceleration": 2}
 
 
 def _arc_samples(traj: Trajectory, per_segment: int = 32):
@@ -179,6 +180,9 @@ def stretch_need(s, limits, climb_exempt_times=(), c: float = 0.85) -> np.ndarra
     for lo, hi in climb_exempt_times:
         exempt |= (t >= lo) & (t <= hi)
     bad |= (gamma > limits.gamma_max) & (speed > 1e-9) & ~exempt
+    if exempt.any():  # the column's own vertical bounds (speed alpha^-1, acceleration alpha^-2)
+        col = np.maximum(np.abs(v[:, 2]) / limits.ascent_speed_max, np.sqrt(np.abs(a[:, 2]) / limits.ascent_accel_max))
+        need = np.where(exempt, np.maximum(need, col), need)
     return np.where(bad, np.maximum(need, speed / slow), need)
 
 

@@ -18,7 +18,7 @@ from constraints import Limits
 from .corridor import build_corridor
 from .optimizer import InfeasibleError, optimize
 
-__all__ = ["plan_route", "PLANNER_DEFAULTS"]
+__all__ = ["plan_route", "search_path", "PLANNER_DEFAULTS"]
 
 log = logging.getLogger(__name__)
 
@@ -33,10 +33,6 @@ def plan_route(world, points, limits: Limits | None = None, planner: dict | None
     the limits are passed to planners that take them). Raises ``NoPathError`` (search) or
     :class:`InfeasibleError` when the task cannot be done, ValueError for bad input.
     """
-    from search import NoPathError, plan
-    from search.planning import _PLANNERS
-    from search.rdp import simplify
-
     t0 = time.perf_counter()
     limits = Limits() if limits is None else limits
     if len(world.domains) != 1:
@@ -54,13 +50,40 @@ def plan_route(world, points, limits: Limits | None = None, planner: dict | None
     pts = pts[keep]
     if len(pts) < 2:
         raise ValueError("waypoints: need at least two distinct points")
+    grid = world.grid.inflate(limits.inflation_radius)
+    path, visit, legs = search_path(grid, pts, limits, planner)
+    search_s = time.perf_counter() - t0
+    band = None if grid.is_2d else (limits.h_min, limits.h_max)
+    corridor = build_corridor(grid, path, band)
+    # the corridor keeps every input point (it only inserts midpoints): find the visited ones
+    visit_c = [int(np.flatnonzero(np.all(np.abs(corridor.waypoints - path[k]) < 1e-9, axis=1))[0]) for k in visit]
+    try:
+        traj = optimize(None, limits, corridor=corridor, obstacles=world.boxes, visit=visit_c, dt_check=dt_check)
+    except InfeasibleError as e:
+        if e.trajectory is not None:
+            e.trajectory.info.update(path=path, legs=legs)
+        raise
+    traj.info.update(path=path, legs=legs, search_s=search_s, planning_time_s=time.perf_counter() - t0,
+                     visit=[int(k) for k in np.asarray(traj.info["knot_map"])[visit_c]])
+    return traj
+
+
+def search_path(grid, points, limits: Limits, planner: dict | None = None):
+    """Search (inflated) grid from each point to the next and simplify each leg with the
+    collision-aware RDP: (path (M, 3), index of each point in path, one dict per leg with
+    ``algorithm``, ``time_s``, ``nodes_expanded``, ``length_m``, ``points``). Errors name the
+    waypoint (``waypoints[i]``) or the planner option (``planner.<name>``)."""
+    from search import NoPathError, plan
+    from search.planning import _PLANNERS
+    from search.rdp import simplify
+
+    pts = np.asarray(points, float)
     opts = dict(PLANNER_DEFAULTS, **(planner or {}))
     algorithm = opts.pop("algorithm")
     if algorithm not in _PLANNERS:
         raise ValueError(f"planner.algorithm: unknown {algorithm!r} (valid: {', '.join(sorted(_PLANNERS))})")
     if "limits" in _PLANNERS[algorithm].defaults:
         opts.setdefault("limits", limits)
-    grid = world.grid.inflate(limits.inflation_radius)
     gamma = None if grid.is_2d else limits.gamma_max
     path, visit, legs = [pts[0]], [0], []
     for i, (a, b) in enumerate(zip(pts[:-1], pts[1:])):
@@ -81,18 +104,4 @@ def plan_route(world, points, limits: Limits | None = None, planner: dict | None
                      "length_m": res.length, "points": len(leg)})
         path.extend(leg[1:])
         visit.append(len(path) - 1)
-    path = np.array(path)
-    search_s = time.perf_counter() - t0
-    band = None if grid.is_2d else (limits.h_min, limits.h_max)
-    corridor = build_corridor(grid, path, band)
-    # the corridor keeps every input point (it only inserts midpoints): find the visited ones
-    visit_c = [int(np.flatnonzero(np.all(np.abs(corridor.waypoints - path[k]) < 1e-9, axis=1))[0]) for k in visit]
-    try:
-        traj = optimize(None, limits, corridor=corridor, obstacles=world.boxes, visit=visit_c, dt_check=dt_check)
-    except InfeasibleError as e:
-        if e.trajectory is not None:
-            e.trajectory.info.update(path=path, legs=legs)
-        raise
-    traj.info.update(path=path, legs=legs, search_s=search_s, planning_time_s=time.perf_counter() - t0,
-                     visit=[int(k) for k in np.asarray(traj.info["knot_map"])[visit_c]])
-    return traj
+    return np.array(path), visit, legs

@@ -1,0 +1,383 @@
+"""The delivery mission end to end (paper sections 1, 3.1 and 5.1): warehouse -> exit -> ascent
+-> the delivery points in order -> back to the take-off point -> descent -> back through the
+warehouse to the start, as one trajectory.
+
+How the pieces join:
+
+* **Legs** are searched on the grid of their own domain, inflated by the vehicle's bounding
+  sphere plus the safety distance: indoors (1 m) start -> indoor goal and, on the way back,
+  indoor goal -> start; outdoors (20 m) take-off -> D1 -> ... -> D6 -> take-off. Each leg is
+  simplified by the collision-aware RDP and wrapped in a corridor of free boxes grown in its
+  own grid and clipped to that domain's altitude band.
+* **The boundary** (the world's ``exit``: indoor goal [95, 95, 1] -> transition point
+  [100, 100, 5] -> take-off point [100, 100, 25]) is flown as given, not searched: a box
+  around each of its two segments, as wide as ``boundary_margin`` allows while keeping the
+  clearance from every real obstacle box, verified exactly (box-to-box distance). Its points
+  are fixed knots of the trajectory.
+* **The ascent column** (transition -> take-off, and the descent back) is vertical, so the
+  climb-angle bound cannot apply there: the column's segment is exempt from it (in the QP and
+  in the report) and has its own bounds instead, ``ascent_speed_max`` on |v_z| and
+  ``ascent_accel_max`` on |a_z`` (``constraints.AscentSpeed``, ``AscentAcceleration``). The
+  report's climb-angle row names the exempt windows. The turns between the inclined exit and
+  the vertical column, and between the column and the first outdoor leg, happen inside the
+  column's box.
+* **Flights**: the trajectory stops at each delivery point (a parcel is released there; a
+  hover time can be added), so the mission is a chain of rest-to-rest flights, each one
+  corridor QP + retiming over every domain it crosses: the first runs start -> indoor goal ->
+  transition -> take-off -> D1 in one optimisation, so it is continuous up to snap across the
+  indoor-outdoor junctions, with no stop there. With ``stop_at_deliveries=False`` the whole
+  mission is one flight that passes through the delivery points.
+* **The report** is computed on the joined trajectory: every bound of the limits on dense
+  samples, the altitude band of each segment's domain, the clearance from every real obstacle
+  box indoors and out, the corridor, the range (15 km) over the whole mission, and the ascent
+  bounds in the columns.
+
+The paper's Tables 5-7 report the indoor leg (start -> indoor goal), the outdoor route and
+"overall" = indoor + outdoor; our mission also flies back through the warehouse, so the
+summary gives the paper's parts and the whole mission separately.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import asdict, dataclass, field, replace
+
+import numpy as np
+
+from constraints import Limits, check, from_limits
+
+from .corridor import Corridor, build_corridor
+from .optimizer import InfeasibleError, optimize
+from .trajectory import Trajectory
+
+__all__ = ["MissionOptions", "MissionResult", "Leg", "plan_mission", "DEFAULT_ROUTE"]
+
+log = logging.getLogger(__name__)
+
+DEFAULT_ROUTE = ("D1", "D2", "D3", "D4", "D5", "D6")
+
+
+@dataclass(frozen=True)
+class MissionOptions:
+    """What the mission flies (the task file's ``mission`` object).
+
+    route: names of the world's points to deliver to, in order (default D1 ... D6, Table 2);
+    stop_at_deliveries: come to rest at each delivery point (default True: a parcel is released
+    there); hover_s: seconds to hover there (default 0; needs the stop); indoor_band,
+    outdoor_band: altitude bands (m) of the two domains (the warehouse's 0.5-4.5 m under its
+    5 m roof; outdoors 10-95 m, under the 100 m ceiling of the city model and over the lowest
+    buildings' rooftop clutter); boundary_margin: how far (m) the boxes of the exit and the
+    ascent column may reach around their segments.
+    """
+
+    route: tuple = DEFAULT_ROUTE
+    stop_at_deliveries: bool = True
+    hover_s: float = 0.0
+    indoor_band: tuple = (0.5, 4.5)
+    outdoor_band: tuple = (10.0, 95.0)
+    boundary_margin: float = 4.0
+
+    def __post_init__(self):
+        if isinstance(self.route, str) or not all(isinstance(r, str) for r in self.route) or not len(self.route):
+            raise ValueError(f"mission.route: expected a list of point names, got {self.route!r}")
+        object.__setattr__(self, "route", tuple(self.route))
+        if not isinstance(self.stop_at_deliveries, bool):
+            raise ValueError(f"mission.stop_at_deliveries: expected true or false, got {self.stop_at_deliveries!r}")
+        for name in ("hover_s", "boundary_margin"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+                raise ValueError(f"mission.{name}: expected a number >= 0, got {v!r}")
+            object.__setattr__(self, name, float(v))
+        if self.hover_s > 0 and not self.stop_at_deliveries:
+            raise ValueError("mission.hover_s: a hover needs stop_at_deliveries true")
+        for name in ("indoor_band", "outdoor_band"):
+            band = getattr(self, name)
+            try:
+                lo, hi = (float(x) for x in band)
+            except (TypeError, ValueError):
+                raise ValueError(f"mission.{name}: expected [low, high] in metres, got {band!r}") from None
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+                raise ValueError(f"mission.{name}: expected low < high, got {band!r}")
+            object.__setattr__(self, name, (lo, hi))
+
+    @classmethod
+    def from_dict(cls, data, name: str = "mission") -> "MissionOptions":
+        if data is None:
+            return cls()
+        if not isinstance(data, dict):
+            raise ValueError(f"{name}: expected an object, got {type(data).__name__}")
+        known = {f for f in cls.__dataclass_fields__}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"{name}.{unknown[0]}: unknown field (known: {', '.join(sorted(known))})")
+        return cls(**data)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d.update(route=list(self.route), indoor_band=list(self.indoor_band), outdoor_band=list(self.outdoor_band))
+        return d
+
+
+@dataclass
+class Leg:
+    """One searched (or, for the boundary, given) part of the mission: ``name`` ("start ->
+    indoor_goal"), ``domain`` ("indoor", "outdoor" or "boundary"), ``path`` (M, 3) m after
+    RDP, ``search_s``, ``nodes_expanded``."""
+
+    name: str
+    domain: str
+    path: np.ndarray
+    search_s: float = 0.0
+    nodes_expanded: int = 0
+
+
+@dataclass
+class MissionResult:
+    """The planned mission.
+
+    status "success" (a mission whose report fails raises instead); trajectory: the joined
+    :class:`Trajectory` (its ``report`` is the whole mission's); legs: the :class:`Leg` list
+    in flight order; flights: (name, t_start, t_end) s of each rest-to-rest flight; arrivals:
+    point name -> [times, s] the trajectory is at that point (a point visited twice, such as
+    the take-off point, has two); junctions: (name, t) s where the domain changes; columns:
+    (t0, t1) s of the ascent and descent columns (exempt from the climb angle);
+    planning_time_s: wall time of every stage (search, corridor, QP, NLP, retiming, checks).
+    """
+
+    status: str
+    trajectory: Trajectory
+    legs: list
+    flights: list
+    arrivals: dict
+    junctions: list
+    columns: list
+    planning_time_s: float
+    options: MissionOptions
+    limits: Limits
+    info: dict = field(default_factory=dict)
+
+    @property
+    def report(self):
+        return self.trajectory.report
+
+    def path(self, domain: str | None = None) -> np.ndarray:
+        """The planner's polyline (after RDP) over the legs of one domain (or all), (M, 3) m."""
+        rows = []
+        for leg in self.legs:
+            if domain is not None and leg.domain != domain:
+                continue
+            p = np.asarray(leg.path, float)
+            rows.append(p if not rows or not np.allclose(rows[-1][-1], p[0]) else p[1:])
+        return np.vstack(rows) if rows else np.zeros((0, 3))
+
+
+# ------------------------------------------------------------------ the boundary
+def _box_gap(box, boxes) -> np.ndarray:
+    """Euclidean distance (K,) from one box (6,) to each of boxes (K, 6)."""
+    if len(boxes) == 0:
+        return np.zeros(0)
+    gap = np.maximum(np.maximum(boxes[:, :3] - box[3:], box[:3] - boxes[:, 3:]), 0.0)
+    return np.linalg.norm(gap, axis=1)
+
+
+def boundary_box(a, b, obstacles, radius: float, margin: float, z_band) -> np.ndarray:
+    """The box (6,) around segment a-b grown by up to ``margin`` m on every side (halved until it
+    keeps ``radius`` from every real obstacle box) and clipped to z_band; raises
+    :class:`InfeasibleError` when the segment itself comes closer than radius to an obstacle."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    obstacles = np.asarray(obstacles, float).reshape(-1, 6)
+    m = float(margin)
+    while True:
+        box = np.concatenate([lo - m, hi + m])
+        box[2], box[5] = max(box[2], z_band[0]), min(box[5], z_band[1])
+        gap = _box_gap(box, obstacles)
+        if not len(gap) or gap.min() >= radius:
+            return box
+        if m < 1e-3:
+            k = int(np.argmin(gap))
+            raise InfeasibleError(
+                f"boundary: the segment {a.tolist()} -> {b.tolist()} passes {gap[k]:.2f} m from obstacle box "
+                f"{obstacles[k].tolist()}, closer than the {radius:.2f} m the vehicle needs", failed=["clearance"])
+        m = m / 2 if m > 0.05 else 0.0
+
+
+# ------------------------------------------------------------------ planning
+def _check_world(world, route):
+    names = {d.name for d in world.domains}
+    if not {"indoor", "outdoor"} <= names:
+        raise ValueError(f"world: a delivery mission needs an 'indoor' and an 'outdoor' domain; {world.name!r} has "
+                         f"{', '.join(sorted(names))}")
+    exits = [b for b in world.boundaries if set(b.between) == {"indoor", "outdoor"}]
+    if not exits:
+        raise ValueError(f"world: {world.name!r} has no boundary between 'indoor' and 'outdoor'")
+    for name in ("start", *route):
+        if name not in world.points:
+            raise ValueError(f"mission.route: {name!r} is not a point of world {world.name!r} "
+                             f"(points: {', '.join(sorted(world.points))})")
+    path = np.asarray(exits[0].path, float)
+    if len(path) != 3:
+        raise ValueError("world: the exit boundary must be [indoor goal, transition point, take-off point]")
+    return path
+
+
+def plan_mission(world, limits: Limits | None = None, options: MissionOptions | None = None,
+                 planner: dict | None = None, dt_check: float = 0.02) -> MissionResult:
+    """Plan the delivery mission in a two-domain world (the built-in ``delivery``).
+
+    limits: the vehicle's bounds (their h_min / h_max are replaced by the two domains' bands of
+    ``options``); planner: ``{"algorithm": name, **options}`` for the legs (default the hybrid).
+    Raises ``search.NoPathError`` or :class:`InfeasibleError` when the mission cannot be flown,
+    ValueError for bad input.
+    """
+    from .route import search_path
+
+    t0 = time.perf_counter()
+    limits = Limits() if limits is None else limits
+    options = MissionOptions() if options is None else options
+    exit_path = _check_world(world, options.route)
+    indoor_goal, transition, takeoff = exit_path
+    band_in, band_out = options.indoor_band, options.outdoor_band
+    wide = replace(limits, h_min=min(band_in[0], band_out[0]), h_max=max(band_in[1], band_out[1]))
+    radius = limits.inflation_radius
+    obstacles = world.boxes
+    start = np.asarray(world.points["start"], float)
+    route = [np.asarray(world.points[r], float) for r in options.route]
+    for name, p, band in [("start", start, band_in)] + [(r, q, band_out) for r, q in zip(options.route, route)]:
+        if not band[0] <= p[2] <= band[1]:
+            raise InfeasibleError(f"altitude: point {name} {p.tolist()} is outside its domain's band "
+                                  f"[{band[0]:g}, {band[1]:g}] m", failed=["altitude"])
+
+    # the legs, each on its own domain's inflated grid
+    grids = {d: world.domain(d).grid.inflate(radius) for d in ("indoor", "outdoor")}
+    bands = {"indoor": band_in, "outdoor": band_out}
+    outdoor_points = [takeoff, *route, takeoff]
+    outdoor_names = ["takeoff", *options.route, "takeoff"]
+    legs = []
+
+    def searched(domain, pts, names):
+        """(chain pieces, one per leg): each a Corridor plus its Leg."""
+        ts = time.perf_counter()
+        dlim = replace(limits, h_min=bands[domain][0], h_max=bands[domain][1])  # the planner's band
+        path, visit, info = search_path(grids[domain], pts, dlim, planner)
+        out = []
+        for k in range(len(pts) - 1):
+            piece = path[visit[k]:visit[k + 1] + 1]
+            corridor = build_corridor(grids[domain], piece, bands[domain])
+            leg = Leg(f"{names[k]} -> {names[k + 1]}", domain, piece, info[k]["time_s"], info[k]["nodes_expanded"])
+            out.append((corridor, leg))
+        log.debug("mission: %s legs searched in %.3f s", domain, time.perf_counter() - ts)
+        return out
+
+    try:
+        indoor_out = searched("indoor", [start, indoor_goal], ["start", "indoor_goal"])
+        outdoor = searched("outdoor", outdoor_points, outdoor_names)
+        indoor_back = searched("indoor", [indoor_goal, start], ["indoor_goal", "start"])
+    except ValueError as e:
+        raise ValueError(f"mission: {e}") from None
+    # the boundary, flown as given
+    z_boundary = (band_in[0], band_out[1])
+    exit_box = boundary_box(indoor_goal, transition, obstacles, radius, options.boundary_margin, z_boundary)
+    column_box = boundary_box(transition, takeoff, obstacles, radius, options.boundary_margin, z_boundary)
+
+    def boundary(a, b, box, name):
+        return Corridor(np.array([a, b]), box[None]), Leg(name, "boundary", np.array([a, b]))
+
+    exit_out = boundary(indoor_goal, transition, exit_box, "indoor_goal -> transition")
+    ascent = boundary(transition, takeoff, column_box, "transition -> takeoff (ascent)")
+    descent = boundary(takeoff, transition, column_box, "takeoff -> transition (descent)")
+    exit_in = boundary(transition, indoor_goal, exit_box, "transition -> indoor_goal")
+
+    # the chain of pieces, then the flights: split at the delivery points when stopping there
+    chain = indoor_out + [exit_out, ascent] + outdoor + [descent, exit_in] + indoor_back
+    stops = set()
+    if options.stop_at_deliveries:
+        first = len(indoor_out) + 2
+        stops = {first + k for k in range(len(route))}  # the piece after which the drone is at rest
+    flights, current = [], []
+    for k, piece in enumerate(chain):
+        current.append(piece)
+        if k in stops:
+            flights.append(current)
+            current = []
+    flights.append(current)
+
+    trajs, flight_rows, seg_bands, seg_boxes, columns, junctions, arrivals = [], [], [], [], [], [], {}
+    t_offset = 0.0
+    for f, pieces in enumerate(flights):
+        w, boxes, exempt, visit, band_rows, kinds = [pieces[0][0].waypoints[0]], [], [], [0], [], []
+        for corridor, leg in pieces:
+            for i in range(len(corridor.boxes)):
+                if leg.name.endswith("(ascent)") or leg.name.endswith("(descent)"):
+                    exempt.append(len(boxes))
+                boxes.append(corridor.boxes[i])
+                w.append(corridor.waypoints[i + 1])
+                band_rows.append(z_boundary if leg.domain == "boundary" else bands[leg.domain])
+                kinds.append(leg.domain)
+            visit.append(len(w) - 1)
+        w, boxes = np.array(w), np.array(boxes)
+        name = f"{pieces[0][1].name.split(' -> ')[0]} -> {pieces[-1][1].name.split(' -> ')[1].split(' ')[0]}"
+        try:
+            traj = optimize(None, wide, corridor=Corridor(w, boxes), obstacles=obstacles, climb_exempt=exempt,
+                            visit=visit, dt_check=dt_check)
+        except InfeasibleError as e:
+            raise InfeasibleError(f"flight {name}: {e}", failed=e.failed, trajectory=e.trajectory) from None
+        km = np.asarray(traj.info["knot_map"])  # input waypoint -> knot of the result
+        knots = traj.knots + t_offset
+        for i in range(len(boxes)):
+            for j in range(km[i], km[i + 1]):
+                seg_bands.append(band_rows[i])
+            if i in exempt:
+                columns.append((float(knots[km[i]]), float(knots[km[i + 1]])))
+            if i > 0 and kinds[i] != kinds[i - 1]:
+                junctions.append((f"{kinds[i - 1]} -> {kinds[i]}", float(knots[km[i]])))
+        cb = traj.info.get("corridor")
+        seg_boxes.extend(boxes[np.searchsorted(km, np.arange(traj.n_segments), side="right") - 1] if cb is None else cb)
+        for (corridor, leg), k in zip(pieces, visit[1:]):
+            end = leg.name.split(" -> ")[1].split(" ")[0]
+            arrivals.setdefault(end, []).append(float(knots[km[k]]))
+        trajs.append(traj)
+        flight_rows.append((name, float(t_offset), float(t_offset + traj.duration)))
+        t_offset += traj.duration
+        if f < len(flights) - 1 and options.hover_s > 0:
+            trajs.append(_hover(traj.position([traj.duration])[0], options.hover_s))
+            p = trajs[-1].waypoints[0]
+            seg_bands.append(band_out)
+            seg_boxes.append(np.concatenate([p, p]))
+            t_offset += options.hover_s
+    arrivals.setdefault("start", []).insert(0, 0.0)
+    joined = _join(trajs)
+    windows = [(a, b) for a, b in columns]
+    cons = from_limits(wide, boxes=obstacles, corridor=np.array(seg_boxes), knots=joined.knots, climb_exempt=windows,
+                       bands=np.array(seg_bands))
+    joined.report = check(joined.sample(dt_check), cons)
+    planning_s = time.perf_counter() - t0
+    legs = [leg for pieces in flights for _, leg in pieces]
+    joined.info = {"method": "mission", "flights": len(flights), "planning_time_s": planning_s,
+                   "flight_info": [t.info for t in trajs if t.info.get("method") != "hover"]}
+    if not joined.report.ok:
+        failed = joined.report.failed()
+        detail = "; ".join(str(joined.report[n]) for n in failed)
+        raise InfeasibleError(f"mission: bounds that do not hold on the joined trajectory: {detail}", failed=failed,
+                              trajectory=joined)
+    return MissionResult("success", joined, legs, flight_rows, arrivals, junctions, windows, planning_s, options, wide,
+                         info={"search_s": sum(leg.search_s for leg in legs)})
+
+
+def _hover(p, seconds) -> Trajectory:
+    coeffs = np.zeros((1, 3, 8))
+    coeffs[0, :, 0] = p
+    return Trajectory(coeffs, [seconds], waypoints=np.array([p, p]), info={"method": "hover"})
+
+
+def _join(trajs) -> Trajectory:
+    """One trajectory from consecutive ones that meet at rest (coefficients are per segment in
+    normalised time, so joining is stacking)."""
+    coeffs = np.concatenate([t.coeffs for t in trajs])
+    durations = np.concatenate([t.durations for t in trajs])
+    w = [trajs[0].position([0.0])[0]]
+    for t in trajs:
+        w.extend(t.position(t.knots[1:]))
+    return Trajectory(coeffs, durations, waypoints=np.array(w))
