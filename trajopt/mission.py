@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 import time
 from dataclasses import asdict, dataclass, field, replace
 
@@ -52,7 +53,7 @@ from .corridor import Corridor, build_corridor
 from .optimizer import InfeasibleError, optimize
 from .trajectory import Trajectory
 
-__all__ = ["MissionOptions", "MissionResult", "Leg", "plan_mission", "DEFAULT_ROUTE"]
+__all__ = ["MissionOptions", "MissionResult", "Leg", "plan_mission", "summary", "DEFAULT_ROUTE", "PAPER_HYBRID"]
 
 log = logging.getLogger(__name__)
 
@@ -162,6 +163,20 @@ class MissionResult:
     def report(self):
         return self.trajectory.report
 
+    def visited_points(self) -> np.ndarray:
+        """(K, 3) m: start, the delivery points in order, start."""
+        names = ["start", *self.info["route"], "start"]
+        return np.array([self.info["points"][n] for n in names])
+
+    def leg_path(self, *names) -> np.ndarray:
+        """The polyline (M, 3) over the legs with these names, in flight order."""
+        rows = []
+        for leg in self.legs:
+            if leg.name in names:
+                p = np.asarray(leg.path, float)
+                rows.append(p if not rows else p[1:])
+        return np.vstack(rows)
+
     def path(self, domain: str | None = None) -> np.ndarray:
         """The planner's polyline (after RDP) over the legs of one domain (or all), (M, 3) m."""
         rows = []
@@ -224,28 +239,39 @@ def _check_world(world, route):
 
 
 def plan_mission(world, limits: Limits | None = None, options: MissionOptions | None = None,
-                 planner: dict | None = None, dt_check: float = 0.02) -> MissionResult:
+                 planner: dict | None = None, deliveries=None, dt_check: float = 0.02) -> MissionResult:
     """Plan the delivery mission in a two-domain world (the built-in ``delivery``).
 
     limits: the vehicle's bounds (their h_min / h_max are replaced by the two domains' bands of
-    ``options``); planner: ``{"algorithm": name, **options}`` for the legs (default the hybrid).
+    ``options``); planner: ``{"algorithm": name, **options}`` for the legs (default the hybrid);
+    deliveries: (K, 3) m delivery points to visit instead of ``options.route`` (named
+    ``waypoints[i]`` in messages and arrivals).
     Raises ``search.NoPathError`` or :class:`InfeasibleError` when the mission cannot be flown,
     ValueError for bad input.
     """
+    from search import NoPathError
+
     from .route import search_path
 
     t0 = time.perf_counter()
     limits = Limits() if limits is None else limits
     options = MissionOptions() if options is None else options
-    exit_path = _check_world(world, options.route)
+    if deliveries is not None:
+        deliveries = np.asarray(deliveries, float)
+        if deliveries.ndim != 2 or deliveries.shape[1] != 3 or not len(deliveries) or not np.isfinite(deliveries).all():
+            raise ValueError(f"waypoints: expected delivery points [x, y, z], got shape {deliveries.shape}")
+        route_names = [f"waypoints[{i}]" for i in range(len(deliveries))]
+    else:
+        route_names = list(options.route)
+    exit_path = _check_world(world, () if deliveries is not None else options.route)
     indoor_goal, transition, takeoff = exit_path
     band_in, band_out = options.indoor_band, options.outdoor_band
     wide = replace(limits, h_min=min(band_in[0], band_out[0]), h_max=max(band_in[1], band_out[1]))
     radius = limits.inflation_radius
     obstacles = world.boxes
     start = np.asarray(world.points["start"], float)
-    route = [np.asarray(world.points[r], float) for r in options.route]
-    for name, p, band in [("start", start, band_in)] + [(r, q, band_out) for r, q in zip(options.route, route)]:
+    route = list(deliveries) if deliveries is not None else [np.asarray(world.points[r], float) for r in route_names]
+    for name, p, band in [("start", start, band_in)] + [(r, q, band_out) for r, q in zip(route_names, route)]:
         if not band[0] <= p[2] <= band[1]:
             raise InfeasibleError(f"altitude: point {name} {p.tolist()} is outside its domain's band "
                                   f"[{band[0]:g}, {band[1]:g}] m", failed=["altitude"])
@@ -254,14 +280,23 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
     grids = {d: world.domain(d).grid.inflate(radius) for d in ("indoor", "outdoor")}
     bands = {"indoor": band_in, "outdoor": band_out}
     outdoor_points = [takeoff, *route, takeoff]
-    outdoor_names = ["takeoff", *options.route, "takeoff"]
+    outdoor_names = ["takeoff", *route_names, "takeoff"]
     legs = []
 
     def searched(domain, pts, names):
         """(chain pieces, one per leg): each a Corridor plus its Leg."""
         ts = time.perf_counter()
         dlim = replace(limits, h_min=bands[domain][0], h_max=bands[domain][1])  # the planner's band
-        path, visit, info = search_path(grids[domain], pts, dlim, planner)
+
+        def named(msg):  # search_path numbers the points of this domain's list: name them
+            return re.sub(r"waypoints\[(\d+)\]", lambda m: names[int(m.group(1))], msg)
+
+        try:
+            path, visit, info = search_path(grids[domain], pts, dlim, planner)
+        except NoPathError as e:
+            raise NoPathError(f"{domain}: {named(e.reason)}", e.status, e.partial) from None
+        except ValueError as e:
+            raise ValueError(f"{domain}: {named(str(e))}") from None
         out = []
         for k in range(len(pts) - 1):
             piece = path[visit[k]:visit[k + 1] + 1]
@@ -271,12 +306,9 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
         log.debug("mission: %s legs searched in %.3f s", domain, time.perf_counter() - ts)
         return out
 
-    try:
-        indoor_out = searched("indoor", [start, indoor_goal], ["start", "indoor_goal"])
-        outdoor = searched("outdoor", outdoor_points, outdoor_names)
-        indoor_back = searched("indoor", [indoor_goal, start], ["indoor_goal", "start"])
-    except ValueError as e:
-        raise ValueError(f"mission: {e}") from None
+    indoor_out = searched("indoor", [start, indoor_goal], ["start", "indoor_goal"])
+    outdoor = searched("outdoor", outdoor_points, outdoor_names)
+    indoor_back = searched("indoor", [indoor_goal, start], ["indoor_goal", "start"])
     # the boundary, flown as given
     z_boundary = (band_in[0], band_out[1])
     exit_box = boundary_box(indoor_goal, transition, obstacles, radius, options.boundary_margin, z_boundary)
@@ -362,8 +394,11 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
         detail = "; ".join(str(joined.report[n]) for n in failed)
         raise InfeasibleError(f"mission: bounds that do not hold on the joined trajectory: {detail}", failed=failed,
                               trajectory=joined)
+    points = {"start": start, **dict(zip(route_names, route))}
     return MissionResult("success", joined, legs, flight_rows, arrivals, junctions, windows, planning_s, options, wide,
-                         info={"search_s": sum(leg.search_s for leg in legs)})
+                         info={"search_s": sum(leg.search_s for leg in legs), "route": route_names,
+                               "points": points, "obstacles": obstacles, "outdoor_legs": [f"{a} -> {b}" for a, b in
+                                                                  zip(outdoor_names[:-1], outdoor_names[1:])]})
 
 
 def _hover(p, seconds) -> Trajectory:
@@ -381,3 +416,62 @@ def _join(trajs) -> Trajectory:
     for t in trajs:
         w.extend(t.position(t.knots[1:]))
     return Trajectory(coeffs, durations, waypoints=np.array(w))
+
+
+# ------------------------------------------------------------------ the summary
+#: the paper's hybrid A*-APF rows (mean over its runs): Table 5 indoor, Table 6 outdoor,
+#: Table 7 overall; "1-S" is the tables' smoothness column (it falls as paths get smoother).
+#: Its text gives other figures for the outdoor row (6500.42 m, 40.1 turns, 34.7 deg) than
+#: its Table 6 (6634.80 m, 45, 40.0 deg); we quote the table.
+PAPER_HYBRID = {
+    "indoor": {"L": 135.11, "N": 2383, "T": 0.656, "1-S": 0.0168, "C": 4.0, "A": 23.1},
+    "outdoor": {"L": 6634.80, "N": 8379, "T": 0.969, "1-S": 0.0124, "C": 45.0, "A": 40.0},
+    "overall": {"L": 6770.94, "N": 8920, "T": 1.409, "1-S": 0.0130, "C": 51.7, "A": 37.8},
+}
+
+
+def summary(m: MissionResult, dt: float = 0.05) -> dict:
+    """The mission as plain data (JSON-ready): options, flights, arrivals, junctions, the climb-
+    exempt columns, each leg with its metrics, the paper's parts (indoor: start -> indoor goal;
+    outdoor: take-off -> deliveries -> take-off; overall: indoor + exit + ascent + outdoor, as
+    the paper's Table 7 adds them) and the whole mission, and the payload figures on samples
+    every dt seconds. Metrics are on the planner's polylines after RDP; T of a part is its
+    legs' search time, T of the whole mission every stage (search, corridor, QP, NLP, retiming,
+    checks)."""
+    from .metrics import path_metrics, payload_metrics
+
+    def row(points, T):
+        r = path_metrics(points)
+        return {"L": r["L"], "N": r["N"], "T": T, "S": r["S"], "1-S": 1.0 - r["S"], "C": r["C"], "A": r["A"]}
+
+    legs = {leg.name: leg for leg in m.legs}
+    outdoor_names = m.info["outdoor_legs"]
+    indoor_names = ["start -> indoor_goal"]
+    boundary_names = ["indoor_goal -> transition", "transition -> takeoff (ascent)"]
+    parts = {
+        "indoor": row(m.leg_path(*indoor_names), sum(legs[n].search_s for n in indoor_names)),
+        "outdoor": row(m.leg_path(*outdoor_names), sum(legs[n].search_s for n in outdoor_names)),
+        "overall": row(m.leg_path(*indoor_names, *boundary_names, *outdoor_names),
+                       sum(legs[n].search_s for n in indoor_names + outdoor_names)),
+        "whole mission": row(m.path(), m.planning_time_s),
+    }
+    s = m.trajectory.sample(dt)
+    pay = payload_metrics(s, m.info.get("obstacles"))
+    return {
+        "options": m.options.to_dict(),
+        "flights": [{"name": n, "t_start": a, "t_end": b} for n, a, b in m.flights],
+        "arrivals": m.arrivals,
+        "junctions": [{"between": n, "t": t} for n, t in m.junctions],
+        "climb_exempt": [{"t_start": a, "t_end": b, "note": "vertical column: climb angle not judged; ascent_speed and "
+                          "ascent_acceleration bound it"} for a, b in m.columns],
+        "legs": [{"name": leg.name, "domain": leg.domain, "search_s": leg.search_s, "nodes_expanded": leg.nodes_expanded,
+                  **row(leg.path, leg.search_s)} for leg in m.legs],
+        "parts": parts,
+        "paper_hybrid": PAPER_HYBRID,
+        "payload": {"a_lat_max": pay["a_lat_max"], "swing_angle_max_deg": math.degrees(pay["swing_angle_max"]),
+                    "heading_rate_max_deg_s": math.degrees(pay["heading_rate_max"]),
+                    "climb_angle_max_deg": math.degrees(m.report["climb_angle"].worst),
+                    "clearance_min": m.report["clearance"].worst, "speed_max": pay["speed_max"]},
+        "flight_time_s": m.trajectory.duration,
+        "planning_time_s": m.planning_time_s,
+    }

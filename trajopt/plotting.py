@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["plot_world_3d", "plot_world_top", "world_figures"]
+__all__ = ["plot_world_3d", "plot_world_top", "world_figures", "plot_profiles", "mission_figures"]
 
 _POINT_STYLE = {
     "start": ("o", "tab:green"),
@@ -177,6 +177,80 @@ def world_figures(world, out_dir) -> list:
         zoom = ((-10.0, -10.0), (140.0, 140.0))
         figs.append(("delivery_exit_3d.png", plot_world_3d(world, bounds=zoom, zlim=(0.0, 30.0), z_scale=1.0, title="delivery: warehouse, exit bay and ascent column")))
         figs.append(("delivery_exit_top.png", plot_world_top(world, bounds=zoom, title="delivery: warehouse and exit (top)")))
+    for name, fig in figs:
+        fig.tight_layout()
+        fig.savefig(out / name)
+        written.append(out / name)
+    return written
+
+
+def plot_profiles(samples, limits, exempt=(), stops=(), title=None):
+    """Time profiles of what the payload feels, each with its bound: speed, lateral
+    acceleration, heading rate, climb angle and payload swing angle atan(v omega / g).
+
+    samples: ``t``, ``v``, ``a`` (M, 3) as from ``Trajectory.sample``; limits: a
+    ``constraints.Limits``; exempt: (t0, t1) windows where the climb angle is not judged (the
+    ascent column, shaded); stops: times of the delivery stops (dotted lines). Heading rate,
+    climb angle and swing are drawn where the speed is at least the report's threshold
+    ``constraints.bounds.V_MIN`` (directions are meaningless at rest).
+    """
+    from matplotlib.figure import Figure
+
+    from constraints.bounds import V_MIN
+
+    t, v, a = samples["t"], samples["v"], samples["a"]
+    speed = np.linalg.norm(v, axis=1)
+    vh = np.hypot(v[:, 0], v[:, 1])
+    moving = speed >= V_MIN
+    lat = np.where(speed > 1e-9, np.linalg.norm(np.cross(v, a), axis=1) / np.maximum(speed, 1e-12), 0.0)
+    rate = np.where(vh >= V_MIN, (v[:, 0] * a[:, 1] - v[:, 1] * a[:, 0]) / np.maximum(vh, 1e-12) ** 2, np.nan)
+    climb = np.where(moving, np.degrees(np.arctan2(v[:, 2], np.maximum(vh, 1e-12))), np.nan)
+    for lo, hi in exempt:
+        climb[(t >= lo) & (t <= hi)] = np.nan
+    swing = np.degrees(np.arctan(vh * np.abs(np.nan_to_num(rate)) / 9.80665))
+    rows = [("speed (m/s)", speed, limits.v_max, None),
+            ("lateral acc. (m/s$^2$)", lat, limits.a_lat_max, None),
+            ("heading rate (deg/s)", np.degrees(rate), limits.yaw_rate_max_deg, -limits.yaw_rate_max_deg),
+            ("climb angle (deg)", climb, limits.gamma_max_deg, -limits.gamma_max_deg),
+            ("swing angle (deg)", swing, None, None)]
+    fig = Figure(figsize=(9, 9), dpi=110)
+    axes = fig.subplots(len(rows), 1, sharex=True)
+    for ax, (label, y, hi, lo) in zip(axes, rows):
+        ax.plot(t, y, lw=0.7, color="tab:blue")
+        for bound in (hi, lo):
+            if bound is not None:
+                ax.axhline(bound, color="tab:red", lw=0.8, ls="--")
+        for a0, a1 in exempt:
+            ax.axvspan(a0, a1, color="tab:purple", alpha=0.15, lw=0)
+        for ts in stops:
+            ax.axvline(ts, color="k", lw=0.5, ls=":")
+        ax.set_ylabel(label, fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes[-1].set_xlabel("time (s)")
+    axes[0].set_title(title or "what the payload feels (dashed: bounds; shaded: ascent and descent columns)", fontsize=9)
+    return fig
+
+
+def mission_figures(m, world, out_dir, dt: float = 0.05) -> list:
+    """The delivery mission's figures into out_dir: ``overview_3d.png`` (the whole mission
+    over the buildings), ``top.png``, ``indoor.png`` (warehouse close-up, out and back),
+    ``exit_3d.png`` (exit bay and ascent column) and ``profiles.png``; returns the paths."""
+    from pathlib import Path
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    p = m.trajectory.sample(dt)["p"]
+    zoom = ((-5.0, -5.0), (125.0, 125.0))
+    stops = [ts[0] for name, ts in m.arrivals.items() if name not in ("start", "takeoff", "transition", "indoor_goal")]
+    figs = [
+        ("overview_3d.png", plot_world_3d(world, path=p, title="delivery mission: warehouse -> D1 ... D6 -> warehouse")),
+        ("top.png", plot_world_top(world, path=p, title="delivery mission (top view)")),
+        ("indoor.png", plot_world_top(world, path=p, bounds=zoom, title="warehouse: out and back (top view)")),
+        ("exit_3d.png", plot_world_3d(world, path=p, bounds=zoom, zlim=(0.0, 40.0), z_scale=1.0,
+                                      title="exit bay and ascent column")),
+        ("profiles.png", plot_profiles(m.trajectory.sample(dt), m.limits, m.columns, sorted(stops))),
+    ]
+    written = []
     for name, fig in figs:
         fig.tight_layout()
         fig.savefig(out / name)

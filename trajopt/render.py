@@ -1,12 +1,17 @@
-"""Render figures into results/: ``python -m trajopt.render worlds --out results/worlds``."""
+"""Render results/: ``python -m trajopt.render worlds --out results/worlds`` (the world figures)
+and ``python -m trajopt.render delivery --task examples/delivery.json --out results/delivery``
+(plans the delivery mission and writes its trajectory JSON and CSV, figures and summary.md).
+Both run from ``make run``."""
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
 COMMAND = "python -m trajopt.render worlds --out {out}"
+DELIVERY_COMMAND = "python -m trajopt.render delivery --task {task} --out {out}"
 
 
 def render_worlds(out: Path, seed: int = 0) -> list[Path]:
@@ -29,14 +34,157 @@ def render_worlds(out: Path, seed: int = 0) -> list[Path]:
     return written + [readme]
 
 
+def _cold_command(task: Path) -> tuple[float, str]:
+    """Wall time of the planning command in a fresh interpreter (imports, kernel cache, JIT)."""
+    import subprocess
+    import tempfile
+    import time
+
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [sys.executable, "-m", "trajopt.solve", str(task), "-o", str(Path(tmp) / "t.json")]
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True)
+        return time.perf_counter() - t0, f"python -m trajopt.solve {task} -o /tmp/t.json"
+
+
+def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) -> tuple[list[Path], str]:
+    """Plan the mission of ``task``, write trajectory.json / .csv, the figures and summary.md
+    into out; return the paths and the short table printed to the terminal."""
+    import json
+    import time
+
+    from . import plotting, solve
+
+    out.mkdir(parents=True, exist_ok=True)
+    t_in = solve.read_task(str(task))
+    t0 = time.perf_counter()
+    solve.solve(t_in)  # the first plan in this process: loads the kernel cache, imports the solvers
+    cold_s = time.perf_counter() - t0
+    traj, world, path, limits, planning_s = solve.solve(t_in)  # warm
+    m = traj.info["mission"]
+    command_s, command = _cold_command(task) if cold else (float("nan"), "")
+    doc = solve.output_document(traj, world, path, t_in.get("waypoints", []), limits, planning_s, dt)
+    doc["mission"]["planning_time_cold_s"] = cold_s
+    files = {out / "trajectory.json": json.dumps(doc, indent=1).encode(), out / "trajectory.csv": solve.csv_text(traj, dt).encode()}
+    solve.write_all({str(k): v for k, v in files.items()})
+    written = list(files) + plotting.mission_figures(m, world, out, dt)
+    text, short = summary_markdown(doc, task, out, cold_s, command_s, command)
+    (out / "summary.md").write_text(text)
+    return written + [out / "summary.md"], short
+
+
+def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, str]:
+    """summary.md's text and the short table for the terminal."""
+    from .mission import PAPER_HYBRID
+
+    mi = doc["mission"]
+    parts = mi["parts"]
+    nodes = {"indoor": 0, "outdoor": 0}
+    for leg in mi["legs"]:
+        if leg["domain"] in nodes and (leg["domain"] == "outdoor" or leg["name"] == "start -> indoor_goal"):
+            nodes[leg["domain"]] += leg["nodes_expanded"]
+    nodes["overall"] = nodes["indoor"] + nodes["outdoor"]
+    nodes["whole mission"] = sum(leg["nodes_expanded"] for leg in mi["legs"])
+
+    def fmt(r, n):
+        return (f"{r['L']:.2f} | {r['N']} | {n} | {r['T']:.3f} | {r['S']:.4f} | {r['1-S']:.4f} | {r['C']} | {r['A']:.1f}")
+
+    head = "| part | source | L (m) | N (waypoints) | search nodes | T (s) | S | 1 - S | C | A (deg) |\n" + "|---" * 10 + "|"
+    lines, short = [head], ["part            L (m)    C    A (deg)  1-S     paper L   C     A     1-S"]
+    for key, label in (("indoor", "indoor (start -> indoor goal)"), ("outdoor", "outdoor (take-off -> D1..D6 -> take-off)"),
+                       ("overall", "overall (indoor + exit + ascent + outdoor)"), ("whole mission", "whole mission (and back to start)")):
+        r = parts[key]
+        lines.append(f"| {label} | trajopt | {fmt(r, nodes[key])} |")
+        pk = "overall" if key == "overall" else key
+        paper = PAPER_HYBRID.get(pk) if key != "whole mission" else None
+        if paper:
+            lines.append(f"| | paper (hybrid, Table {dict(indoor=5, outdoor=6, overall=7)[pk]}) | {paper['L']:.2f} | | "
+                         f"{paper['N']} | {paper['T']:.3f} | | {paper['1-S']:.4f} | {paper['C']:g} | {paper['A']:.1f} |")
+        short.append(f"{key:<15} {r['L']:8.1f} {r['C']:4d} {r['A']:8.1f}  {r['1-S']:.4f}"
+                     + (f"   {paper['L']:8.1f} {paper['C']:5.1f} {paper['A']:5.1f} {paper['1-S']:.4f}" if paper else ""))
+    pay = mi["payload"]
+    c = doc["constraints"]
+    text = [
+        "# The delivery mission",
+        "",
+        f"Made by `{DELIVERY_COMMAND.format(task=task, out=out)}` (part of `make run`) from `{task}`.",
+        "Files: `trajectory.json` and `trajectory.csv` (the formats of DESIGN.md; not committed, `make run`",
+        "writes them), `overview_3d.png`, `top.png`, `indoor.png`, `exit_3d.png`, `profiles.png`.",
+        "",
+        f"Flight: {doc['duration_s']:.1f} s, {doc['length_m']:.1f} m flown (range {c['range']['limit']:.0f} m), "
+        f"{len(mi['flights'])} rest-to-rest flights (a stop at each delivery point).",
+        "",
+        "## Planning time",
+        "",
+        f"- warm (a second plan in the same process): **{doc['planning_time_s']:.3f} s** (target 0.10 s; the paper: 1.409 s in MATLAB)",
+        f"- first plan in a fresh process (kernel cache, solver imports): {cold_s:.3f} s",
+        f"- the cold command `{command}`: {command_s:.2f} s wall" if command else "",
+        "",
+        "## The paper's metrics",
+        "",
+        "L path length; N waypoints of the planner's polyline after RDP (DESIGN's N); search nodes, the",
+        "paper's 'Number of Search Nodes' column (nodes expanded); T search time of the part's legs (for the",
+        "whole mission: every stage); S Eq. 15 (1 is straight); 1 - S the tables' 'Smoothness' column (it falls",
+        "as paths get smoother); C turns above 5 deg; A mean turning angle over those turns. The paper's",
+        "overall row adds its indoor and outdoor rows (135.11 + 6634.80 = 6769.91 m of its 6770.94);",
+        "our overall adds the exit (7.1 m) and the 20 m ascent, and the whole mission also flies back.",
+        "",
+        *lines,
+        "",
+        "Our paths are the polylines the trajectory follows, after RDP: a few long segments with real",
+        "turns, so 1 - S is larger than the paper's, whose paths have thousands of points (small angles",
+        "average down). The paper's text gives other outdoor figures than its Table 6 (6500.42 m, 40.1",
+        "turns, 34.7 deg against 6634.80 m, 45, 40.0 deg); the table is quoted here.",
+        "",
+        "## What the payload feels (the whole trajectory, dense samples)",
+        "",
+        "| figure | worst | bound |",
+        "|---|---|---|",
+        f"| lateral acceleration | {pay['a_lat_max']:.2f} m/s^2 | {c['lateral_acceleration']['limit']:.2f} |",
+        f"| payload swing angle atan(v omega / g) | {pay['swing_angle_max_deg']:.1f} deg | (follows from the lateral bound) |",
+        f"| heading rate (where speed >= 0.5 m/s) | {math.degrees(c['heading_rate']['worst']):.1f} deg/s | "
+        f"{math.degrees(c['heading_rate']['limit']):.0f} |",
+        f"| climb angle (outside the ascent and descent columns) | {math.degrees(c['climb_angle']['worst']):.1f} deg | "
+        f"{math.degrees(c['climb_angle']['limit']):.0f} |",
+        f"| vertical speed in the columns | {c['ascent_speed']['worst']:.2f} m/s | {c['ascent_speed']['limit']:.2f} |",
+        f"| vertical acceleration in the columns | {c['ascent_acceleration']['worst']:.2f} m/s^2 | "
+        f"{c['ascent_acceleration']['limit']:.2f} |",
+        f"| minimum clearance (centre to nearest real box) | {c['clearance']['worst']:.2f} m | >= "
+        f"{c['clearance']['limit']:.2f} (bounding sphere + safety distance) |",
+        "",
+        "## Every bound on dense samples",
+        "",
+        "| bound | worst | limit | ok |",
+        "|---|---|---|---|",
+        *[f"| {k} | {v['worst']:.4g} | {v['limit']:.4g} | {'yes' if v['ok'] else 'NO'} |" for k, v in c.items()],
+        "",
+        "![overview](overview_3d.png)",
+        "",
+    ]
+    return "\n".join(x for x in text if x is not None) + "\n", "\n".join(short)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m trajopt.render", description=__doc__)
-    parser.add_argument("what", choices=["worlds"], help="which figures to render")
-    parser.add_argument("--out", type=Path, default=Path("results/worlds"), help="output folder")
-    parser.add_argument("--seed", type=int, default=0, help="city seed")
+    parser.add_argument("what", choices=["worlds", "delivery"], help="which results to render")
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default results/<what>)")
+    parser.add_argument("--seed", type=int, default=0, help="city seed (worlds)")
+    parser.add_argument("--task", type=Path, default=Path("examples/delivery.json"), help="the mission (delivery)")
+    parser.add_argument("--no-cold", action="store_true", help="skip timing the cold command (delivery)")
     args = parser.parse_args(argv)
+    out = args.out or Path("results") / args.what
     try:
-        written = render_worlds(args.out, args.seed)
+        if args.what == "worlds":
+            written = render_worlds(out, args.seed)
+        else:
+            from .solve import Infeasible, TaskError
+
+            try:
+                written, short = render_delivery(args.task, out, cold=not args.no_cold)
+            except (TaskError, Infeasible) as exc:
+                print(f"error: {exc}", file=sys.stderr)
+                return 1
+            print(short)
     except (OSError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1

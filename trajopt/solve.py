@@ -69,14 +69,20 @@ def read_task(path: str) -> dict:
         raise TaskError(f"{path}: not valid JSON (line {e.lineno}, column {e.colno}: {e.msg})") from None
     if not isinstance(task, dict):
         raise TaskError(f"{path}: expected a JSON object with at least \"waypoints\"")
-    unknown = sorted(set(task) - {"waypoints", "world", "limits", "planner"})
+    unknown = sorted(set(task) - {"waypoints", "world", "limits", "planner", "mission"})
     if unknown:
-        raise TaskError(f"{unknown[0]}: unknown field (known: waypoints, world, limits, planner)")
+        raise TaskError(f"{unknown[0]}: unknown field (known: waypoints, world, limits, planner, mission)")
+    mission = _is_delivery(task.get("world"))
+    if "mission" in task and not mission:
+        raise TaskError('mission: only used with the "delivery" world')
     if "waypoints" not in task:
+        if mission:
+            return task
         raise TaskError("waypoints: required (a list of at least two points [x, y, z])")
     wp = task["waypoints"]
-    if not isinstance(wp, list) or len(wp) < 2:
-        raise TaskError("waypoints: expected a list of at least two points [x, y, z]")
+    if not isinstance(wp, list) or len(wp) < (1 if mission else 2):
+        raise TaskError("waypoints: expected a list of at least " + ("one delivery point" if mission else "two points")
+                        + " [x, y, z]")
     for i, p in enumerate(wp):
         def finite(v):
             try:
@@ -94,6 +100,10 @@ def read_task(path: str) -> dict:
     return task
 
 
+def _is_delivery(world) -> bool:
+    return world == "delivery" or (isinstance(world, dict) and world.get("scenario") == "delivery")
+
+
 def solve(task: dict):
     """(trajectory, world or None, planner path (M, 3), limits, planning time s)."""
     from constraints import Limits
@@ -105,6 +115,8 @@ def solve(task: dict):
         limits = Limits.from_dict(task.get("limits"))
     except (ValueError, TypeError) as e:
         raise TaskError(str(e)) from None
+    if _is_delivery(task.get("world")):
+        return _solve_mission(task, limits)
     waypoints = np.asarray(task["waypoints"], float)
     t0 = time.perf_counter()
     world = None
@@ -139,6 +151,40 @@ def solve(task: dict):
     return traj, world, path, limits, time.perf_counter() - t0
 
 
+def _solve_mission(task: dict, limits):
+    """The delivery mission: the world's route (or the task's waypoints as delivery points)."""
+    from search import NoPathError
+
+    from .mission import MissionOptions, plan_mission
+    from .optimizer import InfeasibleError
+    from .worlds import world_from_spec
+
+    for key in ("h_min", "h_max"):
+        if key in (task.get("limits") or {}):
+            raise TaskError(f"limits.{key}: the delivery mission takes its altitude bands from mission.indoor_band "
+                            "and mission.outdoor_band")
+    try:
+        world = world_from_spec(task["world"])
+        options = MissionOptions.from_dict(task.get("mission"))
+    except (ValueError, TypeError) as e:
+        raise TaskError(str(e)) from None
+    t0 = time.perf_counter()
+    try:
+        m = plan_mission(world, limits, options, planner=task.get("planner"), deliveries=task.get("waypoints"))
+    except NoPathError as e:
+        raise Infeasible(f"no path: {e.reason}") from None
+    except InfeasibleError as e:
+        raise Infeasible(e.reason) from None
+    except (ValueError, TypeError) as e:
+        msg = str(e)
+        if any(k in msg for k in ("inside an obstacle", "boundary of an obstacle", "altitude band")):
+            raise Infeasible(msg) from None
+        raise TaskError(msg) from None
+    traj = m.trajectory
+    traj.info["mission"] = m
+    return traj, world, m.path(), m.limits, time.perf_counter() - t0
+
+
 def output_document(traj, world, path, waypoints, limits, planning_s, dt) -> dict:
     from .metrics import path_metrics
 
@@ -159,6 +205,12 @@ def output_document(traj, world, path, waypoints, limits, planning_s, dt) -> dic
                      "basis": "p_i(s) = sum_k coeffs[i][axis][k] s^k, s = (t - t_i) / durations[i] in [0, 1]"},
         "path": np.asarray(path, float).tolist(),
     }
+    mission = traj.info.get("mission")
+    if mission is not None:
+        from .mission import summary
+
+        doc["waypoints"] = mission.visited_points().tolist()
+        doc["mission"] = summary(mission, dt)
     if world is not None:
         doc["world"] = {"name": world.name, "boxes": np.asarray(world.boxes, float).tolist(),
                         "domains": [{"name": d.name, "size": d.grid.size.tolist(), "resolution": d.grid.resolution,
@@ -281,7 +333,7 @@ def main(argv=None) -> int:
         task = read_task(args.task)
         traj, world, path, limits, planning_s = solve(task)
         try:
-            doc = output_document(traj, world, path, task["waypoints"], limits, planning_s, args.dt)
+            doc = output_document(traj, world, path, task.get("waypoints", []), limits, planning_s, args.dt)
         except ValueError as e:  # too many samples at this dt
             raise TaskError(str(e).replace("dt:", "--dt:", 1)) from None
         text = json.dumps(doc, indent=1)
