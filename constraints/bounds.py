@@ -65,11 +65,12 @@ def _rows(rx=None, ry=None, rz=None, h=None, n=0):
     return R, np.asarray(h, float)
 
 
-def _toppra_constraint(x_max=None, accel=None):
+def _toppra_constraint(x_max=None, accel=None, gridded=False):
     """A toppra LinearConstraint from path-derivative functions (toppra imported here only).
 
     x_max(d1, d2) -> (N,) upper bounds on x = sdot^2; accel(d1, d2) -> (a, b, limit): the
-    bound |a u + b x| <= limit on u = sddot and x."""
+    bound |a u + b x| <= limit on u = sddot and x. gridded: both also take the gridpoints s
+    (N,) as a third argument (a bound that holds only on part of the path)."""
     import toppra
 
     class PathConstraint(toppra.constraint.LinearConstraint):
@@ -80,13 +81,17 @@ def _toppra_constraint(x_max=None, accel=None):
 
         def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
             d1, d2 = path(gridpoints, 1), path(gridpoints, 2)
+            extra = (np.asarray(gridpoints, float),) if gridded else ()
             xbound = None
             if x_max is not None:
-                hi = np.minimum(x_max(d1, d2), 1e12)
+                hi = np.minimum(x_max(d1, d2, *extra), 1e12)
                 xbound = np.column_stack([np.zeros(len(gridpoints)), hi])
             if accel is None:
                 return None, None, None, None, None, None, xbound
-            a, b, limit = accel(d1, d2)
+            a, b, limit = accel(d1, d2, *extra)
+            if np.ndim(limit):  # a bound per gridpoint: scale the rows instead (F and g are shared)
+                scale = 1.0 / np.asarray(limit, float)
+                a, b, limit = a * scale, b * scale, 1.0
             F = np.array([[1.0], [-1.0]])
             g = np.array([limit, limit])
             return a[:, None], b[:, None], np.zeros((len(gridpoints), 1)), F, g, None, xbound
@@ -330,11 +335,27 @@ class _Windowed(_Bound):
         return m
 
 
+def _in_ranges(s, ranges):
+    m = np.zeros(len(s), bool)
+    for a, b in ranges:
+        m |= (s >= a) & (s <= b)
+    return m
+
+
 class AscentSpeed(_Windowed):
     """|v_z| <= ascent_speed_max inside the ascent and descent columns (the climb-angle bound
     is exempt there)."""
 
     name, unit = "ascent_speed", "m/s"
+
+    def toppra(self, s_ranges=()):
+        """|q_z'| sdot <= limit where the path parameter is in s_ranges [(s0, s1), ...]."""
+        lim = self.limit
+
+        def x_max(d1, d2, s):
+            return np.where(_in_ranges(s, s_ranges), lim**2 / np.maximum(d1[:, 2] ** 2, 1e-12), 1e12)
+
+        return _toppra_constraint(x_max=x_max, gridded=True)
 
     def values(self, s):
         m = self._mask(s["t"])
@@ -345,6 +366,15 @@ class AscentAcceleration(_Windowed):
     """|a_z| <= ascent_accel_max inside the ascent and descent columns."""
 
     name, unit = "ascent_acceleration", "m/s^2"
+
+    def toppra(self, s_ranges=()):
+        """|q_z' sddot + q_z'' sdot^2| <= limit where the path parameter is in s_ranges."""
+        lim = self.limit
+
+        def accel(d1, d2, s):
+            return d1[:, 2], d2[:, 2], np.where(_in_ranges(s, s_ranges), lim, 1e9)
+
+        return _toppra_constraint(accel=accel, gridded=True)
 
     def values(self, s):
         m = self._mask(s["t"])

@@ -239,13 +239,17 @@ def _check_world(world, route):
 
 
 def plan_mission(world, limits: Limits | None = None, options: MissionOptions | None = None,
-                 planner: dict | None = None, deliveries=None, dt_check: float = 0.02) -> MissionResult:
+                 planner: dict | None = None, deliveries=None, dt_check: float = 0.02,
+                 method: str = "qp") -> MissionResult:
     """Plan the delivery mission in a two-domain world (the built-in ``delivery``).
 
     limits: the vehicle's bounds (their h_min / h_max are replaced by the two domains' bands of
     ``options``); planner: ``{"algorithm": name, **options}`` for the legs (default the hybrid);
     deliveries: (K, 3) m delivery points to visit instead of ``options.route`` (named
-    ``waypoints[i]`` in messages and arrivals).
+    ``waypoints[i]`` in messages and arrivals); method: the optimiser of each flight (see
+    :func:`trajopt.optimize`); "qp" by default, not "auto": on flights of 50-200 segments the
+    NLP hit IPOPT's 2 s cap in every trial, and where the QP's curve bends tighter than R_min
+    the retiming slows to below the 0.5 m/s at which curvature is judged.
     Raises ``search.NoPathError`` or :class:`InfeasibleError` when the mission cannot be flown,
     ValueError for bad input.
     """
@@ -353,7 +357,7 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
         name = f"{pieces[0][1].name.split(' -> ')[0]} -> {pieces[-1][1].name.split(' -> ')[1].split(' ')[0]}"
         try:
             traj = optimize(None, wide, corridor=Corridor(w, boxes), obstacles=obstacles, climb_exempt=exempt,
-                            visit=visit, dt_check=dt_check)
+                            visit=visit, dt_check=dt_check, method=method)
         except InfeasibleError as e:
             raise InfeasibleError(f"flight {name}: {e}", failed=e.failed, trajectory=e.trajectory) from None
         km = np.asarray(traj.info["knot_map"])  # input waypoint -> knot of the result

@@ -156,7 +156,7 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
         how = f"qp ({res.solver})"
         if traj is None:
             log.info("optimize: QP not solved (%s); falling back to the closed form", res.status)
-        elif method == "nlp" or _bends_too_hard(traj, limits, climb_exempt, dt_check):
+        elif method == "nlp" or (method == "auto" and _bends_too_hard(traj, limits, climb_exempt, dt_check)):
             from .nlp import nlp
 
             better, nres = nlp(w, durations, limits, boxes=boxes, z_band=band, x0=res.x, climb_exempt=climb_exempt,

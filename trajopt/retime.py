@@ -48,10 +48,12 @@ def _arc_samples(traj: Trajectory, per_segment: int = 32):
     return t, p, s
 
 
-def toppra_profile(traj: Trajectory, limits, n_grid: int = 400):
+def toppra_profile(traj: Trajectory, limits, n_grid: int = 400, columns=()):
     """The time-optimal speed profile along traj's curve under the limits' speed, acceleration,
     lateral-acceleration and heading-rate bounds, rest to rest: a function mapping times on
-    traj (its own parameter) to the profile's times, the profile's duration, and what toppra did."""
+    traj (its own parameter) to the profile's times, the profile's duration, and what toppra did.
+    columns: (t0, t1) windows of traj's time (ascent columns) with the vertical speed and
+    acceleration bounds of the limits."""
     import toppra as ta
 
     t0 = time.perf_counter()
@@ -65,7 +67,13 @@ def toppra_profile(traj: Trajectory, limits, n_grid: int = 400):
     kappa = np.linalg.norm(np.cross(d1, d2), axis=1) / np.maximum(np.linalg.norm(d1, axis=1), 1e-12) ** 3
     if (kappa > limits.kappa_max).any():  # only then does curvature bound the speed profile
         bounds.append(Curvature(limits.kappa_max))
-    instance = ta.algorithm.TOPPRA([b.toppra() for b in bounds], path, gridpoints=grid, solver_wrapper="seidel")
+    cons = [b.toppra() for b in bounds]
+    if len(columns):
+        from constraints import AscentAcceleration, AscentSpeed
+
+        ranges = [tuple(np.interp([a, b], tau, s)) for a, b in columns]
+        cons += [AscentSpeed(limits.ascent_speed_max).toppra(ranges), AscentAcceleration(limits.ascent_accel_max).toppra(ranges)]
+    instance = ta.algorithm.TOPPRA(cons, path, gridpoints=grid, solver_wrapper="seidel")
     _, sd, _ = instance.compute_parameterization(0.0, 0.0)
     if sd is None or np.isnan(sd).any():
         raise RuntimeError("toppra: the path cannot be parametrised under these bounds")
@@ -287,7 +295,8 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
     traj exempt from the climb bound (a vertical ascent).
     """
     info = {}
-    new_time, total, tinfo = toppra_profile(traj, limits, n_grid)
+    columns = [(traj.knots[i], traj.knots[i + 1]) for i in climb_exempt]
+    new_time, total, tinfo = toppra_profile(traj, limits, n_grid, columns)
     info.update(tinfo)
 
     def report_of(tr, cboxes, exempt):

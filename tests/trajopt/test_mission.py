@@ -1,0 +1,188 @@
+"""The delivery mission: warehouse -> exit -> ascent -> D1 ... D6 -> back, checked on dense samples
+against the world's real boxes, the points it must visit and the continuity of the joined
+trajectory (issue 5's "Done when")."""
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from constraints import Limits, check, from_limits
+from trajopt.mission import MissionOptions, plan_mission, summary
+from trajopt.trajectory import _falling
+from trajopt.worlds import DELIVERY_POINTS, WAREHOUSE_START, delivery
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def world():
+    return delivery(0)
+
+
+@pytest.fixture(scope="module")
+def mission(world):
+    return plan_mission(world)
+
+
+def _brute_clearance(p, boxes):
+    best = np.full(len(p), np.inf)
+    for k in range(0, len(p), 2000):
+        q = p[k:k + 2000, None, :]
+        d = np.maximum(np.maximum(boxes[None, :, :3] - q, q - boxes[None, :, 3:]), 0.0)
+        best[k:k + 2000] = np.linalg.norm(d, axis=2).min(axis=1)
+    return best
+
+
+def test_keeps_the_safety_distance_from_every_box_indoors_and_out(mission, world):
+    lim = Limits()
+    s = mission.trajectory.sample(0.01)
+    d = _brute_clearance(s["p"], np.asarray(world.boxes, float))
+    assert d.min() >= lim.body_radius + lim.safety_distance - 1e-9
+    indoor = (s["p"][:, 0] < 100) & (s["p"][:, 1] < 100) & (s["p"][:, 2] < 5)
+    assert indoor.sum() > 1000 and (~indoor).sum() > 1000  # both domains were flown
+
+
+def test_visits_the_deliveries_in_order_and_returns_to_the_start(mission):
+    tr = mission.trajectory
+    s = tr.sample(0.01)
+    first, closest = [], []
+    for d in DELIVERY_POINTS:
+        near = np.flatnonzero(np.linalg.norm(s["p"] - d, axis=1) <= 0.5)
+        assert len(near), f"never within 0.5 m of {d}"
+        first.append(s["t"][near[0]])
+        k = near[np.argmin(np.linalg.norm(s["p"][near] - d, axis=1))]
+        closest.append(s["t"][k])
+        assert np.linalg.norm(s["v"][k]) < 0.05  # a stop: the parcel is released there
+    assert np.all(np.diff(first) > 0)
+    assert np.allclose(tr.position([0.0])[0], WAREHOUSE_START) and np.allclose(tr.position([tr.duration])[0], WAREHOUSE_START)
+    arrive = [mission.arrivals[f"D{i}"][0] for i in range(1, 7)]
+    assert np.all(np.diff(arrive) > 0) and np.allclose(arrive, closest, atol=0.02)
+    assert np.allclose(mission.arrivals["start"], [0.0, tr.duration])
+
+
+def test_every_bound_holds_on_dense_samples(mission):
+    tr = mission.trajectory
+    assert mission.status == "success" and mission.report.ok, mission.report
+    # independently of the planner's own check: finer samples, the same bounds
+    cons = from_limits(mission.limits, boxes=None, climb_exempt=mission.columns)
+    rep = check(tr.sample(0.005), cons)
+    failed = [n for n in rep.failed() if not n.startswith("altitude")]
+    assert not failed, rep
+    # the column is exempt from the climb angle only: its own vertical bounds hold there
+    assert rep["ascent_speed"].ok and rep["ascent_acceleration"].ok
+    assert len(mission.columns) == 2
+    # outside the columns the climb angle holds; inside, the flight really is steep
+    s = tr.sample(0.01)
+    vh = np.hypot(s["v"][:, 0], s["v"][:, 1])
+    steep = np.arctan2(np.abs(s["v"][:, 2]), vh) > mission.limits.gamma_max + 1e-6
+    fast = np.linalg.norm(s["v"], axis=1) >= 0.5
+    inside = np.zeros(len(s["t"]), bool)
+    for a, b in mission.columns:
+        inside |= (s["t"] >= a) & (s["t"] <= b)
+    assert not (steep & fast & ~inside).any()
+    assert (steep & fast & inside).any()
+
+
+def test_altitude_bands_of_each_domain(mission):
+    s = mission.trajectory.sample(0.01)
+    p, t = s["p"], s["t"]
+    inside = np.zeros(len(t), bool)
+    for a, b in mission.columns:
+        inside |= (t >= a) & (t <= b)
+    indoor = (p[:, 0] < 88) & (p[:, 1] < 88)  # under the roof
+    assert p[indoor, 2].min() >= 0.5 - 1e-9 and p[indoor, 2].max() <= 4.5 + 1e-9
+    far = (p[:, 0] > 130) | (p[:, 1] > 130)  # well away from the warehouse
+    assert p[far, 2].min() >= 10.0 - 1e-9 and p[far, 2].max() <= 95.0 + 1e-9
+
+
+def test_position_velocity_acceleration_are_continuous_at_every_knot(mission):
+    tr = mission.trajectory
+    c, T = tr.coeffs, tr.durations
+    for d in range(3):
+        k = np.arange(d, 8)
+        w = np.array([_falling(j, d) for j in k])
+        left = (c[:-1, :, d:] * w).sum(axis=2) / T[:-1, None] ** d  # end of segment i - 1
+        right = c[1:, :, d] * math.factorial(d) / T[1:, None] ** d  # start of segment i
+        scale = max(1.0, float(np.abs(left).max()))
+        assert np.abs(left - right).max() <= 1e-6 * scale, f"derivative {d} jumps"
+    # the indoor-outdoor junctions lie inside one flight: continuous there without a stop
+    names = [n for n, _ in mission.junctions]
+    assert names == ["indoor -> boundary", "boundary -> outdoor", "outdoor -> boundary", "boundary -> indoor"]
+    for _, t in mission.junctions:
+        assert np.linalg.norm(tr.velocity([t])[0]) > 0.1
+
+
+def test_the_whole_mission_is_within_range(mission):
+    L = mission.trajectory.length()
+    assert L <= Limits().range_max
+    assert mission.report["range"].ok and abs(mission.report["range"].worst - L) < 0.01 * L
+
+
+def test_summary_has_the_papers_parts(mission):
+    doc = summary(mission)
+    assert set(doc["parts"]) == {"indoor", "outdoor", "overall", "whole mission"}
+    assert doc["parts"]["indoor"]["L"] > 130 and doc["parts"]["outdoor"]["L"] > 6000
+    assert doc["paper_hybrid"]["overall"]["L"] == 6770.94
+    json.dumps(doc)  # plain data
+
+
+def test_hover_and_a_shorter_route(world):
+    m = plan_mission(world, options=MissionOptions(route=("D1",), hover_s=3.0))
+    t_arrive = m.arrivals["D1"][0]
+    p = m.trajectory.position(np.linspace(t_arrive, t_arrive + 3.0, 31))
+    assert np.allclose(p, DELIVERY_POINTS[0], atol=1e-9)
+    assert m.report.ok
+    assert len(m.flights) == 2
+
+
+def test_bad_options_name_the_field(world):
+    with pytest.raises(ValueError, match="mission.route"):
+        plan_mission(world, options=MissionOptions(route=("D9",)))
+    with pytest.raises(ValueError, match="mission.hover_s"):
+        MissionOptions(hover_s=-1)
+    with pytest.raises(ValueError, match="mission.hover_s"):
+        MissionOptions(hover_s=2, stop_at_deliveries=False)
+    with pytest.raises(ValueError, match="mission.outdoor_band"):
+        MissionOptions(outdoor_band=(50, 20))
+    with pytest.raises(ValueError, match="mission.colour"):
+        MissionOptions.from_dict({"colour": "red"})
+
+
+def _cli(*args, cwd=ROOT):
+    return subprocess.run([sys.executable, "-m", "trajopt.solve", *args], cwd=cwd, capture_output=True, text=True)
+
+
+def test_cli_plans_the_delivery_example(tmp_path):
+    out = tmp_path / "d.json"
+    r = _cli("examples/delivery.json", "-o", str(out), "--dt", "0.1")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(out.read_text())
+    assert doc["status"] == "success" and all(v["ok"] for v in doc["constraints"].values())
+    assert doc["waypoints"][0] == list(WAREHOUSE_START) and len(doc["waypoints"]) == 8
+    t, p, v = (np.array(doc["samples"][k]) for k in ("t", "p", "v"))
+    assert np.allclose(np.diff(t)[:-1], 0.1)
+    # positions follow from velocities (trapezoid rule over 0.1 s)
+    assert np.abs(p[1:] - p[:-1] - 0.5 * (v[1:] + v[:-1]) * np.diff(t)[:, None]).max() < 0.01
+    assert doc["mission"]["climb_exempt"] and doc["world"]["name"] == "delivery"
+
+
+def test_cli_mission_input_errors(tmp_path):
+    cases = [
+        ({"world": "delivery", "mission": {"route": ["D1", "nowhere"]}}, "mission.route"),
+        ({"world": "delivery", "limits": {"h_max": 50}}, "limits.h_max"),
+        ({"world": "city", "waypoints": [[100, 100, 25], [43.5, 849.5, 30]], "mission": {}}, "mission"),
+        ({"world": "delivery", "mission": {"hover_s": "long"}}, "mission.hover_s"),
+    ]
+    for task, field in cases:
+        f = tmp_path / "t.json"
+        f.write_text(json.dumps(task))
+        out = tmp_path / "o.json"
+        r = _cli(str(f), "-o", str(out))
+        assert r.returncode == 2, (task, r.stderr)
+        assert r.stderr.startswith("error: ") and field in r.stderr and r.stderr.count("\n") == 1
+        assert not out.exists()
