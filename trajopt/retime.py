@@ -228,10 +228,15 @@ def _local_fit(limits, durations, climb_exempt, resolve, dt, rounds: int = 10, t
     rounds taken; (None, reason, 0) when the first re-solve fails."""
     T = np.asarray(durations, float).copy()
     best, best_est, how_best, how = None, math.inf, "", ""
+    T_ok, step, retried = None, None, False
     for k in range(rounds):
         out, how = resolve(T)
         if out is None:
-            return best, (how_best if best is not None else how), k
+            if T_ok is None or retried:
+                return best, (how_best if best is not None else how), k
+            T, retried = T_ok * np.sqrt(step), True  # a smaller step from the last solved durations
+            continue
+        retried = False
         need = segment_need(out, limits, climb_exempt, dt)
         est = float(T.sum() * need.max())
         log.debug("local fit round %d: %.1f s, worst need %.2f at piece %d", k, T.sum(), need.max(), need.argmax())
@@ -244,9 +249,10 @@ def _local_fit(limits, durations, climb_exempt, resolve, dt, rounds: int = 10, t
                 return best, how_best, k + 1
         # a piece over its bounds drags its neighbours' time up with it: slowing one piece alone
         # bends it and them harder (the knots stay put), so the pieces next to it stretch too
-        over = np.maximum(need, target)
-        spread = np.maximum(over, np.maximum(np.r_[over[1:], target], np.r_[target, over[:-1]]))
-        T = T * np.clip(np.where(need > target, spread, np.maximum(need, spread)) / target, 0.5, 2.0) ** 0.8
+        over = np.where(need > target, need, 0.0)
+        near = np.maximum(np.r_[over[1:], 0.0], np.r_[0.0, over[:-1]])
+        step = np.clip(np.maximum(need, near) / target, 0.5, 2.0) ** 0.8
+        T_ok, T = T, T * step
     return best, how_best, rounds
 
 
@@ -274,21 +280,22 @@ def _resolve(waypoints, durations, corridor, z_band, tan_gamma, climb_exempt, pa
 
 def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
            fixed=None, n_grid: int = 400, piece_s: float = 1.0, min_spacing: float = 1.0,
-           dt_check: float = 0.02) -> Trajectory:
+           dt_check: float = 0.02, near_optimal: float = 1.10) -> Trajectory:
     """The trajectory along traj's curve, timed close to time-optimally and smooth, with its
     report (checked on samples every dt_check seconds).
 
     Candidates, each finally stretched or shrunk uniformly until the tightest time-dependent
     bound (speed, acceleration, jerk, lateral acceleration, heading rate) is just met, which
-    keeps its curve: (1) the min-snap re-solved on toppra's timing, with a knot about every
-    piece_s seconds but at most one per min_spacing metres of curve, pinned to traj's curve
-    (pass_waypoints) and kept in the corridor, then each piece's duration scaled by the
-    stretch it needs on its own and re-solved, for a few rounds (:func:`_local_fit`): one
-    tight corner then slows its own neighbourhood instead of the whole flight; (2) the same
-    through the closed form, kept only if every piece's Bernstein hull is inside its box;
-    (3) traj itself. The faster candidate whose report holds wins (else the one with fewer
-    failures): re-solving can make the curve bend harder than traj did, and then traj's own
-    curve, merely retimed, is the safe answer.
+    keeps its curve: (1) the closed-form min-snap through knots pinned on traj's curve about
+    every piece_s seconds of toppra's timing (at most one per min_spacing metres), then each
+    piece's duration scaled by the stretch it needs on its own and solved again, for a few
+    rounds (:func:`_local_fit`: one tight corner then slows its own neighbourhood instead of
+    the whole flight), kept only if every piece's Bernstein hull is inside its box; (2) unless
+    (1) already holds every bound within near_optimal times toppra's duration, the same with
+    the corridor QP (the corridor, the band and the climb bound kept exactly); (3) traj
+    itself. The fastest candidate whose report holds wins (else the one with fewer failures):
+    re-solving can make the curve bend harder than traj did, and then traj's own curve,
+    merely retimed, is the safe answer.
 
     corridor: (N, 6) boxes per segment of traj; boxes: obstacle boxes for the clearance check;
     z_band, tan_gamma: the altitude band and climb bound of the QP; climb_exempt: segments of
@@ -317,12 +324,25 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
 
     candidates = []
     length = traj.length()
-    # finer knots follow the profile better but make a bigger QP, which can stall: coarser next
+    # (1) the closed form through knots pinned on traj's curve (O(N) per round); it keeps the
+    # corridor guarantee only if every piece's Bernstein hull is inside its box, checked exactly
+    w, durations, cboxes_f, exempt_f, knot_map_f = _subdivide(traj, new_time, piece_s, max(min_spacing, length / 400),
+                                                              corridor, climb_exempt, fixed)
+    cf, _, rounds = _local_fit(limits, durations, exempt_f, lambda T: (closed_form(w, T), "closed_form"), dt_check)
+    if cf is not None and hull_inside(cf, cboxes_f, z_band):
+        tr, rep, alpha = fit_time(cf, cboxes_f, exempt_f)
+        candidates.append((tr, rep, {"candidate": "closed form through the pinned knots on toppra's timing", "stretch": alpha,
+                                     "corridor": cboxes_f, "climb_exempt": exempt_f, "knot_map": knot_map_f}))
+    else:
+        info.setdefault("resolve_attempts", []).append(f"{len(durations)} pieces, closed form: leaves its boxes")
+    good_enough = candidates and candidates[0][1].ok and candidates[0][0].duration <= near_optimal * total
+    # (2) the QP (corridor, band, climb) re-solved the same way, unless the closed form is
+    # already within near_optimal of toppra's bound: finer knots follow the profile better but
+    # make a bigger QP, which can stall, so coarser next; pinned to traj's curve, then (in a
+    # corridor) free but for the fixed knots (free knots can bunch up and leave the timing behind)
     sizes = [(piece_s, max(min_spacing, length / 200)), (4 * piece_s, max(16 * min_spacing, length / 50))]
-    # pinned to traj's curve (fine, then coarse: a big QP can stall); in a corridor, then free
-    # but for the fixed knots (free knots can bunch up and leave the timing behind)
-    attempts = [(ps, ms, True) for ps, ms in sizes]
-    if corridor is not None:
+    attempts = [] if good_enough else [(ps, ms, True) for ps, ms in sizes]
+    if corridor is not None and not good_enough:
         attempts += [(ps, ms, False) for ps, ms in sizes]
     resolved = None
     for ps, ms, pinned in attempts:
@@ -338,17 +358,6 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
         tr, rep, alpha = fit_time(resolved, cboxes, exempt)
         candidates.append((tr, rep, {"candidate": f"re-solved on toppra's timing ({how})", "stretch": alpha,
                                      "corridor": cboxes, "climb_exempt": exempt, "knot_map": knot_map}))
-    # the closed form through the pinned knots (always solvable, O(N)); it keeps the corridor
-    # guarantee only if every piece's Bernstein hull is inside its box, which is checked exactly
-    w, durations, cboxes_f, exempt_f, knot_map_f = _subdivide(traj, new_time, piece_s, max(min_spacing, length / 400),
-                                                              corridor, climb_exempt, fixed)
-    cf, _, rounds = _local_fit(limits, durations, exempt_f, lambda T: (closed_form(w, T), "closed_form"), dt_check)
-    if hull_inside(cf, cboxes_f, z_band):
-        tr, rep, alpha = fit_time(cf, cboxes_f, exempt_f)
-        candidates.append((tr, rep, {"candidate": "closed form through the pinned knots on toppra's timing", "stretch": alpha,
-                                     "corridor": cboxes_f, "climb_exempt": exempt_f, "knot_map": knot_map_f}))
-    else:
-        info.setdefault("resolve_attempts", []).append(f"{len(durations)} pieces, closed form: leaves its boxes")
     tr, rep, alpha = fit_time(traj, corridor, tuple(climb_exempt))
     candidates.append((tr, rep, {"candidate": "input curve, uniformly retimed", "stretch": alpha, "corridor": corridor,
                                  "climb_exempt": tuple(climb_exempt), "knot_map": np.arange(traj.n_segments + 1)}))
