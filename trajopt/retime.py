@@ -203,7 +203,7 @@ def required_stretch(s, limits, climb_exempt_times=(), c: float = 0.85) -> float
     a_max * 0.02 = 0.05 m/s, a tenth of V_MIN). May be below 1 (a trajectory with room to spare
     is sped up)."""
     need = stretch_need(s, limits, climb_exempt_times, c)
-    return max(float(need.max()) if len(need) else 0.0, 1e-3) * (1.0 + 1e-3)
+    return max(float(need.max()) if len(need) else 0.0, 1e-3) * (1.0 + 5e-3)  # 0.5 %: a peak between samples
 
 
 def segment_need(traj: Trajectory, limits, climb_exempt=(), dt: float = 0.02) -> np.ndarray:
@@ -280,7 +280,7 @@ def _resolve(waypoints, durations, corridor, z_band, tan_gamma, climb_exempt, pa
 
 def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
            fixed=None, n_grid: int = 400, piece_s: float = 1.0, min_spacing: float = 1.0,
-           dt_check: float = 0.02, near_optimal: float = 1.10) -> Trajectory:
+           dt_check: float = 0.02, near_optimal: float = 1.20, worth_qp: float = 1.35) -> Trajectory:
     """The trajectory along traj's curve, timed close to time-optimally and smooth, with its
     report (checked on samples every dt_check seconds).
 
@@ -323,6 +323,24 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
         return out, rep, alpha
 
     candidates = []
+    # (0) traj's own curve under a smooth time map (no re-solve: the corridor guarantee stays)
+    from .time_map import time_map
+
+    tm = time_map(traj, limits, corridor, climb_exempt, z_band=z_band, dt_check=dt_check)
+    if tm is not None:
+        tr, rep, alpha = fit_time(tm.trajectory, tm.boxes, tm.exempt)
+        candidates.append((tr, rep, {"candidate": "traj's curve under a smooth time map", "stretch": alpha,
+                                     "corridor": tm.boxes, "climb_exempt": tm.exempt, "knot_map": tm.knot_map,
+                                     "time_map": tm.info}))
+    else:
+        info.setdefault("resolve_attempts", []).append("time map: a piece leaves its box")
+
+    def settled(factor):
+        ok = [c for c in candidates if c[1].ok]
+        return bool(ok) and min(c[0].duration for c in ok) <= factor * total
+
+    if settled(near_optimal):
+        return _finish(traj, candidates, info, total)
     length = traj.length()
     # (1) the closed form through knots pinned on traj's curve (O(N) per round); it keeps the
     # corridor guarantee only if every piece's Bernstein hull is inside its box, checked exactly
@@ -335,7 +353,7 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
                                      "corridor": cboxes_f, "climb_exempt": exempt_f, "knot_map": knot_map_f}))
     else:
         info.setdefault("resolve_attempts", []).append(f"{len(durations)} pieces, closed form: leaves its boxes")
-    good_enough = candidates and candidates[0][1].ok and candidates[0][0].duration <= near_optimal * total
+    good_enough = settled(worth_qp)
     # (2) the QP (corridor, band, climb) re-solved the same way, unless the closed form is
     # already within near_optimal of toppra's bound: finer knots follow the profile better but
     # make a bigger QP, which can stall, so coarser next; pinned to traj's curve, then (in a
@@ -361,6 +379,11 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
     tr, rep, alpha = fit_time(traj, corridor, tuple(climb_exempt))
     candidates.append((tr, rep, {"candidate": "input curve, uniformly retimed", "stretch": alpha, "corridor": corridor,
                                  "climb_exempt": tuple(climb_exempt), "knot_map": np.arange(traj.n_segments + 1)}))
+    return _finish(traj, candidates, info, total)
+
+
+def _finish(traj, candidates, info, total):
+    """The fastest candidate whose report holds (else the one with fewest failures)."""
     best = min(candidates, key=lambda c: (len(c[1].failed()), c[0].duration))
     cur, rep, extra = best
     cur.report = rep

@@ -1,0 +1,82 @@
+"""The smooth time map: the curve is kept, the result is continuous up to jerk, and on a straight
+line it comes close to the closed-form time optimum."""
+
+import math
+
+import numpy as np
+import pytest
+
+from constraints import Limits, check, from_limits
+from trajopt.minsnap import allocate_times, closed_form
+from trajopt.retime import required_stretch
+from trajopt.time_map import time_map
+from trajopt.trajectory import _falling
+
+LIM = Limits(h_min=0.0, h_max=50.0)
+
+
+def _base(w):
+    w = np.asarray(w, float)
+    return closed_form(w, allocate_times(w, LIM.v_max, LIM.a_max) * 1.5)
+
+
+def _jumps(tr, order):
+    c, T = tr.coeffs, tr.durations
+    k = np.arange(order, 8)
+    f = np.array([_falling(j, order) for j in k])
+    left = (c[:-1, :, order:] * f).sum(axis=2) / T[:-1, None] ** order
+    right = c[1:, :, order] * math.factorial(order) / T[1:, None] ** order
+    return np.abs(left - right).max() / max(1.0, np.abs(left).max())
+
+
+def test_straight_line_is_close_to_the_trapezoid_optimum():
+    base = _base([[0, 0, 5], [100, 0, 5]])
+    r = time_map(base, LIM)
+    tr = r.trajectory
+    alpha = required_stretch(tr.sample(0.01), LIM)
+    optimum = 100 / LIM.v_max + LIM.v_max / LIM.a_max  # rest to rest, no jerk bound: 22 s
+    assert optimum <= tr.duration * alpha <= 1.15 * optimum
+    assert alpha <= 1.02  # the caps and passes already hold the bounds, up to the grid
+    assert np.allclose(tr.position([0.0, tr.duration]), [[0, 0, 5], [100, 0, 5]], atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_curve_is_kept_and_continuous_up_to_jerk(seed):
+    rng = np.random.default_rng(seed)
+    w = np.c_[np.cumsum(rng.uniform(5, 25, (5, 2)) * rng.choice([-1, 1], (5, 2)), axis=0), rng.uniform(4, 8, 5)]
+    base = _base(w)
+    r = time_map(base, LIM)
+    tr = r.trajectory
+    # every point of the retimed trajectory lies on the base curve (dense polyline of it)
+    ref = base.position(np.linspace(0, base.duration, 200_001))
+    q = tr.position(np.linspace(0, tr.duration, 3000))
+    from scipy.spatial import cKDTree
+
+    d, _ = cKDTree(ref).query(q)
+    step = np.linalg.norm(np.diff(ref, axis=0), axis=1).max()
+    assert d.max() <= 1e-3 + step
+    for order in range(4):
+        assert _jumps(tr, order) < 1e-6, order
+    # the base's knots are knots of the result, in order
+    assert np.all(np.diff(r.knot_map) >= 1) and r.knot_map[-1] == tr.n_segments
+    assert np.allclose(tr.position(tr.knots[r.knot_map]), base.position(base.knots), atol=1e-9)
+    # after the uniform stretch every time-dependent bound holds on dense samples
+    alpha = required_stretch(tr.sample(0.01), LIM)
+    from trajopt.trajectory import Trajectory
+
+    out = Trajectory(tr.coeffs, tr.durations * alpha)
+    rep = check(out.sample(0.005), from_limits(LIM))
+    for name in ("speed", "acceleration", "jerk", "lateral_acceleration", "heading_rate"):
+        assert rep[name].ok or -rep[name].margin <= 2e-3 * rep[name].limit, rep[name]
+
+
+def test_corridor_hull_is_checked():
+    base = _base([[0, 0, 5], [50, 0, 5], [50, 50, 5]])
+    # boxes that hold the base curve's hull by construction (its own control-point bounds)
+    cps = base.bernstein(0)
+    boxes = np.hstack([cps.min(axis=1) - 1e-6, cps.max(axis=1) + 1e-6])
+    r = time_map(base, LIM, corridor=boxes)
+    assert r is not None and r.boxes.shape == (r.trajectory.n_segments, 6)
+    tiny = boxes.copy()
+    tiny[:, 3:] = tiny[:, :3] + 1e-3  # no curve fits: nothing is returned
+    assert time_map(base, LIM, corridor=tiny) is None

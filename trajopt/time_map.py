@@ -1,0 +1,273 @@
+"""Retiming a fixed curve by a smooth time map: q(t) = p(tau(t)).
+
+The curve p (a :class:`Trajectory`, in its own time tau) is kept exactly; only the speed along
+it changes, through tau_dot = F(tau). Every bound on the speed profile is a bound on F or on
+G = F^2 at each tau, computed from p's exact derivatives on a dense grid:
+
+* speed |p'| F <= v_max; lateral acceleration |p' x p''| / |p'| G <= a_lat_max (the term in F'
+  is along the velocity); heading rate (p' x p'')_z / |p'_h|^2 F <= yaw_rate_max (the same);
+* where the curve bends tighter than R_min, or climbs steeper than gamma_max outside an
+  ascent column, the speed |p'| F stays below ``slow`` (< V_MIN, where the report does not
+  judge those bounds: a multirotor takes such a corner at walking pace);
+* in the ascent columns |p'_z| F <= ascent_speed_max;
+* tangential acceleration c G + |p'| G' / 2 with c = p'' . p'/|p'| within +-a_max (the
+  ascent acceleration in the columns): a forward and a backward pass over the grid, as in
+  the numerical-integration TOPP (Bobrow; Pham's TOPP-RA solves the same problem).
+
+The profile is then smoothed so that the acceleration is continuous and the jerk bounded:
+the squared speed (see :func:`_smooth`) is eroded (a running minimum) over ``smooth_s``
+seconds and averaged by a kernel of the same support, so the smooth profile never exceeds the
+admissible one (each average is over values no larger than the centre's). The result is written back as degree-7 pieces: at knots about
+every ``piece_s`` seconds (and at every knot of p, so each piece lies on one segment of p and in
+its corridor box) the position, velocity, acceleration and jerk of p(tau(t)) are matched by a
+Hermite interpolant, so the trajectory is continuous up to jerk. Between knots it follows
+p(tau(t)) to well under a millimetre; corridor containment is then checked exactly on each
+piece's Bernstein hull, and every bound on dense samples (the caller stretches uniformly for
+what the grid missed).
+
+The base curve starts and ends at rest with zero acceleration and jerk (the min-snap's
+boundary conditions), so q does too for any finite F; near the ends F starts from the base's
+own timing (F = 1).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+
+from .trajectory import Trajectory, _falling
+
+__all__ = ["time_map", "TimeMapResult"]
+
+log = logging.getLogger(__name__)
+
+
+def _hermite_inverse() -> np.ndarray:
+    """(8, 8) H^-1: power coefficients of a degree-7 piece on [0, 1] from its value and first
+    three derivatives (in normalised time) at 0 and at 1."""
+    H = np.zeros((8, 8))
+    for d in range(4):
+        H[d, d] = math.factorial(d)
+        for k in range(d, 8):
+            H[4 + d, k] = _falling(k, d)
+    return np.linalg.inv(H)
+
+
+_HINV = _hermite_inverse()
+END_G = 1.0
+
+
+class TimeMapResult:
+    """The retimed trajectory, its pieces' boxes, exempt pieces and the index of each knot of p."""
+
+    def __init__(self, trajectory, boxes, exempt, knot_map, info):
+        self.trajectory, self.boxes, self.exempt, self.knot_map, self.info = trajectory, boxes, exempt, knot_map, info
+
+
+def _grid(traj, dtau):
+    """Dense parameter values (every knot included) and each one's segment."""
+    parts, seg = [], []
+    for i in range(traj.n_segments):
+        n = max(8, int(math.ceil(traj.durations[i] / dtau)))
+        parts.append(traj.knots[i] + np.arange(n) / n * traj.durations[i])
+        seg.append(np.full(n, i))
+    tau = np.concatenate(parts + [[traj.duration]])
+    return tau, np.concatenate(seg + [[traj.n_segments - 1]])
+
+
+def _caps(d1, d2, seg, limits, exempt, slow):
+    """(G_cap (N,), a_tangential (N,)): the bound on G = F^2 from every speed-type bound and
+    the tangential acceleration limit at each grid point."""
+    sp = np.linalg.norm(d1, axis=1)
+    moving = sp > 1e-9
+    safe = np.where(moving, sp, 1.0)
+    cross = np.cross(d1, d2)
+    cn = np.linalg.norm(cross, axis=1)
+    vh = np.hypot(d1[:, 0], d1[:, 1])
+    big = 1e6  # a cap on F (G = F^2 <= 1e12) where a bound does not bind
+
+    def cap(num, den, on):  # num / den where on and den > 0, else big (no overflow)
+        ok = on & (den > 1e-12)
+        return np.where(ok, np.minimum(num / np.where(ok, den, 1.0), big), big)
+
+    F = np.full(len(sp), big)
+    F = np.minimum(F, cap(limits.v_max, sp, moving))
+    lat = cn / safe
+    F = np.minimum(F, np.sqrt(cap(limits.a_lat_max, lat, moving)))
+    rate = np.abs(cross[:, 2]) / np.maximum(vh, 1e-12) ** 2
+    F = np.minimum(F, cap(limits.yaw_rate_max, rate, vh > 1e-9))
+    kappa = cn / safe**3
+    gamma = np.arctan2(np.abs(d1[:, 2]), np.maximum(vh, 1e-300))
+    col = np.isin(seg, list(exempt))
+    bad = moving & ((kappa > limits.kappa_max) | ((gamma > limits.gamma_max) & ~col))
+    F = np.where(bad, np.minimum(F, cap(slow, sp, moving)), F)
+    F = np.where(col, np.minimum(F, cap(limits.ascent_speed_max, np.abs(d1[:, 2]), col)), F)
+    G = F**2
+    a_t = np.where(col, min(limits.a_max, limits.ascent_accel_max), limits.a_max)
+    return G, a_t
+
+
+def _jerk_ramp(x, J, A):
+    """Speed (m/s) at distance x (m) from rest of a ramp at jerk J until the acceleration is A
+    (v = J t^2 / 2, x = J t^3 / 6), then unbounded (the acceleration passes take over)."""
+    x1 = A**3 / (6.0 * J**2)  # where the jerk phase ends
+    t = np.cbrt(6.0 * np.maximum(x, 0.0) / J)
+    return np.where(x < x1, 0.5 * J * t**2, 1e6)
+
+
+def _passes(G_cap, tau, sp, c, a_t, G0, G1):
+    """The largest G under G_cap with |c G + sp G' / 2| <= a_t (explicit steps on the grid)."""
+    n = len(tau)
+    dtau = np.diff(tau)
+    G = np.minimum(G_cap, 1e12).copy()
+    G[0], G[-1] = min(G[0], G0), min(G[-1], G1)
+    mid = np.maximum(0.5 * (sp[1:] + sp[:-1]), 1e-12)  # |p'| over each step (0 only at a rest end)
+    for k in range(n - 1):  # accelerating: G' <= 2 (a - c G) / |p'|
+        G[k + 1] = min(G[k + 1], max(G[k] + 2.0 * dtau[k] * (a_t[k] - c[k] * G[k]) / mid[k], 0.0))
+    for k in range(n - 2, -1, -1):  # braking: G' >= -2 (a + c G) / |p'|
+        G[k] = min(G[k], max(G[k + 1] + 2.0 * dtau[k] * (a_t[k + 1] + c[k + 1] * G[k + 1]) / mid[k], 0.0))
+    return G
+
+
+def _smooth(G, tau, sp, smooth_s, ramp_m, eps=0.05, dt_u=0.01, dx=0.05):
+    """G smoothed, never above it (a function of tau).
+
+    What is smoothed is rho = G (|p'|^2 + eps^2): the squared physical speed |p'|^2 G, plus a
+    little of G itself so that it stays positive where the base curve is at rest (its ends);
+    smoothing G alone would carry the base's own speed variations into the result. Along the
+    flight, rho is eroded (a running minimum) over smooth_s seconds of its own timing and
+    averaged by a kernel of the same support, so it never exceeds the admissible rho. From
+    and to rest (within ramp_m metres of the ends, blended over as much again) the erosion
+    would delay the start without end (a running minimum of a ramp lags it); there rho is
+    averaged along the arc length instead, where a ramp at constant acceleration is linear
+    (v^2 = 2 a x) and its average is no higher than itself."""
+    from scipy.ndimage import minimum_filter1d, uniform_filter1d
+
+    def average(E, m):
+        for _ in range(3):  # three box filters: a quadratic B-spline kernel
+            E = uniform_filter1d(E, size=m, mode="nearest")
+        return E
+
+    w = sp**2 + eps**2
+    rho = G * w
+    # along the flight, in time
+    F = np.sqrt(np.maximum(G, 1e-18))
+    t0 = np.concatenate([[0.0], np.cumsum(2.0 * np.diff(tau) / (F[1:] + F[:-1]))])
+    tu = np.arange(0.0, t0[-1] + dt_u, dt_u)
+    m = max(1, int(round(smooth_s / 3.0 / dt_u)))
+    S_t = np.interp(t0, tu, average(minimum_filter1d(np.interp(tu, t0, rho), size=3 * m, mode="nearest"), m))
+    # near the ends, along the arc length
+    x = np.concatenate([[0.0], np.cumsum(0.5 * (sp[1:] + sp[:-1]) * np.diff(tau))])
+    keep = np.concatenate([[True], np.diff(x) > 1e-12])
+    xu = np.arange(0.0, x[-1] + dx, dx)
+    mx = max(1, int(round(ramp_m / 3.0 / dx)))  # support ramp_m: a second at v_max where braking begins
+    S_x = np.interp(x, xu, average(np.interp(xu, x[keep], rho[keep]), mx))
+    d = np.minimum(x, x[-1] - x)
+    b = np.clip((d - ramp_m) / ramp_m, 0.0, 1.0)
+    b = b * b * (3.0 - 2.0 * b)  # smoothstep: 0 within ramp_m of an end, 1 beyond 2 ramp_m
+    return np.minimum((b * S_t + (1.0 - b) * S_x) / w, G)
+
+
+def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: float = 0.02,
+             smooth_s: float = 1.0, piece_s: float = 1.0, slow: float | None = None, margin: float = 0.97,
+             z_band=None, tol: float = 1e-3, rounds: int = 4, dt_check: float = 0.02):
+    """traj's curve retimed near-optimally and smoothly (see the module docstring); a
+    :class:`TimeMapResult`, or None when a piece's hull leaves its box by more than tol m
+    even after halving piece_s twice. corridor: (N, 6) a box per segment of traj;
+    climb_exempt: segments of traj in an ascent column; margin: the caps are scaled by it (the
+    grid is dense but not continuous). After each build the result is sampled every dt_check
+    seconds; where a sample still needs a stretch (jerk, which the caps do not see, or what
+    the smoothing and the grid let through) the cap there is lowered by that need and the
+    profile rebuilt, up to ``rounds`` times; the round with the shortest duration after the
+    caller's final uniform stretch is returned."""
+    from constraints.bounds import V_MIN
+
+    from .retime import stretch_need
+
+    slow = 0.8 * V_MIN if slow is None else slow
+    exempt = {int(i) for i in climb_exempt}
+    tau, seg = _grid(traj, dtau)
+    d1, d2 = traj.evaluate(tau, 1), traj.evaluate(tau, 2)
+    sp = np.linalg.norm(d1, axis=1)
+    c = np.where(sp > 1e-9, (d1 * d2).sum(axis=1) / np.maximum(sp, 1e-12), 0.0)
+    G_cap, a_t = _caps(d1, d2, seg, limits, exempt, slow)
+    # leaving and reaching rest with bounded jerk: within the distance a jerk-limited ramp
+    # needs to reach a_max, the speed is at most that ramp's (the passes take over after it)
+    x = np.concatenate([[0.0], np.cumsum(0.5 * (sp[1:] + sp[:-1]) * np.diff(tau))])
+    G_cap = np.minimum(G_cap, np.where(sp > 1e-9, _jerk_ramp(np.minimum(x, x[-1] - x), 0.7 * limits.jerk_max,
+                                                             limits.a_max * margin) ** 2 / np.maximum(sp, 1e-12) ** 2, 1e12))
+    G_cap = G_cap * margin**2
+    boxes = None if corridor is None else np.asarray(corridor, float)
+    best = None
+    for k in range(rounds + 1):
+        G = _passes(G_cap, tau, sp, c, a_t * margin, END_G, END_G)
+        Gs = _smooth(G, tau, sp, smooth_s, limits.v_max**2 / (2.0 * limits.a_max))
+        built = _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol)
+        if built is None:
+            return best
+        out, pboxes, ex, km, t_of = built
+        times = [(out.knots[i], out.knots[i + 1]) for i in ex]
+        s = out.sample(dt_check)
+        need = stretch_need(s, limits, times)
+        worst = float(need.max())
+        info = {"pieces": out.n_segments, "rounds": k, "worst_need": worst, "smooth_s": smooth_s,
+                "unsmoothed_s": float(2.0 * np.sum(np.diff(tau) / (np.sqrt(G[1:]) + np.sqrt(G[:-1]))))}
+        if best is None or out.duration * max(worst, 1.0) < best.trajectory.duration * max(best.info["worst_need"], 1.0):
+            best = TimeMapResult(out, pboxes, ex, km, info)
+        log.debug("time map round %d: %.1f s, worst need %.3f", k, out.duration, worst)
+        if worst <= 1.0:
+            break
+        # lower the cap where samples still need time: G scales as 1 / need^2
+        tau_s = np.interp(s["t"], t_of, tau)
+        need_grid = np.interp(tau, tau_s, need)
+        G_cap = np.where(need_grid > 1.0, np.minimum(G_cap, Gs / np.maximum(need_grid, 1.0) ** 2 * margin**2), G_cap)
+    return best
+
+
+def _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol):
+    """Degree-7 Hermite pieces along p(tau(t)) with dtau/dt = sqrt(Gs): (trajectory, the
+    pieces' boxes, exempt pieces, knot map, new time at each grid tau), or None when a hull
+    leaves its box by more than tol even at a quarter of piece_s."""
+    from scipy.interpolate import make_interp_spline
+
+    from .retime import hull_inside
+
+    F = np.sqrt(np.maximum(Gs, 1e-18))
+    t_of = np.concatenate([[0.0], np.cumsum(2.0 * np.diff(tau) / (F[1:] + F[:-1]))])
+    spline = make_interp_spline(tau, F, k=3)
+    dF, ddF = spline.derivative(1), spline.derivative(2)
+    for attempt in range(3):
+        h = piece_s / 2**attempt
+        knots_tau, parent = [0.0], []
+        for i in range(traj.n_segments):
+            ta, tb = np.interp([traj.knots[i], traj.knots[i + 1]], tau, t_of)
+            n = max(1, int(math.ceil((tb - ta) / h)))
+            knots_tau.extend(np.interp(np.linspace(ta, tb, n + 1)[1:], t_of, tau))
+            parent.extend([i] * n)
+        kt = np.array(knots_tau)
+        kt[-1] = traj.duration
+        parent = np.array(parent)
+        t_k = np.interp(kt, tau, t_of)
+        Fk, F1, F2 = spline(kt), dF(kt), ddF(kt)
+        p = [traj.evaluate(kt, d) for d in range(4)]
+        # first three derivatives of tau in the new time: F, F' F, F'' F^2 + F'^2 F
+        td = [Fk, F1 * Fk, F2 * Fk**2 + F1**2 * Fk]
+        q = [p[0], p[1] * td[0][:, None],
+             p[2] * td[0][:, None] ** 2 + p[1] * td[1][:, None],
+             p[3] * td[0][:, None] ** 3 + 3 * p[2] * (td[0] * td[1])[:, None] + p[1] * td[2][:, None]]
+        H = np.diff(t_k)
+        if (H <= 0).any():
+            return None
+        rhs = np.stack([q[d][:-1] * H[:, None] ** d for d in range(4)] + [q[d][1:] * H[:, None] ** d for d in range(4)],
+                       axis=1)
+        coeffs = np.einsum("kj,njc->nck", _HINV, rhs)  # (pieces, 3, 8)
+        out = Trajectory(coeffs, H, waypoints=p[0], info={"method": "time map"})
+        pboxes = None if boxes is None else boxes[parent]
+        if boxes is None or hull_inside(out, pboxes, z_band, tol=tol):
+            km = np.concatenate([np.searchsorted(parent, np.arange(traj.n_segments)), [len(parent)]])
+            ex = tuple(int(j) for j in np.flatnonzero(np.isin(parent, list(exempt))))
+            return out, pboxes, ex, km, t_of
+        log.debug("time map: a piece leaves its box at %.2f s pieces; halving", h)
+    return None
