@@ -118,17 +118,35 @@ def _jerk_ramp(x, J, A):
 
 
 def _passes(G_cap, tau, sp, c, a_t, G0, G1):
-    """The largest G under G_cap with |c G + sp G' / 2| <= a_t (explicit steps on the grid)."""
-    n = len(tau)
-    dtau = np.diff(tau)
-    G = np.minimum(G_cap, 1e12).copy()
+    """The largest G under G_cap with |c G + |p'| G' / 2| <= a_t (explicit steps on the grid)."""
+    G = np.minimum(G_cap, 1e12).astype(float)
     G[0], G[-1] = min(G[0], G0), min(G[-1], G1)
     mid = np.maximum(0.5 * (sp[1:] + sp[:-1]), 1e-12)  # |p'| over each step (0 only at a rest end)
-    for k in range(n - 1):  # accelerating: G' <= 2 (a - c G) / |p'|
-        G[k + 1] = min(G[k + 1], max(G[k] + 2.0 * dtau[k] * (a_t[k] - c[k] * G[k]) / mid[k], 0.0))
-    for k in range(n - 2, -1, -1):  # braking: G' >= -2 (a + c G) / |p'|
-        G[k] = min(G[k], max(G[k + 1] + 2.0 * dtau[k] * (a_t[k + 1] + c[k + 1] * G[k + 1]) / mid[k], 0.0))
+    _pass_kernel()(G, np.diff(tau), mid, np.ascontiguousarray(c, float), np.ascontiguousarray(a_t, float))
     return G
+
+
+_KERNEL = None
+
+
+def _pass_kernel():
+    """The two sweeps, compiled by numba (a sequential recurrence over ~10^4 points)."""
+    global _KERNEL
+    if _KERNEL is None:
+        from numba import njit
+
+        @njit(cache=True)
+        def sweeps(G, dtau, mid, c, a_t):
+            n = len(G)
+            for k in range(n - 1):  # accelerating: G' <= 2 (a - c G) / |p'|
+                g = G[k] + 2.0 * dtau[k] * (a_t[k] - c[k] * G[k]) / mid[k]
+                G[k + 1] = min(G[k + 1], max(g, 0.0))
+            for k in range(n - 2, -1, -1):  # braking: G' >= -2 (a + c G) / |p'|
+                g = G[k + 1] + 2.0 * dtau[k] * (a_t[k + 1] + c[k + 1] * G[k + 1]) / mid[k]
+                G[k] = min(G[k], max(g, 0.0))
+
+        _KERNEL = sweeps
+    return _KERNEL
 
 
 def _smooth(G, tau, sp, smooth_s, ramp_m, eps=0.05, dt_u=0.01, dx=0.05):

@@ -92,12 +92,24 @@ class Trajectory:
     def evaluate(self, t, derivative: int = 0) -> np.ndarray:
         """Derivative ``derivative`` (0 position ... 4 snap) at times t (M,) s -> (M, 3);
         times outside [0, duration] are clamped to it."""
+        return self._evaluate_many(t, (derivative,))[0]
+
+    def _evaluate_many(self, t, derivatives):
+        """[(M, 3) for each derivative] at times t, locating the segments once (Horner)."""
         i, s = self._locate(t)
+        C = self.coeffs[i]  # (M, 3, n + 1)
         n = self.degree
-        out = np.zeros((len(s), 3))
-        for k in range(derivative, n + 1):
-            out += _falling(k, derivative) * self.coeffs[i, :, k] * (s ** (k - derivative))[:, None]
-        return out / (self.durations[i] ** derivative)[:, None]
+        sc = s[:, None]
+        out = []
+        for d in derivatives:
+            if d > n:
+                out.append(np.zeros((len(s), 3)))
+                continue
+            acc = _falling(n, d) * C[:, :, n]
+            for k in range(n - 1, d - 1, -1):
+                acc = acc * sc + _falling(k, d) * C[:, :, k]
+            out.append(acc / (self.durations[i] ** d)[:, None] if d else acc)
+        return out
 
     def position(self, t):
         return self.evaluate(t, 0)
@@ -129,8 +141,8 @@ class Trajectory:
             t = np.append(t, self.duration)
         else:
             t[-1] = self.duration
-        return {"t": t, "p": self.evaluate(t, 0), "v": self.evaluate(t, 1), "a": self.evaluate(t, 2),
-                "j": self.evaluate(t, 3)}
+        p, v, a, j = self._evaluate_many(t, (0, 1, 2, 3))
+        return {"t": t, "p": p, "v": v, "a": a, "j": j}
 
     def bernstein(self, derivative: int = 0) -> np.ndarray:
         """Control points (n_seg, n + 1 - derivative, 3) of the derivative in real time (so
