@@ -12,8 +12,10 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -e ".[dev]"
 	touch $(STAMP)
 
+# the main job: the delivery mission (results/delivery) and the world figures (results/worlds)
 run: $(STAMP)
 	$(PY) -m trajopt.render worlds --out results/worlds
+	$(PY) -m trajopt.render delivery --task examples/delivery.json --out results/delivery
 
 test: $(STAMP)
 	$(PY) -m pytest -q --nbmake tests notebooks

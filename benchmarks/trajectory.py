@@ -1,8 +1,8 @@
-"""Trajectory benchmark: closed-form min-snap, the corridor QP per qpsolvers backend, toppra, and
-the three examples end to end.
+"""Trajectory benchmark: closed-form min-snap, the corridor QP per qpsolvers backend, toppra, the
+smooth time map, the NLP, and the examples end to end (examples/delivery.json: the whole mission).
 
     python benchmarks/trajectory.py           # about a minute
-    python benchmarks/trajectory.py --quick   # fewer repeats, OSQP left out of the 100-segment QP
+    python benchmarks/trajectory.py --quick   # fewer repeats
 
 Times are the best of ``--repeat`` warm runs, in milliseconds, measured in one process.
 """
@@ -83,7 +83,8 @@ def main(argv=None):
         boxes = corridor_boxes(w)
         for solver in sorted(qpsolvers.available_solvers):
             if solver in slow:
-                rows.append(("corridor QP", f"{n} segments", solver, float("nan"), "skipped: over 5 s at a smaller size", ""))
+                rows.append(("corridor QP, knots free in their boxes", f"{n} segments", solver, float("nan"),
+                             "skipped: over 5 s at a smaller size", ""))
                 continue
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
@@ -110,6 +111,11 @@ def main(argv=None):
         ms, (_, total, info) = best_of(lambda: toppra_profile(base, lim, n_grid=grid), repeat)
         rows.append(("toppra, speed + acceleration + lateral + heading rate", f"{grid} gridpoints, 50 segments", "seidel",
                      ms, f"profile {total:.1f} s", "< 20 ms at 1000" if grid == 1000 else ""))
+    from trajopt.time_map import time_map
+
+    ms, tm = best_of(lambda: time_map(base, lim), repeat)
+    rows.append(("retiming: smooth time map of the same curve (caps, passes, smoothing, C^3 pieces)", "50 segments",
+                 "numpy + numba", ms, f"{tm.trajectory.duration:.1f} s flight before the final stretch (toppra {total:.1f} s)", ""))
     from trajopt.nlp import nlp
 
     cases = {
@@ -127,9 +133,14 @@ def main(argv=None):
                      f"{nres.status}, {nres.iterations} iterations", ""))
     from trajopt.solve import read_task, solve
 
-    for name in ("free_space", "warehouse", "city"):
+    for name in ("free_space", "warehouse", "city", "delivery"):
         task = read_task(str(ROOT / "examples" / f"{name}.json"))
         ms, (traj, *_rest) = best_of(lambda: solve(task), 1)
+        if name == "delivery":
+            tops = sum(f["toppra_duration_s"] for f in traj.info["flight_info"])
+            rows.append(("end to end, the whole mission (7 flights)", f"examples/{name}.json", "", ms,
+                         f"{traj.duration:.1f} s flight, toppra bound {tops:.1f} s", "< 100 ms warm"))
+            continue
         rows.append(("end to end (search, corridor, QP, retime, check)", f"examples/{name}.json", "", ms,
                      f"{traj.duration:.1f} s flight, toppra bound {traj.info['toppra_duration_s']:.1f} s", ""))
     print(f"`python benchmarks/trajectory.py{' --quick' if args.quick else ''}` "

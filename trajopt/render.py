@@ -102,6 +102,10 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
                          f"{paper['N']} | {paper['T']:.3f} | | {paper['1-S']:.4f} | {paper['C']:g} | {paper['A']:.1f} |")
         short.append(f"{key:<15} {r['L']:8.1f} {r['C']:4d} {r['A']:8.1f}  {r['1-S']:.4f}"
                      + (f"   {paper['L']:8.1f} {paper['C']:5.1f} {paper['A']:5.1f} {paper['1-S']:.4f}" if paper else ""))
+    short.append(f"planning time {doc['planning_time_s']:.3f} s warm (target 0.10 s; the paper 1.409 s), "
+                 f"{cold_s:.2f} s first in a fresh process" + (f", {command_s:.2f} s the cold command" if command else ""))
+    short.append(f"flight {doc['duration_s']:.1f} s, {doc['length_m']:.1f} m; "
+                 f"{sum(v['ok'] for v in doc['constraints'].values())}/{len(doc['constraints'])} bounds hold")
     pay = mi["payload"]
     c = doc["constraints"]
     text = [
@@ -134,7 +138,16 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
         "Our paths are the polylines the trajectory follows, after RDP: a few long segments with real",
         "turns, so 1 - S is larger than the paper's, whose paths have thousands of points (small angles",
         "average down). The paper's text gives other outdoor figures than its Table 6 (6500.42 m, 40.1",
-        "turns, 34.7 deg against 6634.80 m, 45, 40.0 deg); the table is quoted here.",
+        "turns, 34.7 deg against 6634.80 m, 45, 40.0 deg); the table is quoted here. Indoors, with 12 m",
+        "shelves at the Table 2 centres, every near-shortest route weaves between shelves (see the search",
+        "notes in the README): 16 turns, not the paper's 4.",
+        "",
+        "Where the paper is inconsistent about the mission, we follow Table 2: six delivery points (its",
+        "text says five), the take-off point 20 m above the transition point ([100, 100, 25] over",
+        "[100, 100, 5]; its text says 10 m), the transition point [100, 100, 5] (section 5.4 uses",
+        "(102, 102, 3)). The exit from the indoor goal [95, 95, 1] to the transition point climbs at",
+        "29.5 deg, just inside the 30 deg bound; the vertical column is exempt from the climb angle",
+        "and bounded instead by ascent_speed_max and ascent_accel_max.",
         "",
         "## What the payload feels (the whole trajectory, dense samples)",
         "",
