@@ -29,11 +29,27 @@ The task file is JSON. Only "waypoints" is required:
     "limits": {"v_max": 5.0, "a_max": 2.5, "jerk_max": 10.0, "a_lat_max": 2.5,
                "yaw_rate_max_deg": 30, "gamma_max_deg": 30, "h_min": 0.5, "h_max": 4.5,
                "r_min": 2.0, "range_max": 15000, "safety_distance": 0.5,
-               "uav_size": [0.8, 0.8, 0.4]},         optional; any subset, the rest default
+               "uav_size": [0.8, 0.8, 0.4], "ascent_speed_max": 2.0, "ascent_accel_max": 1.0},
+                                                    optional; any subset, the rest default
     "planner": {"algorithm": "hybrid", "lam": 1.0, "seed": 0}
                                                     optional, with a world; any option of
                                                     search.plan for that algorithm
   }
+
+The delivery mission: "world": "delivery" (or {"scenario": "delivery", "seed": 0}) plans
+start -> warehouse exit -> ascent -> the delivery points -> back to the start, with an
+optional "mission" object (all fields optional):
+
+    "mission": {"route": ["D1", "D2", "D3", "D4", "D5", "D6"], "stop_at_deliveries": true,
+                "hover_s": 0.0, "indoor_band": [0.5, 4.5], "outdoor_band": [10.0, 95.0],
+                "boundary_margin": 4.0}
+
+There "waypoints" is optional (given, they are the delivery points, in place of the route);
+limits.h_min and h_max are not accepted (each domain has its band), and the limits take two
+more fields, "ascent_speed_max" (2 m/s) and "ascent_accel_max" (1 m/s^2), for the vertical
+column, which is exempt from the climb angle. The output adds "mission": flights, arrival
+times, junctions, the exempt windows, each leg's metrics, the paper's parts beside its
+Tables 5-7, and the payload figures.
 
 Without a world the waypoints are joined in free space (through every waypoint); with one,
 a path is searched between consecutive waypoints on the grid inflated by the vehicle's

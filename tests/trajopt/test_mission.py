@@ -186,3 +186,31 @@ def test_cli_mission_input_errors(tmp_path):
         assert r.returncode == 2, (task, r.stderr)
         assert r.stderr.startswith("error: ") and field in r.stderr and r.stderr.count("\n") == 1
         assert not out.exists()
+
+
+def test_fly_through_without_stops(world):
+    m = plan_mission(world, options=MissionOptions(route=("D1", "D2"), stop_at_deliveries=False))
+    assert len(m.flights) == 1 and m.report.ok
+    t = m.arrivals["D1"][0]
+    assert np.allclose(m.trajectory.position([t])[0], DELIVERY_POINTS[0], atol=1e-6)
+    assert np.linalg.norm(m.trajectory.velocity([t])[0]) > 1.0  # flown through, not stopped at
+
+
+def test_cli_waypoints_are_the_delivery_points(tmp_path):
+    task = tmp_path / "t.json"
+    out = tmp_path / "o.json"
+    task.write_text(json.dumps({"world": "delivery", "waypoints": [[53.5, 859.5, 30.0]]}))
+    r = _cli(str(task), "-o", str(out), "--dt", "0.5")
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(out.read_text())
+    assert doc["waypoints"] == [list(WAREHOUSE_START), [53.5, 859.5, 30.0], list(WAREHOUSE_START)]
+    assert "waypoints[0]" in doc["mission"]["arrivals"]
+    # a delivery point inside a building cannot be flown to: exit 3, one line, no file
+    out.unlink()
+    w = delivery(0)
+    inside = w.domain("outdoor").boxes[0]
+    centre = [float((inside[0] + inside[3]) / 2), float((inside[1] + inside[4]) / 2), 20.0]
+    task.write_text(json.dumps({"world": "delivery", "waypoints": [centre]}))
+    r = _cli(str(task), "-o", str(out))
+    assert r.returncode == 3, r.stderr
+    assert r.stderr.count("\n") == 1 and not out.exists()
