@@ -24,8 +24,8 @@ How the pieces join:
 * **Flights**: the trajectory stops at each delivery point (a parcel is released there; a
   hover time can be added), so the mission is a chain of rest-to-rest flights, each one
   corridor QP + retiming over every domain it crosses: the first runs start -> indoor goal ->
-  transition -> take-off -> D1 in one optimisation, so it is continuous up to snap across the
-  indoor-outdoor junctions, with no stop there. With ``stop_at_deliveries=False`` the whole
+  transition -> take-off -> D1 in one optimisation, so it is continuous up to jerk across the
+  indoor-outdoor junctions (the retiming writes C^3 pieces), with no stop there. With ``stop_at_deliveries=False`` the whole
   mission is one flight that passes through the delivery points.
 * **The report** is computed on the joined trajectory: every bound of the limits on dense
   samples, the altitude band of each segment's domain, the clearance from every real obstacle
@@ -81,15 +81,19 @@ class MissionOptions:
     boundary_margin: float = 4.0
 
     def __post_init__(self):
-        if isinstance(self.route, str) or not all(isinstance(r, str) for r in self.route) or not len(self.route):
-            raise ValueError(f"mission.route: expected a list of point names, got {self.route!r}")
+        if not isinstance(self.route, (list, tuple)) or not self.route or not all(isinstance(r, str) for r in self.route):
+            raise ValueError(f"mission.route: expected a list of point names such as [\"D1\", \"D2\"], got {self.route!r}")
+        for i in range(1, len(self.route)):
+            if self.route[i] == self.route[i - 1]:
+                raise ValueError(f"mission.route[{i}]: {self.route[i]!r} again right after itself (one visit is one stop)")
         object.__setattr__(self, "route", tuple(self.route))
         if not isinstance(self.stop_at_deliveries, bool):
             raise ValueError(f"mission.stop_at_deliveries: expected true or false, got {self.stop_at_deliveries!r}")
-        for name in ("hover_s", "boundary_margin"):
+        for name, lo in (("hover_s", 0.0), ("boundary_margin", 0.5)):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                raise ValueError(f"mission.{name}: expected a number >= 0, got {v!r}")
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < lo:
+                why = "the column needs room to turn between vertical and level flight" if lo else ""
+                raise ValueError(f"mission.{name}: expected a number >= {lo:g}, got {v!r}" + (f" ({why})" if why else ""))
             object.__setattr__(self, name, float(v))
         if self.hover_s > 0 and not self.stop_at_deliveries:
             raise ValueError("mission.hover_s: a hover needs stop_at_deliveries true")
@@ -280,6 +284,21 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
             raise InfeasibleError(f"altitude: point {name} {p.tolist()} is outside its domain's band "
                                   f"[{band[0]:g}, {band[1]:g}] m", failed=["altitude"])
 
+    # consecutive points of the outdoor route must differ (a zero-length leg has no direction)
+    fields = [n if deliveries is not None else f"mission.route[{i}] ({n})" for i, n in enumerate(route_names)]
+    stops = [("the take-off point", takeoff)] + list(zip(fields, route)) + [("the take-off point", takeoff)]
+    for (na, a), (nb, b) in zip(stops[:-1], stops[1:]):
+        if np.linalg.norm(np.asarray(a) - np.asarray(b)) < 1e-6:
+            field, other = (nb, na) if nb != "the take-off point" else (na, nb)
+            raise ValueError(f"{field}: the same point as {other} ({np.asarray(b).tolist()}); each delivery point must "
+                             "differ from the point before it and from the take-off point")
+    d = transition - indoor_goal
+    exit_climb = math.degrees(math.atan2(abs(d[2]), math.hypot(d[0], d[1])))
+    if exit_climb > limits.gamma_max_deg + 1e-9:
+        raise InfeasibleError(f"climb_angle: the exit from the indoor goal {indoor_goal.tolist()} to the transition point "
+                              f"{transition.tolist()} climbs at {exit_climb:.1f} deg, above limits.gamma_max_deg "
+                              f"{limits.gamma_max_deg:g}", failed=["climb_angle"])
+
     # the legs, each on its own domain's inflated grid
     grids = {d: world.domain(d).grid.inflate(radius) for d in ("indoor", "outdoor")}
     bands = {"indoor": band_in, "outdoor": band_out}
@@ -360,6 +379,13 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
                             visit=visit, dt_check=dt_check, method=method)
         except InfeasibleError as e:
             raise InfeasibleError(f"flight {name}: {e}", failed=e.failed, trajectory=e.trajectory) from None
+        except ValueError as e:
+            if not str(e).startswith("dt:"):
+                raise
+            # the flight is too long to check on dense samples: the limits make it crawl
+            raise InfeasibleError(f"flight {name}: too long to check every {dt_check:g} s ({e}); check the limits "
+                                  "(a tiny speed bound, such as ascent_speed_max, makes a very long flight)",
+                                  failed=["duration"]) from None
         km = np.asarray(traj.info["knot_map"])  # input waypoint -> knot of the result
         knots = traj.knots + t_offset
         for i in range(len(boxes)):
@@ -388,7 +414,7 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
     windows = [(a, b) for a, b in columns]
     cons = from_limits(wide, boxes=obstacles, corridor=np.array(seg_boxes), knots=joined.knots, climb_exempt=windows,
                        bands=np.array(seg_bands))
-    joined.report = check(joined.sample(dt_check), cons)
+    joined.report = check(joined.sample_with_knots(dt_check), cons)
     planning_s = time.perf_counter() - t0
     legs = [leg for pieces in flights for _, leg in pieces]
     joined.info = {"method": "mission", "flights": len(flights), "planning_time_s": planning_s,

@@ -182,7 +182,7 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
         from constraints import check, from_limits
 
         exempt = [(traj.knots[i], traj.knots[i + 1]) for i in climb_exempt]
-        traj.report = check(traj.sample(dt_check), from_limits(limits, boxes=obstacles, corridor=boxes, knots=traj.knots,
+        traj.report = check(traj.sample_with_knots(dt_check), from_limits(limits, boxes=obstacles, corridor=boxes, knots=traj.knots,
                                                                  climb_exempt=exempt))
     inner = np.asarray(traj.info.get("knot_map", np.arange(traj.n_segments + 1)))
     traj.info["knot_map"] = inner[index]

@@ -91,7 +91,9 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
 
     head = "| part | source | L (m) | N (waypoints) | search nodes | T (s) | S | 1 - S | C | A (deg) |\n" + "|---" * 10 + "|"
     lines, short = [head], ["part            L (m)    C    A (deg)  1-S     paper L   C     A     1-S"]
-    for key, label in (("indoor", "indoor (start -> indoor goal)"), ("outdoor", "outdoor (take-off -> D1..D6 -> take-off)"),
+    names = [k for k in mi["arrivals"] if k not in ("start", "indoor_goal", "transition", "takeoff")]
+    via = f"{names[0]}..{names[-1]}" if len(names) > 1 else (names[0] if names else "")
+    for key, label in (("indoor", "indoor (start -> indoor goal)"), ("outdoor", f"outdoor (take-off -> {via} -> take-off)"),
                        ("overall", "overall (indoor + exit + ascent + outdoor)"), ("whole mission", "whole mission (and back to start)")):
         r = parts[key]
         lines.append(f"| {label} | trajopt | {fmt(r, nodes[key])} |")
@@ -116,7 +118,9 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
         "writes them), `overview_3d.png`, `top.png`, `indoor.png`, `exit_3d.png`, `profiles.png`.",
         "",
         f"Flight: {doc['duration_s']:.1f} s, {doc['length_m']:.1f} m flown (range {c['range']['limit']:.0f} m), "
-        f"{len(mi['flights'])} rest-to-rest flights (a stop at each delivery point).",
+        f"{len(mi['flights'])} rest-to-rest flight" + ("s (a stop at each delivery point"
+                                                       + (f", {mi['options']['hover_s']:g} s hover" if mi['options']['hover_s'] else "")
+                                                       + ")." if mi["options"]["stop_at_deliveries"] else ", through the delivery points without stopping."),
         "",
         "## Planning time",
         "",
@@ -131,7 +135,7 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
         "whole mission: every stage); S Eq. 15 (1 is straight); 1 - S the tables' 'Smoothness' column (it falls",
         "as paths get smoother); C turns above 5 deg; A mean turning angle over those turns. The paper's",
         "overall row adds its indoor and outdoor rows (135.11 + 6634.80 = 6769.91 m of its 6770.94);",
-        "our overall adds the exit (7.1 m) and the 20 m ascent, and the whole mission also flies back.",
+        "our overall adds the exit (8.1 m) and the 20 m ascent, and the whole mission also flies back.",
         "",
         *lines,
         "",

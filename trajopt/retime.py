@@ -309,17 +309,18 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
     def report_of(tr, cboxes, exempt):
         times = [(tr.knots[i], tr.knots[i + 1]) for i in exempt]
         cons = from_limits(limits, boxes=boxes, corridor=cboxes, knots=tr.knots, climb_exempt=times)
-        return check(tr.sample(dt_check), cons)
+        return check(tr.sample_with_knots(dt_check), cons)
 
     def fit_time(tr, cboxes, exempt):
         times = [(tr.knots[i], tr.knots[i + 1]) for i in exempt]
-        alpha = required_stretch(tr.sample(dt_check), limits, times)
-        for _ in range(6):
+        alpha = required_stretch(tr.sample_with_knots(dt_check), limits, times)
+        for attempt in range(6):
+            if attempt:
+                alpha *= 1.05  # the samples moved: a little more
             out = Trajectory(tr.coeffs, tr.durations * alpha, tr.waypoints, info=dict(tr.info))
             rep = report_of(out, cboxes, exempt)
             if not any(n in rep.failed() for n in (*TIME_POWER, "curvature", "climb_angle")):
                 break
-            alpha *= 1.05  # the samples moved: a little more
         return out, rep, alpha
 
     candidates = []
@@ -333,7 +334,7 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
                                      "corridor": tm.boxes, "climb_exempt": tm.exempt, "knot_map": tm.knot_map,
                                      "time_map": tm.info}))
     else:
-        info.setdefault("resolve_attempts", []).append("time map: a piece leaves its box")
+        info.setdefault("resolve_attempts", []).append("time map: no result (a piece leaves its box, or the map folds)")
 
     def settled(factor):
         ok = [c for c in candidates if c[1].ok]

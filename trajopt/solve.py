@@ -91,6 +91,10 @@ def read_task(path: str) -> dict:
     mission = _is_delivery(task.get("world"))
     if "mission" in task and not mission:
         raise TaskError('mission: only used with the "delivery" world')
+    if "planner" in task and not isinstance(task["planner"], dict):
+        raise TaskError("planner: expected an object such as {\"algorithm\": \"hybrid\", \"lam\": 1.0}")
+    if mission and "waypoints" in task and isinstance(task.get("mission"), dict) and "route" in task["mission"]:
+        raise TaskError("mission.route: not used when waypoints give the delivery points; give one or the other")
     if "waypoints" not in task:
         if mission:
             return task

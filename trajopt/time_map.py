@@ -20,8 +20,8 @@ seconds and averaged by a kernel of the same support, so the smooth profile neve
 admissible one (each average is over values no larger than the centre's). The result is written back as degree-7 pieces: at knots about
 every ``piece_s`` seconds (and at every knot of p, so each piece lies on one segment of p and in
 its corridor box) the position, velocity, acceleration and jerk of p(tau(t)) are matched by a
-Hermite interpolant, so the trajectory is continuous up to jerk. Between knots it follows
-p(tau(t)) to well under a millimetre; corridor containment is then checked exactly on each
+Hermite interpolant, so the trajectory is continuous up to jerk. Between knots it stays within
+a millimetre of the curve (a few millimetres ahead of or behind the intended timing); corridor containment is then checked exactly on each
 piece's Bernstein hull, and every bound on dense samples (the caller stretches uniformly for
 what the grid missed).
 
@@ -74,7 +74,9 @@ def _grid(traj, dtau):
         parts.append(traj.knots[i] + np.arange(n) / n * traj.durations[i])
         seg.append(np.full(n, i))
     tau = np.concatenate(parts + [[traj.duration]])
-    return tau, np.concatenate(seg + [[traj.n_segments - 1]])
+    seg = np.concatenate(seg + [[traj.n_segments - 1]])
+    keep = np.concatenate([[True], np.diff(tau) > 1e-12 * max(1.0, traj.duration)])  # a tiny segment
+    return tau[keep], seg[keep]
 
 
 def _caps(d1, d2, seg, limits, exempt, slow):
@@ -97,7 +99,8 @@ def _caps(d1, d2, seg, limits, exempt, slow):
     lat = cn / safe
     F = np.minimum(F, np.sqrt(cap(limits.a_lat_max, lat, moving)))
     rate = np.abs(cross[:, 2]) / np.maximum(vh, 1e-12) ** 2
-    F = np.minimum(F, cap(limits.yaw_rate_max, rate, vh > 1e-9))
+    # heading rate is judged only above V_MIN (as in the report): below slow it never binds
+    F = np.minimum(F, np.maximum(cap(limits.yaw_rate_max, rate, vh > 1e-9), cap(slow, sp, moving)))
     kappa = cn / safe**3
     gamma = np.arctan2(np.abs(d1[:, 2]), np.maximum(vh, 1e-300))
     col = np.isin(seg, list(exempt))
@@ -137,12 +140,23 @@ def _pass_kernel():
 
         @njit(cache=True)
         def sweeps(G, dtau, mid, c, a_t):
+            # |c G + |p'| G' / 2| <= a; the c G term is taken at the unknown end of each step
+            # where that damps it (semi-implicit), so a near-stop of the base curve (|p'| -> 0,
+            # |c| G large) cannot overshoot to a false zero
             n = len(G)
             for k in range(n - 1):  # accelerating: G' <= 2 (a - c G) / |p'|
-                g = G[k] + 2.0 * dtau[k] * (a_t[k] - c[k] * G[k]) / mid[k]
+                r = 2.0 * dtau[k] / mid[k]
+                if c[k + 1] > 0.0:
+                    g = (G[k] + r * a_t[k]) / (1.0 + r * c[k + 1])
+                else:
+                    g = G[k] + r * (a_t[k] - c[k] * G[k])
                 G[k + 1] = min(G[k + 1], max(g, 0.0))
             for k in range(n - 2, -1, -1):  # braking: G' >= -2 (a + c G) / |p'|
-                g = G[k + 1] + 2.0 * dtau[k] * (a_t[k + 1] + c[k + 1] * G[k + 1]) / mid[k]
+                r = 2.0 * dtau[k] / mid[k]
+                if c[k] < 0.0:
+                    g = (G[k + 1] + r * a_t[k + 1]) / (1.0 - r * c[k])
+                else:
+                    g = G[k + 1] + r * (a_t[k + 1] + c[k + 1] * G[k + 1])
                 G[k] = min(G[k], max(g, 0.0))
 
         _KERNEL = sweeps
@@ -156,11 +170,14 @@ def _smooth(G, tau, sp, smooth_s, ramp_m, eps=0.05, dt_u=0.01, dx=0.05):
     little of G itself so that it stays positive where the base curve is at rest (its ends);
     smoothing G alone would carry the base's own speed variations into the result. Along the
     flight, rho is eroded (a running minimum) over smooth_s seconds of its own timing and
-    averaged by a kernel of the same support, so it never exceeds the admissible rho. From
+    averaged by a kernel of the same support, so it does not exceed the admissible rho. From
     and to rest (within ramp_m metres of the ends, blended over as much again) the erosion
     would delay the start without end (a running minimum of a ramp lags it); there rho is
     averaged along the arc length instead, where a ramp at constant acceleration is linear
-    (v^2 = 2 a x) and its average is no higher than itself."""
+    (v^2 = 2 a x) and its average stays on it; the jerk-limited start (v^2 ~ x^(4/3)) is
+    convex, so there the average can rise above G, and the final minimum with G keeps it
+    under (the acceleration this clip leaves is continuous to a few mm/s^2, and the Hermite
+    pieces are continuous up to jerk by construction)."""
     from scipy.ndimage import minimum_filter1d, uniform_filter1d
 
     def average(E, m):
@@ -227,7 +244,7 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
             return best
         out, pboxes, ex, km, t_of = built
         times = [(out.knots[i], out.knots[i + 1]) for i in ex]
-        s = out.sample(dt_check)
+        s = out.sample_with_knots(dt_check)
         need = stretch_need(s, limits, times)
         worst = float(need.max())
         info = {"pieces": out.n_segments, "rounds": k, "worst_need": worst, "smooth_s": smooth_s,

@@ -144,6 +144,14 @@ class Trajectory:
         p, v, a, j = self._evaluate_many(t, (0, 1, 2, 3))
         return {"t": t, "p": p, "v": v, "a": a, "j": j}
 
+    def sample_with_knots(self, dt: float = 0.02) -> dict:
+        """:meth:`sample` every dt seconds with every knot added (in time order): what the
+        checks read, since a piece's extreme values often sit at its ends."""
+        s = self.sample(dt)
+        t = np.union1d(s["t"], self._knots)
+        p, v, a, j = self._evaluate_many(t, (0, 1, 2, 3))
+        return {"t": t, "p": p, "v": v, "a": a, "j": j}
+
     def bernstein(self, derivative: int = 0) -> np.ndarray:
         """Control points (n_seg, n + 1 - derivative, 3) of the derivative in real time (so
         derivative 1 bounds the velocity in m/s)."""

@@ -76,6 +76,17 @@ def test_every_bound_holds_on_dense_samples(mission):
     # the column is exempt from the climb angle only: its own vertical bounds hold there
     assert rep["ascent_speed"].ok and rep["ascent_acceleration"].ok
     assert len(mission.columns) == 2
+    # the exempt windows are exactly the ascent (transition -> take-off) and the descent
+    # (take-off -> transition), and the flight stays in the column's box while in them
+    (up0, up1), (down0, down1) = mission.columns
+    assert np.isclose(up0, mission.arrivals["transition"][0]) and np.isclose(up1, mission.arrivals["takeoff"][0])
+    assert np.isclose(down0, mission.arrivals["takeoff"][1]) and np.isclose(down1, mission.arrivals["transition"][1])
+    margin = mission.options.boundary_margin
+    for a, b in mission.columns:
+        p = tr.position(np.linspace(a, b, 2001))
+        assert np.abs(p[:, :2] - [100.0, 100.0]).max() <= margin + 1e-9
+        assert p[:, 2].min() >= 5.0 - margin - 1e-9 and p[:, 2].max() <= 25.0 + margin + 1e-9
+    assert sum(b - a for a, b in mission.columns) < 0.1 * tr.duration
     # outside the columns the climb angle holds; inside, the flight really is steep
     s = tr.sample(0.01)
     vh = np.hypot(s["v"][:, 0], s["v"][:, 1])
@@ -90,14 +101,14 @@ def test_every_bound_holds_on_dense_samples(mission):
 
 def test_altitude_bands_of_each_domain(mission):
     s = mission.trajectory.sample(0.01)
-    p, t = s["p"], s["t"]
-    inside = np.zeros(len(t), bool)
-    for a, b in mission.columns:
-        inside |= (t >= a) & (t <= b)
+    p = s["p"]
     indoor = (p[:, 0] < 88) & (p[:, 1] < 88)  # under the roof
     assert p[indoor, 2].min() >= 0.5 - 1e-9 and p[indoor, 2].max() <= 4.5 + 1e-9
     far = (p[:, 0] > 130) | (p[:, 1] > 130)  # well away from the warehouse
     assert p[far, 2].min() >= 10.0 - 1e-9 and p[far, 2].max() <= 95.0 + 1e-9
+    # in between (the exit bay and the column) the boundary's band: indoor floor to outdoor ceiling
+    assert p[:, 2].min() >= 0.5 - 1e-9 and p[:, 2].max() <= 95.0 + 1e-9
+    assert mission.report["altitude_min"].ok and mission.report["altitude_max"].ok
 
 
 def test_position_velocity_acceleration_are_continuous_at_every_knot(mission):
@@ -128,6 +139,11 @@ def test_summary_has_the_papers_parts(mission):
     assert set(doc["parts"]) == {"indoor", "outdoor", "overall", "whole mission"}
     assert doc["parts"]["indoor"]["L"] > 130 and doc["parts"]["outdoor"]["L"] > 6000
     assert doc["paper_hybrid"]["overall"]["L"] == 6770.94
+    # the paper's overall is indoor + outdoor; ours adds the exit (8.12 m) and the 20 m ascent
+    parts = doc["parts"]
+    exit_m = float(np.linalg.norm(np.array([100.0, 100.0, 5.0]) - [95.0, 95.0, 1.0]))
+    assert np.isclose(parts["overall"]["L"], parts["indoor"]["L"] + exit_m + 20.0 + parts["outdoor"]["L"])
+    assert parts["whole mission"]["L"] > parts["overall"]["L"] + parts["indoor"]["L"]  # and back again
     json.dumps(doc)  # plain data
 
 
@@ -208,9 +224,25 @@ def test_cli_waypoints_are_the_delivery_points(tmp_path):
     # a delivery point inside a building cannot be flown to: exit 3, one line, no file
     out.unlink()
     w = delivery(0)
-    inside = w.domain("outdoor").boxes[0]
-    centre = [float((inside[0] + inside[3]) / 2), float((inside[1] + inside[4]) / 2), 20.0]
+    boxes = w.domain("outdoor").boxes
+    inside = next(b for b in boxes if b[5] > 12.0)  # a building taller than the band's floor + 2 m
+    centre = [float((inside[0] + inside[3]) / 2) + 1.0, float((inside[1] + inside[4]) / 2) + 1.0, 11.0]
     task.write_text(json.dumps({"world": "delivery", "waypoints": [centre]}))
     r = _cli(str(task), "-o", str(out))
     assert r.returncode == 3, r.stderr
-    assert r.stderr.count("\n") == 1 and not out.exists()
+    assert "inside an obstacle" in r.stderr and r.stderr.count("\n") == 1 and not out.exists()
+
+
+def test_render_delivery_writes_the_results(tmp_path):
+    from trajopt.render import render_delivery
+
+    task = tmp_path / "task.json"
+    task.write_text(json.dumps({"world": "delivery", "mission": {"route": ["D1"]}}))
+    written, short = render_delivery(task, tmp_path / "out", dt=0.5, cold=False)
+    names = {p.name for p in written}
+    assert {"trajectory.json", "trajectory.csv", "overview_3d.png", "top.png", "indoor.png", "exit_3d.png",
+            "profiles.png", "summary.md"} <= names
+    text = (tmp_path / "out" / "summary.md").read_text()
+    assert "paper (hybrid, Table 5)" in text and "planning time" in short
+    doc = json.loads((tmp_path / "out" / "trajectory.json").read_text())
+    assert doc["mission"]["planning_time_cold_s"] > 0 and doc["planning_time_s"] > 0

@@ -1,4 +1,5 @@
-"""`make run` for now: the world figures; and the import rules of DESIGN.md."""
+"""The world figures of `make run` (the mission's are tested in test_mission.py); and the import
+rules of DESIGN.md."""
 
 import subprocess
 import sys
