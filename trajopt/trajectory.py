@@ -130,6 +130,18 @@ class Trajectory:
         """Samples every dt seconds, the first at 0 and the last at the end (which may follow
         the previous one by less than dt): a dict of ``t`` (M,) and ``p``, ``v``, ``a``, ``j``
         (M, 3)."""
+        t = self._sample_times(dt)
+        p, v, a, j = self._evaluate_many(t, (0, 1, 2, 3))
+        return {"t": t, "p": p, "v": v, "a": a, "j": j}
+
+    def sample_with_knots(self, dt: float = 0.02) -> dict:
+        """:meth:`sample` every dt seconds with every knot added (in time order): what the
+        checks read, since a piece's extreme values often sit at its ends."""
+        t = np.union1d(self._sample_times(dt), self._knots)
+        p, v, a, j = self._evaluate_many(t, (0, 1, 2, 3))
+        return {"t": t, "p": p, "v": v, "a": a, "j": j}
+
+    def _sample_times(self, dt) -> np.ndarray:
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt: expected a number of seconds > 0, got {dt!r}")
         n = int(math.floor(self.duration / dt + 1e-9))
@@ -141,16 +153,7 @@ class Trajectory:
             t = np.append(t, self.duration)
         else:
             t[-1] = self.duration
-        p, v, a, j = self._evaluate_many(t, (0, 1, 2, 3))
-        return {"t": t, "p": p, "v": v, "a": a, "j": j}
-
-    def sample_with_knots(self, dt: float = 0.02) -> dict:
-        """:meth:`sample` every dt seconds with every knot added (in time order): what the
-        checks read, since a piece's extreme values often sit at its ends."""
-        s = self.sample(dt)
-        t = np.union1d(s["t"], self._knots)
-        p, v, a, j = self._evaluate_many(t, (0, 1, 2, 3))
-        return {"t": t, "p": p, "v": v, "a": a, "j": j}
+        return t
 
     def bernstein(self, derivative: int = 0) -> np.ndarray:
         """Control points (n_seg, n + 1 - derivative, 3) of the derivative in real time (so
