@@ -425,8 +425,15 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
         raise InfeasibleError(f"mission: bounds that do not hold on the joined trajectory: {detail}", failed=failed,
                               trajectory=joined)
     points = {"start": start, **dict(zip(route_names, route))}
+    band_windows = []  # the altitude band in force over time, merged where it does not change
+    for (lo, hi), a, b in zip(seg_bands, joined.knots[:-1], joined.knots[1:]):
+        if band_windows and band_windows[-1][2:] == [float(lo), float(hi)]:
+            band_windows[-1][1] = float(b)
+        else:
+            band_windows.append([float(a), float(b), float(lo), float(hi)])
     return MissionResult("success", joined, legs, flight_rows, arrivals, junctions, windows, planning_s, options, wide,
                          info={"search_s": sum(leg.search_s for leg in legs), "route": route_names,
+                               "bands": band_windows,
                                "points": points, "obstacles": obstacles, "outdoor_legs": [f"{a} -> {b}" for a, b in
                                                                   zip(outdoor_names[:-1], outdoor_names[1:])]})
 
@@ -462,7 +469,8 @@ PAPER_HYBRID = {
 
 def summary(m: MissionResult, dt: float = 0.05) -> dict:
     """The mission as plain data (JSON-ready): options, flights, arrivals, junctions, the climb-
-    exempt columns, each leg with its metrics, the paper's parts (indoor: start -> indoor goal;
+    exempt columns, the altitude band in force over time (so the output can be re-checked per
+    domain without trajopt), each leg with its metrics, the paper's parts (indoor: start -> indoor goal;
     outdoor: take-off -> deliveries -> take-off; overall: indoor + exit + ascent + outdoor, as
     the paper's Table 7 adds them) and the whole mission, and the payload figures on samples
     every dt seconds. Metrics are on the planner's polylines after RDP; T of a part is its
@@ -494,6 +502,7 @@ def summary(m: MissionResult, dt: float = 0.05) -> dict:
         "junctions": [{"between": n, "t": t} for n, t in m.junctions],
         "climb_exempt": [{"t_start": a, "t_end": b, "note": "vertical column: climb angle not judged; ascent_speed and "
                           "ascent_acceleration bound it"} for a, b in m.columns],
+        "altitude_bands": [{"t_start": a, "t_end": b, "low": lo, "high": hi} for a, b, lo, hi in m.info["bands"]],
         "legs": [{"name": leg.name, "domain": leg.domain, "search_s": leg.search_s, "nodes_expanded": leg.nodes_expanded,
                   **row(leg.path, leg.search_s)} for leg in m.legs],
         "parts": parts,

@@ -109,6 +109,14 @@ def test_altitude_bands_of_each_domain(mission):
     # in between (the exit bay and the column) the boundary's band: indoor floor to outdoor ceiling
     assert p[:, 2].min() >= 0.5 - 1e-9 and p[:, 2].max() <= 95.0 + 1e-9
     assert mission.report["altitude_min"].ok and mission.report["altitude_max"].ok
+    # the bands over time, as the output lists them, hold on the samples on their own
+    windows = summary(mission)["altitude_bands"]
+    assert windows[0]["t_start"] == 0 and np.isclose(windows[-1]["t_end"], mission.trajectory.duration)
+    assert {(w["low"], w["high"]) for w in windows} == {(0.5, 4.5), (0.5, 95.0), (10.0, 95.0)}
+    t = s["t"]
+    for w in windows:
+        m = (t >= w["t_start"]) & (t <= w["t_end"])
+        assert p[m, 2].min() >= w["low"] - 1e-9 and p[m, 2].max() <= w["high"] + 1e-9
 
 
 def test_position_velocity_acceleration_are_continuous_at_every_knot(mission):
