@@ -72,7 +72,7 @@ def main(argv=None):
     for n in (10, 100, 1000):
         w = walk(n)
         T = allocate_times(w, lim.v_max, lim.a_max)
-        ms, _ = best_of(lambda: closed_form(w, T), repeat)
+        ms, _ = best_of(lambda: closed_form(w, T), 20 * repeat)  # sub-millisecond: many repeats for a stable best
         rows.append(("closed-form min-snap", f"{n} segments", "scipy solve_banded", ms, "", "< 0.3 ms at 100" if n == 100 else ""))
     import qpsolvers
 
@@ -105,6 +105,12 @@ def main(argv=None):
                                            pass_waypoints=True), repeat)
         rows.append(("corridor QP, knots at the waypoints", f"{n} segments", default_solver(), ms, res.status[:60],
                      "< 30 ms at 100" if n == 100 else ""))
+        if n == 100 and default_solver() == "clarabel":  # what FAST_OPTIONS saves: Clarabel's own defaults
+            ms, (tr, res) = best_of(lambda: qp(w, T, boxes=boxes, z_band=(0.5, 4.5), tan_gamma=np.tan(lim.gamma_max),
+                                               pass_waypoints=False, solver_options={"iterative_refinement_enable": True}),
+                                    max(1, repeat // 2))
+            rows.append(("corridor QP, knots free, with iterative refinement (Clarabel's default)", f"{n} segments",
+                         "clarabel", ms, res.status[:60], ""))
     w = walk(50, seed=3)
     base = closed_form(w, allocate_times(w, lim.v_max, lim.a_max))
     for grid in (200, 1000):

@@ -305,6 +305,7 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
     outdoor_points = [takeoff, *route, takeoff]
     outdoor_names = ["takeoff", *route_names, "takeoff"]
     legs = []
+    stage = {"inflate_s": time.perf_counter() - t0, "search_s": 0.0, "corridor_s": 0.0}
 
     def searched(domain, pts, names):
         """(chain pieces, one per leg): each a Corridor plus its Leg."""
@@ -315,18 +316,22 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
             return re.sub(r"waypoints\[(\d+)\]", lambda m: names[int(m.group(1))], msg)
 
         try:
+            ts = time.perf_counter()
             path, visit, info = search_path(grids[domain], pts, dlim, planner)
+            stage["search_s"] += time.perf_counter() - ts
         except NoPathError as e:
             raise NoPathError(f"{domain}: {named(e.reason)}", e.status, e.partial) from None
         except ValueError as e:
             raise ValueError(f"{domain}: {named(str(e))}") from None
         out = []
+        tc = time.perf_counter()
         for k in range(len(pts) - 1):
             piece = path[visit[k]:visit[k + 1] + 1]
             corridor = build_corridor(grids[domain], piece, bands[domain])
             leg = Leg(f"{names[k]} -> {names[k + 1]}", domain, piece, info[k]["time_s"], info[k]["nodes_expanded"])
             out.append((corridor, leg))
-        log.debug("mission: %s legs searched in %.3f s", domain, time.perf_counter() - ts)
+        stage["corridor_s"] += time.perf_counter() - tc
+        log.debug("mission: %s legs searched and wrapped in %.3f s", domain, time.perf_counter() - ts)
         return out
 
     indoor_out = searched("indoor", [start, indoor_goal], ["start", "indoor_goal"])
@@ -414,8 +419,16 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
     windows = [(a, b) for a, b in columns]
     cons = from_limits(wide, boxes=obstacles, corridor=np.array(seg_boxes), knots=joined.knots, climb_exempt=windows,
                        bands=np.array(seg_bands))
+    tc = time.perf_counter()
     joined.report = check(joined.sample_with_knots(dt_check), cons)
+    stage["mission_check_s"] = time.perf_counter() - tc
     planning_s = time.perf_counter() - t0
+    infos = [t.info for t in trajs if t.info.get("method") != "hover"]
+    stage["qp_s"] = sum(i.get("qp_s", 0.0) for i in infos)
+    stage["toppra_s"] = sum(i.get("toppra_s", 0.0) for i in infos)
+    stage["time_map_s"] = sum(i.get("time_map", {}).get("time_s", 0.0) for i in infos)
+    stage["retime_other_s"] = sum(i.get("retime_s", 0.0) for i in infos) - stage["toppra_s"] - stage["time_map_s"]
+    stage["other_s"] = planning_s - sum(stage.values())
     legs = [leg for pieces in flights for _, leg in pieces]
     joined.info = {"method": "mission", "flights": len(flights), "planning_time_s": planning_s,
                    "flight_info": [t.info for t in trajs if t.info.get("method") != "hover"]}
@@ -433,7 +446,7 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
             band_windows.append([float(a), float(b), float(lo), float(hi)])
     return MissionResult("success", joined, legs, flight_rows, arrivals, junctions, windows, planning_s, options, wide,
                          info={"search_s": sum(leg.search_s for leg in legs), "route": route_names,
-                               "bands": band_windows,
+                               "bands": band_windows, "stages": stage,
                                "points": points, "obstacles": obstacles, "outdoor_legs": [f"{a} -> {b}" for a, b in
                                                                   zip(outdoor_names[:-1], outdoor_names[1:])]})
 
@@ -495,6 +508,16 @@ def summary(m: MissionResult, dt: float = 0.05) -> dict:
     }
     s = m.trajectory.sample(dt)
     pay = payload_metrics(s, m.info.get("obstacles"))
+    # walking pace in mid-air: below the 0.5 m/s at which curvature and heading rate are judged,
+    # more than 5 m from every stop (tight corners the time map slows for)
+    stops = np.array(list(m.info["points"].values()) + [m.trajectory.position([a])[0] for a, _ in m.columns])
+    away = np.min(np.linalg.norm(s["p"][:, None, :] - stops[None], axis=2), axis=1) > 5.0
+    slow_s = float(((np.linalg.norm(s["v"], axis=1) < 0.5) & away).sum() * dt)
+    drift = 0.0
+    for a, b in m.columns:
+        p = m.trajectory.position(np.linspace(a, b, 2001))
+        axis = m.trajectory.position([a])[0][:2]
+        drift = max(drift, float(np.abs(p[:, :2] - axis).max()))  # per axis, as the box bounds it
     return {
         "options": m.options.to_dict(),
         "flights": [{"name": n, "t_start": a, "t_end": b} for n, a, b in m.flights],
@@ -511,6 +534,9 @@ def summary(m: MissionResult, dt: float = 0.05) -> dict:
                     "heading_rate_max_deg_s": math.degrees(pay["heading_rate_max"]),
                     "climb_angle_max_deg": math.degrees(m.report["climb_angle"].worst),
                     "clearance_min": m.report["clearance"].worst, "speed_max": pay["speed_max"]},
+        "slow_in_mid_air_s": slow_s,
+        "column_drift_m": drift,
+        "stages_s": m.info["stages"],
         "flight_time_s": m.trajectory.duration,
         "planning_time_s": m.planning_time_s,
     }

@@ -145,7 +145,7 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
     else:
         index = np.arange(len(w))
     visit = [int(index[i]) for i in visit]
-    traj, how = None, method
+    traj, how, qp_s = None, method, 0.0
     if method in ("auto", "qp", "nlp"):
         fixed = True if boxes is None else {int(i) for i in visit if 0 < int(i) < len(w) - 1}
         traj, res = qp(w, durations, boxes=boxes, z_band=band, tan_gamma=tan_g, climb_exempt=climb_exempt,
@@ -154,6 +154,7 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
             raise InfeasibleError(f"qp: {res.status} (corridor, altitude band or climb bound "
                                   f"{limits.gamma_max_deg:g} deg cannot all hold)", failed=["corridor", "altitude", "climb_angle"])
         how = f"qp ({res.solver})"
+        qp_s = res.time_s
         if traj is None:
             log.info("optimize: QP not solved (%s); falling back to the closed form", res.status)
         elif method == "nlp" or (method == "auto" and _bends_too_hard(traj, limits, climb_exempt, dt_check)):
@@ -186,7 +187,7 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
                                                                  climb_exempt=exempt))
     inner = np.asarray(traj.info.get("knot_map", np.arange(traj.n_segments + 1)))
     traj.info["knot_map"] = inner[index]
-    traj.info = {**traj.info, "optimizer": how, "optimize_s": time.perf_counter() - t0}
+    traj.info = {**traj.info, "optimizer": how, "optimize_s": time.perf_counter() - t0, "qp_s": qp_s}
     if not traj.report.ok:
         failed = traj.report.failed()
         detail = "; ".join(str(traj.report[n]) for n in failed)

@@ -128,6 +128,9 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
         f"- first plan in a fresh process (kernel cache, solver imports): {cold_s:.3f} s",
         f"- the cold command `{command}`: {command_s:.2f} s wall" if command else "",
         "",
+        "Where the warm plan's time goes (s): "
+        + ", ".join(f"{k[:-2].replace('_', ' ')} {v:.3f}" for k, v in mi["stages_s"].items()) + ".",
+        "",
         "## The paper's metrics",
         "",
         "L path length; N waypoints of the planner's polyline after RDP (DESIGN's N); search nodes, the",
@@ -168,6 +171,9 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
         f"{c['ascent_acceleration']['limit']:.2f} |",
         f"| minimum clearance (centre to nearest real box) | {c['clearance']['worst']:.2f} m | >= "
         f"{c['clearance']['limit']:.2f} (bounding sphere + safety distance) |",
+        f"| time below 0.5 m/s in mid-air (tight corners, > 5 m from any stop) | {mi['slow_in_mid_air_s']:.1f} s | |",
+        f"| sideways drift in the ascent and descent columns (per axis) | {mi['column_drift_m']:.2f} m | "
+        f"{mi['options']['boundary_margin']:g} (the column's box) |",
         "",
         "## Every bound on dense samples",
         "",

@@ -301,6 +301,7 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
     z_band, tan_gamma: the altitude band and climb bound of the QP; climb_exempt: segments of
     traj exempt from the climb bound (a vertical ascent).
     """
+    t_start = time.perf_counter()
     info = {}
     columns = [(traj.knots[i], traj.knots[i + 1]) for i in climb_exempt]
     new_time, total, tinfo = toppra_profile(traj, limits, n_grid, columns)
@@ -341,7 +342,7 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
         return bool(ok) and min(c[0].duration for c in ok) <= factor * total
 
     if settled(near_optimal):
-        return _finish(traj, candidates, info, total)
+        return _finish(traj, candidates, info, total, t_start)
     length = traj.length()
     # (1) the closed form through knots pinned on traj's curve (O(N) per round); it keeps the
     # corridor guarantee only if every piece's Bernstein hull is inside its box, checked exactly
@@ -380,15 +381,16 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
     tr, rep, alpha = fit_time(traj, corridor, tuple(climb_exempt))
     candidates.append((tr, rep, {"candidate": "input curve, uniformly retimed", "stretch": alpha, "corridor": corridor,
                                  "climb_exempt": tuple(climb_exempt), "knot_map": np.arange(traj.n_segments + 1)}))
-    return _finish(traj, candidates, info, total)
+    return _finish(traj, candidates, info, total, t_start)
 
 
-def _finish(traj, candidates, info, total):
+def _finish(traj, candidates, info, total, t_start):
     """The fastest candidate whose report holds (else the one with fewest failures)."""
     best = min(candidates, key=lambda c: (len(c[1].failed()), c[0].duration))
     cur, rep, extra = best
     cur.report = rep
     cur.info = {**traj.info, **info, **extra, "method": f"retimed {traj.info.get('method', '')}".strip(),
+                "retime_s": time.perf_counter() - t_start,
                 "candidates": [(c[2]["candidate"], round(c[0].duration, 3), c[1].failed()) for c in candidates]}
     log.debug("retime: %.2f s (toppra %.2f s), %s, report ok=%s", cur.duration, total, extra["candidate"], rep.ok)
     return cur

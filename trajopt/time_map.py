@@ -221,6 +221,9 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
 
     from .retime import stretch_need
 
+    import time
+
+    t_start = time.perf_counter()
     slow = 0.8 * V_MIN if slow is None else slow
     exempt = {int(i) for i in climb_exempt}
     tau, seg = _grid(traj, dtau)
@@ -248,6 +251,7 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
         need = stretch_need(s, limits, times)
         worst = float(need.max())
         info = {"pieces": out.n_segments, "rounds": k, "worst_need": worst, "smooth_s": smooth_s,
+                "time_s": time.perf_counter() - t_start,
                 "unsmoothed_s": float(2.0 * np.sum(np.diff(tau) / (np.sqrt(G[1:]) + np.sqrt(G[:-1]))))}
         if best is None or out.duration * max(worst, 1.0) < best.trajectory.duration * max(best.info["worst_need"], 1.0):
             best = TimeMapResult(out, pboxes, ex, km, info)
