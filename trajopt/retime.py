@@ -1,19 +1,23 @@
-"""Time-optimal retiming with toppra, delivered as a smooth (jerk-continuous) trajectory.
+"""Near time-optimal retiming, delivered as a smooth (jerk-continuous) trajectory.
 
 toppra (TOPP-RA, Pham and Pham 2018) finds the fastest speed profile along a fixed path under
 bounds on the speed profile; our bounds emit their toppra form (``constraints.*.toppra()``):
-speed as a norm, acceleration along the path, lateral acceleration v^2 kappa and heading rate.
-toppra enforces them only at its gridpoints, and its constant-acceleration profile jumps in
-acceleration at every gridpoint, which a payload feels. So the profile is used as the *time
-allocation*: the time it spends between two knots of the min-snap trajectory becomes that
-segment's duration, the min-snap (with its corridor, when there is one) is solved again on
-those durations, which keeps it continuous up to snap, and the result is checked on dense
-samples; each piece's duration is then scaled by what its own samples need and the min-snap
-solved again, a few rounds. Finally all durations are stretched (or shrunk) together just
-enough for the tightest time-dependent bound, which keeps the curve and scales speed by 1/alpha,
-accelerations by 1/alpha^2 and jerk by 1/alpha^3 (see :func:`required_stretch` and, for the
-candidates, :func:`retime`). The re-solved QP is continuous up to snap; the closed form,
-up to the 6th derivative.
+speed as a norm, acceleration along the path, lateral acceleration v^2 kappa, heading rate and
+the ascent column's vertical bounds. toppra enforces them only at its gridpoints, and its
+constant-acceleration profile jumps in acceleration at every gridpoint, which a payload feels,
+so it is the reference here, not what is flown. :func:`retime` delivers, in order of preference:
+
+1. the same curve under a smooth time map (:mod:`trajopt.time_map`): the corridor guarantee
+   stays, the result is continuous up to jerk;
+2. when that is not within ``near_optimal`` of toppra's duration, the min snap re-solved on
+   toppra's timing through knots pinned on the curve (closed form, then the corridor QP), each
+   piece's duration then scaled by what its own samples need and solved again, a few rounds;
+3. the input curve itself.
+
+Each candidate is finally stretched (or shrunk) uniformly just enough for the tightest
+time-dependent bound, which keeps the curve and scales speed by 1/alpha, accelerations by
+1/alpha^2 and jerk by 1/alpha^3 (see :func:`required_stretch`), and checked on dense samples
+and at every knot; the fastest whose report holds wins.
 """
 
 from __future__ import annotations
@@ -142,7 +146,7 @@ def _subdivide(traj, new_time, piece_s, min_spacing, corridor, climb_exempt, fix
     away maps to the next kept one)."""
     pts, dur, box, parent = [traj.position([0.0])[0]], [], [], []
     knot_map = np.zeros(traj.n_segments + 1, int)
-    for g, (i, j, gbox) in enumerate(_groups(traj, new_time, piece_s, corridor, climb_exempt, fixed)):
+    for i, j, gbox in _groups(traj, new_time, piece_s, corridor, climb_exempt, fixed):
         a, b = traj.knots[i], traj.knots[j + 1]
         ta_, tb_ = new_time(np.array([a, b]))
         seg_len = float(np.linalg.norm(np.diff(traj.position(np.linspace(a, b, 33)), axis=0), axis=1).sum())
