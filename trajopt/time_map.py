@@ -56,7 +56,9 @@ def _hermite_inverse() -> np.ndarray:
 
 
 _HINV = _hermite_inverse()
-END_G = 1.0
+# G = F^2 at the rest ends: the base curve's own timing (the jerk-limited ramp caps the speed
+# there, so its value barely matters: 0.25 and 4 gave the same mission flights)
+_END_G = 1.0
 
 
 class TimeMapResult:
@@ -240,7 +242,7 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     boxes = None if corridor is None else np.asarray(corridor, float)
     best = None
     for k in range(rounds + 1):
-        G = _passes(G_cap, tau, sp, c, a_t * margin, END_G, END_G)
+        G = _passes(G_cap, tau, sp, c, a_t * margin, _END_G, _END_G)
         Gs = _smooth(G, tau, sp, smooth_s, limits.v_max**2 / (2.0 * limits.a_max))
         built = _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol)
         if built is None:
