@@ -57,7 +57,7 @@ def _hermite_inverse() -> np.ndarray:
 
 _HINV = _hermite_inverse()
 # G = F^2 at the rest ends: the base curve's own timing (the jerk-limited ramp caps the speed
-# there, so its value barely matters: 0.25 and 4 gave the same mission flights)
+# there: 0.25 gave the same mission flights; 4 left one flight with a jerk peak to stretch for)
 _END_G = 1.0
 
 
