@@ -1,19 +1,26 @@
-"""The limits a payload-carrying UAV must respect (paper Table 4, section 3.2), one object per
-constraint that checks a sampled trajectory, and the report those checks make."""
+"""The vocabulary every other package speaks: the limits a payload-carrying UAV must respect
+(paper Table 4, section 3.2), the kinematics they are judged by, one object per constraint
+that checks a sampled trajectory (and emits its solver faces), the report those checks make,
+and the error hierarchy. numpy only (toppra on first use of a toppra face)."""
 
 import logging
 
 from .bounds import (
-    Acceleration, Altitude, AscentAcceleration, AscentSpeed, ClimbAngle, Clearance, Corridor, Curvature, HeadingRate, Jerk, LateralAcceleration,
-    Range, Speed, check, from_limits,
+    Acceleration, Altitude, AscentAcceleration, AscentSpeed, ClimbAngle, Clearance, CorridorContainment, Curvature,
+    HeadingRate, Jerk, LateralAcceleration, Range, Speed, check, from_limits, time_dependent,
 )
+from .errors import InfeasibleError, InputError, InputTypeError, NoPathError, TrajoptError, UnreachablePointError
+from .faces import CasadiFace, Checked, Piece, QPFace, ToppraFace
+from .kinematics import JUDGING_SPEED, Kinematics
 from .limits import Limits
 from .report import Check, Report
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
 
 __all__ = [
-    "Limits", "Check", "Report", "check", "from_limits", "Speed", "Acceleration", "Jerk", "LateralAcceleration",
-    "HeadingRate", "Curvature", "ClimbAngle", "Altitude", "AscentSpeed", "AscentAcceleration", "Corridor", "Clearance",
-    "Range",
+    "Limits", "Check", "Report", "check", "from_limits", "time_dependent", "Speed", "Acceleration",
+    "Jerk", "LateralAcceleration", "HeadingRate", "Curvature", "ClimbAngle", "Altitude", "AscentSpeed",
+    "AscentAcceleration", "CorridorContainment", "Clearance", "Range", "Kinematics", "JUDGING_SPEED", "Piece",
+    "Checked", "ToppraFace", "QPFace", "CasadiFace", "TrajoptError", "InputError", "InputTypeError", "InfeasibleError",
+    "NoPathError", "UnreachablePointError",
 ]

@@ -3,17 +3,24 @@ sampled trajectory.
 
 A sampled trajectory is a dict with ``t`` (M,) s and ``p``, ``v``, ``a`` (M, 3) in SI units
 (``j`` (M, 3) for the jerk). Quantities that need a direction of travel (heading rate,
-curvature, climb angle) are only defined where the vehicle moves: they are checked where the
-relevant speed is at least ``v_min`` (default 0.5 m/s, a tenth of the paper's cruise speed);
-at a standstill a multirotor can turn on the spot without swinging its load, and the
-curvature of a path at rest is not a property of the flight.
+curvature, climb angle) are checked where the relevant speed is at least ``v_min`` (default
+:data:`~constraints.kinematics.JUDGING_SPEED`); every formula comes from
+:mod:`constraints.kinematics`.
 
-Each object's ``check(samples)`` returns :class:`~constraints.report.Check` rows. Bounds that
-limit the speed profile emit a toppra constraint (``toppra()``); linear ones, or ones with a
-linear inner approximation, emit rows for the min-snap QP (``qp_rows(piece)``) over one piece's
-power coefficients, given the piece's :class:`Piece` (its Bernstein maps, duration, index and
-horizontal direction); the nonlinear ones emit a CasADi expression for the NLP
-(``casadi(v, a, v_ref)``, g <= 0 at collocation points). They emit; the solvers solve.
+The faces, each with one signature (declared in :mod:`constraints.faces`):
+
+* ``check(samples) -> list[Check]`` on every bound;
+* ``toppra(s_windows=()) -> toppra constraint | None`` where the bound limits the speed
+  profile along a fixed path (``s_windows``: path-parameter ranges a windowed bound applies in);
+* ``qp_rows(piece) -> (R, h) | None`` for the min-snap QP over one piece's power coefficients,
+  given its :class:`~constraints.faces.Piece`, where the bound is linear or has a linear inner
+  approximation;
+* ``casadi(v, a, v_ref, margin=0.0)`` for the NLP (g <= 0 at collocation points).
+
+``time_power`` says how a bound's worst value scales when every duration is stretched by
+alpha with the curve kept: value ~ alpha^-time_power (speed 1, accelerations 2, jerk 3); 0
+for a property of the curve alone (curvature, climb angle, corridor). They emit; the solvers
+solve.
 """
 
 from __future__ import annotations
@@ -23,14 +30,16 @@ import math
 
 import numpy as np
 
+from .faces import Piece
+from .kinematics import JUDGING_SPEED, Kinematics, corner_pace
 from .report import Check, Report
+from .toppra_form import toppra_constraint
 
 __all__ = [
     "Piece", "Speed", "Acceleration", "Jerk", "LateralAcceleration", "HeadingRate", "Curvature", "ClimbAngle",
-    "Altitude", "AscentSpeed", "AscentAcceleration", "Corridor", "Clearance", "Range", "from_limits", "check",
+    "Altitude", "AscentSpeed", "AscentAcceleration", "CorridorContainment", "Clearance", "Range", "from_limits",
+    "check", "time_dependent",
 ]
-
-V_MIN = 0.5  # m/s, below this heading rate, curvature and climb angle are not evaluated
 
 
 def _norm(x):
@@ -44,17 +53,6 @@ def _worst(values, t, upper=True):
     return float(values[i]), float(t[i])
 
 
-class Piece:
-    """What a QP face needs about piece i of a polynomial trajectory: ``index``; ``position``
-    (n + 1, n + 1), the power coefficients -> Bernstein control points map; ``velocity``
-    (n, n + 1), power coefficients -> control points of the derivative in normalised time
-    (T times the velocity's); ``direction`` (2,) the unit horizontal direction of the piece's
-    chord (None when it is vertical)."""
-
-    def __init__(self, index, position, velocity, direction):
-        self.index, self.position, self.velocity, self.direction = index, position, velocity, direction
-
-
 def _rows(rx=None, ry=None, rz=None, h=None, n=0):
     """(R (m, 3, n + 1), h (m,)): rows sum_axis R[:, axis] @ a_axis <= h."""
     m = len(h)
@@ -65,47 +63,14 @@ def _rows(rx=None, ry=None, rz=None, h=None, n=0):
     return R, np.asarray(h, float)
 
 
-def _toppra_constraint(x_max=None, accel=None, gridded=False):
-    """A toppra LinearConstraint from path-derivative functions (toppra imported here only).
-
-    x_max(d1, d2) -> (N,) upper bounds on x = sdot^2; accel(d1, d2) -> (a, b, limit): the
-    bound |a u + b x| <= limit on u = sddot and x. gridded: both also take the gridpoints s
-    (N,) as a third argument (a bound that holds only on part of the path)."""
-    import toppra
-
-    class PathConstraint(toppra.constraint.LinearConstraint):
-        def __init__(self):
-            super().__init__()
-            self.dof = 3
-            self.identical = accel is not None
-
-        def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
-            d1, d2 = path(gridpoints, 1), path(gridpoints, 2)
-            extra = (np.asarray(gridpoints, float),) if gridded else ()
-            xbound = None
-            if x_max is not None:
-                hi = np.minimum(x_max(d1, d2, *extra), 1e12)
-                xbound = np.column_stack([np.zeros(len(gridpoints)), hi])
-            if accel is None:
-                return None, None, None, None, None, None, xbound
-            a, b, limit = accel(d1, d2, *extra)
-            if np.ndim(limit):  # a bound per gridpoint: scale the rows instead (F and g are shared)
-                scale = 1.0 / np.asarray(limit, float)
-                a, b, limit = a * scale, b * scale, 1.0
-            F = np.array([[1.0], [-1.0]])
-            g = np.array([limit, limit])
-            return a[:, None], b[:, None], np.zeros((len(gridpoints), 1)), F, g, None, xbound
-
-    return PathConstraint()
-
-
 class _Bound(abc.ABC):
     name = ""
     unit = ""
     upper = True
     note = ""
+    time_power = 0  # value ~ alpha^-time_power under a uniform time stretch alpha
 
-    def toppra(self):
+    def toppra(self, s_windows=()):
         """This bound as a toppra constraint on the speed profile along a path, or None when
         it does not bound the speed profile (geometric bounds: curvature, climb, corridor)."""
         return None
@@ -113,6 +78,13 @@ class _Bound(abc.ABC):
     @abc.abstractmethod
     def values(self, s):
         """(values (K,), times (K,)) the bound applies to."""
+
+    def stretch_need(self, s, kin: Kinematics, slow: float):
+        """(M,) per sample: the uniform time stretch alpha this bound needs there (below 1
+        where it has room to spare), or None when no stretch changes it. kin: the samples'
+        :class:`Kinematics`; slow: the speed (m/s) under which a sample counts as below the
+        judging speed (:func:`~constraints.kinematics.slow_speed`)."""
+        return None
 
     def check(self, s) -> list[Check]:
         v, t = self.values(s)
@@ -123,30 +95,33 @@ class _Bound(abc.ABC):
 class Speed(_Bound):
     """|v| <= v_max (a norm, not per axis)."""
 
-    name, unit = "speed", "m/s"
+    name, unit, time_power = "speed", "m/s", 1
 
     def __init__(self, v_max):
         self.limit = float(v_max)
 
-    def toppra(self):
+    def toppra(self, s_windows=()):
         """|q'| sdot <= v_max, i.e. x <= v_max^2 / |q'|^2."""
         lim = self.limit
-        return _toppra_constraint(x_max=lambda d1, d2: lim**2 / np.maximum(_norm(d1) ** 2, 1e-12))
+        return toppra_constraint(x_max=lambda d1, d2: lim**2 / np.maximum(_norm(d1) ** 2, 1e-12))
 
     def values(self, s):
-        return _norm(s["v"]), s["t"]
+        return Kinematics(s["v"], s["a"]).speed, s["t"]
+
+    def stretch_need(self, s, kin, slow):
+        return kin.speed / self.limit
 
 
 class Acceleration(_Bound):
     """Acceleration along the path |a . v / |v|| <= a_max (|a| at a standstill)."""
 
-    name, unit = "acceleration", "m/s^2"
+    name, unit, time_power = "acceleration", "m/s^2", 2
     note = "tangential: a . v / |v|"
 
     def __init__(self, a_max):
         self.limit = float(a_max)
 
-    def toppra(self):
+    def toppra(self, s_windows=()):
         """a_t = |q'| u + (q' . q'' / |q'|) x, linear in (u, x): |a_t| <= a_max."""
         lim = self.limit
 
@@ -154,25 +129,28 @@ class Acceleration(_Bound):
             n = np.maximum(_norm(d1), 1e-12)
             return n, (d1 * d2).sum(axis=1) / n, lim
 
-        return _toppra_constraint(accel=accel)
+        return toppra_constraint(accel=accel)
 
     def values(self, s):
-        v, a = s["v"], s["a"]
-        speed = _norm(v)
-        tang = np.where(speed > 1e-9, np.abs((a * v).sum(axis=1)) / np.maximum(speed, 1e-12), _norm(a))
-        return tang, s["t"]
+        return Kinematics(s["v"], s["a"]).tangential_acceleration, s["t"]
+
+    def stretch_need(self, s, kin, slow):
+        return np.sqrt(kin.tangential_acceleration / self.limit)
 
 
 class Jerk(_Bound):
     """|j| <= jerk_max."""
 
-    name, unit = "jerk", "m/s^3"
+    name, unit, time_power = "jerk", "m/s^3", 3
 
     def __init__(self, jerk_max):
         self.limit = float(jerk_max)
 
     def values(self, s):
         return _norm(s["j"]), s["t"]
+
+    def stretch_need(self, s, kin, slow):
+        return np.cbrt(_norm(s["j"]) / self.limit)
 
 
 def _casadi_parts(v, a):
@@ -185,7 +163,7 @@ def _casadi_parts(v, a):
 class LateralAcceleration(_Bound):
     """The acceleration normal to the path |v x a| / |v| <= a_lat_max (= v^2 kappa, Eq. 2-3)."""
 
-    name, unit = "lateral_acceleration", "m/s^2"
+    name, unit, time_power = "lateral_acceleration", "m/s^2", 2
 
     def __init__(self, a_lat_max):
         self.limit = float(a_lat_max)
@@ -197,50 +175,52 @@ class LateralAcceleration(_Bound):
         lim = (1.0 - margin) * self.limit
         return (c2 - lim**2 * v2) / (v_ref**2 * self.limit**2)
 
-    def toppra(self):
-        """a_n = |q' x q''| / |q'| x (the tangential part of q' u drops out): x <= a_lat |q'| / |q' x q''|."""
+    def toppra(self, s_windows=()):
+        """a_n = |q' x q''| / |q'| x (the tangential part of q' u drops out): x <= a_lat / a_n(q', q'')."""
         lim = self.limit
-        return _toppra_constraint(
-            x_max=lambda d1, d2: lim * _norm(d1) / np.maximum(_norm(np.cross(d1, d2)), 1e-12))
+        return toppra_constraint(
+            x_max=lambda d1, d2: lim / np.maximum(Kinematics(d1, d2).lateral_acceleration, 1e-12))
 
     def values(self, s):
-        v, a = s["v"], s["a"]
-        speed = _norm(v)
-        lat = np.where(speed > 1e-9, _norm(np.cross(v, a)) / np.maximum(speed, 1e-12), 0.0)
-        return lat, s["t"]
+        return Kinematics(s["v"], s["a"]).lateral_acceleration, s["t"]
+
+    def stretch_need(self, s, kin, slow):
+        return np.sqrt(kin.lateral_acceleration / self.limit)
 
 
 class HeadingRate(_Bound):
     """|d psi / dt| = |v_x a_y - v_y a_x| / v_h^2 <= the yaw-rate bound (Eq. 4, 9), where the
     horizontal speed v_h >= v_min."""
 
-    name, unit = "heading_rate", "rad/s"
+    name, unit, time_power = "heading_rate", "rad/s", 1
 
-    def __init__(self, yaw_rate_max, v_min=V_MIN):
+    def __init__(self, yaw_rate_max, v_min=JUDGING_SPEED):
         self.limit = float(yaw_rate_max)
         self.v_min = float(v_min)
         self.note = f"where the horizontal speed >= {self.v_min:g} m/s"
 
-    def toppra(self):
-        """psi_dot = sdot (q' x q'')_z / |q'_h|^2: x <= (omega |q'_h|^2 / |(q' x q'')_z|)^2, or
-        slower than v_min horizontally (where the check does not apply either)."""
-        lim, vmin = self.limit, self.v_min
+    def toppra(self, s_windows=()):
+        """psi_dot = sdot psi'(q', q''): x <= (omega / psi')^2, or slower than the corner pace
+        horizontally (below v_min, where the check does not apply either)."""
+        lim, pace = self.limit, corner_pace(self.v_min)
 
         def x_max(d1, d2):
-            h2 = d1[:, 0] ** 2 + d1[:, 1] ** 2
-            cz = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
-            turn = (lim * h2 / np.maximum(cz, 1e-12)) ** 2
-            slow = (0.9 * vmin) ** 2 / np.maximum(h2, 1e-12)  # clearly below the threshold, not on it
+            k = Kinematics(d1, d2)
+            turn = (lim / np.maximum(k.heading_rate, 1e-12)) ** 2
+            slow = pace**2 / np.maximum(k.horizontal_speed, 1e-12) ** 2
             return np.maximum(turn, slow)
 
-        return _toppra_constraint(x_max=x_max)
+        return toppra_constraint(x_max=x_max)
 
     def values(self, s):
-        v, a = s["v"], s["a"]
-        vh2 = v[:, 0] ** 2 + v[:, 1] ** 2
-        m = vh2 >= self.v_min**2
-        rate = np.abs(v[m, 0] * a[m, 1] - v[m, 1] * a[m, 0]) / vh2[m]
-        return rate, s["t"][m]
+        k = Kinematics(s["v"], s["a"])
+        m = k.judged_horizontally(self.v_min)
+        return k.heading_rate[m], s["t"][m]
+
+    def stretch_need(self, s, kin, slow):
+        """Judged only above v_min: a sample also passes once it is slower than ``slow``."""
+        vh = kin.horizontal_speed
+        return np.where(vh > 1e-9, np.minimum(kin.heading_rate / self.limit, vh / slow), 0.0)
 
 
 class Curvature(_Bound):
@@ -248,7 +228,7 @@ class Curvature(_Bound):
 
     name, unit = "curvature", "1/m"
 
-    def __init__(self, kappa_max, v_min=V_MIN):
+    def __init__(self, kappa_max, v_min=JUDGING_SPEED):
         self.limit = float(kappa_max)
         self.v_min = float(v_min)
         self.note = f"where the speed >= {self.v_min:g} m/s"
@@ -261,23 +241,26 @@ class Curvature(_Bound):
         lim = (1.0 - margin) * self.limit
         return (c2 - lim**2 * v2**3) / v_ref**6
 
-    def toppra(self):
+    def toppra(self, s_windows=()):
         """Curvature is a property of the curve; where it exceeds the bound, the only way to
-        meet the check is to pass there below v_min: x <= (0.9 v_min)^2 / |q'|^2."""
-        lim, vmin = self.limit, self.v_min
+        meet the check is to pass there below v_min: x <= corner_pace^2 / |q'|^2."""
+        lim, pace = self.limit, corner_pace(self.v_min)
 
         def x_max(d1, d2):
-            n = np.maximum(_norm(d1), 1e-12)
-            kappa = _norm(np.cross(d1, d2)) / n**3
-            return np.where(kappa > lim, (0.9 * vmin) ** 2 / n**2, np.inf)
+            k = Kinematics(d1, d2)
+            return np.where(k.curvature > lim, pace**2 / np.maximum(k.speed, 1e-12) ** 2, np.inf)
 
-        return _toppra_constraint(x_max=x_max)
+        return toppra_constraint(x_max=x_max)
 
     def values(self, s):
-        v, a = s["v"], s["a"]
-        speed = _norm(v)
-        m = speed >= self.v_min
-        return _norm(np.cross(v[m], a[m])) / speed[m] ** 3, s["t"][m]
+        k = Kinematics(s["v"], s["a"])
+        m = k.judged(self.v_min)
+        return k.curvature[m], s["t"][m]
+
+    def stretch_need(self, s, kin, slow):
+        """A property of the curve: where it fails, only passing slower than ``slow`` helps."""
+        bad = (kin.curvature > self.limit) & kin.moving
+        return np.where(bad, kin.speed / slow, 0.0)
 
 
 class ClimbAngle(_Bound):
@@ -286,7 +269,7 @@ class ClimbAngle(_Bound):
 
     name, unit = "climb_angle", "rad"
 
-    def __init__(self, gamma_max, v_min=V_MIN, exempt=(), exempt_pieces=()):
+    def __init__(self, gamma_max, v_min=JUDGING_SPEED, exempt=(), exempt_pieces=()):
         self.limit = float(gamma_max)
         self.v_min = float(v_min)
         self.exempt = [tuple(map(float, e)) for e in exempt]
@@ -313,12 +296,16 @@ class ClimbAngle(_Bound):
         return _rows(np.vstack([hx, hx]), np.vstack([hy, hy]), np.vstack([V, -V]), h=np.zeros(2 * len(V)), n=V.shape[1])
 
     def values(self, s):
-        v, t = s["v"], s["t"]
-        m = _norm(v) >= self.v_min
+        k, t = Kinematics(s["v"], s["a"]), s["t"]
+        m = k.judged(self.v_min)
         for a, b in self.exempt:
             m &= ~((t >= a) & (t <= b))
-        gamma = np.arctan2(np.abs(v[m, 2]), np.hypot(v[m, 0], v[m, 1]))
-        return gamma, t[m]
+        return k.climb_angle[m], t[m]
+
+    def stretch_need(self, s, kin, slow):
+        """A property of the curve: where it fails, only passing slower than ``slow`` helps."""
+        bad = (kin.climb_angle > self.limit) & kin.moving & ~_in_windows(s["t"], self.exempt)
+        return np.where(bad, kin.speed / slow, 0.0)
 
 
 class _Windowed(_Bound):
@@ -329,16 +316,14 @@ class _Windowed(_Bound):
         self.windows = [(float(a), float(b)) for a, b in windows]
 
     def _mask(self, t):
-        m = np.zeros(len(t), bool)
-        for a, b in self.windows:
-            m |= (t >= a) & (t <= b)
-        return m
+        return _in_windows(t, self.windows)
 
 
-def _in_ranges(s, ranges):
-    m = np.zeros(len(s), bool)
-    for a, b in ranges:
-        m |= (s >= a) & (s <= b)
+def _in_windows(x, windows):
+    """bool (M,): x inside any of the closed windows [(x0, x1), ...]."""
+    m = np.zeros(len(x), bool)
+    for a, b in windows:
+        m |= (x >= a) & (x <= b)
     return m
 
 
@@ -346,39 +331,47 @@ class AscentSpeed(_Windowed):
     """|v_z| <= ascent_speed_max inside the ascent and descent columns (the climb-angle bound
     is exempt there)."""
 
-    name, unit = "ascent_speed", "m/s"
+    name, unit, time_power = "ascent_speed", "m/s", 1
 
-    def toppra(self, s_ranges=()):
-        """|q_z'| sdot <= limit where the path parameter is in s_ranges [(s0, s1), ...]."""
+    def toppra(self, s_windows=()):
+        """|q_z'| sdot <= limit where the path parameter is in s_windows [(s0, s1), ...]."""
+        s_ranges = s_windows
         lim = self.limit
 
         def x_max(d1, d2, s):
-            return np.where(_in_ranges(s, s_ranges), lim**2 / np.maximum(d1[:, 2] ** 2, 1e-12), 1e12)
+            return np.where(_in_windows(s, s_ranges), lim**2 / np.maximum(d1[:, 2] ** 2, 1e-12), 1e12)
 
-        return _toppra_constraint(x_max=x_max, gridded=True)
+        return toppra_constraint(x_max=x_max, gridded=True)
 
     def values(self, s):
         m = self._mask(s["t"])
         return np.abs(s["v"][m, 2]), s["t"][m]
 
+    def stretch_need(self, s, kin, slow):
+        return np.where(self._mask(s["t"]), np.abs(s["v"][:, 2]) / self.limit, 0.0)
+
 
 class AscentAcceleration(_Windowed):
     """|a_z| <= ascent_accel_max inside the ascent and descent columns."""
 
-    name, unit = "ascent_acceleration", "m/s^2"
+    name, unit, time_power = "ascent_acceleration", "m/s^2", 2
 
-    def toppra(self, s_ranges=()):
-        """|q_z' sddot + q_z'' sdot^2| <= limit where the path parameter is in s_ranges."""
+    def toppra(self, s_windows=()):
+        """|q_z' sddot + q_z'' sdot^2| <= limit where the path parameter is in s_windows."""
+        s_ranges = s_windows
         lim = self.limit
 
         def accel(d1, d2, s):
-            return d1[:, 2], d2[:, 2], np.where(_in_ranges(s, s_ranges), lim, 1e9)
+            return d1[:, 2], d2[:, 2], np.where(_in_windows(s, s_ranges), lim, 1e9)
 
-        return _toppra_constraint(accel=accel, gridded=True)
+        return toppra_constraint(accel=accel, gridded=True)
 
     def values(self, s):
         m = self._mask(s["t"])
         return np.abs(s["a"][m, 2]), s["t"][m]
+
+    def stretch_need(self, s, kin, slow):
+        return np.where(self._mask(s["t"]), np.sqrt(np.abs(s["a"][:, 2]) / self.limit), 0.0)
 
 
 class Altitude:
@@ -389,8 +382,11 @@ class Altitude:
     ``altitude_min`` = h_min + min(z - band low) and ``altitude_max`` = h_max + max(z - band
     high), against h_min and h_max, the lowest low and the highest high."""
 
+    time_power = 0
+
     def __init__(self, h_min, h_max, bands=None, knots=None):
-        self.h_min, self.h_max = float(h_min), float(h_max)
+        self.h_min = None if h_min is None else float(h_min)
+        self.h_max = None if h_max is None else float(h_max)
         self.bands = None if bands is None else np.asarray(bands, float).reshape(-1, 2)
         self.knots = None if knots is None else np.asarray(knots, float)
         if self.bands is not None:
@@ -418,7 +414,7 @@ class Altitude:
         return [Check("altitude_min", lo, self.h_min, False, "m", tlo), Check("altitude_max", hi, self.h_max, True, "m", thi)]
 
 
-class Corridor(_Bound):
+class CorridorContainment(_Bound):
     """Every sample inside the box of its segment: the largest distance outside (m) <= 0.
 
     boxes: (N, 6) (xmin, ymin, zmin, xmax, ymax, zmax); knots: (N + 1,) segment times, s.
@@ -495,7 +491,7 @@ class Range(_Bound):
         return np.array([float(_norm(np.diff(s["p"], axis=0)).sum())]), np.array([float(s["t"][-1])])
 
 
-def from_limits(limits, boxes=None, corridor=None, knots=None, climb_exempt=(), v_min=V_MIN, bands=None) -> list:
+def from_limits(limits, boxes=None, corridor=None, knots=None, climb_exempt=(), v_min=JUDGING_SPEED, bands=None) -> list:
     """The constraint objects a trajectory flown under ``limits`` must meet; obstacle boxes
     add the clearance check, a corridor (with its segment knots) the containment check,
     climb-exempt windows (an ascent column) the vertical speed and acceleration checks there,
@@ -504,15 +500,23 @@ def from_limits(limits, boxes=None, corridor=None, knots=None, climb_exempt=(), 
         Speed(limits.v_max), Acceleration(limits.a_max), Jerk(limits.jerk_max),
         LateralAcceleration(limits.a_lat_max), HeadingRate(limits.yaw_rate_max, v_min), Curvature(limits.kappa_max, v_min),
         ClimbAngle(limits.gamma_max, v_min, climb_exempt),
-        Altitude(limits.h_min, limits.h_max, bands, knots if bands is not None else None), Range(limits.range_max),
+        Range(limits.range_max),
     ]
+    if bands is not None or limits.z_band is not None:
+        lo, hi = limits.z_band or (None, None)
+        cons.insert(-1, Altitude(lo, hi, bands, knots if bands is not None else None))
     if len(climb_exempt):
         cons += [AscentSpeed(limits.ascent_speed_max, climb_exempt), AscentAcceleration(limits.ascent_accel_max, climb_exempt)]
     if corridor is not None:
-        cons.append(Corridor(corridor, knots))
+        cons.append(CorridorContainment(corridor, knots))
     if boxes is not None and len(boxes):
         cons.append(Clearance(boxes, limits.body_radius + limits.safety_distance))
     return cons
+
+
+def time_dependent(constraints) -> list[str]:
+    """Report names of the bounds whose worst value changes under a uniform time stretch."""
+    return [c.name for c in constraints if c.time_power]
 
 
 def check(samples, constraints) -> Report:

@@ -5,7 +5,9 @@ Defaults are the paper's where it gives one: v_max 5 m/s, lateral acceleration 0
 (Eq. 39), range 15 km (Eq. 11), safety distance 0.5 m, UAV 0.8 x 0.8 x 0.4 m. The paper gives
 no longitudinal acceleration or jerk bound; we take a_max = 2.5 m/s^2 (the same 0.25 g, so a
 braking payload feels no more than a turning one) and jerk_max = 10 m/s^3 (a 0 -> a_max ramp
-in 0.25 s). The altitude band defaults to the warehouse's (0.5 to 4.5 m under a 5 m roof).
+in 0.25 s). There is no altitude band by default (``h_min`` and ``h_max`` None): a band belongs
+to a world (``trajopt.worlds``: the warehouse's 0.5 to 4.5 m under its 5 m roof, the city's 10
+to 95 m) or to the task's limits, which give both ends or neither.
 
 A vertical ascent (or descent) column, where the climb-angle bound cannot apply, has its own
 bounds instead: vertical speed ascent_speed_max = 2 m/s and vertical acceleration
@@ -19,7 +21,9 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
+
+from .errors import InputError
 
 __all__ = ["Limits"]
 
@@ -32,8 +36,8 @@ class Limits:
     a_lat_max: float = 2.5  # m/s^2, v * omega (Eq. 2-3)
     yaw_rate_max_deg: float = 30.0  # deg/s, heading rate (Eq. 4)
     gamma_max_deg: float = 30.0  # deg, flight-path inclination (Eq. 12-13)
-    h_min: float = 0.5  # m, altitude band (Eq. 14)
-    h_max: float = 4.5  # m
+    h_min: float | None = None  # m, altitude band (Eq. 14); None: no band
+    h_max: float | None = None  # m
     r_min: float = 2.0  # m, minimum turning radius, kappa <= 1 / r_min (Eq. 39)
     range_max: float = 15000.0  # m, flight range (Eq. 11)
     safety_distance: float = 0.5  # m, kept between the vehicle's body and any obstacle
@@ -42,24 +46,43 @@ class Limits:
     ascent_accel_max: float = 1.0  # m/s^2, vertical acceleration there
 
     def __post_init__(self):
+        try:
+            self._validate()
+        except InputError as e:
+            raise e.prefixed("limits") from None
+
+    def _validate(self):
         positive = ("v_max", "a_max", "jerk_max", "a_lat_max", "yaw_rate_max_deg", "r_min", "range_max",
                     "ascent_speed_max", "ascent_accel_max")
         for name in positive:
             _check_number(self, name, lo=0.0, lo_open=True)
         _check_number(self, "gamma_max_deg", lo=0.0, lo_open=True, hi=90.0)
         _check_number(self, "safety_distance", lo=0.0)
-        _check_number(self, "h_min")
-        _check_number(self, "h_max")
-        if not self.h_min < self.h_max:
-            raise ValueError(f"limits.h_min ({self.h_min:g}) must be below limits.h_max ({self.h_max:g})")
+        if (self.h_min is None) != (self.h_max is None):
+            given, missing = ("h_min", "h_max") if self.h_max is None else ("h_max", "h_min")
+            raise InputError(missing, f"an altitude band needs both ends: {given} is given, {missing} is not")
+        if self.h_min is not None:
+            _check_number(self, "h_min")
+            _check_number(self, "h_max")
+            if not self.h_min < self.h_max:
+                raise InputError("h_min", f"({self.h_min:g}) must be below h_max ({self.h_max:g})", sep=" ")
         size = self.uav_size
         try:
             size = tuple(float(v) for v in size)
         except (TypeError, ValueError):
-            raise ValueError(f"limits.uav_size: expected 3 numbers > 0, got {self.uav_size!r}") from None
+            raise InputError("uav_size", f"expected 3 numbers > 0, got {self.uav_size!r}") from None
         if len(size) != 3 or not all(math.isfinite(v) and v > 0 for v in size):
-            raise ValueError(f"limits.uav_size: expected 3 numbers > 0, got {self.uav_size!r}")
+            raise InputError("uav_size", f"expected 3 numbers > 0, got {self.uav_size!r}")
         object.__setattr__(self, "uav_size", size)
+
+    @property
+    def z_band(self) -> tuple[float, float] | None:
+        """(h_min, h_max) m, or None when there is no altitude band."""
+        return None if self.h_min is None else (self.h_min, self.h_max)
+
+    def with_band(self, band) -> "Limits":
+        """These limits with the altitude band ``band`` ((low, high) m, or None for none)."""
+        return replace(self, h_min=None if band is None else band[0], h_max=None if band is None else band[1])
 
     # radians at the core
     @property
@@ -94,23 +117,23 @@ class Limits:
     # the task-file edge
     @classmethod
     def from_dict(cls, data, name: str = "limits") -> "Limits":
-        """Limits from a mapping of field -> value; unknown fields are an error naming them."""
+        """Limits from a mapping of field -> value; unknown fields are an error naming them
+        (under ``name``, the mapping's own field in the caller's input)."""
         if data is None:
             return cls()
         if not isinstance(data, dict):
-            raise ValueError(f"{name}: expected an object of limit -> value, got {type(data).__name__}")
+            raise InputError(name, f"expected an object of limit -> value, got {type(data).__name__}")
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
-            raise ValueError(f"{name}.{unknown[0]}: unknown limit (known: {', '.join(sorted(known))})")
+            raise InputError((name, unknown[0]), f"unknown limit (known: {', '.join(sorted(known))})")
         kwargs = dict(data)
         if "uav_size" in kwargs and isinstance(kwargs["uav_size"], list):
             kwargs["uav_size"] = tuple(kwargs["uav_size"])
         try:
             return cls(**kwargs)
-        except ValueError as exc:
-            msg = str(exc)
-            raise ValueError(msg.replace("limits.", f"{name}.", 1) if name != "limits" else msg) from None
+        except InputError as exc:
+            raise exc.at(name) from None
 
     def to_dict(self) -> dict:
         """Every field, JSON-ready."""
@@ -122,12 +145,12 @@ class Limits:
 def _check_number(obj, name: str, lo: float | None = None, hi: float | None = None, lo_open: bool = False):
     value = getattr(obj, name)
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f"limits.{name}: expected a number, got {value!r}")
+        raise InputError(name, f"expected a number, got {value!r}")
     value = float(value)
     if not math.isfinite(value):
-        raise ValueError(f"limits.{name}: expected a finite number, got {value!r}")
+        raise InputError(name, f"expected a finite number, got {value!r}")
     if lo is not None and (value <= lo if lo_open else value < lo):
-        raise ValueError(f"limits.{name}: must be {'>' if lo_open else '>='} {lo:g}, got {value:g}")
+        raise InputError(name, f"must be {'>' if lo_open else '>='} {lo:g}, got {value:g}")
     if hi is not None and value > hi:
-        raise ValueError(f"limits.{name}: must be <= {hi:g}, got {value:g}")
+        raise InputError(name, f"must be <= {hi:g}, got {value:g}")
     object.__setattr__(obj, name, value)

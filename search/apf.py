@@ -402,29 +402,24 @@ def _obstacle_maps(grid, d_base_cells: float, need_density: bool):
     """Nearest obstacle cell per cell (3, nx, ny, nz) int32 and the local density rho (Eq. 29)."""
     from scipy import ndimage
 
-    cache = grid._cache
-    if "nearest_obstacle" not in cache:
+    def nearest():
         occ = grid.occupied
-        if occ.any():
-            _, idx = ndimage.distance_transform_edt(~occ, return_indices=True)
-            cache["nearest_obstacle"] = np.ascontiguousarray(idx.astype(np.int32))
-        else:
-            cache["nearest_obstacle"] = np.zeros((3,) + occ.shape, np.int32)
-    rho = None
-    if need_density:
-        key = ("density", round(d_base_cells, 9))
-        if key not in cache:
-            w = max(1, int(np.floor(d_base_cells + 0.5)))
-            occ = grid.occupied.astype(np.float32)
-            size = (2 * w + 1, 2 * w + 1, 1 if grid.is_2d else 2 * w + 1)
-            # the fraction of occupied cells in the window clipped to the grid, like local_density
-            num = ndimage.uniform_filter(occ, size=size, mode="constant", cval=0.0)
-            den = ndimage.uniform_filter(np.ones_like(occ), size=size, mode="constant", cval=0.0)
-            cache[key] = np.ascontiguousarray(num / np.maximum(den, 1e-12), dtype=np.float64)
-        rho = cache[key]
-    else:
-        rho = np.zeros((1, 1, 1))
-    return cache["nearest_obstacle"], rho
+        if not occ.any():
+            return np.zeros((3,) + occ.shape, np.int32)
+        _, idx = ndimage.distance_transform_edt(~occ, return_indices=True)
+        return np.ascontiguousarray(idx.astype(np.int32))
+
+    def density():
+        w = max(1, int(np.floor(d_base_cells + 0.5)))
+        occ = grid.occupied.astype(np.float32)
+        size = (2 * w + 1, 2 * w + 1, 1 if grid.is_2d else 2 * w + 1)
+        # the fraction of occupied cells in the window clipped to the grid, like local_density
+        num = ndimage.uniform_filter(occ, size=size, mode="constant", cval=0.0)
+        den = ndimage.uniform_filter(np.ones_like(occ), size=size, mode="constant", cval=0.0)
+        return np.ascontiguousarray(num / np.maximum(den, 1e-12), dtype=np.float64)
+
+    rho = grid.cached(("density", round(d_base_cells, 9)), density) if need_density else np.zeros((1, 1, 1))
+    return grid.cached("nearest_obstacle", nearest), rho
 
 
 def apf_path(grid, start, goal, enhanced: bool, xi=1.0, eta=2.0, influence=3.0, step=0.5, patience=40,

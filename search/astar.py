@@ -17,13 +17,13 @@ from numba import njit
 
 from .heap import TIE, heap_grow, heap_pop, heap_push
 
-__all__ = ["move_set", "astar_cells"]
+__all__ = ["guarded_lattice", "astar_cells"]
 
 SQRT2 = math.sqrt(2.0)
 SQRT3 = math.sqrt(3.0)
 
 
-def move_set(is_2d: bool, corner_cutting: bool, level: int = 3):
+def guarded_lattice(is_2d: bool, corner_cutting: bool, level: int = 3):
     """The moves of the lattice: offsets (K, 3) int64, costs (K,) in cells, and for each move
     the cells of its bounding box that must also be free: ``guards`` (K, 6, 3), ``n_guards`` (K,).
 
@@ -181,7 +181,7 @@ def astar_cells(occ, start_cell, goal_cell, corner_cutting: bool = False, level:
     int32, state), touched only where the search goes, plus the padded copy of the grid.
     """
     occ = np.ascontiguousarray(occ, dtype=np.bool_)
-    off, cost, guards, n_guards = move_set(occ.shape[2] == 1, corner_cutting, level)
+    off, cost, guards, n_guards = guarded_lattice(occ.shape[2] == 1, corner_cutting, level)
     blocked, dims, pad = padded(occ) if padded_grid is None else padded_grid
     dflat, gflat, gstart = flat_moves(dims, off, guards, n_guards)
     s = np.asarray(start_cell, dtype=np.int64) + pad

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from constraints.errors import InputError
+
 __all__ = ["as_boxes", "point_box_distance", "box_gap", "boxes_overlap_interior"]
 
 
@@ -22,26 +24,23 @@ def as_boxes(boxes, name: str = "boxes") -> np.ndarray:
     try:
         arr = np.asarray(boxes, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name}: expected rows of 6 numbers (xmin, ymin, zmin, xmax, ymax, zmax): {exc}") from None
+        raise InputError(name, f"expected rows of 6 numbers (xmin, ymin, zmin, xmax, ymax, zmax): {exc}") from None
     if arr.size == 0:
         return np.zeros((0, 6))
     if arr.ndim == 1 and arr.shape[0] == 6:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != 6:
-        raise ValueError(
-            f"{name}: expected rows of 6 numbers (xmin, ymin, zmin, xmax, ymax, zmax), got shape {arr.shape}"
-        )
+        raise InputError(name, f"expected rows of 6 numbers (xmin, ymin, zmin, xmax, ymax, zmax), got shape {arr.shape}")
     bad = ~np.isfinite(arr).all(axis=1)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
-        raise ValueError(f"{name}[{i}] = {arr[i].tolist()}: every coordinate must be a finite number")
+        raise InputError((name, i), f"= {arr[i].tolist()}: every coordinate must be a finite number", sep=" ")
     inverted = arr[:, :3] > arr[:, 3:]
     if inverted.any():
         i, ax = (int(v) for v in np.argwhere(inverted)[0])
         axis = "xyz"[ax]
-        raise ValueError(
-            f"{name}[{i}] = {arr[i].tolist()}: {axis}min {arr[i, ax]:g} exceeds {axis}max {arr[i, ax + 3]:g}"
-        )
+        raise InputError((name, i), f"= {arr[i].tolist()}: {axis}min {arr[i, ax]:g} exceeds {axis}max {arr[i, ax + 3]:g}",
+                         sep=" ")
     return arr
 
 

@@ -14,6 +14,8 @@ from __future__ import annotations
 import logging
 import numpy as np
 
+from constraints.errors import InputError
+
 from .boxes import as_boxes
 
 __all__ = ["OccupancyGrid"]
@@ -32,16 +34,16 @@ def _vec3(value, name: str, *, allow2: bool = False, positive: bool = False) -> 
     try:
         arr = np.asarray(value, dtype=float).reshape(-1)
     except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected 3 numbers, got {value!r}") from None
+        raise InputError(name, f"expected 3 numbers, got {value!r}") from None
     if allow2 and arr.shape == (2,):
         arr = np.append(arr, np.nan)
     if arr.shape != (3,):
-        raise ValueError(f"{name}: expected 3 numbers, got {np.asarray(value).tolist()!r}")
+        raise InputError(name, f"expected 3 numbers, got {np.asarray(value).tolist()!r}")
     finite = arr[~np.isnan(arr)] if allow2 else arr
     if not np.isfinite(finite).all():
-        raise ValueError(f"{name}: every value must be finite, got {arr.tolist()}")
+        raise InputError(name, f"every value must be finite, got {arr.tolist()}")
     if positive and (finite <= 0).any():
-        raise ValueError(f"{name}: every value must be > 0, got {np.asarray(value).tolist()}")
+        raise InputError(name, f"every value must be > 0, got {np.asarray(value).tolist()}")
     return arr
 
 
@@ -49,9 +51,9 @@ def _resolution(value) -> float:
     try:
         r = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"resolution: expected a number > 0, got {value!r}") from None
+        raise InputError("resolution", f"expected a number > 0, got {value!r}") from None
     if not np.isfinite(r) or r <= 0:
-        raise ValueError(f"resolution: expected a number > 0, got {value!r}")
+        raise InputError("resolution", f"expected a number > 0, got {value!r}")
     return r
 
 
@@ -69,13 +71,13 @@ class OccupancyGrid:
         if not isinstance(occupied, np.ndarray):
             occupied = np.asarray(occupied)
         if occupied.dtype != np.bool_:
-            raise ValueError(f"occupied: expected a boolean array, got dtype {occupied.dtype}")
+            raise InputError("occupied", f"expected a boolean array, got dtype {occupied.dtype}")
         if occupied.ndim == 2:
             occupied = occupied[:, :, None]
         if occupied.ndim != 3:
-            raise ValueError(f"occupied: expected shape (nx, ny, nz) or (nx, ny), got {occupied.shape}")
+            raise InputError("occupied", f"expected shape (nx, ny, nz) or (nx, ny), got {occupied.shape}")
         if min(occupied.shape) == 0:
-            raise ValueError(f"occupied: every dimension must be >= 1, got shape {occupied.shape}")
+            raise InputError("occupied", f"every dimension must be >= 1, got shape {occupied.shape}")
         occ = np.array(occupied, dtype=np.bool_, order="C", copy=True)
         occ.flags.writeable = False
         self._occ = occ
@@ -109,9 +111,8 @@ class OccupancyGrid:
         bad = np.abs(n_float - n) > 1e-6 * np.maximum(1.0, n)
         if bad.any() or (n < 1).any():
             ax = int(np.flatnonzero(bad | (n < 1))[0])
-            raise ValueError(
-                f"size[{ax}] = {size_arr[ax]:g} is not a positive whole multiple of resolution {r:g}"
-            )
+            raise InputError(("size", ax), f"= {size_arr[ax]:g} is not a positive whole multiple of resolution {r:g}",
+                             sep=" ")
         shape = tuple(int(v) for v in n)
         two_d = shape[2] == 1  # one layer: a 2-D map, box z ignored (as everywhere for nz == 1)
         b = as_boxes(boxes)
@@ -122,9 +123,9 @@ class OccupancyGrid:
             if two_d:  # a 2-D map ignores z
                 blo[2], bhi[2] = lo[2], hi[2]
             if (blo < lo - tol).any() or (bhi > hi + tol).any():
-                raise ValueError(
-                    f"boxes[{i}] = {row.tolist()} lies outside the world "
-                    f"[{lo[0]:g}, {hi[0]:g}] x [{lo[1]:g}, {hi[1]:g}] x [{lo[2]:g}, {hi[2]:g}]"
+                raise InputError(
+                    ("boxes", i), f"= {row.tolist()} lies outside the world "
+                    f"[{lo[0]:g}, {hi[0]:g}] x [{lo[1]:g}, {hi[1]:g}] x [{lo[2]:g}, {hi[2]:g}]", sep=" "
                 )
         occ = np.zeros(shape, dtype=np.bool_)
         for row in b:
@@ -216,18 +217,18 @@ class OccupancyGrid:
         try:
             p = np.asarray(points, dtype=float)
         except (TypeError, ValueError):
-            raise ValueError(f"{name}: expected a point (x, y, z) or points (M, 3) of numbers, got {points!r}") from None
+            raise InputError(name, f"expected a point (x, y, z) or points (M, 3) of numbers, got {points!r}") from None
         single = p.ndim == 1
         p = np.atleast_2d(p)
         if p.ndim != 2 or p.shape[1] not in (2, 3):
-            raise ValueError(f"{name}: expected a point (3,) or points (M, 3), got shape {np.shape(points)}")
+            raise InputError(name, f"expected a point (3,) or points (M, 3), got shape {np.shape(points)}")
         if p.shape[1] == 2:
             if not self.is_2d:
-                raise ValueError(f"{name}: (x, y) points need a 2-D map; this grid has {self.shape[2]} layers, give (x, y, z)")
+                raise InputError(name, f"(x, y) points need a 2-D map; this grid has {self.shape[2]} layers, give (x, y, z)")
             p = np.column_stack([p, np.full(len(p), self._origin[2] + 0.5 * self._res)])
         if not np.isfinite(p).all():
             i = int(np.flatnonzero(~np.isfinite(p).all(axis=1))[0])
-            raise ValueError(f"{name} {p[i].tolist()}: coordinates must be finite")
+            raise InputError(name, f"{p[i].tolist()}: coordinates must be finite", sep=" ")
         if self.is_2d:
             p = p.copy()
             p[:, 2] = self._origin[2] + 0.5 * self._res
@@ -259,11 +260,11 @@ class OccupancyGrid:
         if not np.all(inside):
             i = int(np.flatnonzero(~np.atleast_1d(inside))[0])
             lo, hi = self.bounds
-            label = name if single else f"{name}[{i}]"
+            label = (name,) if single else (name, i)
             given = np.atleast_2d(np.asarray(points, dtype=float))[i]  # as the caller wrote it
-            raise ValueError(
-                f"{label} {np.round(given, 6).tolist()} is outside the world "
-                f"[{lo[0]:g}, {hi[0]:g}] x [{lo[1]:g}, {hi[1]:g}] x [{lo[2]:g}, {hi[2]:g}]"
+            raise InputError(
+                label, f"{np.round(given, 6).tolist()} is outside the world "
+                f"[{lo[0]:g}, {hi[0]:g}] x [{lo[1]:g}, {hi[1]:g}] x [{lo[2]:g}, {hi[2]:g}]", sep=" "
             )
         u = (p - self._origin) / self._res
         idx = np.floor(u + _snap_tol(np.maximum(np.abs(p), np.abs(self._origin)), self._res)).astype(np.int64)
@@ -296,7 +297,7 @@ class OccupancyGrid:
         for name, pt in (("p", p), ("q", q)):
             pt_arr, single = self._points(pt, f"segment end {name}")
             if not single:
-                raise ValueError(f"segment end {name}: expected one point (x, y, z), got shape {np.shape(pt)}")
+                raise InputError(f"segment end {name}", f"expected one point (x, y, z), got shape {np.shape(pt)}")
             self.world_to_cell(pt_arr[0], name=f"segment end {name}")  # raises if outside the world
             ends.append(pt_arr[0])
         # contains() admits rounding error outside the world: clip so the kernel sees every cell
@@ -342,15 +343,23 @@ class OccupancyGrid:
 
     def _window(self, radius) -> int:
         if isinstance(radius, bool) or not isinstance(radius, (int, float, np.integer, np.floating)) or not np.isfinite(radius) or radius <= 0:
-            raise ValueError(f"radius: expected a number > 0, got {radius!r}")
+            raise InputError("radius", f"expected a number > 0, got {radius!r}")
         return max(1, int(np.floor(radius / self._res + 0.5)))
 
+    def cached(self, key, build):
+        """A derived array of this (immutable) grid, built by ``build()`` on first use and kept
+        with the grid: planners share the padded copy, the nearest-obstacle map, densities."""
+        if key not in self._cache:
+            self._cache[key] = build()
+        return self._cache[key]
+
     def _integral(self) -> np.ndarray:
-        if "integral" not in self._cache:
+        def build():
             s = np.zeros(tuple(n + 1 for n in self.shape), dtype=np.int64)
             s[1:, 1:, 1:] = self._occ.cumsum(0).cumsum(1).cumsum(2)
-            self._cache["integral"] = s
-        return self._cache["integral"]
+            return s
+
+        return self.cached("integral", build)
 
     def local_density(self, points, radius: float) -> np.ndarray | float:
         """Local obstacle density rho around each point (Eq. 29).
@@ -384,16 +393,16 @@ class OccupancyGrid:
         ``scipy.ndimage.distance_transform_edt``. The distance to the obstacle *surface* is
         smaller by at most half a cell diagonal.
         """
-        if "clearance" not in self._cache:
+        def build():
             from scipy.ndimage import distance_transform_edt
 
             if not self._occ.any():
-                dist = np.full(self.shape, np.inf)
-            else:
-                dist = distance_transform_edt(~self._occ, sampling=self._res)
+                return np.full(self.shape, np.inf)
+            dist = distance_transform_edt(~self._occ, sampling=self._res)
             dist.flags.writeable = False
-            self._cache["clearance"] = dist
-        return self._cache["clearance"]
+            return dist
+
+        return self.cached("clearance", build)
 
     def clearance(self, points) -> np.ndarray | float:
         """``clearance_map()`` at the cells containing the points: (M,) or a float."""
@@ -415,9 +424,9 @@ class OccupancyGrid:
         try:
             radius = float(radius)
         except (TypeError, ValueError):
-            raise ValueError(f"radius: expected a number >= 0, got {radius!r}") from None
+            raise InputError("radius", f"expected a number >= 0, got {radius!r}") from None
         if not np.isfinite(radius) or radius < 0:
-            raise ValueError(f"radius: expected a number >= 0, got {radius!r}")
+            raise InputError("radius", f"expected a number >= 0, got {radius!r}")
         if radius == 0:
             return self
         if self._boxes is not None:
@@ -473,7 +482,7 @@ class OccupancyGrid:
         Its origin's z is moved so that the centres sit at z; x and y are unchanged.
         """
         if self.is_2d:
-            raise ValueError("layer: the grid is already a 2-D map")
+            raise InputError("layer", "the grid is already a 2-D map")
         k = int(self.world_to_cell([self._origin[0], self._origin[1], z], name="layer height")[2])
         origin = self._origin.copy()
         origin[2] = float(z) - 0.5 * self._res

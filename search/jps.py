@@ -21,6 +21,8 @@ import math
 import numpy as np
 from numba import njit
 
+from constraints.errors import InputError
+
 from .astar import _octile
 from .heap import TIE, heap_grow, heap_pop, heap_push
 from .moves import move_free
@@ -378,7 +380,7 @@ def jps_cells(occ, start_cell, goal_cell, moves, turn=None, allowed_z=None, h_we
     is_2d = occ.shape[2] == 1
     K = len(moves)
     if not moves.lattice or K != (8 if is_2d else 26):
-        raise ValueError("jps: needs the full lattice (8-connected in 2-D, 26-connected in 3-D)")
+        raise InputError("jps", "needs the full lattice (8-connected in 2-D, 26-connected in 3-D)")
     cc = bool(corner_cutting)
     key = (cc, moves.offsets.tobytes())  # the tables are indexed by move position
     if key not in _TABLES:

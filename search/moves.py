@@ -26,6 +26,8 @@ from functools import lru_cache
 import numpy as np
 from numba import njit
 
+from constraints.errors import InputError
+
 __all__ = ["MoveSet", "move_set", "turn_costs", "TURN_KERNELS", "move_free", "steps_free"]
 
 
@@ -83,8 +85,8 @@ def move_set(is_2d: bool, corner_cutting: bool = False, level: int | None = None
     lattice = True
     if not is_2d and gamma_max is not None:
         if not math.radians(5.0) - 1e-12 <= gamma_max <= math.pi / 2 + 1e-12:
-            raise ValueError(
-                f"gamma_max: expected a climb bound in [5, 90] deg, got {math.degrees(gamma_max):g} deg "
+            raise InputError(
+                "gamma_max", f"expected a climb bound in [5, 90] deg, got {math.degrees(gamma_max):g} deg "
                 "(below 5 deg a climb would need a horizontal run of more than 11 cells per level)"
             )
         flat = [d for d in moves if d[2] == 0]
@@ -140,7 +142,7 @@ def turn_costs(moves: MoveSet, lam: float, k: float, kernel: str = "cosine") -> 
     the start, which has no incoming direction and costs nothing.
     """
     if kernel not in TURN_KERNELS:
-        raise ValueError(f"turn_kernel: unknown {kernel!r} (valid: {', '.join(TURN_KERNELS)})")
+        raise InputError("turn_kernel", f"unknown {kernel!r} (valid: {', '.join(TURN_KERNELS)})")
     u = moves.directions
     cosang = np.clip(u @ u.T, -1.0, 1.0)
     theta = np.arccos(cosang)

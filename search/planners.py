@@ -5,17 +5,20 @@ from __future__ import annotations
 
 import logging
 import math
-from types import SimpleNamespace
 
 import numpy as np
 
-from .planning import Found, NoPathError, Query, register
+from constraints import Limits
+from constraints.errors import InputError, InputTypeError, NoPathError, UnreachablePointError
+
+from .registry import register
+from .result import Found, Query, SearchResult, SearchStatus, path_through
 
 log = logging.getLogger(__name__)
 
-#: The paper's Table 4 values the search filters read when no ``limits`` is given. They equal
-#: ``constraints.Limits()`` (tested); ``search`` may not import ``constraints``.
-PAPER_LIMITS = SimpleNamespace(h_min=0.5, h_max=4.5, gamma_max=math.radians(30.0), range_max=15000.0)
+#: What the search filters read when no ``limits`` is given: the paper's Table 4 defaults
+#: (no altitude band: the grid's own vertical extent bounds the search).
+DEFAULT_LIMITS = Limits()
 
 
 def number(name, v, lo=None, hi=None, integer=False, above=False, none_ok=False):
@@ -29,16 +32,16 @@ def number(name, v, lo=None, hi=None, integer=False, above=False, none_ok=False)
     if hi is not None:
         what += f" <= {hi:g}"
     if isinstance(v, (bool, np.bool_)) or not isinstance(v, kinds) or not math.isfinite(float(v)):
-        raise ValueError(f"{name}: expected {what}, got {v!r}")
+        raise InputError(name, f"expected {what}, got {v!r}")
     if lo is not None and (v < lo or (above and v == lo)) or hi is not None and v > hi:
-        raise ValueError(f"{name}: expected {what}, got {v!r}")
+        raise InputError(name, f"expected {what}, got {v!r}")
     return int(v) if integer else float(v)
 
 
 def flag(name, v) -> bool:
     """v as a bool, or a TypeError naming the option."""
     if not isinstance(v, (bool, np.bool_)):
-        raise TypeError(f"{name}: expected True or False, got {v!r}")
+        raise InputTypeError(name, f"expected True or False, got {v!r}")
     return bool(v)
 
 
@@ -49,33 +52,36 @@ def connectivity_level(grid, connectivity) -> int:
         return 2 if grid.is_2d else 3
     if isinstance(connectivity, (bool, np.bool_)) or not isinstance(connectivity, (int, np.integer)) or connectivity not in table:
         kind = "a 2-D map" if grid.is_2d else "a 3-D grid"
-        raise ValueError(f"connectivity: {connectivity!r} is not valid on {kind} (valid: {', '.join(map(str, table))})")
+        raise InputError("connectivity", f"{connectivity!r} is not valid on {kind} (valid: {', '.join(map(str, table))})")
     return table[connectivity]
 
 
 def read_limits(limits):
     """The altitude band, climb bound and range the search filters use, from any object with
-    ``h_min``, ``h_max`` (m), ``gamma_max`` (rad) and ``range_max`` (m), e.g.
-    ``constraints.Limits``; None: the paper's values."""
+    ``h_min``, ``h_max`` (m, or None for no band), ``gamma_max`` (rad) and ``range_max`` (m),
+    e.g. ``constraints.Limits``; None: :data:`DEFAULT_LIMITS`."""
     if limits is None:
-        return PAPER_LIMITS
+        return DEFAULT_LIMITS
     missing = [a for a in ("h_min", "h_max", "gamma_max", "range_max") if not hasattr(limits, a)]
     if missing:
-        raise TypeError(f"limits: expected an object with h_min, h_max, gamma_max, range_max (constraints.Limits); "
+        raise InputTypeError("limits", f"expected an object with h_min, h_max, gamma_max, range_max (constraints.Limits); "
                         f"{type(limits).__name__} has no {', '.join(missing)}")
     return limits
 
 
 def altitude_mask(query: Query, lim) -> np.ndarray:
-    """(nz,) bool: the levels whose cell centres lie in [h_min, h_max] (Eq. 14). Raises
-    ValueError when the start or goal is outside the band."""
+    """(nz,) bool: the levels whose cell centres lie in [h_min, h_max] (Eq. 14), every level
+    when the limits have no band. Raises :class:`UnreachablePointError` when the start or goal
+    is outside the band."""
     grid = query.grid
     z = grid.origin[2] + (np.arange(grid.shape[2]) + 0.5) * grid.resolution
+    if lim.h_min is None:
+        return np.ones(len(z), bool)
     allowed = (z >= lim.h_min - 1e-9) & (z <= lim.h_max + 1e-9)
     for name, p, c in (("start", query.start, query.start_cell), ("goal", query.goal, query.goal_cell)):
         if not (lim.h_min - 1e-9 <= p[2] <= lim.h_max + 1e-9) or not allowed[c[2]]:
-            raise ValueError(
-                f"{name} {p.tolist()}: altitude {p[2]:g} m (cell centre {z[c[2]]:g} m) is outside the altitude band "
+            raise UnreachablePointError(
+                name, f"{p.tolist()}: altitude {p[2]:g} m (cell centre {z[c[2]]:g} m) is outside the altitude band "
                 f"[{lim.h_min:g}, {lim.h_max:g}] m of limits; pass limits with a band that contains it"
             )
     return allowed
@@ -83,15 +89,13 @@ def altitude_mask(query: Query, lim) -> np.ndarray:
 
 def path_length(query: Query, cells) -> float:
     """Length (m) of the path through these cells, start and goal included."""
-    from .planning import path_through
-
     p = path_through(query.grid.cell_to_world(cells), query.start, query.goal)
     return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
 
 
 # ------------------------------------------------------------------------------- A*
 @register("astar", connectivity=None, corner_cutting=False)
-def _astar(query: Query, connectivity, corner_cutting):
+def _plan_astar(query: Query, connectivity, corner_cutting):
     from .astar import astar_cells
 
     level = connectivity_level(query.grid, connectivity)
@@ -105,9 +109,7 @@ def padded_grid(grid):
     """The grid's padded flat copy for the A* kernel, kept with the (immutable) grid."""
     from .astar import padded
 
-    if "padded" not in grid._cache:
-        grid._cache["padded"] = padded(grid.occupied)
-    return grid._cache["padded"]
+    return grid.cached("padded", lambda: padded(grid.occupied))
 
 
 # ---------------------------------------------------------------------- improved A*
@@ -120,7 +122,7 @@ IMPROVED_ASTAR_OPTIONS = dict(
 EXACT_STATE_BUDGET_BYTES = 3 * 2**30
 
 
-def improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn_kernel, adaptive_heuristic,
+def plan_improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn_kernel, adaptive_heuristic,
                    variable_step, step_divisor, jps, exact, limits) -> Found:
     """Improved A* (section 4.1): f = g + (1 - P) h + lambda C_turn (Eq. 21-24).
 
@@ -144,7 +146,7 @@ def improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn_kern
     corner_cutting, adaptive_heuristic = flag("corner_cutting", corner_cutting), flag("adaptive_heuristic", adaptive_heuristic)
     variable_step, jps, exact = flag("variable_step", variable_step), flag("jps", jps), flag("exact", exact)
     if not isinstance(turn_kernel, str):
-        raise ValueError(f"turn_kernel: expected a name, got {turn_kernel!r}")
+        raise InputError("turn_kernel", f"expected a name, got {turn_kernel!r}")
     lim = read_limits(limits)
     level = connectivity_level(grid, connectivity)
     if grid.is_2d:
@@ -159,17 +161,17 @@ def improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn_kern
 
         full = 2 if grid.is_2d else 3
         if level != full:
-            raise ValueError(f"jps: jump-point pruning needs the full lattice (connectivity {8 if grid.is_2d else 26}), "
-                             f"got connectivity={connectivity!r}")
+            raise InputError("jps", f"jump-point pruning needs the full lattice (connectivity {8 if grid.is_2d else 26}), "
+                                    f"got connectivity={connectivity!r}")
         if len(moves) != (8 if grid.is_2d else 26):
-            raise ValueError(
-                "jps: jump-point pruning needs the 26-connected lattice, but the climb bound of "
+            raise InputError(
+                "jps", "jump-point pruning needs the 26-connected lattice, but the climb bound of "
                 f"{math.degrees(gamma):g} deg (limits.gamma_max) removes or replaces its steep moves; "
                 "use jps=False, or limits with gamma_max_deg=90"
             )
     elif exact and state_bytes(grid.occupied.size, len(moves), True) > EXACT_STATE_BUDGET_BYTES:
-        raise ValueError(
-            f"exact: the (cell, incoming move) search would need {state_bytes(grid.occupied.size, len(moves), True) / 2**30:.1f} GiB "
+        raise InputError(
+            "exact", f"the (cell, incoming move) search would need {state_bytes(grid.occupied.size, len(moves), True) / 2**30:.1f} GiB "
             f"for {grid.occupied.size} cells x {len(moves) + 1} directions; use exact=False (the paper's cell-state search) or a coarser grid"
         )
     lam_try = lam
@@ -188,7 +190,8 @@ def improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn_kern
         expanded_total += expanded
         if len(cells) == 0:
             if allowed is not None:
-                info["filters"] = (f"with the altitude band [{lim.h_min:g}, {lim.h_max:g}] m and climbs of at most "
+                band = "" if lim.h_min is None else f"with the altitude band [{lim.h_min:g}, {lim.h_max:g}] m and "
+                info["filters"] = (f"{band}climbs of at most "
                                    f"{math.degrees(gamma):g} deg")
             return Found(cells, expanded_total, info=info)
         length = path_length(query, cells)
@@ -207,12 +210,12 @@ def improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn_kern
     return Found(cells, expanded_total, info=info)
 
 
-register("improved_astar", **IMPROVED_ASTAR_OPTIONS)(improved_astar)
+register("improved_astar", **IMPROVED_ASTAR_OPTIONS)(plan_improved_astar)
 
 
 # ------------------------------------------------------------------------------ JPS
 @register("jps", corner_cutting=False)
-def _jps(query: Query, corner_cutting):
+def _plan_jps(query: Query, corner_cutting):
     """Jump Point Search (Eq. 26) on the full lattice; optimal, like astar."""
     from .jps import jps_cells
     from .moves import move_set
@@ -225,7 +228,7 @@ def _jps(query: Query, corner_cutting):
 
 # --------------------------------------------------------------------------- Theta*
 @register("theta_star", connectivity=None, corner_cutting=False)
-def _theta_star(query: Query, connectivity, corner_cutting):
+def _plan_theta_star(query: Query, connectivity, corner_cutting):
     """Any-angle Theta*; every segment of the path has grid line of sight."""
     from .moves import move_set
     from .theta_star import theta_star_cells
@@ -246,19 +249,18 @@ def _path_cells(grid, path) -> np.ndarray:
 
 def _run_field(query: Query, enhanced: bool, limits, **params) -> Found:
     from .apf import apf_path
-    from .planning import SearchResult
 
     grid = query.grid
     lim = read_limits(limits)
     z_band = gamma = None
     if not grid.is_2d:
         altitude_mask(query, lim)
-        z_band, gamma = (lim.h_min, lim.h_max), float(lim.gamma_max)
+        z_band, gamma = lim.z_band, float(lim.gamma_max)
     for name in ("influence", "step", "eta"):
         if name in params:
             params[name] = number(name, params[name], 0.0, above=True)
     if "step" in params and params["step"] > 0.8:
-        raise ValueError(f"step: expected at most 0.8 cells (the field's steps stay inside a cell's reach), got {params['step']!r}")
+        raise InputError("step", f"expected at most 0.8 cells (the field's steps stay inside a cell's reach), got {params['step']!r}")
     params["patience"] = number("patience", params["patience"], 1, integer=True)
     params["max_iter"] = number("max_iter", params["max_iter"], 1, 10**8, integer=True, none_ok=True)
     for name in ("memory_weight", "turn_weight"):
@@ -271,7 +273,7 @@ def _run_field(query: Query, enhanced: bool, limits, **params) -> Found:
     info = {"iterations": iters, "virtual_targets": n_virtual, "random_jumps": n_jumps}
     if status != "success":
         name = "enhanced_apf" if enhanced else "apf"
-        partial = SearchResult(path, _path_cells(grid, path), iters, 0.0, name, params, "stalled", info)
+        partial = SearchResult(path, _path_cells(grid, path), iters, 0.0, name, params, SearchStatus.STALLED, info)
         raise NoPathError(
             f"{name}: {status} at {np.round(path[-1], 3).tolist()} after {iters} iterations "
             f"({np.linalg.norm(path[-1] - query.goal):.2f} m from the goal)",
@@ -281,14 +283,14 @@ def _run_field(query: Query, enhanced: bool, limits, **params) -> Found:
 
 
 @register("apf", influence=3.0, eta=2.0, step=0.5, patience=40, max_iter=None, limits=None)
-def _apf(query: Query, limits, **params):
+def _plan_apf(query: Query, limits, **params):
     """The classic potential field (distances in cells). Stalls raise NoPathError(status="stalled")."""
     return _run_field(query, False, limits, **params)
 
 
 @register("enhanced_apf", influence=3.0, eta=2.0, patience=40, max_iter=None, memory_weight=1.0,
           turn_weight=0.2, seed=0, limits=None)
-def _enhanced_apf(query: Query, limits, **params):
+def _plan_enhanced_apf(query: Query, limits, **params):
     """The enhanced potential field of section 4.2 (distances in cells); seeded."""
     return _run_field(query, True, limits, **params)
 
@@ -335,7 +337,7 @@ def _corner_pieces(grid, waypoints, radius_cells, gamma, z_band, influence, eta,
 
 
 @register("hybrid", **HYBRID_OPTIONS)
-def _hybrid(query: Query, refine, corner_radius, rdp_epsilon, influence, eta, seed, **astar_options):
+def _plan_hybrid(query: Query, refine, corner_radius, rdp_epsilon, influence, eta, seed, **astar_options):
     """The paper's hybrid (Figure 3): improved A* for the global path, collision-aware RDP, the
     enhanced APF rounding its corners (the global waypoints as successive targets), RDP again.
 
@@ -345,7 +347,6 @@ def _hybrid(query: Query, refine, corner_radius, rdp_epsilon, influence, eta, se
     corner_radius (cells): how far before and after a corner the refinement starts and ends;
     rdp_epsilon (cells): the RDP tolerance (Eq. 33).
     """
-    from .planning import path_through
     from .rdp import simplify
 
     refine = flag("refine", refine)
@@ -353,7 +354,7 @@ def _hybrid(query: Query, refine, corner_radius, rdp_epsilon, influence, eta, se
     rdp_epsilon = number("rdp_epsilon", rdp_epsilon, 0.0)
     influence, eta = number("influence", influence, 0.0, above=True), number("eta", eta, 0.0, above=True)
     seed = number("seed", seed, 0, integer=True)
-    found = improved_astar(query, **astar_options)
+    found = plan_improved_astar(query, **astar_options)
     if len(found.cells) == 0:
         return found
     grid = query.grid
@@ -365,7 +366,7 @@ def _hybrid(query: Query, refine, corner_radius, rdp_epsilon, influence, eta, se
                 global_waypoints=len(waypoints), corners_refined=0)
     path = waypoints
     if refine and len(waypoints) > 2:
-        z_band = None if grid.is_2d else (lim.h_min, lim.h_max)
+        z_band = None if grid.is_2d else lim.z_band
         rounded, info["corners_refined"] = _corner_pieces(grid, waypoints, float(corner_radius), gamma, z_band,
                                                           float(influence), float(eta), int(seed))
         path = simplify(grid, rounded, rdp_epsilon, gamma)

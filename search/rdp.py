@@ -15,6 +15,8 @@ import math
 import numpy as np
 from numba import njit
 
+from constraints.errors import InputError
+
 from .line_of_sight import segment_blocked
 
 __all__ = ["rdp_keep", "simplify"]
@@ -89,7 +91,7 @@ def simplify(grid, path, epsilon: float = 1.0, gamma_max: float | None = None) -
     if len(path) <= 2:
         return path.copy()
     if not np.isfinite(epsilon) or epsilon < 0:
-        raise ValueError(f"epsilon: expected a number >= 0 (cells), got {epsilon!r}")
+        raise InputError("epsilon", f"expected a number >= 0 (cells), got {epsilon!r}")
     u = grid.to_units(path)
     if grid.is_2d:
         u[:, 2] = 0.5

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from constraints.errors import InputError
+
 __all__ = ["Corridor", "build_corridor"]
 
 
@@ -75,7 +77,7 @@ def build_corridor(grid, path, z_band=None, max_growth: float = 10.0) -> Corrido
     """
     path = np.asarray(path, float)
     if path.ndim != 2 or path.shape[1] != 3 or len(path) < 2:
-        raise ValueError(f"path: expected (M >= 2, 3) points, got shape {path.shape}")
+        raise InputError("path", f"expected (M >= 2, 3) points, got shape {path.shape}")
     occ = grid.occupied
     res = grid.resolution
     max_cells = max(0, int(np.floor(max_growth / res)))
@@ -91,11 +93,11 @@ def build_corridor(grid, path, z_band=None, max_growth: float = 10.0) -> Corrido
     while stack:
         a, b = stack.pop()
         if not grid.line_of_sight(a, b):
-            raise ValueError(f"path: segment {a.tolist()} -> {b.tolist()} is not in free space on the grid")
+            raise InputError("path", f"segment {a.tolist()} -> {b.tolist()} is not in free space on the grid")
         r = _cell_range(grid, a, b)
         if not _free(occ, r):
             if np.linalg.norm(b - a) < 1e-9:
-                raise ValueError(f"path: point {a.tolist()} has no free cell around it")
+                raise InputError("path", f"point {a.tolist()} has no free cell around it")
             m = 0.5 * (a + b)
             stack.append((m, b))
             stack.append((a, m))
@@ -129,3 +131,17 @@ def _verify(grid, corridor):
         hi = np.clip(hi, 0, np.array(grid.shape) - 1)
         if grid.occupied[lo[0]:hi[0] + 1, lo[1]:hi[1] + 1, lo[2]:hi[2] + 1].any():
             raise AssertionError(f"corridor box {i} covers an occupied cell")
+
+
+def hull_inside(traj, boxes, z_band=None, tol: float = 1e-9) -> bool:
+    """Every Bernstein control point of piece i inside box i (and the band): the whole curve
+    then is (convex hull), an exact test, not a sampled one."""
+    cps = traj.bernstein(0)
+    if boxes is not None:
+        b = np.asarray(boxes, float)
+        if ((cps < b[:, None, :3] - tol) | (cps > b[:, None, 3:] + tol)).any():
+            return False
+    if z_band is not None:
+        if (cps[:, :, 2] < z_band[0] - tol).any() or (cps[:, :, 2] > z_band[1] + tol).any():
+            return False
+    return True

@@ -25,6 +25,8 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from constraints import InputError, Kinematics
+from constraints.kinematics import G, JUDGING_SPEED
 from search.boxes import point_box_distance
 
 __all__ = [
@@ -38,7 +40,6 @@ __all__ = [
 
 TURN_THRESHOLD_DEG = 5.0
 PAPER_WEIGHTS = {"L": 0.30, "N": 0.15, "T": 0.10, "S": 0.25, "C": 0.05, "A": 0.15}  # Eq. 20
-G = 9.80665  # m/s^2
 
 
 def _number(v) -> bool:
@@ -49,16 +50,16 @@ def _polyline(points, name: str = "points") -> np.ndarray:
     try:
         p = np.asarray(points, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected an (M, 3) array of numbers, got {points!r:.80}") from None
+        raise InputError(name, f"expected an (M, 3) array of numbers, got {points!r:.80}") from None
     if p.ndim != 2 or p.shape[1] not in (2, 3):
-        raise ValueError(f"{name}: expected an (M, 3) array of points, got shape {p.shape}")
+        raise InputError(name, f"expected an (M, 3) array of points, got shape {p.shape}")
     if p.shape[1] == 2:
         p = np.column_stack([p, np.zeros(len(p))])
     if len(p) < 2:
-        raise ValueError(f"{name}: a path needs at least 2 points, got {len(p)}")
+        raise InputError(name, f"a path needs at least 2 points, got {len(p)}")
     if not np.isfinite(p).all():
         i = int(np.flatnonzero(~np.isfinite(p).all(axis=1))[0])
-        raise ValueError(f"{name}[{i}] = {p[i].tolist()}: coordinates must be finite (no NaN or inf)")
+        raise InputError((name, i), f"= {p[i].tolist()}: coordinates must be finite (no NaN or inf)", sep=" ")
     return p
 
 
@@ -110,24 +111,24 @@ def composite_score(rows: Sequence[Mapping], weights: Mapping | None = None) -> 
     unknown = sorted(set(w) - set(keys))
     missing = [k for k in keys if k not in w]
     if unknown or missing:
-        raise ValueError(f"weights: expected the keys {', '.join(keys)}; unknown {unknown}, missing {missing}")
+        raise InputError("weights", f"expected the keys {', '.join(keys)}; unknown {unknown}, missing {missing}")
     for k in keys:
         if not _number(w[k]) or w[k] < 0:
-            raise ValueError(f"weights[{k!r}] = {w[k]!r}: must be a finite number >= 0")
+            raise InputError(f"weights[{k!r}]", f"= {w[k]!r}: must be a finite number >= 0", sep=" ")
     total = sum(w.values())
     if abs(total - 1.0) > 1e-9:
-        raise ValueError(f"weights: must sum to 1, they sum to {total:.6g}")
+        raise InputError("weights", f"must sum to 1, they sum to {total:.6g}")
     rows = list(rows)
     if not rows:
-        raise ValueError("rows: need at least one row (one per algorithm)")
+        raise InputError("rows", "need at least one row (one per algorithm)")
     X = np.empty((len(rows), len(keys)))
     for i, row in enumerate(rows):
         for j, k in enumerate(keys):
             if k not in row:
-                raise ValueError(f"rows[{i}]: missing metric {k!r} (each row needs {', '.join(keys)})")
+                raise InputError(("rows", i), f"missing metric {k!r} (each row needs {', '.join(keys)})")
             v = row[k]
             if not _number(v):
-                raise ValueError(f"rows[{i}][{k!r}] = {v!r}: must be a finite number")
+                raise InputError(("rows", i, f"[{k!r}]"), f"= {v!r}: must be a finite number", sep=" ")
             X[i, j] = float(v)
     X[:, keys.index("S")] = 1.0 - X[:, keys.index("S")]  # Eq. 17
     lo, hi = X.min(axis=0), X.max(axis=0)
@@ -137,8 +138,9 @@ def composite_score(rows: Sequence[Mapping], weights: Mapping | None = None) -> 
     return [float(v) for v in Xs @ wv]  # Eq. 19
 
 
-def payload_metrics(samples: Mapping, boxes=None, g: float = G, speed_eps: float = 0.05) -> dict:
-    """What a slung payload feels along a sampled trajectory.
+def payload_metrics(samples: Mapping, boxes=None, g: float = G, speed_eps: float = JUDGING_SPEED) -> dict:
+    """What a slung payload feels along a sampled trajectory (formulas:
+    :class:`constraints.Kinematics`).
 
     samples: ``p``, ``v``, ``a`` arrays (M, 3) (SI units), as from ``Trajectory.sample(dt)``.
     boxes: obstacle boxes (K, 6) for the clearance, or None.
@@ -147,52 +149,43 @@ def payload_metrics(samples: Mapping, boxes=None, g: float = G, speed_eps: float
     ``a_lat_max`` m/s^2: |v x a| / |v|, the acceleration normal to the velocity (= v * omega, Eq. 2);
     ``heading_rate_max`` rad/s: |d psi / dt| of the horizontal heading psi = atan2(vy, vx);
     ``swing_angle_max`` rad: atan(v * omega / g) with v the horizontal speed and omega the
-    heading rate, i.e. atan(|vx ay - vy ax| / |v_xy| / g): the sideways pull a turn puts on a
-    slung load (a vertical pull-up changes the load's weight, not its swing, so it is not in);
+    heading rate: the sideways pull a turn puts on a slung load (a vertical pull-up changes the
+    load's weight, not its swing, so it is not in);
     ``curvature_max`` 1/m: |v x a| / |v|^3 (Eq. 38);
     ``climb_angle_max`` rad: |atan(vz / |v_xy|)| (Eq. 12);
     ``speed_max`` m/s, ``clearance_min`` m (inf without boxes).
-    Directions are undefined at rest, so heading rate, curvature and climb angle are taken
-    only where the relevant speed exceeds ``speed_eps`` m/s (the horizontal speed for the
-    heading rate); lateral acceleration and swing are 0 at rest.
+    Directions are undefined at rest, so heading rate, swing, curvature and climb angle are
+    taken only where the relevant speed is at least ``speed_eps`` m/s (the horizontal speed for
+    heading rate and swing; by default the judging speed of the report); lateral acceleration
+    is 0 at rest.
     """
     p = _samples(samples, "p")
-    v = _samples(samples, "v", len(p))
-    a = _samples(samples, "a", len(p))
-    speed = np.linalg.norm(v, axis=1)
-    cross = np.linalg.norm(np.cross(v, a), axis=1)
-    moving = speed > speed_eps
-    a_lat = np.zeros(len(p))
-    a_lat[moving] = cross[moving] / speed[moving]
-    kappa = np.zeros(len(p))
-    kappa[moving] = cross[moving] / speed[moving] ** 3
-    vh2 = v[:, 0] ** 2 + v[:, 1] ** 2
-    horiz = np.sqrt(vh2) > speed_eps
-    psi_dot = np.zeros(len(p))
-    psi_dot[horiz] = (v[horiz, 0] * a[horiz, 1] - v[horiz, 1] * a[horiz, 0]) / vh2[horiz]
-    a_turn = np.sqrt(vh2) * np.abs(psi_dot)  # v * omega in the horizontal plane
-    gamma = np.zeros(len(p))
-    gamma[moving] = np.arctan2(np.abs(v[moving, 2]), np.sqrt(vh2[moving]))
+    k = Kinematics(_samples(samples, "v", len(p)), _samples(samples, "a", len(p)))
+    moving, horiz = k.judged(speed_eps), k.judged_horizontally(speed_eps)
+
+    def worst(x, where):
+        return float(np.max(x, where=where, initial=0.0))
+
     clearance = float(np.min(point_box_distance(p, boxes))) if boxes is not None and len(np.atleast_2d(boxes)) else math.inf
     return {
-        "a_lat_max": float(a_lat.max()),
-        "heading_rate_max": float(np.abs(psi_dot).max()),
-        "swing_angle_max": float(np.arctan(a_turn.max() / g)),
-        "curvature_max": float(kappa.max()),
-        "climb_angle_max": float(gamma.max()),
-        "speed_max": float(speed.max()),
+        "a_lat_max": float(k.lateral_acceleration.max()),
+        "heading_rate_max": worst(k.heading_rate, horiz),
+        "swing_angle_max": worst(k.swing_angle(g), horiz),
+        "curvature_max": worst(k.curvature, moving),
+        "climb_angle_max": worst(k.climb_angle, moving),
+        "speed_max": float(k.speed.max()),
         "clearance_min": clearance,
     }
 
 
 def _samples(samples: Mapping, key: str, n: int | None = None) -> np.ndarray:
     if key not in samples:
-        raise ValueError(f"samples: missing {key!r} (need p, v, a as (M, 3) arrays)")
+        raise InputError("samples", f"missing {key!r} (need p, v, a as (M, 3) arrays)")
     arr = np.asarray(samples[key], dtype=float)
     if arr.ndim != 2 or arr.shape[1] != 3 or len(arr) == 0:
-        raise ValueError(f"samples[{key!r}]: expected an (M, 3) array, got shape {arr.shape}")
+        raise InputError(f"samples[{key!r}]", f"expected an (M, 3) array, got shape {arr.shape}")
     if n is not None and len(arr) != n:
-        raise ValueError(f"samples[{key!r}]: has {len(arr)} rows, samples['p'] has {n}")
+        raise InputError(f"samples[{key!r}]", f"has {len(arr)} rows, samples['p'] has {n}")
     if not np.isfinite(arr).all():
-        raise ValueError(f"samples[{key!r}]: values must be finite (no NaN or inf)")
+        raise InputError(f"samples[{key!r}]", f"values must be finite (no NaN or inf)")
     return arr

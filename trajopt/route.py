@@ -2,106 +2,146 @@
 
 search (the hybrid by default) on the grid inflated by the vehicle's bounding sphere plus the
 safety distance -> collision-aware RDP -> a corridor of free boxes -> the corridor QP (the
-points to visit are fixed knots, the others move inside their boxes) -> toppra retiming ->
-the report on dense samples, clearance measured to the world's real (not inflated) boxes.
+points to visit are fixed knots, the others move inside their boxes) -> the retiming -> the
+report on dense samples, clearance measured to the world's real (not inflated) boxes.
 """
 
 from __future__ import annotations
 
 import logging
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from constraints import Limits
+from constraints import InfeasibleError, InputError, Limits, NoPathError, UnreachablePointError
+from constraints.errors import field_name
+from search import plan, planner_options
+from search.rdp import simplify
 
 from .corridor import build_corridor
-from .optimizer import InfeasibleError, optimize
+from .optim.optimize import optimize
 
-__all__ = ["plan_route", "search_path", "PLANNER_DEFAULTS"]
+__all__ = ["plan_route", "search_path", "Route", "LegSearch", "PLANNER_DEFAULTS"]
 
 log = logging.getLogger(__name__)
 
 PLANNER_DEFAULTS = {"algorithm": "hybrid"}
 
 
-def plan_route(world, points, limits: Limits | None = None, planner: dict | None = None, dt_check: float = 0.02):
-    """The trajectory that visits ``points`` (M, 3) m in order in ``world`` (a
-    :class:`trajopt.worlds.World` with one domain), under ``limits``.
+@dataclass(frozen=True)
+class LegSearch:
+    """One searched leg: the planner, its wall time (s), nodes expanded, the searched length
+    (m, before RDP) and the number of points after RDP."""
 
-    planner: ``{"algorithm": name, **options}`` for :func:`search.plan` (default the hybrid;
-    the limits are passed to planners that take them). Raises ``NoPathError`` (search) or
-    :class:`InfeasibleError` when the task cannot be done, ValueError for bad input.
-    """
-    t0 = time.perf_counter()
-    limits = Limits() if limits is None else limits
-    if len(world.domains) != 1:
-        raise ValueError(f"world: {world.name!r} has {len(world.domains)} domains; plan_route plans on one grid "
-                         "(warehouse, city or a custom world)")
+    algorithm: str
+    time_s: float
+    nodes_expanded: int
+    length_m: float
+    points: int
+
+
+@dataclass
+class Route:
+    """How a world trajectory was found: the planner's polyline ``path`` (M, 3) m after RDP,
+    the index of each visited point in it (``path_index``) and among the trajectory's knots
+    (``visit``), one :class:`LegSearch` per leg, and the wall times (s)."""
+
+    path: np.ndarray
+    path_index: list
+    legs: list = field(default_factory=list)
+    visit: list = field(default_factory=list)
+    search_s: float = 0.0
+    planning_time_s: float = 0.0
+
+
+def _points(world, points) -> np.ndarray:
     pts = np.asarray(points, float)
     if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 2:
-        raise ValueError(f"waypoints: expected at least two points [x, y, z], got shape {pts.shape}")
+        raise InputError("waypoints", f"expected at least two points [x, y, z], got shape {pts.shape}")
     if world.grid.is_2d:
         off = np.flatnonzero(np.abs(pts[:, 2] - pts[0, 2]) > 1e-9)
         if len(off):
             i = int(off[0])
-            raise ValueError(f"waypoints[{i}]: a 2-D world has one altitude; z = {pts[i, 2]:g} differs from waypoints[0]'s {pts[0, 2]:g}")
+            raise InputError(("waypoints", i), f"a 2-D world has one altitude; z = {pts[i, 2]:g} differs from "
+                                               f"waypoints[0]'s {pts[0, 2]:g}")
     keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9])  # a repeated point is one visit
     pts = pts[keep]
     if len(pts) < 2:
-        raise ValueError("waypoints: need at least two distinct points")
+        raise InputError("waypoints", "need at least two distinct points")
+    return pts
+
+
+def plan_route(world, points, limits: Limits | None = None, planner: dict | None = None, dt_check: float = 0.02):
+    """The trajectory that visits ``points`` (M, 3) m in order in ``world`` (a
+    :class:`trajopt.worlds.World` with one domain), under ``limits``; its ``route`` is the
+    :class:`Route`.
+
+    planner: ``{"algorithm": name, **options}`` for :func:`search.plan` (default the hybrid;
+    the limits are passed to planners that take them). Raises ``NoPathError`` (search) or
+    :class:`InfeasibleError` when the task cannot be done, :class:`InputError` for bad input.
+    """
+    t0 = time.perf_counter()
+    limits = Limits() if limits is None else limits
+    if len(world.domains) != 1:
+        raise InputError("world", f"{world.name!r} has {len(world.domains)} domains; plan_route plans on one grid "
+                                  "(warehouse, city or a custom world)")
+    pts = _points(world, points)
     grid = world.grid.inflate(limits.inflation_radius)
-    path, visit, legs = search_path(grid, pts, limits, planner)
-    search_s = time.perf_counter() - t0
-    band = None if grid.is_2d else (limits.h_min, limits.h_max)
-    corridor = build_corridor(grid, path, band)
+    route = search_path(grid, pts, limits, planner)
+    band = None if grid.is_2d else limits.z_band
+    corridor = build_corridor(grid, route.path, band)
     # the corridor keeps every input point (it only inserts midpoints): find the visited ones
-    visit_c = [int(np.flatnonzero(np.all(np.abs(corridor.waypoints - path[k]) < 1e-9, axis=1))[0]) for k in visit]
+    visit_c = [int(np.flatnonzero(np.all(np.abs(corridor.waypoints - route.path[k]) < 1e-9, axis=1))[0])
+               for k in route.path_index]
     try:
         traj = optimize(None, limits, corridor=corridor, obstacles=world.boxes, visit=visit_c, dt_check=dt_check)
     except InfeasibleError as e:
         if e.trajectory is not None:
-            e.trajectory.info.update(path=path, legs=legs)
+            e.trajectory.route = route
         raise
-    traj.info.update(path=path, legs=legs, search_s=search_s, planning_time_s=time.perf_counter() - t0,
-                     visit=[int(k) for k in np.asarray(traj.info["knot_map"])[visit_c]])
+    route.visit = [int(k) for k in np.asarray(traj.knot_map)[visit_c]]
+    route.planning_time_s = time.perf_counter() - t0
+    traj.route = route
     return traj
 
 
-def search_path(grid, points, limits: Limits, planner: dict | None = None):
-    """Search (inflated) grid from each point to the next and simplify each leg with the
-    collision-aware RDP: (path (M, 3), index of each point in path, one dict per leg with
-    ``algorithm``, ``time_s``, ``nodes_expanded``, ``length_m``, ``points``). Errors name the
-    waypoint (``waypoints[i]``) or the planner option (``planner.<name>``)."""
-    from search import NoPathError, plan
-    from search.planning import _PLANNERS
-    from search.rdp import simplify
-
-    pts = np.asarray(points, float)
+def _options(planner, limits):
+    """(algorithm, options) from ``{"algorithm": name, **options}``, errors under ``planner``."""
     opts = dict(PLANNER_DEFAULTS, **(planner or {}))
     algorithm = opts.pop("algorithm")
-    if algorithm not in _PLANNERS:
-        raise ValueError(f"planner.algorithm: unknown {algorithm!r} (valid: {', '.join(sorted(_PLANNERS))})")
-    if "limits" in _PLANNERS[algorithm].defaults:
+    try:
+        defaults = planner_options(algorithm)
+    except InputError as e:
+        raise e.prefixed("planner") from None
+    if "limits" in defaults:
         opts.setdefault("limits", limits)
+    return algorithm, opts
+
+
+def search_path(grid, points, limits: Limits, planner: dict | None = None, names=None) -> Route:
+    """Search (inflated) grid from each point to the next and simplify each leg with the
+    collision-aware RDP: a :class:`Route` (its ``visit`` is filled in by the optimiser).
+    Errors name the point (``waypoints[i]``, or ``names[i]`` when given) or the planner
+    option (``planner.<name>``)."""
+    t0 = time.perf_counter()
+    pts = np.asarray(points, float)
+    algorithm, opts = _options(planner, limits)
     gamma = None if grid.is_2d else limits.gamma_max
-    path, visit, legs = [pts[0]], [0], []
+    label = (lambda k: ("waypoints", k)) if names is None else (lambda k: (names[k],))
+    path, index, legs = [pts[0]], [0], []
     for i, (a, b) in enumerate(zip(pts[:-1], pts[1:])):
         try:
             res = plan(grid, a, b, algorithm, **opts)
         except NoPathError as e:
-            raise NoPathError(f"waypoints[{i}] -> waypoints[{i + 1}]: {e.reason}", e.status, e.partial) from None
-        except ValueError as e:
-            msg = str(e)
-            for word, k in (("start", i), ("goal", i + 1)):
-                if msg.startswith(word):  # the planner names the leg's point: name the waypoint
-                    raise ValueError(f"waypoints[{k}]{msg[len(word):]}") from None
-            raise ValueError(f"planner.{msg}") from None
-        except TypeError as e:
-            raise TypeError(f"planner.{e}") from None
+            raise e.within(f"{field_name(label(i))} -> {field_name(label(i + 1))}") from None
+        except (InputError, UnreachablePointError) as e:  # the leg's start and goal are the caller's points
+            point = {"start": i, "goal": i + 1}.get(e.path[0] if e.path else None)
+            if point is not None:
+                raise e.at(*label(point)) from None
+            raise e.prefixed("planner") if isinstance(e, InputError) else e from None
         leg = simplify(grid, res.path, 1.0, gamma)
-        legs.append({"algorithm": algorithm, "time_s": res.time_s, "nodes_expanded": res.nodes_expanded,
-                     "length_m": res.length, "points": len(leg)})
+        legs.append(LegSearch(algorithm, res.time_s, res.nodes_expanded, res.length, len(leg)))
         path.extend(leg[1:])
-        visit.append(len(path) - 1)
-    return np.array(path), visit, legs
+        index.append(len(path) - 1)
+    return Route(np.array(path), index, legs, search_s=time.perf_counter() - t0)

@@ -13,17 +13,41 @@ own control points), which is how the corridor and the altitude band become guar
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from enum import Enum
 
 import numpy as np
 
-__all__ = ["Trajectory", "bernstein_matrix"]
+from constraints.errors import InputError
+
+__all__ = ["Trajectory", "Method", "Retiming", "bernstein_matrix", "falling_factorial"]
+
+
+class Method(str, Enum):
+    """What made a trajectory's curve (a ``str``: ``Method.QP == "qp"``)."""
+
+    UNKNOWN = ""
+    CLOSED_FORM = "closed_form"  # min snap through the waypoints, continuity only
+    QP = "qp"  # the corridor QP (corridor, altitude band, linear climb bound)
+    NLP = "nlp"  # CasADi + IPOPT (curvature, exact climb, lateral acceleration)
+    TIME_MAP = "time_map"  # Hermite pieces of a smooth time map of another curve
+    HOVER = "hover"  # at rest
+    JOINED = "joined"  # consecutive flights stacked (the mission)
+
+
+class Retiming(str, Enum):
+    """Which candidate of :func:`trajopt.timing.retime` was delivered."""
+
+    TIME_MAP = "time_map"  # the curve kept, under a smooth time map
+    RESOLVED_CLOSED_FORM = "resolved_closed_form"  # min snap re-solved through pinned knots
+    RESOLVED_QP = "resolved_qp"  # the corridor QP re-solved on toppra's timing
+    UNIFORM = "uniform"  # the curve kept, every duration stretched alike
 
 DERIVATIVES = ("p", "v", "a", "j", "s")  # position, velocity, acceleration, jerk, snap
 MAX_SAMPLES = 2_000_000  # what sample() will produce at most (about 100 MB of arrays)
 
 
-def _falling(k: int, r: int) -> float:
+def falling_factorial(k: int, r: int) -> float:
     """k (k - 1) ... (k - r + 1): the factor d^r/ds^r brings down from s^k."""
     out = 1.0
     for i in range(r):
@@ -44,24 +68,50 @@ def bernstein_matrix(n: int) -> np.ndarray:
 @dataclass
 class Trajectory:
     """coeffs: (n_seg, 3, n + 1) normalised power coefficients (metres); durations: (n_seg,)
-    seconds; waypoints: (n_seg + 1, 3) the points the segments join (metres); report: the
-    constraint check on dense samples (a :class:`constraints.Report`), set by whoever built it;
-    info: how it was made (method, solver, iterations, timings)."""
+    seconds; waypoints: (n_seg + 1, 3) the points the segments join (metres).
+
+    What the optimiser and the retiming record (typed, for code that depends on it):
+    report: the constraint check on dense samples (a :class:`constraints.Report`); method:
+    the :class:`Method` that made the curve, with its ``solver``; retiming: the
+    :class:`Retiming` candidate delivered; knot_map: (K,) int, the knot of each input waypoint
+    (waypoint i is at ``knots[knot_map[i]]``); corridor: (n_seg, 6) the box each segment is held
+    in, or None; climb_exempt: segments exempt from the climb bound (an ascent column);
+    reference_duration_s: toppra's time-optimal duration along the same curve; timings:
+    stage -> wall seconds (``qp``, ``nlp``, ``toppra``, ``time_map``, ``retime``, ``optimize``,
+    ...); route: a :class:`trajopt.route.Route` when planned in a world. info: diagnostics
+    only (candidates tried, solver iterations), for people, not for code."""
 
     coeffs: np.ndarray
     durations: np.ndarray
     waypoints: np.ndarray | None = None
     report: object = None
     info: dict = field(default_factory=dict)
+    method: Method = Method.UNKNOWN
+    solver: str = ""
+    retiming: Retiming | None = None
+    knot_map: np.ndarray | None = None
+    corridor: np.ndarray | None = None
+    climb_exempt: tuple = ()
+    reference_duration_s: float | None = None
+    timings: dict = field(default_factory=dict)
+    route: object = None
 
     def __post_init__(self):
         self.coeffs = np.asarray(self.coeffs, float)
         self.durations = np.asarray(self.durations, float).reshape(-1)
         if self.coeffs.ndim != 3 or self.coeffs.shape[1] != 3 or self.coeffs.shape[0] != len(self.durations):
-            raise ValueError(f"coeffs: expected (n_seg, 3, n + 1) for {len(self.durations)} segments, got {self.coeffs.shape}")
+            raise InputError("coeffs", f"expected (n_seg, 3, n + 1) for {len(self.durations)} segments, got {self.coeffs.shape}")
         if not (np.isfinite(self.durations).all() and (self.durations > 0).all()):
-            raise ValueError("durations: every segment must last a finite time > 0")
+            raise InputError("durations", "every segment must last a finite time > 0")
         self._knots = np.concatenate([[0.0], np.cumsum(self.durations)])
+        self.method = Method(self.method)
+
+    def retimed(self, durations, **changes) -> "Trajectory":
+        """The same curve over new segment durations (s), with what it records carried over
+        (``changes`` replace fields: report, knot_map, ...)."""
+        changes.setdefault("info", dict(self.info))
+        changes.setdefault("timings", dict(self.timings))
+        return replace(self, durations=np.asarray(durations, float), **changes)
 
     # ------------------------------------------------------------------ shape
     @property
@@ -105,9 +155,9 @@ class Trajectory:
             if d > n:
                 out.append(np.zeros((len(s), 3)))
                 continue
-            acc = _falling(n, d) * C[:, :, n]
+            acc = falling_factorial(n, d) * C[:, :, n]
             for k in range(n - 1, d - 1, -1):
-                acc = acc * sc + _falling(k, d) * C[:, :, k]
+                acc = acc * sc + falling_factorial(k, d) * C[:, :, k]
             out.append(acc / (self.durations[i] ** d)[:, None] if d else acc)
         return out
 
@@ -143,10 +193,10 @@ class Trajectory:
 
     def _sample_times(self, dt) -> np.ndarray:
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt: expected a number of seconds > 0, got {dt!r}")
+            raise InputError("dt", f"expected a number of seconds > 0, got {dt!r}")
         n = int(math.floor(self.duration / dt + 1e-9))
         if n > MAX_SAMPLES:
-            raise ValueError(f"dt: sampling {self.duration:.6g} s every {dt:g} s needs {n + 1} samples, more than "
+            raise InputError("dt", f"sampling {self.duration:.6g} s every {dt:g} s needs {n + 1} samples, more than "
                              f"{MAX_SAMPLES}; use a larger dt (or check the limits: a tiny v_max makes a very long flight)")
         t = np.arange(n + 1) * dt
         if self.duration - t[-1] > 1e-9 * max(1.0, self.duration):
@@ -162,7 +212,7 @@ class Trajectory:
         M = bernstein_matrix(n)
         out = np.empty((self.n_segments, n + 1, 3))
         for i in range(self.n_segments):
-            a = np.array([_falling(k, derivative) * self.coeffs[i, :, k] for k in range(derivative, self.degree + 1)])
+            a = np.array([falling_factorial(k, derivative) * self.coeffs[i, :, k] for k in range(derivative, self.degree + 1)])
             out[i] = M @ a / self.durations[i] ** derivative
         return out
 

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from constraints import InputError
 from search import OccupancyGrid
 from search.boxes import as_boxes
 
@@ -64,6 +65,8 @@ WAREHOUSE_START = np.array([5.0, 5.0, 1.0])
 WAREHOUSE_GOAL = np.array([95.0, 95.0, 1.0])
 TRANSITION_POINT = np.array([100.0, 100.0, 5.0])
 TAKEOFF_POINT = np.array([100.0, 100.0, 25.0])
+WAREHOUSE_BAND = (0.5, 4.5)  # m, the altitude band under the 5 m roof (Table 4's h_min, h_max)
+CITY_BAND = (10.0, 95.0)  # m, under the city model's 100 m ceiling, over the rooftop clutter
 CITY_SIZE = (2000.0, 2000.0, 100.0)
 CITY_RESOLUTION = 20.0
 DELIVERY_POINTS = np.array(
@@ -93,10 +96,12 @@ CITY_LOW_HEIGHT = (12.0, 60.0)
 
 @dataclass(frozen=True)
 class Domain:
-    """One sub-domain W^(k): a grid at its own resolution over real obstacle boxes."""
+    """One sub-domain W^(k): a grid at its own resolution over real obstacle boxes, and the
+    altitude band (low, high) m flown in it (None: the grid's own extent)."""
 
     name: str
     grid: OccupancyGrid
+    band: tuple | None = None
 
     @property
     def boxes(self) -> np.ndarray:
@@ -142,12 +147,18 @@ class World:
     @property
     def grid(self) -> OccupancyGrid:
         """The grid of a single-domain world."""
+        return self._single().grid
+
+    @property
+    def band(self) -> tuple | None:
+        """The altitude band (low, high) m of a single-domain world, or None."""
+        return self._single().band
+
+    def _single(self) -> Domain:
         if len(self.domains) != 1:
-            raise ValueError(
-                f"world {self.name!r} has {len(self.domains)} domains "
-                f"({', '.join(d.name for d in self.domains)}): use world.domain(name).grid"
-            )
-        return self.domains[0].grid
+            raise InputError("world", f"{self.name!r} has {len(self.domains)} domains "
+                                      f"({', '.join(d.name for d in self.domains)}): use world.domain(name)")
+        return self.domains[0]
 
     @property
     def boxes(self) -> np.ndarray:
@@ -202,7 +213,8 @@ def warehouse_boxes() -> np.ndarray:
 
 
 def _warehouse_domain() -> Domain:
-    return Domain("indoor", OccupancyGrid.from_boxes(WAREHOUSE_SIZE, WAREHOUSE_RESOLUTION, warehouse_boxes()))
+    return Domain("indoor", OccupancyGrid.from_boxes(WAREHOUSE_SIZE, WAREHOUSE_RESOLUTION, warehouse_boxes()),
+                  WAREHOUSE_BAND)
 
 
 def warehouse() -> World:
@@ -231,10 +243,10 @@ def _point_footprint_gap(p, fp) -> float:
 def city_boxes(seed: int = 0, n_buildings: int = CITY_BUILDINGS) -> np.ndarray:
     """Seeded city buildings (n, 6): spacing, keep-outs and heights as in the module docstring.
 
-    Raises ``ValueError`` when the buildings cannot all be placed.
+    Raises :class:`InputError` (on ``n_buildings``) when the buildings cannot all be placed.
     """
     if isinstance(n_buildings, bool) or not isinstance(n_buildings, (int, np.integer)) or n_buildings < 0:
-        raise ValueError(f"n_buildings: expected a whole number >= 0, got {n_buildings!r}")
+        raise InputError("n_buildings", f"expected a whole number >= 0, got {n_buildings!r}")
     rng = np.random.default_rng(seed)
     W, D, _ = CITY_SIZE
     protected = [TRANSITION_POINT[:2], TAKEOFF_POINT[:2]] + [p[:2] for p in DELIVERY_POINTS]
@@ -246,8 +258,8 @@ def city_boxes(seed: int = 0, n_buildings: int = CITY_BUILDINGS) -> np.ndarray:
     while len(placed) < n_buildings:
         attempts += 1
         if attempts > max_attempts:
-            raise ValueError(
-                f"could not place {n_buildings} buildings at least {CITY_MIN_SPACING:g} m apart "
+            raise InputError(
+                "n_buildings", f"could not place {n_buildings} buildings at least {CITY_MIN_SPACING:g} m apart "
                 f"(placed {len(placed)} in {max_attempts} attempts)"
             )
         w, d = rng.uniform(*CITY_FOOTPRINT, size=2)
@@ -276,7 +288,7 @@ def _city_points() -> dict:
 def city(seed: int = 0, n_buildings: int = CITY_BUILDINGS) -> World:
     """The outdoor city: 2000 x 2000 x 100 m at 20 m, seeded buildings, six delivery points."""
     grid = OccupancyGrid.from_boxes(CITY_SIZE, CITY_RESOLUTION, city_boxes(seed, n_buildings))
-    return World(name="city", domains=(Domain("outdoor", grid),), points=_city_points(), seed=seed)
+    return World(name="city", domains=(Domain("outdoor", grid, CITY_BAND),), points=_city_points(), seed=seed)
 
 
 # ---------------------------------------------------------------------------- delivery
@@ -290,7 +302,7 @@ def delivery(seed: int = 0, n_buildings: int = CITY_BUILDINGS) -> World:
     """
     indoor = _warehouse_domain()
     outdoor_boxes = np.vstack([city_boxes(seed, n_buildings), warehouse_boxes()[len(SHELF_X) * len(SHELF_Y):]])
-    outdoor = Domain("outdoor", OccupancyGrid.from_boxes(CITY_SIZE, CITY_RESOLUTION, outdoor_boxes))
+    outdoor = Domain("outdoor", OccupancyGrid.from_boxes(CITY_SIZE, CITY_RESOLUTION, outdoor_boxes), CITY_BAND)
     exit_path = np.array([WAREHOUSE_GOAL, TRANSITION_POINT, TAKEOFF_POINT])
     points = {"start": WAREHOUSE_START.copy(), "indoor_goal": WAREHOUSE_GOAL.copy(), **_city_points()}
     return World(
@@ -312,12 +324,13 @@ def world_from_spec(spec, name: str = "world") -> World:
     Accepted forms: a scenario name (``"warehouse"``, ``"city"``, ``"delivery"``);
     ``{"scenario": "city", "seed": 3}``; or ``{"size": [x, y, z], "resolution": r,
     "origin": [x, y, z], "boxes": [[xmin, ymin, zmin, xmax, ymax, zmax], ...]}`` (only
-    ``size`` is required). Errors are ``ValueError`` naming the field, e.g. ``world.size``.
+    ``size`` is required; such a world has no altitude band). Errors are
+    :class:`~constraints.errors.InputError` naming the field, e.g. ``world.size``.
     """
     if isinstance(spec, str):
         return _scenario(spec, {}, name)
     if not isinstance(spec, dict):
-        raise ValueError(f"{name}: expected a scenario name or an object, got {type(spec).__name__}")
+        raise InputError(name, f"expected a scenario name or an object, got {type(spec).__name__}")
     if "scenario" in spec:
         extra = dict(spec)
         scenario = extra.pop("scenario")
@@ -325,34 +338,31 @@ def world_from_spec(spec, name: str = "world") -> World:
     known = {"size", "resolution", "origin", "boxes"}
     unknown = sorted(set(spec) - known)
     if unknown:
-        raise ValueError(f"{name}.{unknown[0]}: unknown field (known: scenario, {', '.join(sorted(known))})")
+        raise InputError((name, unknown[0]), f"unknown field (known: scenario, {', '.join(sorted(known))})")
     if "size" not in spec:
-        raise ValueError(f"{name}.size: required (the world's extent in metres, [x, y, z])")
+        raise InputError((name, "size"), "required (the world's extent in metres, [x, y, z])")
     try:
         boxes = as_boxes(spec.get("boxes", []), name=f"{name}.boxes")
         grid = OccupancyGrid.from_boxes(
             spec["size"], spec.get("resolution", 1.0), boxes, spec.get("origin", (0.0, 0.0, 0.0))
         )
-    except ValueError as exc:
-        msg = str(exc)
-        if not msg.startswith(name):
-            msg = f"{name}.{msg}"
-        raise ValueError(msg) from None
+    except InputError as exc:
+        raise exc if exc.field.startswith(name) else exc.prefixed(name) from None
     return World(name="custom", domains=(Domain("world", grid),))
 
 
 def _scenario(scenario, options: dict, name: str) -> World:
     if scenario not in SCENARIOS:
-        raise ValueError(f"{name}.scenario: unknown scenario {scenario!r} (known: {', '.join(SCENARIOS)})")
+        raise InputError((name, "scenario"), f"unknown scenario {scenario!r} (known: {', '.join(SCENARIOS)})")
     allowed = {"warehouse": set(), "city": {"seed", "n_buildings"}, "delivery": {"seed", "n_buildings"}}[scenario]
     unknown = sorted(set(options) - allowed)
     if unknown:
         hint = ", ".join(sorted(allowed)) or "none"
-        raise ValueError(f"{name}.{unknown[0]}: not an option of scenario {scenario!r} (options: {hint})")
+        raise InputError((name, unknown[0]), f"not an option of scenario {scenario!r} (options: {hint})")
     seed = options.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"{name}.seed: expected a whole number >= 0, got {seed!r}")
+        raise InputError((name, "seed"), f"expected a whole number >= 0, got {seed!r}")
     try:
         return SCENARIOS[scenario](**options)
-    except ValueError as exc:
-        raise ValueError(f"{name}.{exc}") from None
+    except InputError as exc:
+        raise exc.prefixed(name) from None

@@ -13,7 +13,7 @@ import pytest
 
 from constraints import Limits, check, from_limits
 from trajopt.mission import MissionOptions, plan_mission, summary
-from trajopt.trajectory import _falling
+from trajopt.trajectory import falling_factorial
 from trajopt.worlds import DELIVERY_POINTS, WAREHOUSE_START, delivery
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -124,7 +124,7 @@ def test_position_velocity_acceleration_are_continuous_at_every_knot(mission):
     c, T = tr.coeffs, tr.durations
     for d in range(3):
         k = np.arange(d, 8)
-        w = np.array([_falling(j, d) for j in k])
+        w = np.array([falling_factorial(j, d) for j in k])
         left = (c[:-1, :, d:] * w).sum(axis=2) / T[:-1, None] ** d  # end of segment i - 1
         right = c[1:, :, d] * math.factorial(d) / T[1:, None] ** d  # start of segment i
         scale = max(1.0, float(np.abs(left).max()))

@@ -10,7 +10,7 @@ from constraints import Limits, check, from_limits
 from trajopt.minsnap import allocate_times, closed_form
 from trajopt.retime import required_stretch
 from trajopt.time_map import time_map
-from trajopt.trajectory import _falling
+from trajopt.trajectory import falling_factorial
 
 LIM = Limits(h_min=0.0, h_max=50.0)
 
@@ -23,7 +23,7 @@ def _base(w):
 def _jumps(tr, order):
     c, T = tr.coeffs, tr.durations
     k = np.arange(order, 8)
-    f = np.array([_falling(j, order) for j in k])
+    f = np.array([falling_factorial(j, order) for j in k])
     left = (c[:-1, :, order:] * f).sum(axis=2) / T[:-1, None] ** order
     right = c[1:, :, order] * math.factorial(order) / T[1:, None] ** order
     return np.abs(left - right).max() / max(1.0, np.abs(left).max())

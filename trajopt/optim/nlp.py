@@ -21,31 +21,24 @@ import time
 
 import numpy as np
 
-from .minsnap import NC, _to_trajectory, qp_matrices
-from .trajectory import _falling
+import scipy.sparse as sp
 
-__all__ = ["nlp", "NLPResult"]
+from constraints import ClimbAngle, Curvature, LateralAcceleration, check
+from constraints.kinematics import slow_speed
+
+from ..trajectory import Method, falling_factorial
+from .minsnap import NC, qp_matrices, to_trajectory
+from .result import SolverResult, SolveStatus
+
+__all__ = ["nlp"]
 
 log = logging.getLogger(__name__)
-
-
-class NLPResult:
-    """What IPOPT did: ``status`` (its return status, or why the result was refused), time,
-    iterations; ``x`` the solution and ``report`` its dense check when it solved."""
-
-    def __init__(self, status, time_s, iterations=None):
-        self.status, self.time_s, self.iterations = status, time_s, iterations
-        self.x, self.report = None, None
-
-    def __repr__(self):
-        return f"NLPResult({self.status!r}, {1e3 * self.time_s:.0f} ms, {self.iterations} iterations)"
 
 
 def _sparse_dm(M):
     """A scipy sparse (or dense) matrix as a sparse casadi DM: dense products of the big
     constraint matrices would make CasADi's derivatives crawl."""
     import casadi as ca
-    import scipy.sparse as sp
 
     C = sp.coo_matrix(M)
     return ca.DM.triplet(C.row.tolist(), C.col.tolist(), C.data.tolist(), C.shape[0], C.shape[1])
@@ -54,13 +47,11 @@ def _sparse_dm(M):
 def _collocation_rows(N, durations, n_points):
     """For each piece i and collocation point s_j, the maps x -> velocity and x -> acceleration
     per axis (real time), as 3 + 3 sparse (N * n_points, nx) matrices."""
-    import scipy.sparse as sp
-
     nx = N * 3 * NC
     s = (np.arange(n_points) + 0.5) / n_points
     k = np.arange(NC)
-    dv = np.array([[_falling(kk, 1) * sj ** (kk - 1) if kk >= 1 else 0.0 for kk in k] for sj in s])  # (n, NC)
-    da = np.array([[_falling(kk, 2) * sj ** (kk - 2) if kk >= 2 else 0.0 for kk in k] for sj in s])
+    dv = np.array([[falling_factorial(kk, 1) * sj ** (kk - 1) if kk >= 1 else 0.0 for kk in k] for sj in s])  # (n, NC)
+    da = np.array([[falling_factorial(kk, 2) * sj ** (kk - 2) if kk >= 2 else 0.0 for kk in k] for sj in s])
     rows = (np.arange(N)[:, None, None] * n_points + np.arange(n_points)[None, :, None]) + 0 * k  # (N, n, NC)
     V, A = [], []
     for ax in range(3):
@@ -76,15 +67,14 @@ def _collocation_rows(N, durations, n_points):
 def nlp(waypoints, durations, limits, boxes=None, z_band=None, x0=None, climb_exempt=(), pass_waypoints=True,
         n_points: int = 16, margin: float = 0.03, max_iter: int = 300, refine: int = 1, dt_check: float = 0.005,
         time_limit_s: float = 2.0):
-    """Solve the NLP; returns (trajectory or None, :class:`NLPResult`).
+    """Solve the NLP; returns (trajectory or None, its :class:`~trajopt.optim.result.SolverResult`;
+    ``detail`` says why a solved point was refused).
 
     The bounds hold at n_points collocation points per piece (where the warm start moves at
-    0.45 m/s or more), tightened by ``margin`` so that they also hold between them. The result
+    :func:`~constraints.kinematics.slow_speed` or more), tightened by ``margin`` so that they also hold between them. The result
     is checked on samples every dt_check s; while a bound still fails there, the collocation
     is doubled and the NLP solved again from the last point (``refine`` times at most). Each
     IPOPT run stops after max_iter iterations or time_limit_s seconds of CPU."""
-    from constraints import ClimbAngle, Curvature, check
-
     x, res, n = x0, None, int(n_points)
     spent = 0.0
     for _ in range(max(0, int(refine)) + 1):
@@ -97,14 +87,12 @@ def nlp(waypoints, durations, limits, boxes=None, z_band=None, x0=None, climb_ex
         # the curve's own bounds; lateral acceleration depends on the timing, which retiming sets
         times = [(tr.knots[i], tr.knots[i + 1]) for i in climb_exempt]
         rep = check(tr.sample(dt_check), [Curvature(limits.kappa_max), ClimbAngle(limits.gamma_max, exempt=times)])
-        res.report = rep
         if rep.ok:
             res.time_s = spent
             return tr, res
         x, n = res.x, 2 * n
-    out = NLPResult(f"bounds still fail between collocation points: {', '.join(rep.failed())}", spent, res.iterations)
-    out.x, out.report = res.x, rep
-    return None, out
+    return None, SolverResult(SolveStatus.NOT_SOLVED, "ipopt", spent, res.x,
+                              f"bounds still fail between collocation points: {', '.join(rep.failed())}", res.iterations)
 
 
 def _solve(waypoints, durations, limits, boxes, z_band, x0, climb_exempt, pass_waypoints, n_points, margin, max_iter,
@@ -127,12 +115,10 @@ def _solve(waypoints, durations, limits, boxes, z_band, x0, climb_exempt, pass_w
         lbg.append(np.full(len(h), -np.inf))
         ubg.append(np.zeros(len(h)))
     if x0 is not None:
-        # the bounds are judged above V_MIN (constraints.bounds); near rest their squared forms
-        # degenerate (both sides vanish), which stalls IPOPT, so those points are left out
-        from constraints.bounds import V_MIN
-
+        # the bounds are judged above the judging speed; near rest their squared forms
+        # degenerate (both sides vanish), which stalls IPOPT, so slow points are left out
         speed0 = np.linalg.norm(np.stack([V[a] @ np.asarray(x0) for a in range(3)], axis=1), axis=1)
-        rows = np.flatnonzero(speed0 >= 0.9 * V_MIN)
+        rows = np.flatnonzero(speed0 >= slow_speed())
         V, Acc = [m_[rows] for m_ in V], [m_[rows] for m_ in Acc]
         kept_piece = rows // n_points
     else:
@@ -141,8 +127,6 @@ def _solve(waypoints, durations, limits, boxes, z_band, x0, climb_exempt, pass_w
     acc = [ca.mtimes(_sparse_dm(Acc[a]), x) for a in range(3)]
     # the nonlinear bounds come from the constraint objects' casadi faces, scaled by the cruise
     # speed (see each face for its scale)
-    from constraints import ClimbAngle, Curvature, LateralAcceleration
-
     m = V[0].shape[0]
     vs = max(limits.v_max, 1e-3)
     for bound in (Curvature(limits.kappa_max), LateralAcceleration(limits.a_lat_max)):
@@ -166,7 +150,8 @@ def _solve(waypoints, durations, limits, boxes, z_band, x0, climb_exempt, pass_w
     stats = solver.stats()
     elapsed = time.perf_counter() - t0
     status = stats.get("return_status", "unknown")
-    res = NLPResult(status, elapsed, stats.get("iter_count"))
+    res = SolverResult(SolveStatus.SOLVED if status == "Solve_Succeeded" else SolveStatus.NOT_SOLVED, "ipopt", elapsed,
+                       None, status, stats.get("iter_count"))
     xs = np.asarray(sol["x"]).ravel()
     # "Solved_To_Acceptable_Level" also reports success, with constraint violations up to 1e-2:
     # only a solved point that meets the linear rows (waypoints, continuity, corridor) to 1e-6 is taken
@@ -176,8 +161,10 @@ def _solve(waypoints, durations, limits, boxes, z_band, x0, climb_exempt, pass_w
         resid = max(resid, float(np.maximum(G @ xs - h, 0.0).max()))
     if status != "Solve_Succeeded" or resid > 1e-6 * scale:
         if status == "Solve_Succeeded":
-            res.status = f"solved but the linear rows are off by {resid:.1e}"
-        log.info("nlp: IPOPT %s", res.status)
+            res.status, res.detail = SolveStatus.NOT_SOLVED, f"solved but the linear rows are off by {resid:.1e}"
+        log.info("nlp: IPOPT %s", res.detail)
         return None, res
     res.x = xs
-    return _to_trajectory(xs, T, waypoints, {"method": "nlp", "solver": "ipopt", "collocation": n_points}), res
+    out = to_trajectory(xs, T, waypoints, Method.NLP, "ipopt")
+    out.info["collocation"] = n_points
+    return out, res

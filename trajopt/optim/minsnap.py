@@ -28,9 +28,12 @@ import warnings
 import numpy as np
 import scipy.sparse as sp
 
-from .trajectory import Trajectory, _falling, bernstein_matrix
+from constraints import Altitude, ClimbAngle, CorridorContainment, Piece
 
-__all__ = ["allocate_times", "closed_form", "snap_cost", "qp", "qp_cvxpy", "QPResult", "DEGREE"]
+from ..trajectory import Method, Trajectory, bernstein_matrix, falling_factorial
+from .result import SolverResult, SolveStatus
+
+__all__ = ["allocate_times", "closed_form", "snap_cost", "qp", "qp_cvxpy", "qp_matrices", "to_trajectory", "DEGREE"]
 
 log = logging.getLogger(__name__)
 
@@ -115,7 +118,7 @@ def closed_form(waypoints, durations, v0=None, a0=None, vT=None, aT=None) -> Tra
     for d in range(4):
         ab[upper, d] = math.factorial(d)  # start rows: d! a_{0,d}
         for k in range(d, NC):  # end rows 8N - 4 + d
-            ab[upper + 4 + d - k, NC * (N - 1) + k] = _falling(k, d)
+            ab[upper + 4 + d - k, NC * (N - 1) + k] = falling_factorial(k, d)
     rhs = np.zeros((n, 3))
     rhs[:4] = start
     if N > 1:
@@ -125,7 +128,7 @@ def closed_form(waypoints, durations, v0=None, a0=None, vT=None, aT=None) -> Tra
     rhs[n - 4:] = end
     x = solve_banded((lower, upper), ab, rhs, check_finite=False)
     coeffs = x.reshape(N, NC, 3).transpose(0, 2, 1)
-    return Trajectory(coeffs, T, waypoints=w, info={"method": "closed_form"})
+    return Trajectory(coeffs, T, waypoints=w, method=Method.CLOSED_FORM)
 
 
 def _knot_template():
@@ -140,7 +143,7 @@ def _knot_template():
         r = d + 1
         dpow[r] = d
         for k in range(d, NC):
-            L[r, k] = _falling(k, d)
+            L[r, k] = falling_factorial(k, d)
         R[r, d] = -math.factorial(d)
     return L, R, dpow
 
@@ -162,21 +165,11 @@ def _snap_gram() -> np.ndarray:
     G = np.zeros((NC, NC))
     for k in range(4, NC):
         for l in range(4, NC):
-            G[k, l] = _falling(k, 4) * _falling(l, 4) / (k + l - 7)
+            G[k, l] = falling_factorial(k, 4) * falling_factorial(l, 4) / (k + l - 7)
     return G
 
 
 # ------------------------------------------------------------------ the QP
-class QPResult:
-    """What the QP solver did: ``status`` ("solved" or the reason), the solver, its time."""
-
-    def __init__(self, status, solver, time_s, x=None):
-        self.status, self.solver, self.time_s, self.x = status, solver, time_s, x
-
-    def __repr__(self):
-        return f"QPResult({self.status!r}, solver={self.solver!r}, {1e3 * self.time_s:.2f} ms)"
-
-
 class _Rows:
     """Sparse rows collected in blocks: add(rows, cols, vals, rhs) with row numbers local to the
     block (0 .. len(rhs) - 1); matrix() stacks the blocks in order."""
@@ -210,7 +203,7 @@ def _equality_rows(w, T, fixed, start, end) -> _Rows:
         for d in range(4):
             eqs.add([0], [(0 * 3 + a) * NC + d], [float(math.factorial(d))], start[d, a])
             kk = np.arange(d, NC)
-            eqs.add(np.zeros(len(kk), int), ((N - 1) * 3 + a) * NC + kk, [_falling(j, d) for j in kk], end[d, a])
+            eqs.add(np.zeros(len(kk), int), ((N - 1) * 3 + a) * NC + kk, [falling_factorial(j, d) for j in kk], end[d, a])
     if N == 1:
         return eqs
     knots = np.arange(1, N)
@@ -237,7 +230,7 @@ def _equality_rows(w, T, fixed, start, end) -> _Rows:
             lf = (T[1:] / T[:-1]) ** (d / 2)
             rf = (T[:-1] / T[1:]) ** (d / 2)
             m = N - 1
-            vals_l = lf[:, None] * np.array([_falling(j, d) for j in kk])[None, :]
+            vals_l = lf[:, None] * np.array([falling_factorial(j, d) for j in kk])[None, :]
             rows = np.repeat(np.arange(m), len(kk) + 1)
             cols = np.hstack([left[:, None] + kk, right[:, None] + d]).ravel()
             vals = np.hstack([vals_l, (-math.factorial(d) * rf)[:, None]]).ravel()
@@ -280,13 +273,11 @@ def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, c
     end = _boundary([w[-1], z if vT is None else vT, z if aT is None else aT, z], T[-1], "end")
     A, b = _equality_rows(w, T, fixed, start, end).matrix(nx)
 
-    from constraints.bounds import Altitude, ClimbAngle, Corridor, Piece
-
     # the inequality faces: each constraint object emits its rows for each piece
     faces = []
     box = None if boxes is None else np.asarray(boxes, float).reshape(-1, 6)
     if box is not None:
-        faces.append(Corridor(box))
+        faces.append(CorridorContainment(box))
     if z_band is not None and not (box is not None and np.all(box[:, 2] >= z_band[0]) and np.all(box[:, 5] <= z_band[1])):
         faces.append(Altitude(*z_band))
     if tan_gamma is not None:
@@ -336,16 +327,18 @@ def _not_implied(R, h, piece, w, known):
     return ~(first | last)
 
 
-def _to_trajectory(x, durations, waypoints, info):
+def to_trajectory(x, durations, waypoints, method: Method, solver: str = "") -> Trajectory:
+    """The trajectory of a solution vector x (N * 3 * NC,) over durations (N,) s."""
     N = len(durations)
     coeffs = np.asarray(x).reshape(N, 3, NC)
-    return Trajectory(coeffs, np.asarray(durations, float), waypoints=np.asarray(waypoints, float), info=info)
+    return Trajectory(coeffs, np.asarray(durations, float), waypoints=np.asarray(waypoints, float), method=method,
+                      solver=solver)
 
 
 def qp(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(), solver: str | None = None,
-       solver_options: dict | None = None, **boundary) -> tuple[Trajectory | None, QPResult]:
+       solver_options: dict | None = None, **boundary) -> tuple[Trajectory | None, SolverResult]:
     """Solve the corridor QP with qpsolvers; returns the trajectory (None when the solver did
-    not solve it) and a :class:`QPResult`. solver: a qpsolvers backend name (default
+    not solve it) and a :class:`~trajopt.optim.result.SolverResult`. solver: a qpsolvers backend name (default
     :data:`DEFAULT_SOLVER` when installed, else the first available); solver_options: passed
     to that backend (for instance a time or iteration limit), over :data:`FAST_OPTIONS`."""
     P, q, A, b, G, h = qp_matrices(waypoints, durations, boxes, z_band, tan_gamma, climb_exempt, **boundary)
@@ -353,19 +346,19 @@ def qp(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exem
     given = dict(solver_options or {})
     fast = {**FAST_OPTIONS.get(name, {}), **given}
     t0 = time.perf_counter()
-    x, status = _solve(P, q, A, b, G, h, name, fast)
+    x, status, detail = _solve(P, q, A, b, G, h, name, fast)
     if x is None and fast != given:
         # the measured fast settings did not solve it: again with the backend's defaults
-        log.info("qp: %s with %s: %s; again without them", name, fast, status)
-        x, status = _solve(P, q, A, b, G, h, name, given)
-    elapsed = time.perf_counter() - t0
+        log.info("qp: %s with %s: %s (%s); again without them", name, fast, status.value, detail)
+        x, status, detail = _solve(P, q, A, b, G, h, name, given)
+    res = SolverResult(status, name, time.perf_counter() - t0, x, detail)
     if x is None:
-        return None, QPResult(status, name, elapsed)
-    return _to_trajectory(x, durations, waypoints, {"method": "qp", "solver": name}), QPResult(status, name, elapsed, x)
+        return None, res
+    return to_trajectory(x, durations, waypoints, Method.QP, name), res
 
 
 def _solve(P, q, A, b, G, h, name, options):
-    """(x, "solved" | "almost solved, residual ..."), or (None, the reason)."""
+    """(x or None, :class:`SolveStatus`, the solver's words)."""
     import qpsolvers
 
     with warnings.catch_warnings(record=True) as caught:  # solver chatter becomes the status
@@ -374,10 +367,10 @@ def _solve(P, q, A, b, G, h, name, options):
             sol = qpsolvers.solve_problem(qpsolvers.Problem(P, q, G, h, A, b), solver=name, **options)
         except Exception as exc:  # a backend failing is a status, not a crash
             log.info("qp: %s failed: %s", name, exc)
-            return None, f"{name} failed: {exc}"
+            return None, SolveStatus.FAILED, str(exc)
     x = getattr(sol, "x", None)
     if sol.found:
-        return x, "solved"
+        return x, SolveStatus.SOLVED, ""
     why = "; ".join(str(w.message) for w in caught) or "no solution returned"
     # an interior-point method that stalls just short of its tolerances ("AlmostSolved")
     # often has a usable point: take it when it satisfies the constraints to 1e-6
@@ -386,8 +379,8 @@ def _solve(P, q, A, b, G, h, name, options):
         eq = float(np.abs(A @ x - b).max()) if A is not None else 0.0
         ineq = float(np.maximum(G @ x - h, 0.0).max()) if G is not None else 0.0
         if max(eq, ineq) <= 1e-6 * scale:
-            return x, f"almost solved, residual {max(eq, ineq):.1e}"
-    return None, f"not solved ({why})"
+            return x, SolveStatus.ALMOST_SOLVED, f"residual {max(eq, ineq):.1e}"
+    return None, SolveStatus.NOT_SOLVED, why
 
 
 def qp_cvxpy(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(), **boundary):
@@ -403,7 +396,7 @@ def qp_cvxpy(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, clim
     prob.solve(solver=cp.CLARABEL)
     if x.value is None:
         return None
-    return _to_trajectory(x.value, durations, waypoints, {"method": "qp_cvxpy"})
+    return to_trajectory(x.value, durations, waypoints, Method.QP, "cvxpy/clarabel")
 
 
 #: chosen by ``benchmarks/trajectory.py`` (corridor QPs of 10 / 50 / 100 segments)
@@ -423,5 +416,5 @@ def default_solver() -> str:
     if DEFAULT_SOLVER in available:
         return DEFAULT_SOLVER
     if not available:
-        raise RuntimeError("qp: no QP solver is installed (pip install clarabel or osqp)")
+        raise RuntimeError("qp: no QP solver is installed (pip install clarabel or osqp)")  # an installation fault
     return available[0]

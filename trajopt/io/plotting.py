@@ -6,7 +6,11 @@ on a display or a global backend) and return the Figure.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+
+from constraints import Kinematics
 
 __all__ = ["plot_world_3d", "plot_world_top", "world_figures", "plot_profiles", "mission_figures"]
 
@@ -167,8 +171,6 @@ def _extent(world, bounds):
 def world_figures(world, out_dir) -> list:
     """Write ``<name>_3d.png`` and ``<name>_top.png`` (and, for the delivery world, the exit
     close-up ``delivery_exit_3d.png``) into out_dir; return the paths written."""
-    from pathlib import Path
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = []
@@ -191,25 +193,20 @@ def plot_profiles(samples, limits, exempt=(), stops=(), title=None):
     samples: ``t``, ``v``, ``a`` (M, 3) as from ``Trajectory.sample``; limits: a
     ``constraints.Limits``; exempt: (t0, t1) windows where the climb angle is not judged (the
     ascent column, shaded); stops: times of the delivery stops (dotted lines). Heading rate,
-    climb angle and swing are drawn where the speed is at least the report's threshold
-    ``constraints.bounds.V_MIN`` (directions are meaningless at rest).
+    climb angle and swing are drawn where the report judges them (at the judging speed and
+    above: directions are meaningless at rest).
     """
     from matplotlib.figure import Figure
 
-    from constraints.bounds import V_MIN
-
-    t, v, a = samples["t"], samples["v"], samples["a"]
-    speed = np.linalg.norm(v, axis=1)
-    vh = np.hypot(v[:, 0], v[:, 1])
-    moving = speed >= V_MIN
-    lat = np.where(speed > 1e-9, np.linalg.norm(np.cross(v, a), axis=1) / np.maximum(speed, 1e-12), 0.0)
-    rate = np.where(vh >= V_MIN, (v[:, 0] * a[:, 1] - v[:, 1] * a[:, 0]) / np.maximum(vh, 1e-12) ** 2, np.nan)
-    climb = np.where(moving, np.degrees(np.arctan2(v[:, 2], np.maximum(vh, 1e-12))), np.nan)
+    t = samples["t"]
+    k = Kinematics(samples["v"], samples["a"])
+    rate = np.where(k.judged_horizontally(), k.heading_rate_signed, np.nan)
+    climb = np.where(k.judged(), np.degrees(k.climb_angle_signed), np.nan)
     for lo, hi in exempt:
         climb[(t >= lo) & (t <= hi)] = np.nan
-    swing = np.degrees(np.arctan(vh * np.abs(np.nan_to_num(rate)) / 9.80665))
-    rows = [("speed (m/s)", speed, limits.v_max, None),
-            ("lateral acc. (m/s$^2$)", lat, limits.a_lat_max, None),
+    swing = np.degrees(np.where(k.judged_horizontally(), k.swing_angle(), 0.0))
+    rows = [("speed (m/s)", k.speed, limits.v_max, None),
+            ("lateral acc. (m/s$^2$)", k.lateral_acceleration, limits.a_lat_max, None),
             ("heading rate (deg/s)", np.degrees(rate), limits.yaw_rate_max_deg, -limits.yaw_rate_max_deg),
             ("climb angle (deg)", climb, limits.gamma_max_deg, -limits.gamma_max_deg),
             ("swing angle (deg)", swing, None, None)]
@@ -235,8 +232,6 @@ def mission_figures(m, world, out_dir, dt: float = 0.05) -> list:
     """The delivery mission's figures into out_dir: ``overview_3d.png`` (the whole mission
     over the buildings), ``top.png``, ``indoor.png`` (warehouse close-up, out and back),
     ``exit_3d.png`` (exit bay and ascent column) and ``profiles.png``; returns the paths."""
-    from pathlib import Path
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     p = m.trajectory.sample(dt)["p"]

@@ -34,10 +34,17 @@ from __future__ import annotations
 
 import logging
 import math
+import time
+from dataclasses import dataclass
 
 import numpy as np
 
-from .trajectory import Trajectory, _falling
+from constraints import Kinematics
+from constraints.kinematics import corner_pace
+
+from ..corridor import hull_inside
+from ..trajectory import Method, Trajectory, falling_factorial
+from .stretch import stretch_need
 
 __all__ = ["time_map", "TimeMapResult"]
 
@@ -51,7 +58,7 @@ def _hermite_inverse() -> np.ndarray:
     for d in range(4):
         H[d, d] = math.factorial(d)
         for k in range(d, 8):
-            H[4 + d, k] = _falling(k, d)
+            H[4 + d, k] = falling_factorial(k, d)
     return np.linalg.inv(H)
 
 
@@ -61,11 +68,21 @@ _HINV = _hermite_inverse()
 _END_G = 1.0
 
 
+@dataclass
 class TimeMapResult:
-    """The retimed trajectory, its pieces' boxes, exempt pieces and the index of each knot of p."""
+    """The retimed trajectory (its ``corridor``, ``climb_exempt`` and ``knot_map``: the boxes of
+    its pieces, the exempt pieces and the piece where each knot of p starts), the number of
+    rebuild rounds, the worst stretch its samples still needed, and the wall time (s)."""
 
-    def __init__(self, trajectory, boxes, exempt, knot_map, info):
-        self.trajectory, self.boxes, self.exempt, self.knot_map, self.info = trajectory, boxes, exempt, knot_map, info
+    trajectory: Trajectory
+    rounds: int
+    worst_need: float
+    time_s: float
+    unsmoothed_s: float  # the profile's duration before smoothing
+
+    def summary(self) -> dict:
+        return {"pieces": self.trajectory.n_segments, "rounds": self.rounds, "worst_need": self.worst_need,
+                "time_s": self.time_s, "unsmoothed_s": self.unsmoothed_s}
 
 
 def _grid(traj, dtau):
@@ -81,15 +98,11 @@ def _grid(traj, dtau):
     return tau[keep], seg[keep]
 
 
-def _caps(d1, d2, seg, limits, exempt, slow):
+def _caps(k, seg, limits, exempt, slow):
     """(G_cap (N,), a_tangential (N,)): the bound on G = F^2 from every speed-type bound and
-    the tangential acceleration limit at each grid point."""
-    sp = np.linalg.norm(d1, axis=1)
-    moving = sp > 1e-9
-    safe = np.where(moving, sp, 1.0)
-    cross = np.cross(d1, d2)
-    cn = np.linalg.norm(cross, axis=1)
-    vh = np.hypot(d1[:, 0], d1[:, 1])
+    the tangential acceleration limit at each grid point (k: the :class:`Kinematics` of the
+    curve's first two derivatives in its own time)."""
+    sp, moving, vh = k.speed, k.moving, k.horizontal_speed
     big = 1e6  # a cap on F (G = F^2 <= 1e12) where a bound does not bind
 
     def cap(num, den, on):  # num / den where on and den > 0, else big (no overflow)
@@ -98,17 +111,13 @@ def _caps(d1, d2, seg, limits, exempt, slow):
 
     F = np.full(len(sp), big)
     F = np.minimum(F, cap(limits.v_max, sp, moving))
-    lat = cn / safe
-    F = np.minimum(F, np.sqrt(cap(limits.a_lat_max, lat, moving)))
-    rate = np.abs(cross[:, 2]) / np.maximum(vh, 1e-12) ** 2
-    # heading rate is judged only above V_MIN (as in the report): below slow it never binds
-    F = np.minimum(F, np.maximum(cap(limits.yaw_rate_max, rate, vh > 1e-9), cap(slow, sp, moving)))
-    kappa = cn / safe**3
-    gamma = np.arctan2(np.abs(d1[:, 2]), np.maximum(vh, 1e-300))
+    F = np.minimum(F, np.sqrt(cap(limits.a_lat_max, k.lateral_acceleration, moving)))
+    # heading rate is judged only above the judging speed (as in the report): below slow it never binds
+    F = np.minimum(F, np.maximum(cap(limits.yaw_rate_max, k.heading_rate, vh > 1e-9), cap(slow, sp, moving)))
     col = np.isin(seg, list(exempt))
-    bad = moving & ((kappa > limits.kappa_max) | ((gamma > limits.gamma_max) & ~col))
+    bad = moving & ((k.curvature > limits.kappa_max) | ((k.climb_angle > limits.gamma_max) & ~col))
     F = np.where(bad, np.minimum(F, cap(slow, sp, moving)), F)
-    F = np.where(col, np.minimum(F, cap(limits.ascent_speed_max, np.abs(d1[:, 2]), col)), F)
+    F = np.where(col, np.minimum(F, cap(limits.ascent_speed_max, np.abs(k.v[:, 2]), col)), F)
     G = F**2
     a_t = np.where(col, min(limits.a_max, limits.ascent_accel_max), limits.a_max)
     return G, a_t
@@ -219,20 +228,14 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     the smoothing and the grid let through) the cap there is lowered by that need and the
     profile rebuilt, up to ``rounds`` times; the round with the shortest duration after the
     caller's final uniform stretch is returned."""
-    from constraints.bounds import V_MIN
-
-    from .retime import stretch_need
-
-    import time
-
     t_start = time.perf_counter()
-    slow = 0.8 * V_MIN if slow is None else slow
+    slow = corner_pace() if slow is None else slow
     exempt = {int(i) for i in climb_exempt}
     tau, seg = _grid(traj, dtau)
     d1, d2 = traj.evaluate(tau, 1), traj.evaluate(tau, 2)
-    sp = np.linalg.norm(d1, axis=1)
-    c = np.where(sp > 1e-9, (d1 * d2).sum(axis=1) / np.maximum(sp, 1e-12), 0.0)
-    G_cap, a_t = _caps(d1, d2, seg, limits, exempt, slow)
+    kin = Kinematics(d1, d2)
+    sp, c = kin.speed, kin.along_path_acceleration
+    G_cap, a_t = _caps(kin, seg, limits, exempt, slow)
     # leaving and reaching rest with bounded jerk: within the distance a jerk-limited ramp
     # needs to reach a_max, the speed is at most that ramp's (the passes take over after it)
     x = np.concatenate([[0.0], np.cumsum(0.5 * (sp[1:] + sp[:-1]) * np.diff(tau))])
@@ -247,16 +250,14 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
         built = _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol)
         if built is None:
             return best
-        out, pboxes, ex, km, t_of = built
-        times = [(out.knots[i], out.knots[i + 1]) for i in ex]
+        out, t_of = built
+        times = [(out.knots[i], out.knots[i + 1]) for i in out.climb_exempt]
         s = out.sample_with_knots(dt_check)
         need = stretch_need(s, limits, times)
         worst = float(need.max())
-        info = {"pieces": out.n_segments, "rounds": k, "worst_need": worst, "smooth_s": smooth_s,
-                "time_s": time.perf_counter() - t_start,
-                "unsmoothed_s": float(2.0 * np.sum(np.diff(tau) / (np.sqrt(G[1:]) + np.sqrt(G[:-1]))))}
-        if best is None or out.duration * max(worst, 1.0) < best.trajectory.duration * max(best.info["worst_need"], 1.0):
-            best = TimeMapResult(out, pboxes, ex, km, info)
+        if best is None or out.duration * max(worst, 1.0) < best.trajectory.duration * max(best.worst_need, 1.0):
+            unsmoothed = float(2.0 * np.sum(np.diff(tau) / (np.sqrt(G[1:]) + np.sqrt(G[:-1]))))
+            best = TimeMapResult(out, k, worst, time.perf_counter() - t_start, unsmoothed)
         log.debug("time map round %d: %.1f s, worst need %.3f", k, out.duration, worst)
         if worst <= 1.0:
             break
@@ -268,12 +269,10 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
 
 
 def _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol):
-    """Degree-7 Hermite pieces along p(tau(t)) with dtau/dt = sqrt(Gs): (trajectory, the
-    pieces' boxes, exempt pieces, knot map, new time at each grid tau), or None when a hull
+    """Degree-7 Hermite pieces along p(tau(t)) with dtau/dt = sqrt(Gs): (trajectory with its
+    pieces' boxes, exempt pieces and knot map, new time at each grid tau), or None when a hull
     leaves its box by more than tol even at a quarter of piece_s."""
     from scipy.interpolate import make_interp_spline
-
-    from .retime import hull_inside
 
     F = np.sqrt(np.maximum(Gs, 1e-18))
     t_of = np.concatenate([[0.0], np.cumsum(2.0 * np.diff(tau) / (F[1:] + F[:-1]))])
@@ -304,11 +303,11 @@ def _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol):
         rhs = np.stack([q[d][:-1] * H[:, None] ** d for d in range(4)] + [q[d][1:] * H[:, None] ** d for d in range(4)],
                        axis=1)
         coeffs = np.einsum("kj,njc->nck", _HINV, rhs)  # (pieces, 3, 8)
-        out = Trajectory(coeffs, H, waypoints=p[0], info={"method": "time map"})
         pboxes = None if boxes is None else boxes[parent]
+        km = np.concatenate([np.searchsorted(parent, np.arange(traj.n_segments)), [len(parent)]])
+        ex = tuple(int(j) for j in np.flatnonzero(np.isin(parent, list(exempt))))
+        out = Trajectory(coeffs, H, waypoints=p[0], method=Method.TIME_MAP, corridor=pboxes, climb_exempt=ex, knot_map=km)
         if boxes is None or hull_inside(out, pboxes, z_band, tol=tol):
-            km = np.concatenate([np.searchsorted(parent, np.arange(traj.n_segments)), [len(parent)]])
-            ex = tuple(int(j) for j in np.flatnonzero(np.isin(parent, list(exempt))))
-            return out, pboxes, ex, km, t_of
+            return out, t_of
         log.debug("time map: a piece leaves its box at %.2f s pieces; halving", h)
     return None

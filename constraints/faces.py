@@ -1,0 +1,62 @@
+"""The faces a constraint object may have, each with one declared signature, and what the QP
+face is given about a polynomial piece.
+
+A bound implements :class:`Checked` always and any of the others where it applies; the solvers
+find a face by ``isinstance(bound, QPFace)`` (the protocols are runtime-checkable), never by
+the bound's name.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+__all__ = ["Piece", "Checked", "ToppraFace", "QPFace", "CasadiFace"]
+
+
+class Piece:
+    """What a QP face needs about piece i of a polynomial trajectory: ``index``; ``position``
+    (n + 1, n + 1), the power coefficients -> Bernstein control points map; ``velocity``
+    (n, n + 1), power coefficients -> control points of the derivative in normalised time
+    (T times the velocity's); ``direction`` (2,) the unit horizontal direction of the piece's
+    chord (None when it is vertical)."""
+
+    def __init__(self, index: int, position: np.ndarray, velocity: np.ndarray, direction):
+        self.index, self.position, self.velocity, self.direction = index, position, velocity, direction
+
+
+@runtime_checkable
+class Checked(Protocol):
+    """Every bound: its report rows over a sampled trajectory (``t`` (M,), ``p``, ``v``, ``a``,
+    ``j`` (M, 3), SI units). ``time_power``: its worst value scales as alpha^-time_power when
+    every duration is stretched by alpha (0: a property of the curve alone)."""
+
+    time_power: int
+
+    def check(self, samples) -> list: ...
+
+
+@runtime_checkable
+class ToppraFace(Protocol):
+    """A bound on the speed profile along a fixed path, as a toppra constraint (or None where
+    it does not bound it). s_windows: path-parameter ranges [(s0, s1), ...] a windowed bound
+    (the ascent column's) applies in; the others ignore it."""
+
+    def toppra(self, s_windows=()): ...
+
+
+@runtime_checkable
+class QPFace(Protocol):
+    """Linear rows over one piece's power coefficients: (R (m, 3, n + 1), h (m,)) meaning
+    sum_axis R[:, axis] @ a_axis <= h, or None where the bound does not apply to the piece."""
+
+    def qp_rows(self, piece: Piece): ...
+
+
+@runtime_checkable
+class CasadiFace(Protocol):
+    """g <= 0 at collocation points, for casadi expressions v, a (three each), scaled by the
+    reference speed v_ref, with the bound tightened by ``margin`` (a fraction)."""
+
+    def casadi(self, v, a, v_ref: float, margin: float = 0.0): ...

@@ -1,0 +1,143 @@
+"""What a payload feels, computed once: every kinematic formula and threshold of trajopt.
+
+The bounds (:mod:`constraints.bounds`), the retiming's stretch, the time map, the metrics and
+the figures all read these; none writes its own. Inputs are velocities ``v`` and
+accelerations ``a`` as (M, 3) arrays in m/s and m/s^2, or a curve's derivatives with respect
+to any parameter (the formulas that are ratios of the right powers are parameter-free).
+
+Thresholds:
+
+* :data:`JUDGING_SPEED` (0.5 m/s, a tenth of the paper's cruise speed): heading rate,
+  curvature and climb angle need a direction of travel; they are judged where the relevant
+  speed is at least this. At a standstill a multirotor turns on the spot without swinging its
+  load, and the curvature of a path at rest is not a property of the flight.
+* :data:`SLOW_FACTOR` (0.85): a sample counts as "below the judging speed" for the retiming
+  only under ``SLOW_FACTOR * JUDGING_SPEED`` (between two check samples 0.02 s apart the speed
+  can change by a_max * 0.02 = 0.05 m/s, a tenth of the judging speed).
+* :data:`CORNER_PACE_FACTOR` (0.8): where the curve bends tighter than R_min (or climbs
+  steeper than the bound) and no speed makes it hold, the retiming caps the speed at
+  ``CORNER_PACE_FACTOR * JUDGING_SPEED``, clearly below the slow threshold above so that a
+  capped sample is counted as slow.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+
+__all__ = ["JUDGING_SPEED", "SLOW_FACTOR", "CORNER_PACE_FACTOR", "G", "Kinematics", "slow_speed", "corner_pace"]
+
+JUDGING_SPEED = 0.5  # m/s
+SLOW_FACTOR = 0.85
+CORNER_PACE_FACTOR = 0.8
+G = 9.80665  # m/s^2, standard gravity (the swing angle)
+
+# below this speed (m/s) a direction is numerically undefined: tangential acceleration is |a|,
+# lateral acceleration 0
+_AT_REST = 1e-9
+
+
+def slow_speed(judging_speed: float = JUDGING_SPEED) -> float:
+    """m/s: a sample under this is counted as below the judging speed."""
+    return SLOW_FACTOR * judging_speed
+
+
+def corner_pace(judging_speed: float = JUDGING_SPEED) -> float:
+    """m/s: the pace at which a corner that no speed can make hold is flown."""
+    return CORNER_PACE_FACTOR * judging_speed
+
+
+class Kinematics:
+    """The kinematic quantities of samples (v (M, 3), a (M, 3)), each computed once on first
+    use, as (M,) arrays in SI units (radians for angles). Every value is defined everywhere
+    (safe denominators); where a quantity is judged is the caller's mask (``moving``,
+    ``judged``)."""
+
+    def __init__(self, v, a):
+        self.v = np.asarray(v, float)
+        self.a = np.asarray(a, float)
+
+    @cached_property
+    def speed(self) -> np.ndarray:
+        """|v|, m/s."""
+        return np.linalg.norm(self.v, axis=1)
+
+    @cached_property
+    def horizontal_speed(self) -> np.ndarray:
+        """|v_xy|, m/s."""
+        return np.hypot(self.v[:, 0], self.v[:, 1])
+
+    @cached_property
+    def moving(self) -> np.ndarray:
+        """bool (M,): a direction of travel exists."""
+        return self.speed > _AT_REST
+
+    @cached_property
+    def _safe_speed(self) -> np.ndarray:
+        return np.maximum(self.speed, 1e-12)
+
+    @cached_property
+    def cross(self) -> np.ndarray:
+        """v x a, (M, 3)."""
+        return np.cross(self.v, self.a)
+
+    @cached_property
+    def cross_norm(self) -> np.ndarray:
+        """|v x a|."""
+        return np.linalg.norm(self.cross, axis=1)
+
+    @cached_property
+    def along_path_acceleration(self) -> np.ndarray:
+        """a . v / |v|, m/s^2, signed (speeding up > 0); 0 at rest."""
+        return np.where(self.moving, (self.a * self.v).sum(axis=1) / self._safe_speed, 0.0)
+
+    @cached_property
+    def tangential_acceleration(self) -> np.ndarray:
+        """|a . v| / |v|, m/s^2, the acceleration along the path (|a| at rest)."""
+        return np.where(self.moving, np.abs(self.along_path_acceleration), np.linalg.norm(self.a, axis=1))
+
+    @cached_property
+    def lateral_acceleration(self) -> np.ndarray:
+        """|v x a| / |v| = v^2 kappa, m/s^2, the acceleration normal to the path (Eq. 2-3); 0 at rest."""
+        return np.where(self.moving, self.cross_norm / self._safe_speed, 0.0)
+
+    @cached_property
+    def curvature(self) -> np.ndarray:
+        """kappa = |v x a| / |v|^3, 1/m (Eq. 38)."""
+        return self.cross_norm / self._safe_speed**3
+
+    @cached_property
+    def heading_rate(self) -> np.ndarray:
+        """|d psi / dt| = |v_x a_y - v_y a_x| / |v_xy|^2, rad/s (Eq. 4, 9)."""
+        v, a = self.v, self.a
+        return np.abs(v[:, 0] * a[:, 1] - v[:, 1] * a[:, 0]) / np.maximum(self.horizontal_speed, 1e-12) ** 2
+
+    @cached_property
+    def heading_rate_signed(self) -> np.ndarray:
+        """d psi / dt with its sign (turning left > 0), rad/s."""
+        v, a = self.v, self.a
+        return np.copysign(self.heading_rate, v[:, 0] * a[:, 1] - v[:, 1] * a[:, 0])
+
+    @cached_property
+    def climb_angle_signed(self) -> np.ndarray:
+        """The climb angle with its sign (climbing > 0), rad."""
+        return np.copysign(self.climb_angle, self.v[:, 2])
+
+    @cached_property
+    def climb_angle(self) -> np.ndarray:
+        """gamma = atan(|v_z| / |v_xy|), rad (Eq. 12)."""
+        return np.arctan2(np.abs(self.v[:, 2]), np.maximum(self.horizontal_speed, 1e-300))
+
+    def swing_angle(self, g: float = G) -> np.ndarray:
+        """atan(|v_xy| |d psi / dt| / g), rad: the sideways pull a turn puts on a slung load (a
+        vertical pull-up changes the load's weight, not its swing)."""
+        return np.arctan(self.horizontal_speed * self.heading_rate / g)
+
+    def judged(self, judging_speed: float = JUDGING_SPEED) -> np.ndarray:
+        """bool (M,): |v| >= the judging speed (curvature, climb angle)."""
+        return self.speed >= judging_speed
+
+    def judged_horizontally(self, judging_speed: float = JUDGING_SPEED) -> np.ndarray:
+        """bool (M,): |v_xy| >= the judging speed (heading rate)."""
+        return self.horizontal_speed >= judging_speed

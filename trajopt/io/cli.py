@@ -1,0 +1,179 @@
+"""The command line: ``trajopt solve task.json [-o trajectory.json] [--csv trajectory.csv]
+[--plot figure.png] [--dt 0.05]`` and ``trajopt render worlds|delivery``. ``python -m
+trajopt.solve`` takes the same arguments as ``trajopt solve``. Run with ``--help``.
+
+The exit status comes from the error's class, never its text: 0 success; 2 an
+:class:`~constraints.errors.InputError` (the input is wrong; the message names the field);
+3 an :class:`~constraints.errors.InfeasibleError` (well formed, but it cannot be done: no path,
+a point in an obstacle, or bounds that cannot all hold); 1 anything else.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import warnings
+
+from constraints import InfeasibleError, InputError
+
+from . import render
+from .files import check_targets, write_all
+from .output import csv_text, figure_png, output_document
+from .task import read_task, solve
+
+__all__ = ["main", "solve_main", "exit_code", "EXIT_OK", "EXIT_INTERNAL", "EXIT_INPUT", "EXIT_INFEASIBLE"]
+
+EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
+
+#: error class -> exit status, the first match wins (an UnreachablePointError is infeasible)
+EXIT_CODES = ((InfeasibleError, EXIT_INFEASIBLE), (InputError, EXIT_INPUT))
+
+TASK_HELP = """\
+The task file is JSON: a plain list of points [[x, y, z], ...] (the waypoints, joined in free
+space), or an object in which only "waypoints" is required:
+
+  {
+    "waypoints": [[5, 5, 1], [95, 95, 1]],          points [x, y, z] in metres, visited in order
+    "world": "warehouse",                           optional; one of
+             "warehouse" | "city" | {"scenario": "city", "seed": 3, "n_buildings": 100}
+             | {"size": [100, 100, 5], "resolution": 1.0, "origin": [0, 0, 0],
+                "boxes": [[xmin, ymin, zmin, xmax, ymax, zmax], ...]}
+    "limits": {"v_max": 5.0, "a_max": 2.5, "jerk_max": 10.0, "a_lat_max": 2.5,
+               "yaw_rate_max_deg": 30, "gamma_max_deg": 30, "h_min": 10, "h_max": 95,
+               "r_min": 2.0, "range_max": 15000, "safety_distance": 0.5,
+               "uav_size": [0.8, 0.8, 0.4], "ascent_speed_max": 2.0, "ascent_accel_max": 1.0},
+                                                    optional; any subset, the rest default;
+                                                    h_min and h_max (both or neither) are the
+                                                    altitude band: without them there is none,
+                                                    or the world's (warehouse 0.5-4.5 m, city
+                                                    10-95 m)
+    "planner": {"algorithm": "hybrid", "lam": 1.0, "seed": 0}
+                                                    optional, with a world; any option of
+                                                    search.plan for that algorithm
+  }
+
+The delivery mission: "world": "delivery" (or {"scenario": "delivery", "seed": 0}) plans
+start -> warehouse exit -> ascent -> the delivery points -> back to the start, with an
+optional "mission" object (all fields optional):
+
+    "mission": {"route": ["D1", "D2", "D3", "D4", "D5", "D6"], "stop_at_deliveries": true,
+                "hover_s": 0.0, "indoor_band": [0.5, 4.5], "outdoor_band": [10.0, 95.0],
+                "boundary_margin": 4.0}
+
+There "waypoints" is optional (given, they are the delivery points, in place of the route);
+limits.h_min and h_max are not accepted (each domain has its band), and the limits take two
+more fields, "ascent_speed_max" (2 m/s) and "ascent_accel_max" (1 m/s^2), for the vertical
+column, which is exempt from the climb angle. The output adds "mission": flights, arrival
+times, junctions, the exempt windows, each leg's metrics, the paper's parts beside its
+Tables 5-7, and the payload figures.
+
+Without a world the waypoints are joined in free space (through every waypoint); with one,
+a path is searched between consecutive waypoints on the grid inflated by the vehicle's
+bounding sphere plus the safety distance, wrapped in a corridor of free boxes, optimised and
+retimed. The output JSON holds status, duration_s, length_m, planning_time_s, waypoints,
+samples (t, p, v, a every dt seconds, first at 0, last at the end), constraints (worst value,
+limit and ok for each bound), metrics (L, N, T, S, C, A), the limits used, the segments
+(durations and coefficients) and, with a world, its real obstacle boxes. Without -o it goes
+to standard output.
+
+Exit status: 0 success; 2 the input is wrong (the message names the field); 3 the task is
+well formed but cannot be done (a point in an obstacle, no path, or bounds that cannot all
+hold: the message says which). A failed run writes no file.
+"""
+
+
+def exit_code(exc: BaseException) -> int:
+    """The exit status of an error, by its class."""
+    for cls, code in EXIT_CODES:
+        if isinstance(exc, cls):
+            return code
+    return EXIT_INTERNAL
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2, like every other input error
+        self.exit(EXIT_INPUT, f"error: {message} (see --help)\n")
+
+
+def add_solve_arguments(ap: argparse.ArgumentParser):
+    ap.add_argument("task", help="the task file (JSON, see below)")
+    ap.add_argument("-o", "--output", help="the trajectory JSON (default: standard output)")
+    ap.add_argument("--csv", help="samples as CSV: t,x,y,z,vx,vy,vz,ax,ay,az")
+    ap.add_argument("--plot", help="a top-view figure (PNG)")
+    ap.add_argument("--dt", type=float, default=0.05, help="sample spacing in seconds (default 0.05)")
+
+
+def run_solve(args) -> int:
+    """Solve the task of args and write its outputs (all or none); the exit status."""
+    warnings.simplefilter("ignore")  # numerical warnings would add lines; errors say what went wrong
+    try:
+        if not (math.isfinite(args.dt) and args.dt > 0):
+            raise InputError("--dt", f"expected a number of seconds > 0, got {args.dt:g}")
+        check_targets({"-o": args.output, "--csv": args.csv, "--plot": args.plot})
+        task = read_task(args.task)
+        sol = solve(task)
+        try:
+            doc = output_document(sol, task.get("waypoints", []), args.dt)
+        except InputError as e:  # too many samples at this dt
+            raise (e.at("--dt") if e.field == "dt" else e) from None
+        text = json.dumps(doc, indent=1)
+        outputs = {}
+        if args.output:
+            outputs[args.output] = text.encode()
+        if args.csv:
+            outputs[args.csv] = csv_text(sol.trajectory, args.dt).encode()
+        if args.plot:
+            outputs[args.plot] = figure_png(sol.trajectory, sol.world, args.dt)
+        write_all(outputs)
+        if not args.output:
+            sys.stdout.write(text + "\n")
+        c = doc["constraints"]
+        print(f"trajopt: {doc['duration_s']:.1f} s, {doc['length_m']:.1f} m, planned in {sol.planning_time_s:.2f} s; "
+              f"{sum(v['ok'] for v in c.values())}/{len(c)} bounds hold", file=sys.stderr)
+        return EXIT_OK
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return EXIT_INTERNAL
+    except Exception as e:  # never a traceback on the command line
+        code = exit_code(e)
+        if code == EXIT_INPUT:
+            print(f"error: {e}", file=sys.stderr)
+        elif code == EXIT_INFEASIBLE:
+            print(f"cannot be done: {e}", file=sys.stderr)
+        else:
+            print(f"internal error: {type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}", file=sys.stderr)
+        return code
+
+
+def _solve_parser(prog: str) -> _Parser:
+    ap = _Parser(prog=prog, description="Plan a payload-safe drone trajectory from a task file.",
+                 epilog=TASK_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_solve_arguments(ap)
+    return ap
+
+
+def solve_main(argv=None) -> int:
+    """``python -m trajopt.solve ARGS`` as a function: the exit status (no ``sys.exit``)."""
+    return run_solve(_solve_parser("python -m trajopt.solve").parse_args(argv))
+
+
+def main(argv=None) -> int:
+    """The ``trajopt`` console script: ``trajopt solve ...``, ``trajopt render ...``; the exit
+    status (no ``sys.exit``)."""
+    ap = _Parser(prog="trajopt", description="Payload-aware trajectory planning for cargo drones.")
+    sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sp = sub.add_parser("solve", help="plan a trajectory from a task file", description="Plan a payload-safe drone "
+                        "trajectory from a task file.", epilog=TASK_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_solve_arguments(sp)
+    sp.set_defaults(run=run_solve)
+    rp = sub.add_parser("render", help="make the figures and tables of results/", description=render.__doc__)
+    render.add_arguments(rp)
+    rp.set_defaults(run=render.run)
+    args = ap.parse_args(argv)
+    return args.run(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

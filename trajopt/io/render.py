@@ -1,0 +1,222 @@
+"""Render results/: ``trajopt render worlds --out results/worlds`` (the world figures) and
+``trajopt render delivery --task examples/delivery.json --out results/delivery`` (plans the
+delivery mission and writes its trajectory JSON and CSV, figures and summary.md). Both run
+from ``make run``; ``python -m trajopt.render`` takes the same arguments."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from constraints import InfeasibleError, InputError
+
+from .. import worlds
+from ..mission import PAPER_HYBRID
+from . import plotting
+from .files import write_all
+from .output import csv_text, output_document
+from .task import read_task, solve
+
+__all__ = ["render_worlds", "render_delivery", "summary_markdown", "main"]
+
+COMMAND = "trajopt render worlds --out {out}"
+DELIVERY_COMMAND = "trajopt render delivery --task {task} --out {out}"
+
+
+def render_worlds(out: Path, seed: int = 0) -> list[Path]:
+    """The world figures and their README into out; the paths written."""
+    written = []
+    for make in (worlds.warehouse, lambda: worlds.city(seed), lambda: worlds.delivery(seed)):
+        written += plotting.world_figures(make(), out)
+    readme = out / "README.md"
+    lines = [
+        "# World figures",
+        "",
+        f"Made by `{COMMAND.format(out=out)}` (also `make run`); city seed {seed}.",
+        "The paper's Figures 1 (warehouse) and 2 (city) are the models these reproduce;",
+        "the choices the paper leaves open (shelf footprint, walls, exit bay, building sizes",
+        "and heights) are listed in `trajopt/worlds.py`.",
+        "",
+    ] + [f"- `{p.name}`" for p in written]
+    readme.write_text("\n".join(lines) + "\n")
+    return written + [readme]
+
+
+def _cold_command(task: Path) -> tuple[float, str]:
+    """Wall time of the planning command in a fresh interpreter (imports, kernel cache, JIT)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [sys.executable, "-m", "trajopt.solve", str(task), "-o", str(Path(tmp) / "t.json")]
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True)
+        return time.perf_counter() - t0, f"trajopt solve {task} -o /tmp/t.json"
+
+
+def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) -> tuple[list[Path], str]:
+    """Plan the mission of ``task``, write trajectory.json / .csv, the figures and summary.md
+    into out; return the paths and the short table printed to the terminal."""
+    out.mkdir(parents=True, exist_ok=True)
+    t_in = read_task(str(task))
+    t0 = time.perf_counter()
+    solve(t_in)  # the first plan in this process: loads the kernel cache, imports the solvers
+    cold_s = time.perf_counter() - t0
+    sol = solve(t_in)  # warm
+    if sol.mission is None:
+        raise InputError("world", f"render delivery needs the delivery world, got {t_in['world']!r}")
+    command_s, command = _cold_command(task) if cold else (float("nan"), "")
+    doc = output_document(sol, t_in.get("waypoints", []), dt)
+    doc["mission"]["planning_time_cold_s"] = cold_s
+    files = {out / "trajectory.json": json.dumps(doc, indent=1).encode(), out / "trajectory.csv": csv_text(sol.trajectory, dt).encode()}
+    write_all({str(k): v for k, v in files.items()})
+    written = list(files) + plotting.mission_figures(sol.mission, sol.world, out, dt)
+    text, short = summary_markdown(doc, task, out, cold_s, command_s, command)
+    (out / "summary.md").write_text(text)
+    return written + [out / "summary.md"], short
+
+
+def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, str]:
+    """summary.md's text and the short table for the terminal."""
+    mi = doc["mission"]
+    parts = mi["parts"]
+    nodes = {"indoor": 0, "outdoor": 0}
+    for leg in mi["legs"]:
+        if leg["domain"] in nodes and (leg["domain"] == "outdoor" or leg["name"] == "start -> indoor_goal"):
+            nodes[leg["domain"]] += leg["nodes_expanded"]
+    nodes["overall"] = nodes["indoor"] + nodes["outdoor"]
+    nodes["whole mission"] = sum(leg["nodes_expanded"] for leg in mi["legs"])
+
+    def fmt(r, n):
+        return (f"{r['L']:.2f} | {r['N']} | {n} | {r['T']:.3f} | {r['S']:.4f} | {r['1-S']:.4f} | {r['C']} | {r['A']:.1f}")
+
+    head = "| part | source | L (m) | N (waypoints) | search nodes | T (s) | S | 1 - S | C | A (deg) |\n" + "|---" * 10 + "|"
+    lines, short = [head], ["part            L (m)    C    A (deg)  1-S     paper L   C     A     1-S"]
+    names = [k for k in mi["arrivals"] if k not in ("start", "indoor_goal", "transition", "takeoff")]
+    via = f"{names[0]}..{names[-1]}" if len(names) > 1 else (names[0] if names else "")
+    for key, label in (("indoor", "indoor (start -> indoor goal)"), ("outdoor", f"outdoor (take-off -> {via} -> take-off)"),
+                       ("overall", "overall (indoor + exit + ascent + outdoor)"), ("whole mission", "whole mission (and back to start)")):
+        r = parts[key]
+        lines.append(f"| {label} | trajopt | {fmt(r, nodes[key])} |")
+        pk = "overall" if key == "overall" else key
+        paper = PAPER_HYBRID.get(pk) if key != "whole mission" else None
+        if paper:
+            lines.append(f"| | paper (hybrid, Table {dict(indoor=5, outdoor=6, overall=7)[pk]}) | {paper['L']:.2f} | | "
+                         f"{paper['N']} | {paper['T']:.3f} | | {paper['1-S']:.4f} | {paper['C']:g} | {paper['A']:.1f} |")
+        short.append(f"{key:<15} {r['L']:8.1f} {r['C']:4d} {r['A']:8.1f}  {r['1-S']:.4f}"
+                     + (f"   {paper['L']:8.1f} {paper['C']:5.1f} {paper['A']:5.1f} {paper['1-S']:.4f}" if paper else ""))
+    short.append(f"planning time {doc['planning_time_s']:.3f} s warm (target 0.10 s; the paper 1.409 s), "
+                 f"{cold_s:.2f} s first in a fresh process" + (f", {command_s:.2f} s the cold command" if command else ""))
+    short.append(f"flight {doc['duration_s']:.1f} s, {doc['length_m']:.1f} m; "
+                 f"{sum(v['ok'] for v in doc['constraints'].values())}/{len(doc['constraints'])} bounds hold")
+    pay = mi["payload"]
+    c = doc["constraints"]
+    text = [
+        "# The delivery mission",
+        "",
+        f"Made by `{DELIVERY_COMMAND.format(task=task, out=out)}` (part of `make run`) from `{task}`.",
+        "Files: `trajectory.json` and `trajectory.csv` (the formats of docs/design.md; not committed, `make run`",
+        "writes them), `overview_3d.png`, `top.png`, `indoor.png`, `exit_3d.png`, `profiles.png`.",
+        "",
+        f"Flight: {doc['duration_s']:.1f} s, {doc['length_m']:.1f} m flown (range {c['range']['limit']:.0f} m), "
+        f"{len(mi['flights'])} rest-to-rest flight" + ("s (a stop at each delivery point"
+                                                       + (f", {mi['options']['hover_s']:g} s hover" if mi['options']['hover_s'] else "")
+                                                       + ")." if mi["options"]["stop_at_deliveries"] else ", through the delivery points without stopping."),
+        "",
+        "## Planning time",
+        "",
+        f"- warm (a second plan in the same process): **{doc['planning_time_s']:.3f} s** (target 0.10 s; the paper: 1.409 s in MATLAB)",
+        f"- first plan in a fresh process (kernel cache, solver imports): {cold_s:.3f} s",
+        f"- the cold command `{command}`: {command_s:.2f} s wall" if command else "",
+        "",
+        "Where the warm plan's time goes (s): "
+        + ", ".join(f"{k[:-2].replace('_', ' ')} {v:.3f}" for k, v in mi["stages_s"].items()) + ".",
+        "",
+        "## The paper's metrics",
+        "",
+        "L path length; N waypoints of the planner's polyline after RDP (DESIGN's N); search nodes, the",
+        "paper's 'Number of Search Nodes' column (nodes expanded); T search time of the part's legs (for the",
+        "whole mission: every stage); S Eq. 15 (1 is straight); 1 - S the tables' 'Smoothness' column (it falls",
+        "as paths get smoother); C turns above 5 deg; A mean turning angle over those turns. The paper's",
+        "overall row adds its indoor and outdoor rows (135.11 + 6634.80 = 6769.91 m of its 6770.94);",
+        "our overall adds the exit (8.1 m) and the 20 m ascent, and the whole mission also flies back.",
+        "",
+        *lines,
+        "",
+        "Our paths are the polylines the trajectory follows, after RDP: a few long segments with real",
+        "turns, so 1 - S is larger than the paper's, whose paths have thousands of points (small angles",
+        "average down). The paper's text gives other outdoor figures than its Table 6 (6500.42 m, 40.1",
+        "turns, 34.7 deg against 6634.80 m, 45, 40.0 deg); the table is quoted here. Indoors, with 12 m",
+        "shelves at the Table 2 centres, every near-shortest route weaves between shelves (see",
+        "docs/search.md): 16 turns, not the paper's 4.",
+        "",
+        "Where the paper is inconsistent about the mission, we follow Table 2: six delivery points (its",
+        "text says five), the take-off point 20 m above the transition point ([100, 100, 25] over",
+        "[100, 100, 5]; its text says 10 m), the transition point [100, 100, 5] (section 5.4 uses",
+        "(102, 102, 3)). The exit from the indoor goal [95, 95, 1] to the transition point climbs at",
+        "29.5 deg, just inside the 30 deg bound; the vertical column is exempt from the climb angle",
+        "and bounded instead by ascent_speed_max and ascent_accel_max.",
+        "",
+        "## What the payload feels (the whole trajectory, dense samples)",
+        "",
+        "| figure | worst | bound |",
+        "|---|---|---|",
+        f"| lateral acceleration | {pay['a_lat_max']:.2f} m/s^2 | {c['lateral_acceleration']['limit']:.2f} |",
+        f"| payload swing angle atan(v omega / g) | {pay['swing_angle_max_deg']:.1f} deg | (follows from the lateral bound) |",
+        f"| heading rate (where speed >= 0.5 m/s) | {math.degrees(c['heading_rate']['worst']):.1f} deg/s | "
+        f"{math.degrees(c['heading_rate']['limit']):.0f} |",
+        f"| climb angle (outside the ascent and descent columns) | {math.degrees(c['climb_angle']['worst']):.1f} deg | "
+        f"{math.degrees(c['climb_angle']['limit']):.0f} |",
+        f"| vertical speed in the columns | {c['ascent_speed']['worst']:.2f} m/s | {c['ascent_speed']['limit']:.2f} |",
+        f"| vertical acceleration in the columns | {c['ascent_acceleration']['worst']:.2f} m/s^2 | "
+        f"{c['ascent_acceleration']['limit']:.2f} |",
+        f"| minimum clearance (centre to nearest real box) | {c['clearance']['worst']:.2f} m | >= "
+        f"{c['clearance']['limit']:.2f} (bounding sphere + safety distance) |",
+        f"| time below 0.5 m/s in mid-air (tight corners, > 5 m from any stop) | {mi['slow_in_mid_air_s']:.1f} s | |",
+        f"| sideways drift in the ascent and descent columns (per axis) | {mi['column_drift_m']:.2f} m | "
+        f"{mi['options']['boundary_margin']:g} (the column's box) |",
+        "",
+        "## Every bound on dense samples",
+        "",
+        "| bound | worst | limit | ok |",
+        "|---|---|---|---|",
+        *[f"| {k} | {v['worst']:.4g} | {v['limit']:.4g} | {'yes' if v['ok'] else 'NO'} |" for k, v in c.items()],
+        "",
+        "![overview](overview_3d.png)",
+        "",
+    ]
+    return "\n".join(x for x in text if x is not None) + "\n", "\n".join(short)
+
+
+def add_arguments(parser: argparse.ArgumentParser):
+    parser.add_argument("what", choices=["worlds", "delivery"], help="which results to render")
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default results/<what>)")
+    parser.add_argument("--seed", type=int, default=0, help="city seed (worlds)")
+    parser.add_argument("--task", type=Path, default=Path("examples/delivery.json"), help="the mission (delivery)")
+    parser.add_argument("--no-cold", action="store_true", help="skip timing the cold command (delivery)")
+
+
+def run(args) -> int:
+    """Render what args asks for; prints the paths written (this is the command line)."""
+    out = args.out or Path("results") / args.what
+    try:
+        if args.what == "worlds":
+            written = render_worlds(out, args.seed)
+        else:
+            written, short = render_delivery(args.task, out, cold=not args.no_cold)
+            print(short)
+    except (InputError, InfeasibleError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    for p in written:
+        print(p)
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="trajopt render", description=__doc__)
+    add_arguments(parser)
+    return run(parser.parse_args(argv))

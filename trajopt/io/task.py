@@ -1,0 +1,144 @@
+"""The task file: read it (:func:`read_task`), check it (:func:`parse_task`) and carry it out
+(:func:`solve`, a :class:`Solution`).
+
+A task is a JSON object with at least ``waypoints`` (or, for the delivery mission, a world),
+or a plain JSON list of ``[x, y, z]`` points, which is a task with those waypoints. Without a
+world there is no altitude band unless ``limits`` gives one; with a world that has a band
+(the warehouse's 0.5-4.5 m, the city's 10-95 m) that band applies unless ``limits`` gives one.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from constraints import InputError, Limits
+
+from ..mission import MissionOptions, MissionResult, plan_mission
+from ..optim.optimize import optimize
+from ..route import plan_route
+from ..trajectory import Trajectory
+from ..worlds import World, world_from_spec
+
+__all__ = ["read_task", "parse_task", "solve", "Solution", "TASK_FIELDS"]
+
+TASK_FIELDS = ("waypoints", "world", "limits", "planner", "mission")
+
+
+@dataclass
+class Solution:
+    """A solved task: the trajectory (with its report), the world (None in free space), the
+    planner's polyline (M, 3) m (the waypoints in free space), the limits used (band filled
+    in), the planning wall time (s), and the :class:`~trajopt.mission.MissionResult` for the
+    delivery mission (else None)."""
+
+    trajectory: Trajectory
+    world: World | None
+    path: np.ndarray
+    limits: Limits
+    planning_time_s: float
+    mission: MissionResult | None = None
+
+
+def read_task(path: str) -> dict:
+    """The task in a file, checked (:func:`parse_task`); InputError naming the file."""
+    try:
+        text = Path(path).read_text()
+    except OSError as e:
+        raise InputError(path, f"cannot read ({e.strerror})") from None
+    try:
+        task = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise InputError(path, f"not valid JSON (line {e.lineno}, column {e.colno}: {e.msg})") from None
+    if not isinstance(task, (dict, list)):
+        raise InputError(path, "expected a JSON object with at least \"waypoints\", or a list of [x, y, z] points")
+    return parse_task(task)
+
+
+def _finite(v) -> bool:
+    try:
+        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(float(v)) and abs(v) < 1e9
+    except OverflowError:  # an integer too large for a float
+        return False
+
+
+def is_delivery(world) -> bool:
+    return world == "delivery" or (isinstance(world, dict) and world.get("scenario") == "delivery")
+
+
+def parse_task(task) -> dict:
+    """The task as a dict (a plain list of points becomes ``{"waypoints": [...]}``), every
+    field checked; InputError naming the field and the value."""
+    if isinstance(task, list):
+        task = {"waypoints": task}
+    if not isinstance(task, dict):
+        raise InputError("task", f"expected an object or a list of points, got {type(task).__name__}")
+    unknown = sorted(set(task) - set(TASK_FIELDS))
+    if unknown:
+        raise InputError(unknown[0], f"unknown field (known: {', '.join(TASK_FIELDS)})")
+    mission = is_delivery(task.get("world"))
+    if "mission" in task and not mission:
+        raise InputError("mission", 'only used with the "delivery" world')
+    if "planner" in task and not isinstance(task["planner"], dict):
+        raise InputError("planner", "expected an object such as {\"algorithm\": \"hybrid\", \"lam\": 1.0}")
+    if mission and "waypoints" in task and isinstance(task.get("mission"), dict) and "route" in task["mission"]:
+        raise InputError(("mission", "route"), "not used when waypoints give the delivery points; give one or the other")
+    if "waypoints" not in task:
+        if mission:
+            return task
+        raise InputError("waypoints", "required (a list of at least two points [x, y, z])")
+    wp = task["waypoints"]
+    if not isinstance(wp, list) or len(wp) < (1 if mission else 2):
+        raise InputError("waypoints", "expected a list of at least " + ("one delivery point" if mission else "two points")
+                         + " [x, y, z]")
+    for i, p in enumerate(wp):
+        if not isinstance(p, list) or len(p) != 3 or not all(_finite(v) for v in p):
+            raise InputError(("waypoints", i), f"expected [x, y, z] with three finite numbers (metres, below 1e9), "
+                                               f"got {json.dumps(p)[:80]}")
+    if "planner" in task and "world" not in task:
+        raise InputError("planner", "only used with a world (without one the waypoints are joined in free space)")
+    return task
+
+
+def _limits(task: dict, world: World | None) -> Limits:
+    """The task's limits; a world's own band where the limits give none."""
+    limits = Limits.from_dict(task.get("limits"))
+    if world is not None and limits.z_band is None and len(world.domains) == 1 and world.band is not None:
+        limits = limits.with_band(world.band)
+    return limits
+
+
+def solve(task: dict) -> Solution:
+    """Carry out a parsed task: the delivery mission, a route through a world, or the
+    waypoints joined in free space. Raises InputError, InfeasibleError (NoPathError,
+    UnreachablePointError among them)."""
+    if is_delivery(task.get("world")):
+        return _solve_mission(task)
+    t0 = time.perf_counter()
+    world = world_from_spec(task["world"]) if "world" in task else None
+    limits = _limits(task, world)
+    waypoints = np.asarray(task["waypoints"], float)
+    if world is None:
+        traj = optimize(waypoints, limits)
+        return Solution(traj, None, waypoints, limits, time.perf_counter() - t0)
+    traj = plan_route(world, waypoints, limits, planner=task.get("planner"))
+    return Solution(traj, world, traj.route.path, limits, time.perf_counter() - t0)
+
+
+def _solve_mission(task: dict) -> Solution:
+    """The delivery mission: the world's route (or the task's waypoints as delivery points)."""
+    for key in ("h_min", "h_max"):
+        if key in (task.get("limits") or {}):
+            raise InputError(("limits", key), "the delivery mission takes its altitude bands from mission.indoor_band "
+                                              "and mission.outdoor_band")
+    limits = Limits.from_dict(task.get("limits"))
+    world = world_from_spec(task["world"])
+    options = MissionOptions.from_dict(task.get("mission"))
+    t0 = time.perf_counter()
+    m = plan_mission(world, limits, options, planner=task.get("planner"), deliveries=task.get("waypoints"))
+    return Solution(m.trajectory, world, m.path(), m.limits, time.perf_counter() - t0, m)

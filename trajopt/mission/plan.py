@@ -1,0 +1,337 @@
+"""``plan_mission``: the delivery mission as a short list of stages (see :mod:`trajopt.mission`
+for how the pieces join). Each stage is a function; :func:`plan_mission` calls them in order:
+:func:`validate`, :func:`search_legs`, :func:`boundary_pieces`, :func:`split_flights`,
+:func:`fly` (one optimisation per flight), :func:`join_and_check`."""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from constraints import InfeasibleError, InputError, Limits, NoPathError, UnreachablePointError, check, from_limits
+
+from ..corridor import Corridor, build_corridor
+from ..optim.optimize import optimize
+from ..route import search_path
+from ..trajectory import Method, Trajectory
+from .boundary import boundary_box
+from .options import MissionOptions
+from .result import BandWindow, Flight, Junction, Leg, LegKind, MissionResult
+
+__all__ = ["plan_mission", "validate", "search_legs", "boundary_pieces", "split_flights", "fly", "join_and_check"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class _Mission:
+    """What the stages share: the points (start, the exit's three, the route), the bands, the
+    limits flown under (``wide``: the union band), the obstacles and the stage timings."""
+
+    world: object
+    limits: Limits
+    wide: Limits
+    options: MissionOptions
+    start: np.ndarray
+    indoor_goal: np.ndarray
+    transition: np.ndarray
+    takeoff: np.ndarray
+    route_names: list
+    route: list
+    obstacles: np.ndarray
+    stages: dict = field(default_factory=dict)
+
+    @property
+    def bands(self) -> dict:
+        return {"indoor": self.options.indoor_band, "outdoor": self.options.outdoor_band,
+                "boundary": (self.options.indoor_band[0], self.options.outdoor_band[1])}
+
+
+def plan_mission(world, limits: Limits | None = None, options: MissionOptions | None = None,
+                 planner: dict | None = None, deliveries=None, dt_check: float = 0.02,
+                 method: str = "qp") -> MissionResult:
+    """Plan the delivery mission in a two-domain world (the built-in ``delivery``).
+
+    limits: the vehicle's bounds (their altitude band is replaced by the two domains' bands of
+    ``options``); planner: ``{"algorithm": name, **options}`` for the legs (default the hybrid);
+    deliveries: (K, 3) m delivery points to visit instead of ``options.route`` (named
+    ``waypoints[i]`` in messages and arrivals); method: the optimiser of each flight (see
+    :func:`trajopt.optimize`); "qp" by default, not "auto": on flights of 50-200 segments the
+    NLP hit IPOPT's 2 s cap in every trial, and where the QP's curve bends tighter than R_min
+    the retiming slows to the corner pace, below the judging speed of curvature.
+    Raises ``search.NoPathError`` or :class:`InfeasibleError` when the mission cannot be flown,
+    :class:`InputError` for bad input.
+    """
+    t0 = time.perf_counter()
+    m = validate(world, Limits() if limits is None else limits, MissionOptions() if options is None else options,
+                 deliveries)
+    indoor_out, outdoor, indoor_back = search_legs(m, planner)
+    exit_out, ascent, descent, exit_in = boundary_pieces(m)
+    chain = indoor_out + [exit_out, ascent] + outdoor + [descent, exit_in] + indoor_back
+    first_delivery = len(indoor_out) + 2  # the chain piece after which the drone is at D1
+    flights = split_flights(chain, first_delivery, len(m.route) if m.options.stop_at_deliveries else 0)
+    flown = [fly(m, pieces, dt_check, method) for pieces in flights]
+    return join_and_check(m, flights, flown, dt_check, t0)
+
+
+def validate(world, limits: Limits, options: MissionOptions, deliveries) -> _Mission:
+    """The world, the route and the points checked before any search: InputError for what is
+    malformed, InfeasibleError for a point outside its band or an exit steeper than the bound."""
+    if deliveries is not None:
+        deliveries = np.asarray(deliveries, float)
+        if deliveries.ndim != 2 or deliveries.shape[1] != 3 or not len(deliveries) or not np.isfinite(deliveries).all():
+            raise InputError("waypoints", f"expected delivery points [x, y, z], got shape {deliveries.shape}")
+        route_names = [f"waypoints[{i}]" for i in range(len(deliveries))]
+    else:
+        route_names = list(options.route)
+    indoor_goal, transition, takeoff = _exit_path(world, () if deliveries is not None else options.route)
+    band_in, band_out = options.indoor_band, options.outdoor_band
+    wide = limits.with_band((min(band_in[0], band_out[0]), max(band_in[1], band_out[1])))
+    start = np.asarray(world.points["start"], float)
+    route = list(deliveries) if deliveries is not None else [np.asarray(world.points[r], float) for r in route_names]
+    for name, p, band in [("start", start, band_in)] + [(r, q, band_out) for r, q in zip(route_names, route)]:
+        if not band[0] <= p[2] <= band[1]:
+            raise InfeasibleError(f"altitude: point {name} {p.tolist()} is outside its domain's band "
+                                  f"[{band[0]:g}, {band[1]:g}] m", failed=["altitude"])
+    # consecutive points of the outdoor route must differ (a zero-length leg has no direction)
+    fields = [("waypoints", i) if deliveries is not None else ("mission", "route", i) for i in range(len(route))]
+    stops = [(None, takeoff)] + list(zip(fields, route)) + [(None, takeoff)]
+    for (fa, a), (fb, b) in zip(stops[:-1], stops[1:]):
+        if np.linalg.norm(np.asarray(a) - np.asarray(b)) < 1e-6:
+            here, other = (fb, fa) if fb is not None else (fa, fb)
+            what = "the take-off point" if other is None else _point_label(other, route_names, deliveries is None)
+            name = f"{route_names[here[-1]]!r} is " if deliveries is None else ""
+            raise InputError(here, f"{name}the same point as {what} ({np.asarray(b).tolist()}); each delivery point "
+                                   "must differ from the point before it and from the take-off point")
+    d = transition - indoor_goal
+    exit_climb = math.degrees(math.atan2(abs(d[2]), math.hypot(d[0], d[1])))
+    if exit_climb > limits.gamma_max_deg + 1e-9:
+        raise InfeasibleError(f"climb_angle: the exit from the indoor goal {indoor_goal.tolist()} to the transition point "
+                              f"{transition.tolist()} climbs at {exit_climb:.1f} deg, above limits.gamma_max_deg "
+                              f"{limits.gamma_max_deg:g}", failed=["climb_angle"])
+    return _Mission(world, limits, wide, options, start, indoor_goal, transition, takeoff, route_names, route,
+                    world.boxes)
+
+
+def _point_label(field_path, route_names, named) -> str:
+    i = field_path[-1]
+    return f"mission.route[{i}] ({route_names[i]})" if named else f"waypoints[{i}]"
+
+
+def _exit_path(world, route):
+    """The exit boundary's [indoor goal, transition point, take-off point] (3, 3) m."""
+    names = {d.name for d in world.domains}
+    if not {"indoor", "outdoor"} <= names:
+        raise InputError("world", f"a delivery mission needs an 'indoor' and an 'outdoor' domain; {world.name!r} has "
+                                  f"{', '.join(sorted(names))}")
+    exits = [b for b in world.boundaries if set(b.between) == {"indoor", "outdoor"}]
+    if not exits:
+        raise InputError("world", f"{world.name!r} has no boundary between 'indoor' and 'outdoor'")
+    for name in ("start", *route):
+        if name not in world.points:
+            raise InputError(("mission", "route"), f"{name!r} is not a point of world {world.name!r} "
+                                                   f"(points: {', '.join(sorted(world.points))})")
+    path = np.asarray(exits[0].path, float)
+    if len(path) != 3:
+        raise InputError("world", "the exit boundary must be [indoor goal, transition point, take-off point]")
+    return path
+
+
+def search_legs(m: _Mission, planner) -> tuple[list, list, list]:
+    """The searched legs, each on its own domain's inflated grid, as (Corridor, Leg) pieces:
+    indoors out, outdoors (take-off -> the deliveries -> take-off), indoors back."""
+    t0 = time.perf_counter()
+    radius = m.limits.inflation_radius
+    grids = {d: m.world.domain(d).grid.inflate(radius) for d in ("indoor", "outdoor")}
+    m.stages.update(inflate_s=time.perf_counter() - t0, search_s=0.0, corridor_s=0.0)
+    outdoor_names = ["takeoff", *m.route_names, "takeoff"]
+    return (_search_domain(m, grids, LegKind.INDOOR, [m.start, m.indoor_goal], ["start", "indoor_goal"], planner),
+            _search_domain(m, grids, LegKind.OUTDOOR, [m.takeoff, *m.route, m.takeoff], outdoor_names, planner),
+            _search_domain(m, grids, LegKind.INDOOR, [m.indoor_goal, m.start], ["indoor_goal", "start"], planner))
+
+
+def _search_domain(m: _Mission, grids, kind: LegKind, pts, names, planner) -> list:
+    domain = kind.value
+    band = m.bands[domain]
+    ts = time.perf_counter()
+    try:
+        route = search_path(grids[domain], pts, m.limits.with_band(band), planner, names=names)
+    except NoPathError as e:
+        raise e.within(domain) from None
+    except (InputError, UnreachablePointError) as e:
+        raise e if e.path[:1] == ("planner",) else e.prefixed(domain) from None
+    m.stages["search_s"] += time.perf_counter() - ts
+    tc = time.perf_counter()
+    out = []
+    for k in range(len(pts) - 1):
+        piece = route.path[route.path_index[k]:route.path_index[k + 1] + 1]
+        corridor = build_corridor(grids[domain], piece, band)
+        leg = Leg(kind, names[k], names[k + 1], piece, route.legs[k].time_s, route.legs[k].nodes_expanded)
+        out.append((corridor, leg))
+    m.stages["corridor_s"] += time.perf_counter() - tc
+    log.debug("mission: %s legs searched and wrapped in %.3f s", domain, time.perf_counter() - ts)
+    return out
+
+
+def boundary_pieces(m: _Mission) -> tuple:
+    """The boundary flown as given: exit, ascent, descent and entry, each a (Corridor, Leg)
+    with the verified box of its segment."""
+    radius, margin, band = m.limits.inflation_radius, m.options.boundary_margin, m.bands["boundary"]
+    exit_box = boundary_box(m.indoor_goal, m.transition, m.obstacles, radius, margin, band)
+    column_box = boundary_box(m.transition, m.takeoff, m.obstacles, radius, margin, band)
+
+    def piece(kind, a, b, na, nb, box):
+        return Corridor(np.array([a, b]), box[None]), Leg(kind, na, nb, np.array([a, b]))
+
+    return (piece(LegKind.EXIT, m.indoor_goal, m.transition, "indoor_goal", "transition", exit_box),
+            piece(LegKind.ASCENT, m.transition, m.takeoff, "transition", "takeoff", column_box),
+            piece(LegKind.DESCENT, m.takeoff, m.transition, "takeoff", "transition", column_box),
+            piece(LegKind.ENTRY, m.transition, m.indoor_goal, "transition", "indoor_goal", exit_box))
+
+
+def split_flights(chain: list, first_stop: int, n_stops: int) -> list:
+    """The chain of pieces cut into rest-to-rest flights after pieces first_stop,
+    first_stop + 1, ... (n_stops of them; 0: one flight that passes through)."""
+    stops = {first_stop + k for k in range(n_stops)}
+    flights, current = [], []
+    for k, piece in enumerate(chain):
+        current.append(piece)
+        if k in stops:
+            flights.append(current)
+            current = []
+    flights.append(current)
+    return flights
+
+
+@dataclass
+class _Flown:
+    """One flight optimised: its trajectory, and per input segment the band and domain."""
+
+    name: str
+    trajectory: Trajectory
+    band_rows: list
+    kinds: list
+    exempt: list
+    visit: list
+    pieces: list
+
+
+def fly(m: _Mission, pieces: list, dt_check: float, method: str) -> _Flown:
+    """One rest-to-rest flight over its pieces as one corridor QP + retiming."""
+    w, boxes, exempt, visit, band_rows, kinds = [pieces[0][0].waypoints[0]], [], [], [0], [], []
+    for corridor, leg in pieces:
+        for i in range(len(corridor.boxes)):
+            if leg.kind.in_column:
+                exempt.append(len(boxes))
+            boxes.append(corridor.boxes[i])
+            w.append(corridor.waypoints[i + 1])
+            band_rows.append(m.bands[leg.domain])
+            kinds.append(leg.domain)
+        visit.append(len(w) - 1)
+    w, boxes = np.array(w), np.array(boxes)
+    name = f"{pieces[0][1].start} -> {pieces[-1][1].end}"
+    try:
+        traj = optimize(None, m.wide, corridor=Corridor(w, boxes), obstacles=m.obstacles, climb_exempt=exempt,
+                        visit=visit, dt_check=dt_check, method=method)
+    except InfeasibleError as e:
+        raise e.within(f"flight {name}") from None
+    except InputError as e:
+        if e.field != "dt":
+            raise
+        # the flight is too long to check on dense samples: the limits make it crawl
+        raise InfeasibleError(f"flight {name}: too long to check every {dt_check:g} s ({e}); check the limits "
+                              "(a tiny speed bound, such as ascent_speed_max, makes a very long flight)",
+                              failed=["duration"]) from None
+    return _Flown(name, traj, band_rows, kinds, exempt, visit, pieces)
+
+
+def _hover(p, seconds) -> Trajectory:
+    coeffs = np.zeros((1, 3, 8))
+    coeffs[0, :, 0] = p
+    return Trajectory(coeffs, [seconds], waypoints=np.array([p, p]), method=Method.HOVER)
+
+
+def _join(trajs) -> Trajectory:
+    """One trajectory from consecutive ones that meet at rest (coefficients are per segment in
+    normalised time, so joining is stacking)."""
+    coeffs = np.concatenate([t.coeffs for t in trajs])
+    durations = np.concatenate([t.durations for t in trajs])
+    w = [trajs[0].position([0.0])[0]]
+    for t in trajs:
+        w.extend(t.position(t.knots[1:]))
+    return Trajectory(coeffs, durations, waypoints=np.array(w), method=Method.JOINED)
+
+
+def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0: float) -> MissionResult:
+    """The flights (and hovers) stacked into one trajectory, the arrivals, junctions, columns
+    and bands in the joined time, and the report of every bound on the whole mission."""
+    trajs, flight_rows, seg_bands, seg_boxes, columns, junctions, arrivals = [], [], [], [], [], [], {}
+    t_offset = 0.0
+    for f, fl in enumerate(flown):
+        traj = fl.trajectory
+        km = np.asarray(traj.knot_map)  # input segment start -> knot of the result
+        knots = traj.knots + t_offset
+        for i in range(len(fl.band_rows)):
+            seg_bands.extend([fl.band_rows[i]] * (km[i + 1] - km[i]))
+            if i in fl.exempt:
+                columns.append((float(knots[km[i]]), float(knots[km[i + 1]])))
+            if i > 0 and fl.kinds[i] != fl.kinds[i - 1]:
+                junctions.append(Junction(f"{fl.kinds[i - 1]} -> {fl.kinds[i]}", float(knots[km[i]])))
+        seg_boxes.extend(traj.corridor)
+        for (_, leg), k in zip(fl.pieces, fl.visit[1:]):
+            arrivals.setdefault(leg.end, []).append(float(knots[km[k]]))
+        trajs.append(traj)
+        flight_rows.append(Flight(fl.name, float(t_offset), float(t_offset + traj.duration)))
+        t_offset += traj.duration
+        if f < len(flown) - 1 and m.options.hover_s > 0:
+            trajs.append(_hover(traj.position([traj.duration])[0], m.options.hover_s))
+            p = trajs[-1].waypoints[0]
+            seg_bands.append(m.options.outdoor_band)
+            seg_boxes.append(np.concatenate([p, p]))
+            t_offset += m.options.hover_s
+    arrivals.setdefault("start", []).insert(0, 0.0)
+    joined = _join(trajs)
+    cons = from_limits(m.wide, boxes=m.obstacles, corridor=np.array(seg_boxes), knots=joined.knots,
+                       climb_exempt=columns, bands=np.array(seg_bands))
+    tc = time.perf_counter()
+    joined.report = check(joined.sample_with_knots(dt_check), cons)
+    joined.corridor = np.array(seg_boxes)
+    m.stages["mission_check_s"] = time.perf_counter() - tc
+    planning_s = time.perf_counter() - t0
+    _stage_times(m.stages, [fl.trajectory for fl in flown], planning_s)
+    joined.timings = {"planning": planning_s}
+    if not joined.report.ok:
+        failed = joined.report.failed()
+        detail = "; ".join(str(joined.report[n]) for n in failed)
+        raise InfeasibleError(f"mission: bounds that do not hold on the joined trajectory: {detail}", failed=failed,
+                              trajectory=joined)
+    return MissionResult(joined, [leg for pieces in flights for _, leg in pieces], flight_rows,
+                         [fl.trajectory for fl in flown], arrivals, junctions, columns,
+                         _band_windows(seg_bands, joined.knots), list(m.route_names),
+                         {"start": m.start, **dict(zip(m.route_names, m.route))}, m.obstacles, planning_s, m.stages,
+                         m.options, m.wide)
+
+
+def _stage_times(stages: dict, trajs: list, planning_s: float):
+    """Where the planning time went, from what each flight's optimiser recorded (s)."""
+    total = {k: sum(t.timings.get(k, 0.0) for t in trajs) for k in ("qp", "nlp", "toppra", "time_map", "retime")}
+    stages["qp_s"] = total["qp"]
+    stages["toppra_s"] = total["toppra"]
+    stages["time_map_s"] = total["time_map"]
+    stages["retime_other_s"] = total["retime"] - total["toppra"] - total["time_map"]
+    stages["other_s"] = planning_s - sum(stages.values())
+
+
+def _band_windows(seg_bands, knots) -> list:
+    """The altitude band in force over time, merged where it does not change."""
+    windows = []
+    for (lo, hi), a, b in zip(seg_bands, knots[:-1], knots[1:]):
+        if windows and (windows[-1].low, windows[-1].high) == (float(lo), float(hi)):
+            windows[-1] = BandWindow(windows[-1].t_start, float(b), windows[-1].low, windows[-1].high)
+        else:
+            windows.append(BandWindow(float(a), float(b), float(lo), float(hi)))
+    return windows

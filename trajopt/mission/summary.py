@@ -1,0 +1,84 @@
+"""The mission as plain data (JSON-ready), beside the paper's hybrid rows of Tables 5-7."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from constraints.kinematics import JUDGING_SPEED
+
+from ..metrics import path_metrics, payload_metrics
+from .result import LegKind, MissionResult
+
+__all__ = ["summary", "PAPER_HYBRID"]
+
+
+#: the paper's hybrid A*-APF rows (mean over its runs): Table 5 indoor, Table 6 outdoor,
+#: Table 7 overall; "1-S" is the tables' smoothness column (it falls as paths get smoother).
+#: Its text gives other figures for the outdoor row (6500.42 m, 40.1 turns, 34.7 deg) than
+#: its Table 6 (6634.80 m, 45, 40.0 deg); we quote the table.
+PAPER_HYBRID = {
+    "indoor": {"L": 135.11, "N": 2383, "T": 0.656, "1-S": 0.0168, "C": 4.0, "A": 23.1},
+    "outdoor": {"L": 6634.80, "N": 8379, "T": 0.969, "1-S": 0.0124, "C": 45.0, "A": 40.0},
+    "overall": {"L": 6770.94, "N": 8920, "T": 1.409, "1-S": 0.0130, "C": 51.7, "A": 37.8},
+}
+
+
+def summary(m: MissionResult, dt: float = 0.05) -> dict:
+    """The mission as plain data (JSON-ready): options, flights, arrivals, junctions, the climb-
+    exempt columns, the altitude band in force over time (so the output can be re-checked per
+    domain without trajopt), each leg with its metrics, the paper's parts (indoor: start -> indoor goal;
+    outdoor: take-off -> deliveries -> take-off; overall: indoor + exit + ascent + outdoor, as
+    the paper's Table 7 adds them) and the whole mission, and the payload figures on samples
+    every dt seconds. Metrics are on the planner's polylines after RDP; T of a part is its
+    legs' search time, T of the whole mission every stage (search, corridor, QP, NLP, retiming,
+    checks)."""
+
+    def row(points, T):
+        r = path_metrics(points)
+        return {"L": r["L"], "N": r["N"], "T": T, "S": r["S"], "1-S": 1.0 - r["S"], "C": r["C"], "A": r["A"]}
+
+    indoor = m.legs_of(LegKind.INDOOR, start="start")  # the paper's indoor leg: start -> indoor goal
+    outdoor = m.legs_of(LegKind.OUTDOOR)
+    overall = [leg for leg in m.legs if leg in indoor + m.legs_of(LegKind.EXIT, LegKind.ASCENT) + outdoor]
+    parts = {
+        "indoor": row(m.leg_path(indoor), sum(leg.search_s for leg in indoor)),
+        "outdoor": row(m.leg_path(outdoor), sum(leg.search_s for leg in outdoor)),
+        "overall": row(m.leg_path(overall), sum(leg.search_s for leg in indoor + outdoor)),
+        "whole mission": row(m.path(), m.planning_time_s),
+    }
+    s = m.trajectory.sample(dt)
+    pay = payload_metrics(s, m.obstacles)
+    # walking pace in mid-air: below the judging speed of curvature and heading rate, more
+    # than 5 m from every stop (tight corners the time map slows for)
+    stops = np.array(list(m.points.values()) + [m.trajectory.position([a])[0] for a, _ in m.columns])
+    away = np.min(np.linalg.norm(s["p"][:, None, :] - stops[None], axis=2), axis=1) > 5.0
+    slow_s = float(((np.linalg.norm(s["v"], axis=1) < JUDGING_SPEED) & away).sum() * dt)
+    drift = 0.0
+    for a, b in m.columns:
+        p = m.trajectory.position(np.linspace(a, b, 2001))
+        axis = m.trajectory.position([a])[0][:2]
+        drift = max(drift, float(np.abs(p[:, :2] - axis).max()))  # per axis, as the box bounds it
+    return {
+        "options": m.options.to_dict(),
+        "flights": [{"name": f.name, "t_start": f.t_start, "t_end": f.t_end} for f in m.flights],
+        "arrivals": m.arrivals,
+        "junctions": [{"between": j.between, "t": j.t} for j in m.junctions],
+        "climb_exempt": [{"t_start": a, "t_end": b, "note": "vertical column: climb angle not judged; ascent_speed and "
+                          "ascent_acceleration bound it"} for a, b in m.columns],
+        "altitude_bands": [{"t_start": w.t_start, "t_end": w.t_end, "low": w.low, "high": w.high} for w in m.altitude_bands],
+        "legs": [{"name": leg.name, "domain": leg.domain, "search_s": leg.search_s, "nodes_expanded": leg.nodes_expanded,
+                  **row(leg.path, leg.search_s)} for leg in m.legs],
+        "parts": parts,
+        "paper_hybrid": PAPER_HYBRID,
+        "payload": {"a_lat_max": pay["a_lat_max"], "swing_angle_max_deg": math.degrees(pay["swing_angle_max"]),
+                    "heading_rate_max_deg_s": math.degrees(pay["heading_rate_max"]),
+                    "climb_angle_max_deg": math.degrees(m.report["climb_angle"].worst),
+                    "clearance_min": m.report["clearance"].worst, "speed_max": pay["speed_max"]},
+        "slow_in_mid_air_s": slow_s,
+        "column_drift_m": drift,
+        "stages_s": m.stages,
+        "flight_time_s": m.trajectory.duration,
+        "planning_time_s": m.planning_time_s,
+    }

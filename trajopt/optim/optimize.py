@@ -1,0 +1,235 @@
+"""``trajopt.optimize``: waypoints from any planner -> a checked, retimed trajectory.
+
+The stages, each a function: :func:`read_geometry` (the waypoints and the corridor boxes),
+:func:`check_reachable` (the band and the climb bound on the waypoints themselves),
+:func:`split_long` (long segments cut so their hulls stay tight), :func:`shape_curve` (the QP,
+the NLP where the QP's curve bends too hard, or the closed form), then
+:func:`trajopt.timing.retime`, and :func:`raise_if_failed`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from constraints import (
+    ClimbAngle, Curvature, InfeasibleError, InputError, InputTypeError, Limits, check, from_limits,
+)
+
+from ..corridor import Corridor
+from ..timing.retime import retime
+from ..trajectory import Method, Trajectory
+from .minsnap import allocate_times, closed_form, qp
+
+__all__ = ["optimize", "METHODS"]
+
+log = logging.getLogger(__name__)
+
+METHODS = ("auto", "closed_form", "qp", "nlp")
+
+
+@dataclass
+class _Geometry:
+    """The waypoints (M, 3) m the optimiser works on, one box per segment (or None), the
+    segments exempt from the climb bound, and the index of each input waypoint among w."""
+
+    w: np.ndarray
+    boxes: np.ndarray | None
+    climb_exempt: tuple
+    index: np.ndarray
+
+
+def _clean_waypoints(waypoints) -> np.ndarray:
+    try:
+        w = np.asarray(waypoints, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError("waypoints", "expected a list of [x, y, z] points (numbers)") from None
+    if w.ndim != 2 or w.shape[1] != 3:
+        raise InputError("waypoints", f"expected points [x, y, z] as rows, got an array of shape {w.shape}")
+    if not np.isfinite(w).all():
+        bad = int(np.flatnonzero(~np.isfinite(w).all(axis=1))[0])
+        raise InputError(("waypoints", bad), f"coordinates must be finite, got {w[bad].tolist()}")
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(w, axis=0), axis=1) > 1e-9])
+    w = w[keep]
+    if len(w) < 2:
+        raise InputError("waypoints", "need at least two distinct points")
+    return w
+
+
+def read_geometry(waypoints, corridor, climb_exempt, visit) -> _Geometry:
+    """The waypoints and boxes from either form of ``corridor`` (a :class:`Corridor`, whose
+    waypoints replace ``waypoints``, or (M - 1, 6) boxes), with the indices validated."""
+    boxes = None
+    if isinstance(corridor, Corridor):
+        w, boxes = np.asarray(corridor.waypoints, float), np.asarray(corridor.boxes, float)
+        if boxes.shape != (len(w) - 1, 6) or len(w) < 2 or (np.linalg.norm(np.diff(w, axis=0), axis=1) <= 1e-9).any():
+            raise InputError("corridor", f"expected distinct waypoints and one box per segment, got {len(w)} points, "
+                                         f"{boxes.shape} boxes")
+    else:
+        w = _clean_waypoints(waypoints)
+        if corridor is not None:
+            boxes = np.asarray(corridor, float)
+            if boxes.shape != (len(w) - 1, 6):
+                raise InputError("corridor", f"expected ({len(w) - 1}, 6) boxes, one per segment, got {boxes.shape}")
+    for name, idx, n in (("climb_exempt", climb_exempt, len(w) - 1), ("visit", visit, len(w))):
+        for j, i in enumerate(idx):
+            if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or not 0 <= int(i) < n:
+                raise InputError((name, j), f"expected an index in 0..{n - 1}, got {i!r}")
+    return _Geometry(w, boxes, tuple(int(i) for i in climb_exempt), np.arange(len(w)))
+
+
+def _tan_gamma(limits: Limits) -> float | None:
+    return math.tan(limits.gamma_max) if limits.gamma_max < math.pi / 2 - 1e-9 else None
+
+
+def check_reachable(g: _Geometry, limits: Limits):
+    """Raise :class:`InfeasibleError` when a waypoint is outside the altitude band or a chord
+    (not exempt) climbs steeper than the bound: no trajectory through both ends keeps it."""
+    w, band = g.w, limits.z_band
+    if band is not None:
+        outside = np.flatnonzero((w[:, 2] < band[0] - 1e-9) | (w[:, 2] > band[1] + 1e-9))
+        if len(outside):
+            i = int(outside[0])
+            raise InfeasibleError(f"altitude: waypoint {i} {w[i].tolist()} is outside the altitude band "
+                                  f"[{band[0]:g}, {band[1]:g}] m of the limits", failed=["altitude"])
+    tan_g = _tan_gamma(limits)
+    if tan_g is None:
+        return
+    d = np.diff(w, axis=0)
+    steep = np.abs(d[:, 2]) > tan_g * np.hypot(d[:, 0], d[:, 1]) + 1e-9
+    steep[list(g.climb_exempt)] = False
+    if steep.any():
+        i = int(np.flatnonzero(steep)[0])
+        angle = math.degrees(math.atan2(abs(d[i, 2]), math.hypot(d[i, 0], d[i, 1])))
+        raise InfeasibleError(
+            f"climb_angle: waypoints[{i}] -> waypoints[{i + 1}] climbs at {angle:.1f} deg, above the bound "
+            f"{limits.gamma_max_deg:g} deg: a trajectory through both cannot keep it (exempt a vertical segment "
+            "with climb_exempt, or add waypoints that climb more gently)", failed=["climb_angle"])
+
+
+def split_long(g: _Geometry, durations, max_piece_s: float):
+    """Cut segments longer than max_piece_s seconds into equal pieces (knots placed on the
+    segment, the same box): a long polynomial's Bernstein hull is a loose bound, and tight
+    boxes then make the QP infeasible. Returns the new geometry and durations."""
+    n = np.maximum(1, np.ceil(durations / max_piece_s).astype(int))
+    if g.boxes is None or (n == 1).all():  # without boxes the knots are the waypoints
+        return g, durations
+    w = g.w
+    pts, dur, parent = [w[0]], [], []
+    for i, k in enumerate(n):
+        f = np.arange(1, k + 1) / k
+        pts.extend(w[i] + f[:, None] * (w[i + 1] - w[i]))
+        dur.extend([durations[i] / k] * k)
+        parent.extend([i] * k)
+    parent = np.array(parent)
+    exempt = tuple(int(j) for j in np.flatnonzero(np.isin(parent, list(g.climb_exempt))))
+    index = np.concatenate([[0], np.cumsum(n)])
+    return _Geometry(np.array(pts), g.boxes[parent], exempt, index), np.array(dur)
+
+
+def _bends_too_hard(traj, limits, climb_exempt, dt):
+    """The curve's geometric bounds (curvature, climb) fail on samples; timing (lateral
+    acceleration, heading rate) is the retiming's to fix."""
+    times = [(traj.knots[i], traj.knots[i + 1]) for i in climb_exempt]
+    rep = check(traj.sample(dt), [Curvature(limits.kappa_max), ClimbAngle(limits.gamma_max, exempt=times)])
+    return not rep.ok
+
+
+def shape_curve(g: _Geometry, durations, limits: Limits, method: str, visit, dt_check: float) -> Trajectory:
+    """The min-snap curve: the corridor QP (method "qp", "nlp", "auto"), the NLP on top where
+    asked or (auto) where the QP's curve bends harder than R_min or climbs too steeply, the
+    closed form where asked or where the QP is not solved (auto). ``timings["qp"]``,
+    ``timings["nlp"]`` hold the solvers' wall times."""
+    w, boxes, exempt = g.w, g.boxes, g.climb_exempt
+    if method == "closed_form":
+        return closed_form(w, durations)
+    band, tan_g = limits.z_band, _tan_gamma(limits)
+    fixed = True if boxes is None else {int(i) for i in visit if 0 < int(i) < len(w) - 1}
+    traj, res = qp(w, durations, boxes=boxes, z_band=band, tan_gamma=tan_g, climb_exempt=exempt, pass_waypoints=fixed)
+    if traj is None:
+        if method == "qp":
+            raise InfeasibleError(f"qp: {res} (corridor, altitude band or climb bound {limits.gamma_max_deg:g} deg "
+                                  "cannot all hold)", failed=["corridor", "altitude", "climb_angle"])
+        log.info("optimize: QP not solved (%s); falling back to the closed form", res)
+        out = closed_form(w, durations)
+        out.info["fallback"] = f"QP not solved: {res}"
+        out.timings["qp"] = res.time_s
+        return out
+    traj.timings["qp"] = res.time_s
+    if method == "nlp" or (method == "auto" and _bends_too_hard(traj, limits, exempt, dt_check)):
+        from .nlp import nlp  # casadi: loaded only when the NLP runs
+
+        better, nres = nlp(w, durations, limits, boxes=boxes, z_band=band, x0=res.x, climb_exempt=exempt,
+                           pass_waypoints=fixed)
+        if better is not None:
+            better.timings.update(qp=res.time_s, nlp=nres.time_s)
+            return better
+        if method == "nlp":
+            raise InfeasibleError(f"nlp: {nres}", failed=["curvature", "climb_angle", "lateral_acceleration"])
+        log.info("optimize: NLP not solved (%s); keeping the QP", nres)
+        traj.info["nlp"] = str(nres)
+    return traj
+
+
+def raise_if_failed(traj: Trajectory, context: str = ""):
+    """Raise :class:`InfeasibleError` naming the bounds that fail (the trajectory attached)."""
+    if traj.report.ok:
+        return
+    failed = traj.report.failed()
+    detail = "; ".join(str(traj.report[n]) for n in failed)
+    raise InfeasibleError(f"{context}bounds that do not hold: {detail}", failed=failed, trajectory=traj)
+
+
+def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str = "auto", obstacles=None,
+             climb_exempt=(), visit=(), dt_check: float = 0.02, timed: bool = True, max_piece_s: float = 8.0):
+    """A minimum-snap trajectory through (or, with a corridor, along) the waypoints (M, 3) m,
+    retimed under ``limits`` and checked on samples every dt_check s.
+
+    corridor: a :class:`trajopt.corridor.Corridor` (its waypoints replace ``waypoints``) or
+    (M - 1, 6) boxes, one per segment; with a corridor the knots may move inside the boxes,
+    without one the trajectory passes through every waypoint; visit: indices of waypoints the
+    trajectory must pass through even with a corridor (the first and last always are).
+    method: "closed_form" (waypoints and continuity only), "qp" (corridor, altitude band,
+    climb-angle bound on top), "nlp" (the QP, then curvature, exact climb and lateral
+    acceleration by CasADi + IPOPT), "auto" (the QP; the NLP where its curve bends too hard;
+    the closed form when the QP cannot be solved). obstacles: boxes (K, 6) for the clearance
+    check; climb_exempt: segment indices a climb bound cannot apply to (vertical). timed:
+    retime near time-optimally (:func:`trajopt.timing.retime`: a smooth time map, toppra as the
+    reference); False keeps the min snap on the trapezoid allocation. max_piece_s: segments
+    longer than this (in the initial allocation) are cut into pieces.
+
+    Returns the :class:`Trajectory` with its ``report``, ``method``, ``knot_map`` (the knot of
+    each waypoint), ``corridor``, ``timings`` and ``reference_duration_s``. Raises
+    :class:`InfeasibleError` naming the bounds that fail, :class:`InputError` for bad input.
+    """
+    t0 = time.perf_counter()
+    limits = Limits() if limits is None else limits
+    if not isinstance(limits, Limits):
+        raise InputTypeError("limits", f"expected constraints.Limits, got {type(limits).__name__}")
+    if method not in METHODS:
+        raise InputError("method", f"unknown {method!r} (valid: {', '.join(METHODS)})")
+    g = read_geometry(waypoints, corridor, climb_exempt, visit)
+    check_reachable(g, limits)
+    g, durations = split_long(g, allocate_times(g.w, limits.v_max, limits.a_max), max_piece_s)
+    visit = [int(g.index[i]) for i in visit]
+    curve = shape_curve(g, durations, limits, method, visit, dt_check)
+    if timed:
+        held = curve.method in (Method.QP, Method.NLP)  # a curve the band and climb bound hold on
+        fixed = None if g.boxes is None else [0, len(g.w) - 1, *visit]
+        traj = retime(curve, limits, corridor=g.boxes, boxes=obstacles, z_band=limits.z_band if held else None,
+                      tan_gamma=_tan_gamma(limits) if held else None, climb_exempt=g.climb_exempt, fixed=fixed,
+                      dt_check=dt_check)
+    else:
+        traj = curve
+        exempt = [(traj.knots[i], traj.knots[i + 1]) for i in g.climb_exempt]
+        traj.corridor, traj.climb_exempt, traj.knot_map = g.boxes, g.climb_exempt, np.arange(traj.n_segments + 1)
+        traj.report = check(traj.sample_with_knots(dt_check),
+                            from_limits(limits, boxes=obstacles, corridor=g.boxes, knots=traj.knots, climb_exempt=exempt))
+    traj.knot_map = np.asarray(traj.knot_map)[g.index]
+    traj.timings["optimize"] = time.perf_counter() - t0
+    raise_if_failed(traj)
+    return traj

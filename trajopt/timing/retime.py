@@ -1,0 +1,164 @@
+"""Near time-optimal retiming, delivered as a smooth (jerk-continuous) trajectory.
+
+toppra gives the time-optimal reference along the fixed curve
+(:mod:`trajopt.timing.toppra_reference`); it is measured against, not flown (its acceleration
+jumps at every gridpoint). :func:`retime` delivers, in order of preference:
+
+1. the same curve under a smooth time map (:mod:`trajopt.timing.time_map`): the corridor guarantee
+   stays, the result is continuous up to jerk;
+2. when that is not within ``near_optimal`` of toppra's duration, the min snap re-solved on
+   toppra's timing through knots pinned on the curve (closed form, then the corridor QP), each
+   piece's duration then scaled by what its own samples need and solved again, a few rounds;
+3. the input curve itself.
+
+Each candidate is finally stretched (or shrunk) uniformly just enough for the tightest
+time-dependent bound, which keeps the curve and scales speed by 1/alpha, accelerations by
+1/alpha^2 and jerk by 1/alpha^3 (:mod:`trajopt.timing.stretch`), and checked on dense samples
+and at every knot; the fastest whose report holds wins.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..corridor import hull_inside
+from ..optim.minsnap import closed_form
+from ..trajectory import Method, Retiming, Trajectory
+from .resolve import local_fit, resolve, subdivide
+from .stretch import fit_time
+from .time_map import time_map
+from .toppra_reference import toppra_profile
+
+__all__ = ["retime", "Candidate"]
+
+log = logging.getLogger(__name__)
+
+
+def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
+           fixed=None, n_grid: int = 400, piece_s: float = 1.0, min_spacing: float = 1.0,
+           dt_check: float = 0.02, near_optimal: float = 1.20, worth_qp: float = 1.35) -> Trajectory:
+    """The trajectory along traj's curve, timed close to time-optimally and smooth, with its
+    report (checked on samples every dt_check seconds).
+
+    Candidates, each finally stretched or shrunk uniformly until the tightest time-dependent
+    bound (speed, acceleration, jerk, lateral acceleration, heading rate) is just met, which
+    keeps its curve: (1) the closed-form min-snap through knots pinned on traj's curve about
+    every piece_s seconds of toppra's timing (at most one per min_spacing metres), then each
+    piece's duration scaled by the stretch it needs on its own and solved again, for a few
+    rounds (:func:`~trajopt.timing.resolve.local_fit`: one tight corner then slows its own neighbourhood instead of
+    the whole flight), kept only if every piece's Bernstein hull is inside its box; (2) unless
+    (1) already holds every bound within near_optimal times toppra's duration, the same with
+    the corridor QP (the corridor, the band and the climb bound kept exactly); (3) traj
+    itself. The fastest candidate whose report holds wins (else the one with fewer failures):
+    re-solving can make the curve bend harder than traj did, and then traj's own curve,
+    merely retimed, is the safe answer.
+
+    corridor: (N, 6) boxes per segment of traj; boxes: obstacle boxes for the clearance check;
+    z_band, tan_gamma: the altitude band and climb bound of the QP; climb_exempt: segments of
+    traj exempt from the climb bound (a vertical ascent).
+    """
+    t_start = time.perf_counter()
+    climb_exempt = tuple(int(i) for i in climb_exempt)
+    ref = toppra_profile(traj, limits, n_grid, [(traj.knots[i], traj.knots[i + 1]) for i in climb_exempt])
+    fit = _Fitter(limits, boxes, dt_check)
+    notes: list[str] = []
+    candidates = [c for c in [_time_mapped(traj, limits, corridor, climb_exempt, z_band, dt_check, fit, notes)] if c]
+
+    def settled(factor):
+        ok = [c for c in candidates if c.report.ok]
+        return bool(ok) and min(c.trajectory.duration for c in ok) <= factor * ref.duration_s
+
+    if not settled(near_optimal):
+        length = traj.length()
+        spacing = max(min_spacing, length / 400)
+        candidates += _resolved_closed_form(traj, ref, piece_s, spacing, corridor, climb_exempt, fixed, z_band, fit, notes)
+        if not settled(worth_qp):
+            candidates += _resolved_qp(traj, ref, piece_s, min_spacing, length, corridor, climb_exempt, fixed, z_band,
+                                       tan_gamma, fit, notes)
+        candidates.append(fit(traj, corridor, climb_exempt, np.arange(traj.n_segments + 1), Retiming.UNIFORM))
+    return _finish(traj, candidates, ref, notes, t_start)
+
+
+@dataclass
+class Candidate:
+    """One retimed trajectory (with its corridor, exempt pieces and knot map set), its report,
+    which :class:`Retiming` it is and the uniform stretch it took."""
+
+    trajectory: Trajectory
+    report: object
+    retiming: Retiming
+    stretch: float
+
+
+class _Fitter:
+    """Stretch a candidate uniformly to its bounds and check it (:func:`fit_time`)."""
+
+    def __init__(self, limits, obstacles, dt_check):
+        self.limits, self.obstacles, self.dt_check = limits, obstacles, dt_check
+
+    def __call__(self, tr, corridor, exempt, knot_map, retiming) -> Candidate:
+        out, rep, alpha = fit_time(tr, self.limits, self.obstacles, corridor, exempt, self.dt_check)
+        out.corridor, out.climb_exempt, out.knot_map = corridor, tuple(exempt), np.asarray(knot_map)
+        return Candidate(out, rep, retiming, alpha)
+
+
+def _time_mapped(traj, limits, corridor, climb_exempt, z_band, dt_check, fit, notes):
+    """(0) traj's own curve under a smooth time map (no re-solve: the corridor guarantee stays)."""
+    tm = time_map(traj, limits, corridor, climb_exempt, z_band=z_band, dt_check=dt_check)
+    if tm is None:
+        notes.append("time map: no result (a piece leaves its box, or the map folds)")
+        return None
+    out = tm.trajectory
+    c = fit(out, out.corridor, out.climb_exempt, out.knot_map, Retiming.TIME_MAP)
+    c.trajectory.timings["time_map"] = tm.time_s
+    c.trajectory.info["time_map"] = tm.summary()
+    return c
+
+
+def _resolved_closed_form(traj, ref, piece_s, spacing, corridor, climb_exempt, fixed, z_band, fit, notes):
+    """(1) the closed form through knots pinned on traj's curve (O(N) per round); it keeps the
+    corridor guarantee only if every piece's Bernstein hull is inside its box, checked exactly."""
+    w, durations, boxes, exempt, knot_map = subdivide(traj, ref.new_time, piece_s, spacing, corridor, climb_exempt, fixed)
+    cf, _, _ = local_fit(fit.limits, durations, exempt, lambda T: (closed_form(w, T), "closed_form"), fit.dt_check)
+    if cf is not None and hull_inside(cf, boxes, z_band):
+        return [fit(cf, boxes, exempt, knot_map, Retiming.RESOLVED_CLOSED_FORM)]
+    notes.append(f"{len(durations)} pieces, closed form: leaves its boxes")
+    return []
+
+
+def _resolved_qp(traj, ref, piece_s, min_spacing, length, corridor, climb_exempt, fixed, z_band, tan_gamma, fit, notes):
+    """(2) the QP (corridor, band, climb) re-solved the same way: finer knots follow the profile
+    better but make a bigger QP, which can stall, so coarser next; pinned to traj's curve, then
+    (in a corridor) free but for the fixed knots (free knots can bunch up and leave the timing
+    behind)."""
+    sizes = [(piece_s, max(min_spacing, length / 200)), (4 * piece_s, max(16 * min_spacing, length / 50))]
+    attempts = [(ps, ms, True) for ps, ms in sizes] + ([(ps, ms, False) for ps, ms in sizes] if corridor is not None else [])
+    for ps, ms, pinned in attempts:
+        w, durations, boxes, exempt, knot_map = subdivide(traj, ref.new_time, ps, ms, corridor, climb_exempt, fixed)
+        pin = True if pinned else (set(range(1, len(w) - 1)) if fixed is None else {int(knot_map[i]) for i in fixed})
+        out, how, rounds = local_fit(fit.limits, durations, exempt,
+                                     lambda T: resolve(w, T, boxes, z_band, tan_gamma, exempt, pin), fit.dt_check)
+        notes.append(f"{len(durations)} pieces, {'pinned' if pinned else 'free'}: {how}, {rounds} local rounds")
+        if out is not None:
+            retiming = Retiming.RESOLVED_QP if out.method == Method.QP else Retiming.RESOLVED_CLOSED_FORM
+            return [fit(out, boxes, exempt, knot_map, retiming)]
+    return []
+
+
+def _finish(traj, candidates, ref, notes, t_start):
+    """The fastest candidate whose report holds (else the one with fewest failures), with what
+    it records: its report, the retiming, toppra's duration, the timings."""
+    best = min(candidates, key=lambda c: (len(c.report.failed()), c.trajectory.duration))
+    cur = best.trajectory
+    cur.report, cur.retiming, cur.reference_duration_s = best.report, best.retiming, ref.duration_s
+    cur.method, cur.solver = traj.method, traj.solver
+    cur.timings = {**traj.timings, **cur.timings, "toppra": ref.time_s, "retime": time.perf_counter() - t_start}
+    cur.info = {**traj.info, **cur.info, "stretch": best.stretch, "resolve_attempts": notes,
+                "candidates": [(c.retiming.value, round(c.trajectory.duration, 3), c.report.failed()) for c in candidates]}
+    log.debug("retime: %.2f s (toppra %.2f s), %s, report ok=%s", cur.duration, ref.duration_s, best.retiming.value,
+              best.report.ok)
+    return cur

@@ -1,0 +1,91 @@
+"""The uniform time stretch: the curve kept, every duration scaled by alpha.
+
+Speed scales as alpha^-1, accelerations as alpha^-2, jerk as alpha^-3 (each bound's
+``time_power``); curvature and the climb angle do not change, but they are judged only above
+the judging speed, so a sample also passes once it is slow enough. Each bound says what
+stretch a sample needs (``bound.stretch_need``); this module takes the worst.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from constraints import (
+    Acceleration, AscentAcceleration, AscentSpeed, ClimbAngle, Curvature, HeadingRate, Jerk, Kinematics,
+    LateralAcceleration, Speed, check, from_limits, time_dependent,
+)
+from constraints.kinematics import slow_speed
+
+from ..trajectory import Trajectory
+
+__all__ = ["stretch_need", "stretch_bounds", "required_stretch", "segment_need", "report_of", "fit_time"]
+
+
+def stretch_need(s, limits, climb_exempt_times=()) -> np.ndarray:
+    """(n,) per sample: the uniform stretch alpha that sample needs (see
+    :func:`required_stretch`); below 1 where it has room to spare. Each bound says what it
+    needs (``bound.stretch_need``)."""
+    kin = Kinematics(s["v"], s["a"])
+    slow = slow_speed()
+    needs = [b.stretch_need(s, kin, slow) for b in stretch_bounds(limits, climb_exempt_times)]
+    return np.maximum.reduce([n for n in needs if n is not None])
+
+
+def stretch_bounds(limits, climb_exempt_times=()) -> list:
+    """The bounds a uniform stretch can help: the time-dependent ones, plus curvature and the
+    climb angle (passed once slow enough); the ascent column's inside climb_exempt_times."""
+    bounds = [Speed(limits.v_max), Acceleration(limits.a_max), LateralAcceleration(limits.a_lat_max),
+              Jerk(limits.jerk_max), HeadingRate(limits.yaw_rate_max), Curvature(limits.kappa_max),
+              ClimbAngle(limits.gamma_max, exempt=climb_exempt_times)]
+    if len(climb_exempt_times):
+        bounds += [AscentSpeed(limits.ascent_speed_max, climb_exempt_times),
+                   AscentAcceleration(limits.ascent_accel_max, climb_exempt_times)]
+    return bounds
+
+
+def required_stretch(s, limits, climb_exempt_times=()) -> float:
+    """The least alpha such that stretching every duration by alpha meets the time-dependent
+    bounds on these samples: speed, acceleration, jerk and lateral acceleration scale as
+    alpha^-1, -2, -3, -2; heading rate (alpha^-1), curvature and climb angle (unchanged) are
+    judged only above the judging speed, so a sample also passes once stretching brings it
+    below :func:`~constraints.kinematics.slow_speed`. May be below 1 (a trajectory with room to
+    spare is sped up)."""
+    need = stretch_need(s, limits, climb_exempt_times)
+    return max(float(need.max()) if len(need) else 0.0, 1e-3) * (1.0 + 5e-3)  # 0.5 %: a peak between samples
+
+
+def segment_need(traj: Trajectory, limits, climb_exempt=(), dt: float = 0.02) -> np.ndarray:
+    """(N,) the stretch each segment of traj needs on its own (its samples' worst
+    :func:`stretch_need`, with at least 16 samples per segment)."""
+    n = np.maximum(16, np.ceil(traj.durations / dt).astype(int))
+    seg = np.repeat(np.arange(traj.n_segments), n)
+    frac = np.concatenate([np.arange(k) / k for k in n])
+    t = traj.knots[seg] + frac * traj.durations[seg]
+    s = {"t": t, "v": traj.evaluate(t, 1), "a": traj.evaluate(t, 2), "j": traj.evaluate(t, 3)}
+    times = [(traj.knots[i], traj.knots[i + 1]) for i in climb_exempt]
+    need = stretch_need(s, limits, times)
+    return np.maximum.reduceat(need, np.concatenate([[0], np.cumsum(n)[:-1]]))
+
+
+def report_of(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: float):
+    """The report of traj under every bound of the limits (corridor boxes per segment,
+    exempt segments of an ascent column), on samples every dt_check s with every knot."""
+    times = [(traj.knots[i], traj.knots[i + 1]) for i in exempt]
+    cons = from_limits(limits, boxes=obstacles, corridor=corridor, knots=traj.knots, climb_exempt=times)
+    return check(traj.sample_with_knots(dt_check), cons), cons
+
+
+def fit_time(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: float):
+    """traj stretched (or shrunk) uniformly just enough for its samples, a little more while a
+    bound a stretch can help still fails (the samples moved): (trajectory, report, alpha)."""
+    times = [(traj.knots[i], traj.knots[i + 1]) for i in exempt]
+    alpha = required_stretch(traj.sample_with_knots(dt_check), limits, times)
+    for attempt in range(6):
+        if attempt:
+            alpha *= 1.05
+        out = traj.retimed(traj.durations * alpha)
+        rep, cons = report_of(out, limits, obstacles, corridor, exempt, dt_check)
+        helped = set(time_dependent(cons)) | {"curvature", "climb_angle"}
+        if not helped & set(rep.failed()):
+            break
+    return out, rep, alpha
