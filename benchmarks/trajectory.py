@@ -23,8 +23,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from constraints import Limits  # noqa: E402
-from trajopt.minsnap import allocate_times, closed_form, default_solver, qp  # noqa: E402
-from trajopt.retime import toppra_profile  # noqa: E402
+from trajopt.optim.minsnap import allocate_times, closed_form, default_solver, qp  # noqa: E402
+from trajopt.timing import toppra_profile  # noqa: E402
 
 
 def best_of(fn, repeat):
@@ -98,57 +98,59 @@ def main(argv=None):
                     ms = 1e3 * first
                 else:
                     ms, (tr, res) = best_of(run, max(1, repeat // 2))
-            rows.append(("corridor QP, knots free in their boxes", f"{n} segments", solver, ms, res.status[:60],
+            rows.append(("corridor QP, knots free in their boxes", f"{n} segments", solver, ms, str(res)[:60],
                          "< 30 ms at 100" if n == 100 else ""))
         # the default backend with every knot at its waypoint (as the retiming re-solves it)
         ms, (tr, res) = best_of(lambda: qp(w, T, boxes=boxes, z_band=(0.5, 4.5), tan_gamma=np.tan(lim.gamma_max),
                                            pass_waypoints=True), repeat)
-        rows.append(("corridor QP, knots at the waypoints", f"{n} segments", default_solver(), ms, res.status[:60],
+        rows.append(("corridor QP, knots at the waypoints", f"{n} segments", default_solver(), ms, str(res)[:60],
                      "< 30 ms at 100" if n == 100 else ""))
         if n == 100 and default_solver() == "clarabel":  # what FAST_OPTIONS saves: Clarabel's own defaults
             ms, (tr, res) = best_of(lambda: qp(w, T, boxes=boxes, z_band=(0.5, 4.5), tan_gamma=np.tan(lim.gamma_max),
                                                pass_waypoints=False, solver_options={"iterative_refinement_enable": True}),
                                     max(1, repeat // 2))
             rows.append(("corridor QP, knots free, with iterative refinement (Clarabel's default)", f"{n} segments",
-                         "clarabel", ms, res.status[:60], ""))
+                         "clarabel", ms, str(res)[:60], ""))
     w = walk(50, seed=3)
     base = closed_form(w, allocate_times(w, lim.v_max, lim.a_max))
     for grid in (200, 1000):
-        ms, (_, total, info) = best_of(lambda: toppra_profile(base, lim, n_grid=grid), repeat)
+        ms, ref = best_of(lambda: toppra_profile(base, lim, n_grid=grid), repeat)
+        total = ref.duration_s
         rows.append(("toppra, speed + acceleration + lateral + heading rate", f"{grid} gridpoints, 50 segments", "seidel",
                      ms, f"profile {total:.1f} s", "< 20 ms at 1000" if grid == 1000 else ""))
-    from trajopt.time_map import time_map
+    from trajopt.timing.time_map import time_map
 
     ms, tm = best_of(lambda: time_map(base, lim), repeat)
     rows.append(("retiming: smooth time map of the same curve (caps, passes, smoothing, C^3 pieces)", "50 segments",
                  "numpy + numba", ms, f"{tm.trajectory.duration:.1f} s flight before the final stretch (toppra {total:.1f} s)", ""))
-    from trajopt.nlp import nlp
+    from trajopt.optim.nlp import nlp
 
     cases = {
         "corner, corridor +-0.6 m": (np.array([[0, 0, 2.0], [20, 0, 2.0], [20, 20, 2.0]]),
                                      np.array([[-0.6, -0.6, 1, 20.6, 0.6, 3.0], [19.4, -0.6, 1, 20.6, 20.6, 3.0]]), 1.5),
         "climb, 14.9 deg average": (np.array([[0, 0, 1.0], [20, 0, 1.0], [50, 0, 9.0], [70, 0, 9.0]]), None, 1.0),
     }
-    nlim = Limits(h_max=20.0)
+    nlim = Limits(h_min=0.5, h_max=20.0)
     for label, (w, boxes, scale) in cases.items():
         T = allocate_times(w, nlim.v_max, nlim.a_max) * scale
         tq, res = qp(w, T, boxes=boxes, z_band=(0.5, 20.0), pass_waypoints=True)
         ms, (tn, nres) = best_of(lambda: nlp(w, T, nlim, boxes=boxes, z_band=(0.5, 20.0), x0=res.x, pass_waypoints=True),
                                  max(1, repeat // 2))
         rows.append(("NLP (CasADi + IPOPT), curvature + climb + lateral", label, "ipopt", ms,
-                     f"{nres.status}, {nres.iterations} iterations", ""))
+                     f"{nres}, {nres.iterations} iterations", ""))
     from trajopt.solve import read_task, solve
 
     for name in ("free_space", "warehouse", "city", "delivery"):
         task = read_task(str(ROOT / "examples" / f"{name}.json"))
-        ms, (traj, *_rest) = best_of(lambda: solve(task), 1)
+        ms, sol = best_of(lambda: solve(task), 1)
+        traj = sol.trajectory
         if name == "delivery":
-            tops = sum(f["toppra_duration_s"] for f in traj.info["flight_info"])
+            tops = sum(f.reference_duration_s for f in sol.mission.flight_trajectories)
             rows.append(("end to end, the whole mission (7 flights)", f"examples/{name}.json", "", ms,
                          f"{traj.duration:.1f} s flight, toppra bound {tops:.1f} s", "< 100 ms warm"))
             continue
         rows.append(("end to end (search, corridor, QP, retime, check)", f"examples/{name}.json", "", ms,
-                     f"{traj.duration:.1f} s flight, toppra bound {traj.info['toppra_duration_s']:.1f} s", ""))
+                     f"{traj.duration:.1f} s flight, toppra bound {traj.reference_duration_s:.1f} s", ""))
     print(f"`python benchmarks/trajectory.py{' --quick' if args.quick else ''}` "
           f"({platform.machine()}, {os.cpu_count()} cpus, numpy {np.__version__}):\n")
     print("| stage | size | solver | time (ms) | result | target |")

@@ -106,7 +106,7 @@ class Speed(_Bound):
         return toppra_constraint(x_max=lambda d1, d2: lim**2 / np.maximum(_norm(d1) ** 2, 1e-12))
 
     def values(self, s):
-        return Kinematics(s["v"], s["a"]).speed, s["t"]
+        return Kinematics(s["v"], s.get("a")).speed, s["t"]
 
     def stretch_need(self, s, kin, slow):
         return kin.speed / self.limit
@@ -132,7 +132,7 @@ class Acceleration(_Bound):
         return toppra_constraint(accel=accel)
 
     def values(self, s):
-        return Kinematics(s["v"], s["a"]).tangential_acceleration, s["t"]
+        return Kinematics(s["v"], s.get("a")).tangential_acceleration, s["t"]
 
     def stretch_need(self, s, kin, slow):
         return np.sqrt(kin.tangential_acceleration / self.limit)
@@ -182,7 +182,7 @@ class LateralAcceleration(_Bound):
             x_max=lambda d1, d2: lim / np.maximum(Kinematics(d1, d2).lateral_acceleration, 1e-12))
 
     def values(self, s):
-        return Kinematics(s["v"], s["a"]).lateral_acceleration, s["t"]
+        return Kinematics(s["v"], s.get("a")).lateral_acceleration, s["t"]
 
     def stretch_need(self, s, kin, slow):
         return np.sqrt(kin.lateral_acceleration / self.limit)
@@ -213,7 +213,7 @@ class HeadingRate(_Bound):
         return toppra_constraint(x_max=x_max)
 
     def values(self, s):
-        k = Kinematics(s["v"], s["a"])
+        k = Kinematics(s["v"], s.get("a"))
         m = k.judged_horizontally(self.v_min)
         return k.heading_rate[m], s["t"][m]
 
@@ -253,7 +253,7 @@ class Curvature(_Bound):
         return toppra_constraint(x_max=x_max)
 
     def values(self, s):
-        k = Kinematics(s["v"], s["a"])
+        k = Kinematics(s["v"], s.get("a"))
         m = k.judged(self.v_min)
         return k.curvature[m], s["t"][m]
 
@@ -296,7 +296,7 @@ class ClimbAngle(_Bound):
         return _rows(np.vstack([hx, hx]), np.vstack([hy, hy]), np.vstack([V, -V]), h=np.zeros(2 * len(V)), n=V.shape[1])
 
     def values(self, s):
-        k, t = Kinematics(s["v"], s["a"]), s["t"]
+        k, t = Kinematics(s["v"], s.get("a")), s["t"]
         m = k.judged(self.v_min)
         for a, b in self.exempt:
             m &= ~((t >= a) & (t <= b))

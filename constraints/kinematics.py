@@ -26,6 +26,8 @@ from functools import cached_property
 
 import numpy as np
 
+from .errors import InputError
+
 __all__ = ["JUDGING_SPEED", "SLOW_FACTOR", "CORNER_PACE_FACTOR", "G", "Kinematics", "slow_speed", "corner_pace"]
 
 JUDGING_SPEED = 0.5  # m/s
@@ -49,14 +51,20 @@ def corner_pace(judging_speed: float = JUDGING_SPEED) -> float:
 
 
 class Kinematics:
-    """The kinematic quantities of samples (v (M, 3), a (M, 3)), each computed once on first
-    use, as (M,) arrays in SI units (radians for angles). Every value is defined everywhere
+    """The kinematic quantities of samples (v (M, 3), a (M, 3); a may be left out for speeds
+    and the climb angle), each computed once on first use, as (M,) arrays in SI units (radians for angles). Every value is defined everywhere
     (safe denominators); where a quantity is judged is the caller's mask (``moving``,
     ``judged``)."""
 
-    def __init__(self, v, a):
+    def __init__(self, v, a=None):
         self.v = np.asarray(v, float)
-        self.a = np.asarray(a, float)
+        self._a = None if a is None else np.asarray(a, float)
+
+    @property
+    def a(self) -> np.ndarray:
+        if self._a is None:
+            raise InputError("a", "this quantity needs the accelerations (samples without 'a')")
+        return self._a
 
     @cached_property
     def speed(self) -> np.ndarray:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from constraints import (
-    Acceleration, Altitude, ClimbAngle, Clearance, Corridor, Curvature, HeadingRate, Jerk, LateralAcceleration, Limits,
+    Acceleration, Altitude, ClimbAngle, Clearance, CorridorContainment, Curvature, HeadingRate, Jerk, LateralAcceleration, Limits,
     Range, Report, Speed, check, from_limits,
 )
 
@@ -64,7 +64,7 @@ def test_altitude_corridor_clearance_range():
     s = {"t": np.array([0.0, 1.0, 2.0]), "p": np.array([[0, 0, 1], [1, 0, 5], [2, 0, 0.2]], float)}
     lo, hi = Altitude(0.5, 4.5).check(s)
     assert (lo.worst, lo.ok, hi.worst, hi.ok) == (0.2, False, 5.0, False)
-    c = Corridor([[0, -1, 0, 1.5, 1, 4], [-1, -1, 0, 1, 1, 2]], [0.0, 1.5, 3.0]).check(s)[0]
+    c = CorridorContainment([[0, -1, 0, 1.5, 1, 4], [-1, -1, 0, 1, 1, 2]], [0.0, 1.5, 3.0]).check(s)[0]
     assert c.worst == pytest.approx(1.0)  # the third sample is 1 m beyond its box in x
     cl = Clearance([[3, 2, 2, 4, 4, 4]], 1.1).check({"t": np.array([0.0]), "p": np.array([[0.0, 0, 0]])})[0]
     assert cl.worst == pytest.approx(math.sqrt(9 + 4 + 4)) and cl.ok and not cl.upper

@@ -15,6 +15,7 @@ def test_defaults_are_the_papers():
     assert lim.kappa_max == 0.5
     assert lim.body_radius == pytest.approx(0.6)
     assert lim.inflation_radius == pytest.approx(1.1)
+    assert lim.z_band is None and (lim.h_min, lim.h_max) == (None, None)  # a band belongs to a world or the task
 
 
 def test_round_trip_through_a_dict():
@@ -33,7 +34,8 @@ def test_round_trip_through_a_dict():
         ({"a_max": float("inf")}, r"limits.a_max: expected a finite number"),
         ({"gamma_max_deg": 95}, r"limits.gamma_max_deg: must be <= 90"),
         ({"safety_distance": -0.1}, r"limits.safety_distance: must be >= 0"),
-        ({"h_min": 5, "h_max": 4}, r"limits.h_min \(5\) must be below limits.h_max \(4\)"),
+        ({"h_min": 5, "h_max": 4}, r"limits.h_min \(5\) must be below h_max \(4\)"),
+        ({"h_min": 5}, r"limits.h_max: an altitude band needs both ends: h_min is given, h_max is not"),
         ({"uav_size": [1, 1]}, r"limits.uav_size: expected 3 numbers > 0"),
         ({"v_max": True}, r"limits.v_max: expected a number, got True"),
         ([1, 2], r"limits: expected an object"),

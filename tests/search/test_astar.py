@@ -83,7 +83,7 @@ def test_plan_validates_its_query():
     assert "astar" in algorithms()
     with pytest.raises(ValueError, match=r"algorithm: unknown 'a_star' \(valid: .*astar"):
         plan(g, (0.5, 0.5, 0), (9.5, 9.5, 0), "a_star")
-    with pytest.raises(TypeError, match=r"astar: unknown option 'corner_cuting'"):
+    with pytest.raises(TypeError, match=r"corner_cuting: not an option of astar"):
         plan(g, (0.5, 0.5, 0), (9.5, 9.5, 0), "astar", corner_cuting=True)
     with pytest.raises(ValueError, match=r"start \[5.5, 5.5, 0.0\] is inside an obstacle \(cell \(5, 5, 0\)"):
         plan(g, (5.5, 5.5, 0), (9.5, 9.5, 0), "astar")

@@ -5,12 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from constraints import Limits
+from constraints import Limits, UnreachablePointError
 from search import NoPathError, OccupancyGrid, plan
 from search.graph import shortest_length, turn_state_objective
 from search.improved_astar import turn_astar_cells
 from search.moves import move_set, turn_costs
-from search.planners import PAPER_LIMITS
 
 from .checks import assert_collision_free, turn_objective
 
@@ -52,10 +51,14 @@ def test_move_set_under_the_paper_climb_bound():
     assert len(move_set(True)) == 8 and len(move_set(True, level=1)) == 4
 
 
-def test_paper_limits_equal_constraints_defaults():
-    lim = Limits()
-    for a in ("h_min", "h_max", "gamma_max", "range_max"):
-        assert getattr(PAPER_LIMITS, a) == pytest.approx(getattr(lim, a))
+def test_no_band_unless_the_limits_give_one():
+    """Without limits the search has the paper's climb bound and range but no altitude band
+    (the grid's own extent bounds it); a band in the limits refuses a goal outside it."""
+    grid = OccupancyGrid(np.zeros((8, 8, 6), bool))
+    res = plan(grid, (0.5, 0.5, 0.5), (7.5, 7.5, 5.5), "improved_astar")
+    assert np.allclose(res.path[-1], (7.5, 7.5, 5.5))
+    with pytest.raises(UnreachablePointError, match=r"goal .*outside the altitude band \[0.5, 4.5\]"):
+        plan(grid, (0.5, 0.5, 0.5), (7.5, 7.5, 5.5), "improved_astar", limits=Limits(h_min=0.5, h_max=4.5))
 
 
 def _tower_world():
@@ -83,8 +86,9 @@ def test_altitude_band_and_climb_bound_hold_on_every_move():
 
 def test_start_outside_the_altitude_band_is_named():
     g = _tower_world()
-    with pytest.raises(ValueError, match=r"start .*altitude 5.5 m.*\[0.5, 4.5\]"):
-        plan(g, (10.5, 2.5, 5.5), (10.5, 17.5, 0.5), "improved_astar")
+    with pytest.raises(UnreachablePointError, match=r"start .*altitude 5.5 m.*\[0.5, 4.5\]") as e:
+        plan(g, (10.5, 2.5, 5.5), (10.5, 17.5, 0.5), "improved_astar", limits=Limits(h_min=0.5, h_max=4.5))
+    assert isinstance(e.value, ValueError) and e.value.field == "start"
 
 
 def test_lam_zero_is_shortest_and_turn_penalty_never_worsens_the_objective():

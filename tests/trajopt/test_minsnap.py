@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from constraints import ClimbAngle, Corridor, check
-from trajopt.minsnap import allocate_times, closed_form, qp, qp_cvxpy, snap_cost, trapezoid_time
+from constraints import ClimbAngle, CorridorContainment, check
+from trajopt.optim.minsnap import allocate_times, closed_form, qp, qp_cvxpy, snap_cost, trapezoid_time
 from trajopt.trajectory import Trajectory
 
 
@@ -112,10 +112,10 @@ def test_corridor_qp_stays_inside_where_the_closed_form_does_not():
     T = allocate_times(w, 5, 2.5)
     cf = closed_form(w, T)
     s_cf = cf.sample(0.01)
-    assert not check(s_cf, [Corridor(boxes, cf.knots)]).ok  # min snap overshoots the turns
+    assert not check(s_cf, [CorridorContainment(boxes, cf.knots)]).ok  # min snap overshoots the turns
     tr, res = qp(w, T, boxes=boxes)
     assert res.status == "solved"
-    rep = check(tr.sample(0.01), [Corridor(boxes, tr.knots)])
+    rep = check(tr.sample(0.01), [CorridorContainment(boxes, tr.knots)])
     assert rep.ok, rep
     assert np.allclose(tr.position(tr.knots), w, atol=1e-5)
 

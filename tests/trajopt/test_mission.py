@@ -130,9 +130,9 @@ def test_position_velocity_acceleration_are_continuous_at_every_knot(mission):
         scale = max(1.0, float(np.abs(left).max()))
         assert np.abs(left - right).max() <= 1e-6 * scale, f"derivative {d} jumps"
     # the indoor-outdoor junctions lie inside one flight: continuous there without a stop
-    names = [n for n, _ in mission.junctions]
+    names = [j.between for j in mission.junctions]
     assert names == ["indoor -> boundary", "boundary -> outdoor", "outdoor -> boundary", "boundary -> indoor"]
-    for _, t in mission.junctions:
+    for t in [j.t for j in mission.junctions]:
         assert np.linalg.norm(tr.velocity([t])[0]) > 0.1
 
 
@@ -242,7 +242,7 @@ def test_cli_waypoints_are_the_delivery_points(tmp_path):
 
 
 def test_render_delivery_writes_the_results(tmp_path):
-    from trajopt.render import render_delivery
+    from trajopt.io.render import render_delivery
 
     task = tmp_path / "task.json"
     task.write_text(json.dumps({"world": "delivery", "mission": {"route": ["D1"]}}))

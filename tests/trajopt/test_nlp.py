@@ -4,10 +4,10 @@ the NLP warm-started from it meets them on dense samples."""
 import numpy as np
 
 from constraints import ClimbAngle, Curvature, LateralAcceleration, Limits, check
-from trajopt.minsnap import allocate_times, qp
-from trajopt.nlp import nlp
+from trajopt.optim.minsnap import allocate_times, qp
+from trajopt.optim.nlp import nlp
 
-LIM = Limits(h_max=20.0)
+LIM = Limits(h_min=0.5, h_max=20.0)
 CONS = [Curvature(LIM.kappa_max), ClimbAngle(LIM.gamma_max), LateralAcceleration(LIM.a_lat_max)]
 
 
@@ -34,7 +34,7 @@ def test_nlp_meets_the_exact_climb_angle_the_qp_without_its_approximation_breaks
     tq, rq = qp(w, T, z_band=(0.5, 20), pass_waypoints=True)
     assert "climb_angle" in check(tq.sample(0.005), CONS).failed()
     tn, rn = nlp(w, T, LIM, z_band=(0.5, 20), x0=rq.x, pass_waypoints=True)
-    assert tn is not None and rn.status == "Solve_Succeeded"
+    assert tn is not None and rn.ok and rn.detail == "Solve_Succeeded"
     assert check(tn.sample(0.002), CONS).ok
 
 
@@ -46,7 +46,7 @@ def test_optimize_with_method_nlp_and_auto():
         tr = optimize(w, LIM, method=method)
         assert tr.report.ok
         # "auto" needs no NLP here: the QP's inner approximation already keeps the climb
-        assert tr.info["optimizer"].startswith("nlp" if method == "nlp" else "qp"), tr.info["optimizer"]
+        assert tr.method == ("nlp" if method == "nlp" else "qp"), tr.method
         s = tr.sample(0.004)
         assert check(s, CONS).ok
 

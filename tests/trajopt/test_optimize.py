@@ -33,7 +33,7 @@ def test_free_space_waypoints_retimed_meet_every_bound_on_dense_samples():
     _assert_smooth(tr, lim)
     assert np.allclose(tr.position(tr.knots[[0, -1]]), w[[0, -1]])
     # within twice toppra's time-optimal profile along the curve it retimed
-    assert tr.duration <= 2.0 * tr.info["toppra_duration_s"]
+    assert tr.duration <= 2.0 * tr.reference_duration_s
 
 
 def test_warehouse_corridor_trajectory_is_collision_free_and_within_bounds():
@@ -45,9 +45,9 @@ def test_warehouse_corridor_trajectory_is_collision_free_and_within_bounds():
     lim = Limits()
     grid = w.grid.inflate(lim.inflation_radius)
     path = plan(grid, w.points["start"], w.points["goal"], "hybrid").path
-    cor = build_corridor(grid, path, (lim.h_min, lim.h_max))
+    cor = build_corridor(grid, path, lim.z_band)
     tr = optimize(None, lim, corridor=cor, obstacles=w.boxes)
-    rep = _dense_report(tr, lim, boxes=w.boxes, corridor=tr.info["corridor"])
+    rep = _dense_report(tr, lim, boxes=w.boxes, corridor=tr.corridor)
     assert rep.ok, rep
     assert rep["clearance"].worst >= lim.inflation_radius
     _assert_smooth(tr, lim)
@@ -65,8 +65,14 @@ def test_bad_input_names_the_field():
     with pytest.raises(ValueError, match=r"climb_exempt\[0\]"):
         optimize([[0, 0, 1], [5, 0, 1]], climb_exempt=[3])
     with pytest.raises(InfeasibleError, match="altitude") as e:
-        optimize([[0, 0, 1], [5, 0, 9]])  # above the default 4.5 m band
+        optimize([[0, 0, 1], [50, 0, 9]], Limits(h_min=0.5, h_max=4.5))  # above the band the limits give
     assert e.value.failed == ["altitude"]
+
+
+def test_free_space_has_no_altitude_band_unless_the_limits_give_one():
+    tr = optimize([[0, 0, 10], [80, 0, 40], [160, 30, 80]])
+    assert tr.report.ok and "altitude_min" not in tr.report
+    assert np.allclose(tr.position([0.0, tr.duration]), [[0, 0, 10], [160, 30, 80]], atol=1e-9)
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
@@ -94,7 +100,7 @@ def test_out_and_back_is_not_stretched_by_a_sample_at_walking_pace():
     from trajopt.worlds import warehouse
 
     tr = plan_route(warehouse(), [[5, 5, 1], [50, 50, 1.5], [5, 5, 1]], Limits())
-    assert tr.report.ok and tr.duration < 3.5 * tr.info["toppra_duration_s"]
+    assert tr.report.ok and tr.duration < 3.5 * tr.reference_duration_s
 
 
 def test_a_chord_steeper_than_the_climb_bound_is_named():

@@ -4,7 +4,7 @@ rules of DESIGN.md."""
 import subprocess
 import sys
 
-from trajopt.render import main
+from trajopt.io.render import main
 
 
 def test_render_worlds_writes_every_figure(tmp_path):
@@ -15,7 +15,7 @@ def test_render_worlds_writes_every_figure(tmp_path):
             assert f"{world}_{view}.png" in names
             assert (tmp_path / f"{world}_{view}.png").stat().st_size > 10_000
     assert "delivery_exit_3d.png" in names
-    assert "python -m trajopt.render worlds" in (tmp_path / "README.md").read_text()
+    assert "trajopt render worlds" in (tmp_path / "README.md").read_text()
 
 
 def _modules_after(statement):

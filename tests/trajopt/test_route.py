@@ -15,12 +15,12 @@ def test_warehouse_route_visits_the_points_and_keeps_clear():
     lim = Limits()
     pts = [w.points["start"], [50.0, 50.0, 1.5], w.points["goal"]]
     tr = plan_route(w, pts, lim)
-    assert np.allclose(tr.position(tr.knots[tr.info["visit"]]), pts, atol=1e-6)
+    assert np.allclose(tr.position(tr.knots[tr.route.visit]), pts, atol=1e-6)
     s = tr.sample(0.005)
-    rep = check(s, from_limits(lim, boxes=w.boxes, corridor=tr.info["corridor"], knots=tr.knots))
+    rep = check(s, from_limits(lim, boxes=w.boxes, corridor=tr.corridor, knots=tr.knots))
     assert rep.ok, rep
     assert rep["clearance"].worst >= lim.body_radius + lim.safety_distance
-    assert tr.info["planning_time_s"] > 0 and len(tr.info["legs"]) == 2
+    assert tr.route.planning_time_s > 0 and len(tr.route.legs) == 2
 
 
 def test_route_errors_name_the_point():
@@ -48,10 +48,10 @@ def test_repeated_points_are_one_visit_and_2d_worlds_have_one_altitude():
 
     w = warehouse()
     tr = plan_route(w, [w.points["start"], w.points["start"], w.points["goal"]], Limits())
-    assert tr.report.ok and len(tr.info["visit"]) == 2
+    assert tr.report.ok and len(tr.route.visit) == 2
     flat = World("flat", (Domain("world", OccupancyGrid(np.zeros((20, 20), bool))),))
     with pytest.raises(ValueError, match=r"waypoints\[1\]: a 2-D world has one altitude"):
-        plan_route(flat, [[1.5, 1.5, 0.2], [10.5, 10.5, 0.8]], Limits(h_min=0.0))
+        plan_route(flat, [[1.5, 1.5, 0.2], [10.5, 10.5, 0.8]], Limits(h_min=0.0, h_max=4.5))
 
 
 def test_long_city_leg_is_timed_close_to_the_toppra_bound():
@@ -64,4 +64,4 @@ def test_long_city_leg_is_timed_close_to_the_toppra_bound():
     assert tr.report.ok, tr.report
     # toppra's time-optimal profile along the QP's curve: measured 1.04 times it (the uniform
     # stretch of the input curve alone: 1.9)
-    assert tr.duration <= 1.15 * tr.info["toppra_duration_s"], tr.info["candidates"]
+    assert tr.duration <= 1.15 * tr.reference_duration_s, tr.info["candidates"]

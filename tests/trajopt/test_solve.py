@@ -95,7 +95,7 @@ def test_not_json_exits_2(tmp_path, capsys):
 
 @pytest.mark.parametrize("task, why", [
     ({"waypoints": [[5, 5, 1], [20, 10, 1]], "world": "warehouse"}, "inside an obstacle"),
-    ({"waypoints": [[0, 0, 1], [10, 0, 8]]}, "altitude"),
+    ({"waypoints": [[0, 0, 1], [20, 0, 8]], "limits": {"h_min": 0.5, "h_max": 4.5}}, "altitude"),
     ({"waypoints": [[3.5, 3.5, 1.5], [16.5, 3.5, 1.5]],
       "world": {"size": [20, 20, 5], "boxes": [[10, 0, 0, 11, 20, 5]]}}, "no path"),
 ])

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from constraints import Limits, check, from_limits
-from trajopt.minsnap import allocate_times, closed_form
-from trajopt.retime import required_stretch
-from trajopt.time_map import time_map
+from trajopt.optim.minsnap import allocate_times, closed_form
+from trajopt.timing.stretch import required_stretch
+from trajopt.timing.time_map import time_map
 from trajopt.trajectory import falling_factorial
 
 LIM = Limits(h_min=0.0, h_max=50.0)
@@ -58,8 +58,8 @@ def test_the_curve_is_kept_and_continuous_up_to_jerk(seed):
     for order in range(4):
         assert _jumps(tr, order) < 1e-6, order
     # the base's knots are knots of the result, in order
-    assert np.all(np.diff(r.knot_map) >= 1) and r.knot_map[-1] == tr.n_segments
-    assert np.allclose(tr.position(tr.knots[r.knot_map]), base.position(base.knots), atol=1e-9)
+    assert np.all(np.diff(r.trajectory.knot_map) >= 1) and r.trajectory.knot_map[-1] == tr.n_segments
+    assert np.allclose(tr.position(tr.knots[r.trajectory.knot_map]), base.position(base.knots), atol=1e-9)
     # after the uniform stretch every time-dependent bound holds on dense samples
     alpha = required_stretch(tr.sample(0.01), LIM)
     from trajopt.trajectory import Trajectory
@@ -76,7 +76,7 @@ def test_corridor_hull_is_checked():
     cps = base.bernstein(0)
     boxes = np.hstack([cps.min(axis=1) - 1e-6, cps.max(axis=1) + 1e-6])
     r = time_map(base, LIM, corridor=boxes)
-    assert r is not None and r.boxes.shape == (r.trajectory.n_segments, 6)
+    assert r is not None and r.trajectory.corridor.shape == (r.trajectory.n_segments, 6)
     tiny = boxes.copy()
     tiny[:, 3:] = tiny[:, :3] + 1e-3  # no curve fits: nothing is returned
     assert time_map(base, LIM, corridor=tiny) is None
