@@ -41,6 +41,7 @@ from numba import njit
 
 from .astar import unwind
 from .line_of_sight import segment_blocked
+from .moves import move_set
 
 __all__ = ["apf_path"]
 
@@ -452,8 +453,6 @@ def apf_path(grid, start, goal, enhanced: bool, xi=1.0, eta=2.0, influence=3.0, 
     else:
         z_lo, z_hi = ((np.asarray(z_band, float) - grid.origin[2]) / grid.resolution).tolist()
     tan_g = -1.0 if gamma_max is None or grid.is_2d else math.tan(min(gamma_max, math.pi / 2 - 1e-9))
-    from .moves import move_set
-
     moves = move_set(grid.is_2d, False, None, None if grid.is_2d or gamma_max is None else float(gamma_max))
     pts, status, iters, n_virtual, n_jumps = _apf(
         occ, near, bool(occ.any()), rho, s.astype(np.float64), np.ascontiguousarray(targets, np.float64),

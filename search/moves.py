@@ -28,6 +28,8 @@ from numba import njit
 
 from constraints.errors import InputError
 
+from .line_of_sight import segment_cells_units
+
 __all__ = ["MoveSet", "move_set", "turn_costs", "TURN_KERNELS", "move_free", "steps_free"]
 
 
@@ -59,8 +61,6 @@ def _bbox_cells(d) -> list[tuple[int, int, int]]:
 
 
 def _supercover_cells(d) -> list[tuple[int, int, int]]:
-    from .line_of_sight import segment_cells_units
-
     r = max(abs(v) for v in d) + 1
     shape = (2 * r + 1,) * 3
     a = np.full(3, r + 0.5)

@@ -17,7 +17,7 @@ __all__ = ["Limits", "optimize", "plan_route", "plan_mission", "Trajectory", "Tr
            "InfeasibleError", "NoPathError", "UnreachablePointError", "__version__"]
 
 # name -> the module that defines it (imported on first access: keeps ``import trajopt`` light)
-_LAZY = {"optimize": ".optim.optimize", "Trajectory": ".trajectory", "plan_route": ".route",
+_LAZY = {"optimize": ".optimizer", "Trajectory": ".trajectory", "plan_route": ".route",
          "plan_mission": ".mission"}
 
 

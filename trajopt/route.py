@@ -20,7 +20,7 @@ from search import plan, planner_options
 from search.rdp import simplify
 
 from .corridor import build_corridor
-from .optim.optimize import optimize
+from .optimizer import optimize
 
 __all__ = ["plan_route", "search_path", "Route", "LegSearch", "PLANNER_DEFAULTS"]
 

@@ -20,7 +20,7 @@ import numpy as np
 from constraints import InputError, Limits
 
 from ..mission import MissionOptions, MissionResult, plan_mission
-from ..optim.optimize import optimize
+from ..optimizer import optimize
 from ..route import plan_route
 from ..trajectory import Trajectory
 from ..worlds import World, world_from_spec

@@ -15,7 +15,7 @@ import numpy as np
 from constraints import InfeasibleError, InputError, Limits, NoPathError, UnreachablePointError, check, from_limits
 
 from ..corridor import Corridor, build_corridor
-from ..optim.optimize import optimize
+from ..optimizer import optimize
 from ..route import search_path
 from ..trajectory import Method, Trajectory
 from .boundary import boundary_box

@@ -27,6 +27,7 @@ import warnings
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.linalg import solve_banded
 
 from constraints import Altitude, ClimbAngle, CorridorContainment, Piece
 
@@ -92,8 +93,6 @@ def _boundary(state, T, name):
 def closed_form(waypoints, durations, v0=None, a0=None, vT=None, aT=None) -> Trajectory:
     """The minimum-snap trajectory through the waypoints (N + 1, 3) with segment durations
     (N,) s, at rest (or with the given velocity and acceleration, jerk 0) at both ends."""
-    from scipy.linalg import solve_banded
-
     w = np.asarray(waypoints, float)
     T = np.asarray(durations, float).reshape(-1)
     N = len(T)

@@ -38,6 +38,8 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import make_interp_spline
+from scipy.ndimage import minimum_filter1d, uniform_filter1d
 
 from constraints import Kinematics
 from constraints.kinematics import corner_pace
@@ -189,8 +191,6 @@ def _smooth(G, tau, sp, smooth_s, ramp_m, eps=0.05, dt_u=0.01, dx=0.05):
     convex, so there the average can rise above G, and the final minimum with G keeps it
     under (the acceleration this clip leaves is continuous to a few mm/s^2, and the Hermite
     pieces are continuous up to jerk by construction)."""
-    from scipy.ndimage import minimum_filter1d, uniform_filter1d
-
     def average(E, m):
         for _ in range(3):  # three box filters: a quadratic B-spline kernel
             E = uniform_filter1d(E, size=m, mode="nearest")
@@ -272,8 +272,6 @@ def _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol):
     """Degree-7 Hermite pieces along p(tau(t)) with dtau/dt = sqrt(Gs): (trajectory with its
     pieces' boxes, exempt pieces and knot map, new time at each grid tau), or None when a hull
     leaves its box by more than tol even at a quarter of piece_s."""
-    from scipy.interpolate import make_interp_spline
-
     F = np.sqrt(np.maximum(Gs, 1e-18))
     t_of = np.concatenate([[0.0], np.cumsum(2.0 * np.diff(tau) / (F[1:] + F[:-1]))])
     spline = make_interp_spline(tau, F, k=3)

@@ -1,4 +1,5 @@
-"""``trajopt.optimize``: waypoints from any planner -> a checked, retimed trajectory.
+"""``trajopt.optimize``: waypoints from any planner -> a checked, retimed trajectory. It sits
+on both :mod:`trajopt.optim` (the curve) and :mod:`trajopt.timing` (the speed along it).
 
 The stages, each a function: :func:`read_geometry` (the waypoints and the corridor boxes),
 :func:`check_reachable` (the band and the climb bound on the waypoints themselves),
@@ -20,10 +21,11 @@ from constraints import (
     ClimbAngle, Curvature, InfeasibleError, InputError, InputTypeError, Limits, check, from_limits,
 )
 
-from ..corridor import Corridor
-from ..timing.retime import retime
-from ..trajectory import Method, Trajectory
-from .minsnap import allocate_times, closed_form, qp
+from .corridor import Corridor
+from .optim.minsnap import allocate_times, closed_form, qp
+from .optim.nlp import nlp
+from .timing.retime import retime
+from .trajectory import Method, Trajectory
 
 __all__ = ["optimize", "METHODS"]
 
@@ -161,8 +163,6 @@ def shape_curve(g: _Geometry, durations, limits: Limits, method: str, visit, dt_
         return out
     traj.timings["qp"] = res.time_s
     if method == "nlp" or (method == "auto" and _bends_too_hard(traj, limits, exempt, dt_check)):
-        from .nlp import nlp  # casadi: loaded only when the NLP runs
-
         better, nres = nlp(w, durations, limits, boxes=boxes, z_band=band, x0=res.x, climb_exempt=exempt,
                            pass_waypoints=fixed)
         if better is not None:
