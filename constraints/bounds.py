@@ -31,7 +31,7 @@ import math
 import numpy as np
 
 from .faces import Piece
-from .kinematics import JUDGING_SPEED, Kinematics, corner_pace
+from .kinematics import JUDGING_SPEED, Kinematics, corner_pace, squared_parts
 from .report import Check, Report
 from .toppra_form import toppra_constraint
 
@@ -153,13 +153,6 @@ class Jerk(_Bound):
         return np.cbrt(_norm(s["j"]) / self.limit)
 
 
-def _casadi_parts(v, a):
-    """|v x a|^2, |v|^2 and |v_h|^2 of casadi velocity and acceleration triples."""
-    cross = [v[1] * a[2] - v[2] * a[1], v[2] * a[0] - v[0] * a[2], v[0] * a[1] - v[1] * a[0]]
-    return (cross[0] ** 2 + cross[1] ** 2 + cross[2] ** 2, v[0] ** 2 + v[1] ** 2 + v[2] ** 2,
-            v[0] ** 2 + v[1] ** 2)
-
-
 class LateralAcceleration(_Bound):
     """The acceleration normal to the path |v x a| / |v| <= a_lat_max (= v^2 kappa, Eq. 2-3)."""
 
@@ -171,7 +164,7 @@ class LateralAcceleration(_Bound):
     def casadi(self, v, a, v_ref, margin=0.0):
         """g <= 0: (|v x a|^2 - a_lat^2 |v|^2) / (v_ref a_lat)^2, for casadi expressions v, a
         (three each) at collocation points; the bound tightened by ``margin``."""
-        c2, v2, _ = _casadi_parts(v, a)
+        c2, v2, _ = squared_parts(v, a)
         lim = (1.0 - margin) * self.limit
         return (c2 - lim**2 * v2) / (v_ref**2 * self.limit**2)
 
@@ -237,7 +230,7 @@ class Curvature(_Bound):
         """g <= 0: (|v x a|^2 - kappa^2 |v|^6) / v_ref^6 (Eq. 38-39, squared: no root or
         division). The rows come out of order kappa^2, not 1: scaled to 1 they steered IPOPT to
         a worse local solution on the tests' corner, so they stay as measured."""
-        c2, v2, _ = _casadi_parts(v, a)
+        c2, v2, _ = squared_parts(v, a)
         lim = (1.0 - margin) * self.limit
         return (c2 - lim**2 * v2**3) / v_ref**6
 
@@ -279,7 +272,7 @@ class ClimbAngle(_Bound):
 
     def casadi(self, v, a, v_ref, margin=0.0):
         """g <= 0: (v_z^2 - tan^2(gamma) |v_h|^2) / v_ref^2, the exact bound (Eq. 12-13) squared."""
-        _, _, vh2 = _casadi_parts(v, a)
+        _, _, vh2 = squared_parts(v, a)
         tg2 = math.tan((1.0 - margin) * self.limit) ** 2
         return (v[2] ** 2 - tg2 * vh2) / v_ref**2
 

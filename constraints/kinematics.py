@@ -28,7 +28,8 @@ import numpy as np
 
 from .errors import InputError
 
-__all__ = ["JUDGING_SPEED", "SLOW_FACTOR", "CORNER_PACE_FACTOR", "G", "Kinematics", "slow_speed", "corner_pace"]
+__all__ = ["JUDGING_SPEED", "SLOW_FACTOR", "CORNER_PACE_FACTOR", "G", "Kinematics", "slow_speed", "corner_pace",
+           "squared_parts"]
 
 JUDGING_SPEED = 0.5  # m/s
 SLOW_FACTOR = 0.85
@@ -38,6 +39,15 @@ G = 9.80665  # m/s^2, standard gravity (the swing angle)
 # below this speed (m/s) a direction is numerically undefined: tangential acceleration is |a|,
 # lateral acceleration 0
 _AT_REST = 1e-9
+
+
+def squared_parts(v, a):
+    """(|v x a|^2, |v|^2, |v_xy|^2) of velocity and acceleration triples (v[0], v[1], v[2]):
+    numpy columns or CasADi expressions alike (the NLP's faces use the squared forms, with no
+    root or division)."""
+    cross = [v[1] * a[2] - v[2] * a[1], v[2] * a[0] - v[0] * a[2], v[0] * a[1] - v[1] * a[0]]
+    return (cross[0] ** 2 + cross[1] ** 2 + cross[2] ** 2, v[0] ** 2 + v[1] ** 2 + v[2] ** 2,
+            v[0] ** 2 + v[1] ** 2)
 
 
 def slow_speed(judging_speed: float = JUDGING_SPEED) -> float:

@@ -1,6 +1,6 @@
 """Occupancy grids: the map every planner searches (paper section 3.1).
 
-Convention (DESIGN.md): cell ``(i, j, k)`` is the cube
+Convention (docs/design.md): cell ``(i, j, k)`` is the cube
 ``origin + [i, i+1] x [j, j+1] x [k, k+1] * resolution`` with its centre at
 ``origin + (i + 0.5, j + 0.5, k + 0.5) * resolution``. ``nz == 1`` is a 2-D map: the z coordinate
 of a query point is then ignored and cell centres sit at ``origin_z + 0.5 * resolution``.

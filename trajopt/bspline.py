@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from constraints import Kinematics
+
 __all__ = ["SplinePath", "interpolate", "smooth"]
 
 
@@ -30,8 +32,7 @@ class SplinePath:
 
     def curvature(self, u) -> np.ndarray:
         """kappa(u) = |r' x r''| / |r'|^3 (Eq. 38), 1/m, (M,)."""
-        d1, d2 = self(u, 1), self(u, 2)
-        return np.linalg.norm(np.cross(d1, d2), axis=1) / np.maximum(np.linalg.norm(d1, axis=1), 1e-12) ** 3
+        return Kinematics(self(u, 1), self(u, 2)).curvature
 
     def sample(self, n: int = 1000) -> np.ndarray:
         """n points (n, 3) evenly spaced in u."""

@@ -1,4 +1,4 @@
-"""Safe corridors: one obstacle-free axis-aligned box per path segment (DESIGN step 3).
+"""Safe corridors: one obstacle-free axis-aligned box per path segment (docs/design.md, step 3).
 
 From a path whose segments have line of sight on the (inflated) grid, each segment gets a box
 of free cells that contains it, grown face by face into the free space around it and clipped to

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from constraints import (
-    ClimbAngle, Curvature, InfeasibleError, InputError, InputTypeError, Limits, check, from_limits,
+    ClimbAngle, Curvature, InfeasibleError, InputError, InputTypeError, Kinematics, Limits, check, from_limits,
 )
 
 from .corridor import Corridor
@@ -101,12 +101,12 @@ def check_reachable(g: _Geometry, limits: Limits):
     tan_g = _tan_gamma(limits)
     if tan_g is None:
         return
-    d = np.diff(w, axis=0)
-    steep = np.abs(d[:, 2]) > tan_g * np.hypot(d[:, 0], d[:, 1]) + 1e-9
+    gamma = Kinematics(np.diff(w, axis=0)).climb_angle  # of each chord
+    steep = gamma > limits.gamma_max + 1e-9
     steep[list(g.climb_exempt)] = False
     if steep.any():
         i = int(np.flatnonzero(steep)[0])
-        angle = math.degrees(math.atan2(abs(d[i, 2]), math.hypot(d[i, 0], d[i, 1])))
+        angle = math.degrees(gamma[i])
         raise InfeasibleError(
             f"climb_angle: waypoints[{i}] -> waypoints[{i + 1}] climbs at {angle:.1f} deg, above the bound "
             f"{limits.gamma_max_deg:g} deg: a trajectory through both cannot keep it (exempt a vertical segment "

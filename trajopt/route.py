@@ -22,7 +22,7 @@ from search.rdp import simplify
 from .corridor import build_corridor
 from .optimizer import optimize
 
-__all__ = ["plan_route", "search_path", "Route", "LegSearch", "PLANNER_DEFAULTS"]
+__all__ = ["plan_route", "search_path", "limits_in", "Route", "LegSearch", "PLANNER_DEFAULTS"]
 
 log = logging.getLogger(__name__)
 
@@ -55,6 +55,14 @@ class Route:
     planning_time_s: float = 0.0
 
 
+def limits_in(world, limits: Limits) -> Limits:
+    """The limits flown in a one-domain world: the world's altitude band (the warehouse's
+    0.5-4.5 m, the city's 10-95 m) where the limits give none."""
+    if limits.z_band is None and world.band is not None:
+        return limits.with_band(world.band)
+    return limits
+
+
 def _points(world, points) -> np.ndarray:
     pts = np.asarray(points, float)
     if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 2:
@@ -78,7 +86,8 @@ def plan_route(world, points, limits: Limits | None = None, planner: dict | None
     :class:`Route`.
 
     planner: ``{"algorithm": name, **options}`` for :func:`search.plan` (default the hybrid;
-    the limits are passed to planners that take them). Raises ``NoPathError`` (search) or
+    the limits are passed to planners that take them). Without a band in the limits, the
+    world's band applies (:func:`limits_in`). Raises ``NoPathError`` (search) or
     :class:`InfeasibleError` when the task cannot be done, :class:`InputError` for bad input.
     """
     t0 = time.perf_counter()
@@ -86,6 +95,7 @@ def plan_route(world, points, limits: Limits | None = None, planner: dict | None
     if len(world.domains) != 1:
         raise InputError("world", f"{world.name!r} has {len(world.domains)} domains; plan_route plans on one grid "
                                   "(warehouse, city or a custom world)")
+    limits = limits_in(world, limits)
     pts = _points(world, points)
     grid = world.grid.inflate(limits.inflation_radius)
     route = search_path(grid, pts, limits, planner)

@@ -9,7 +9,7 @@ Choices the paper leaves open, kept in one place (the constants below):
 
 * **Shelf footprint 12 m x 12 m, floor to roof.** Table 2 puts the 20 shelf groups at
   x in {20, 40, 60, 80}, y in {10, 30, 50, 70, 90} with adjacent shelves 8 m apart; centres
-  20 m apart and 8 m aisles leave 12 m for the shelf along both axes (DESIGN.md's example box
+  20 m apart and 8 m aisles leave 12 m for the shelf along both axes (the README's example box
   ``[14, 4, 0, 26, 16, 5]`` is the first one). Full height, so the warehouse is the planar
   problem of Table 2. With this footprint the optimal 8-connected path from [5, 5] to [95, 95]
   (no corner cutting, raw grid) is 141.34 m, not the 135.48 m the paper reports for its A*;

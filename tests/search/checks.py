@@ -34,11 +34,3 @@ def turn_objective(path, resolution, lam, k):
     u = d / np.linalg.norm(d, axis=1)[:, None]
     cos = np.clip((u[:-1] * u[1:]).sum(axis=1), -1, 1)
     return np.linalg.norm(d, axis=1).sum() / resolution + lam * k * (1 - cos).sum()
-
-
-def random_query(rng, shape, density):
-    """A seeded random grid (shape, cells blocked with probability density) and two free cells."""
-    occ = rng.random(shape) < density
-    free = np.argwhere(~occ)
-    s, t = free[rng.integers(len(free))], free[rng.integers(len(free))]
-    return occ, s, t

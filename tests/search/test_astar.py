@@ -6,12 +6,11 @@ import pytest
 from search import NoPathError, OccupancyGrid, SearchResult, algorithms, plan
 from search.graph import shortest_length
 
-from .checks import random_query
 from .movingai import MOVINGAI, needs_movingai, read_3dmap, read_3dscen, read_map, read_scen
 
 
 @pytest.mark.parametrize("seed", range(32))
-def test_astar_equals_dijkstra_on_random_grids(seed):
+def test_astar_equals_dijkstra_on_random_grids(seed, random_query):
     rng = np.random.default_rng(seed)
     shape = [(30, 24, 1), (12, 10, 8)][seed % 2]
     occ, s, t = random_query(rng, shape, 0.25 + 0.1 * (seed % 3))
@@ -32,7 +31,7 @@ def test_astar_equals_dijkstra_on_random_grids(seed):
 
 
 @pytest.mark.parametrize("connectivity, level", [(4, 1), (8, 2)])
-def test_connectivity_on_2d_maps(connectivity, level):
+def test_connectivity_on_2d_maps(connectivity, level, random_query):
     rng = np.random.default_rng(99)
     occ, s, t = random_query(rng, (20, 20, 1), 0.2)
     g = OccupancyGrid(occ)

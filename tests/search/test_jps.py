@@ -6,12 +6,12 @@ import pytest
 from search import NoPathError, OccupancyGrid, plan
 from search.graph import shortest_length
 
-from .checks import assert_collision_free, random_query
+from .checks import assert_collision_free
 from .movingai import MOVINGAI, needs_movingai, read_map, read_scen
 
 
 @pytest.mark.parametrize("seed", range(36))
-def test_jps_equals_dijkstra_on_random_grids(seed):
+def test_jps_equals_dijkstra_on_random_grids(seed, random_query):
     rng = np.random.default_rng(500 + seed)
     shape = [(31, 23, 1), (12, 10, 8)][seed % 2]
     occ, s, t = random_query(rng, shape, 0.15 + 0.1 * (seed % 3))

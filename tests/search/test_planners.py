@@ -9,13 +9,9 @@ from constraints import Limits
 from search import NoPathError, OccupancyGrid, algorithms, plan
 from search.rdp import simplify
 
-from .checks import assert_collision_free, random_query
+from .checks import assert_collision_free
 
 ALL = ["astar", "improved_astar", "jps", "theta_star", "apf", "enhanced_apf", "hybrid"]
-
-
-def _random_grid(seed, shape, density):
-    return random_query(np.random.default_rng(seed), shape, density)
 
 
 def test_every_design_name_is_registered():
@@ -23,8 +19,8 @@ def test_every_design_name_is_registered():
 
 
 @pytest.mark.parametrize("seed", range(30))
-def test_theta_star_never_longer_than_astar_and_every_segment_is_in_sight(seed):
-    occ, s, t = _random_grid(900 + seed, [(30, 24, 1), (12, 10, 8)][seed % 2], 0.15 + 0.1 * (seed % 3))
+def test_theta_star_never_longer_than_astar_and_every_segment_is_in_sight(seed, random_query):
+    occ, s, t = random_query(900 + seed, [(30, 24, 1), (12, 10, 8)][seed % 2], 0.15 + 0.1 * (seed % 3))
     g = OccupancyGrid(occ, resolution=0.5)
     try:
         a = plan(g, g.cell_to_world(s), g.cell_to_world(t), "astar")
@@ -41,8 +37,8 @@ def test_theta_star_never_longer_than_astar_and_every_segment_is_in_sight(seed):
 
 @settings(max_examples=60, deadline=None, derandomize=True)
 @given(seed=st.integers(0, 10_000), eps=st.floats(0.0, 3.0))
-def test_rdp_keeps_ends_never_lengthens_and_only_free_chords(seed, eps):
-    occ, s, t = _random_grid(seed, (25, 20, 1), 0.25)
+def test_rdp_keeps_ends_never_lengthens_and_only_free_chords(seed, eps, random_query):
+    occ, s, t = random_query(seed, (25, 20, 1), 0.25)
     g = OccupancyGrid(occ)
     try:
         res = plan(g, g.cell_to_world(s), g.cell_to_world(t), "astar")
@@ -151,8 +147,8 @@ def test_fields_keep_the_altitude_band_and_climb_bound_in_3d():
 
 
 @pytest.mark.parametrize("seed", range(12))
-def test_every_planner_returns_collision_free_paths_from_start_to_goal(seed):
-    occ, s, t = _random_grid(300 + seed, [(40, 30, 1), (14, 12, 6)][seed % 2], 0.2)
+def test_every_planner_returns_collision_free_paths_from_start_to_goal(seed, random_query):
+    occ, s, t = random_query(300 + seed, [(40, 30, 1), (14, 12, 6)][seed % 2], 0.2)
     g = OccupancyGrid(occ, resolution=2.0, origin=(10.0, -5.0, 0.0))
     rng = np.random.default_rng(seed)
     # off-centre points inside their cells, as users give them
@@ -180,11 +176,11 @@ def test_every_planner_returns_collision_free_paths_from_start_to_goal(seed):
     assert reached >= (5 if g.is_2d else 3)
 
 
-def test_warehouse_hybrid_is_smoother_than_astar_at_about_the_same_length():
+def test_warehouse_hybrid_is_smoother_than_astar_at_about_the_same_length(warehouse_world):
     from trajopt.metrics import path_metrics
     from trajopt.worlds import warehouse
 
-    w = warehouse()
+    w = warehouse_world
     g = w.grid.inflate(1.1).layer(1.0)
     s, t = w.points["start"], w.points["goal"]
     a = path_metrics(plan(g, s, t, "astar").path)

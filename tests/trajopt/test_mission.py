@@ -20,8 +20,8 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
-def world():
-    return delivery(0)
+def world(delivery_world):
+    return delivery_world
 
 
 @pytest.fixture(scope="module")
@@ -220,7 +220,7 @@ def test_fly_through_without_stops(world):
     assert np.linalg.norm(m.trajectory.velocity([t])[0]) > 1.0  # flown through, not stopped at
 
 
-def test_cli_waypoints_are_the_delivery_points(tmp_path):
+def test_cli_waypoints_are_the_delivery_points(tmp_path, delivery_world):
     task = tmp_path / "t.json"
     out = tmp_path / "o.json"
     task.write_text(json.dumps({"world": "delivery", "waypoints": [[53.5, 859.5, 30.0]]}))
@@ -231,7 +231,7 @@ def test_cli_waypoints_are_the_delivery_points(tmp_path):
     assert "waypoints[0]" in doc["mission"]["arrivals"]
     # a delivery point inside a building cannot be flown to: exit 3, one line, no file
     out.unlink()
-    w = delivery(0)
+    w = delivery_world
     boxes = w.domain("outdoor").boxes
     inside = next(b for b in boxes if b[5] > 12.0)  # a building taller than the band's floor + 2 m
     centre = [float((inside[0] + inside[3]) / 2) + 1.0, float((inside[1] + inside[4]) / 2) + 1.0, 11.0]

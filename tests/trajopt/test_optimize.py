@@ -36,12 +36,12 @@ def test_free_space_waypoints_retimed_meet_every_bound_on_dense_samples():
     assert tr.duration <= 2.0 * tr.reference_duration_s
 
 
-def test_warehouse_corridor_trajectory_is_collision_free_and_within_bounds():
+def test_warehouse_corridor_trajectory_is_collision_free_and_within_bounds(warehouse_world):
     from search import plan
     from trajopt.corridor import build_corridor
     from trajopt.worlds import warehouse
 
-    w = warehouse()
+    w = warehouse_world
     lim = Limits()
     grid = w.grid.inflate(lim.inflation_radius)
     path = plan(grid, w.points["start"], w.points["goal"], "hybrid").path
@@ -93,13 +93,13 @@ def test_random_waypoints_hold_everywhere_or_name_the_constraint(seed, n):
         assert c.ok or -c.margin <= 2e-3 * max(1.0, abs(c.limit)), c
 
 
-def test_out_and_back_is_not_stretched_by_a_sample_at_walking_pace():
+def test_out_and_back_is_not_stretched_by_a_sample_at_walking_pace(warehouse_world):
     """Review regression: one slow sample with a high heading rate once set the stretch of the
     whole flight (429 s). A sample below the speed threshold is not judged on heading."""
     from trajopt import plan_route
     from trajopt.worlds import warehouse
 
-    tr = plan_route(warehouse(), [[5, 5, 1], [50, 50, 1.5], [5, 5, 1]], Limits())
+    tr = plan_route(warehouse_world, [[5, 5, 1], [50, 50, 1.5], [5, 5, 1]], Limits())
     assert tr.report.ok and tr.duration < 3.5 * tr.reference_duration_s
 
 

@@ -1,5 +1,5 @@
 """The world figures of `make run` (the mission's are tested in test_mission.py); and the import
-rules of DESIGN.md."""
+rules of docs/design.md."""
 
 import subprocess
 import sys

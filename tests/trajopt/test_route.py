@@ -10,8 +10,8 @@ from trajopt import plan_route
 from trajopt.worlds import warehouse
 
 
-def test_warehouse_route_visits_the_points_and_keeps_clear():
-    w = warehouse()
+def test_warehouse_route_visits_the_points_and_keeps_clear(warehouse_world):
+    w = warehouse_world
     lim = Limits()
     pts = [w.points["start"], [50.0, 50.0, 1.5], w.points["goal"]]
     tr = plan_route(w, pts, lim)
@@ -23,8 +23,8 @@ def test_warehouse_route_visits_the_points_and_keeps_clear():
     assert tr.route.planning_time_s > 0 and len(tr.route.legs) == 2
 
 
-def test_route_errors_name_the_point():
-    w = warehouse()
+def test_route_errors_name_the_point(warehouse_world):
+    w = warehouse_world
     with pytest.raises(ValueError, match=r"waypoints\[1\] .*inside an obstacle"):
         plan_route(w, [w.points["start"], [20.0, 10.0, 1.0]])  # the middle of a shelf
     with pytest.raises(ValueError, match="planner.algorithm"):
@@ -42,11 +42,11 @@ def test_unreachable_point_is_no_path():
         plan_route(world, [[3.5, 3.5, 1.5], [16.5, 3.5, 1.5]], Limits())
 
 
-def test_repeated_points_are_one_visit_and_2d_worlds_have_one_altitude():
+def test_repeated_points_are_one_visit_and_2d_worlds_have_one_altitude(warehouse_world):
     from search import OccupancyGrid
     from trajopt.worlds import Domain, World
 
-    w = warehouse()
+    w = warehouse_world
     tr = plan_route(w, [w.points["start"], w.points["start"], w.points["goal"]], Limits())
     assert tr.report.ok and len(tr.route.visit) == 2
     flat = World("flat", (Domain("world", OccupancyGrid(np.zeros((20, 20), bool))),))
@@ -54,11 +54,11 @@ def test_repeated_points_are_one_visit_and_2d_worlds_have_one_altitude():
         plan_route(flat, [[1.5, 1.5, 0.2], [10.5, 10.5, 0.8]], Limits(h_min=0.0, h_max=4.5))
 
 
-def test_long_city_leg_is_timed_close_to_the_toppra_bound():
+def test_long_city_leg_is_timed_close_to_the_toppra_bound(city_world):
     # the retiming stretches each piece by what it needs, not the whole flight by the worst piece
     from trajopt.worlds import city
 
-    w = city(seed=0)
+    w = city_world
     lim = Limits(h_min=10.0, h_max=95.0)
     tr = plan_route(w, [w.points["D1"], w.points["D2"]], lim)
     assert tr.report.ok, tr.report

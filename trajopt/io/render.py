@@ -137,7 +137,7 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
         "",
         "## The paper's metrics",
         "",
-        "L path length; N waypoints of the planner's polyline after RDP (DESIGN's N); search nodes, the",
+        "L path length; N waypoints of the planner's polyline after RDP (N of docs/design.md); search nodes, the",
         "paper's 'Number of Search Nodes' column (nodes expanded); T search time of the part's legs (for the",
         "whole mission: every stage); S Eq. 15 (1 is straight); 1 - S the tables' 'Smoothness' column (it falls",
         "as paths get smoother); C turns above 5 deg; A mean turning angle over those turns. The paper's",

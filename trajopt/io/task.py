@@ -21,7 +21,7 @@ from constraints import InputError, Limits
 
 from ..mission import MissionOptions, MissionResult, plan_mission
 from ..optimizer import optimize
-from ..route import plan_route
+from ..route import limits_in, plan_route
 from ..trajectory import Trajectory
 from ..worlds import World, world_from_spec
 
@@ -105,14 +105,6 @@ def parse_task(task) -> dict:
     return task
 
 
-def _limits(task: dict, world: World | None) -> Limits:
-    """The task's limits; a world's own band where the limits give none."""
-    limits = Limits.from_dict(task.get("limits"))
-    if world is not None and limits.z_band is None and len(world.domains) == 1 and world.band is not None:
-        limits = limits.with_band(world.band)
-    return limits
-
-
 def solve(task: dict) -> Solution:
     """Carry out a parsed task: the delivery mission, a route through a world, or the
     waypoints joined in free space. Raises InputError, InfeasibleError (NoPathError,
@@ -121,7 +113,9 @@ def solve(task: dict) -> Solution:
         return _solve_mission(task)
     t0 = time.perf_counter()
     world = world_from_spec(task["world"]) if "world" in task else None
-    limits = _limits(task, world)
+    limits = Limits.from_dict(task.get("limits"))
+    if world is not None:
+        limits = limits_in(world, limits)
     waypoints = np.asarray(task["waypoints"], float)
     if world is None:
         traj = optimize(waypoints, limits)

@@ -12,7 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from constraints import InfeasibleError, InputError, Limits, NoPathError, UnreachablePointError, check, from_limits
+from constraints import (
+    InfeasibleError, InputError, Kinematics, Limits, NoPathError, UnreachablePointError, check, from_limits,
+)
 
 from ..corridor import Corridor, build_corridor
 from ..optimizer import optimize
@@ -107,8 +109,7 @@ def validate(world, limits: Limits, options: MissionOptions, deliveries) -> _Mis
             name = f"{route_names[here[-1]]!r} is " if deliveries is None else ""
             raise InputError(here, f"{name}the same point as {what} ({np.asarray(b).tolist()}); each delivery point "
                                    "must differ from the point before it and from the take-off point")
-    d = transition - indoor_goal
-    exit_climb = math.degrees(math.atan2(abs(d[2]), math.hypot(d[0], d[1])))
+    exit_climb = math.degrees(Kinematics((transition - indoor_goal)[None]).climb_angle[0])
     if exit_climb > limits.gamma_max_deg + 1e-9:
         raise InfeasibleError(f"climb_angle: the exit from the indoor goal {indoor_goal.tolist()} to the transition point "
                               f"{transition.tolist()} climbs at {exit_climb:.1f} deg, above limits.gamma_max_deg "

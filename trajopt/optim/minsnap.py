@@ -1,4 +1,4 @@
-"""Minimum-snap trajectories (paper section 4.3; DESIGN step 4): time allocation, the closed
+"""Minimum-snap trajectories (paper section 4.3; docs/design.md, step 4): time allocation, the closed
 form, and the corridor QP.
 
 A trajectory is N segments of degree 7 (8 normalised coefficients per axis, see

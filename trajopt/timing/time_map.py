@@ -7,7 +7,8 @@ G = F^2 at each tau, computed from p's exact derivatives on a dense grid:
 * speed |p'| F <= v_max; lateral acceleration |p' x p''| / |p'| G <= a_lat_max (the term in F'
   is along the velocity); heading rate (p' x p'')_z / |p'_h|^2 F <= yaw_rate_max (the same);
 * where the curve bends tighter than R_min, or climbs steeper than gamma_max outside an
-  ascent column, the speed |p'| F stays below ``slow`` (< V_MIN, where the report does not
+  ascent column, the speed |p'| F stays below ``slow`` (the corner pace, under the judging
+  speed, where the report does not
   judge those bounds: a multirotor takes such a corner at walking pace);
 * in the ascent columns |p'_z| F <= ascent_speed_max;
 * tangential acceleration c G + |p'| G' / 2 with c = p'' . p'/|p'| within +-a_max (the
