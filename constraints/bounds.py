@@ -126,8 +126,8 @@ class Acceleration(_Bound):
         lim = self.limit
 
         def accel(d1, d2):
-            n = np.maximum(_norm(d1), 1e-12)
-            return n, (d1 * d2).sum(axis=1) / n, lim
+            k = Kinematics(d1, d2)
+            return np.maximum(k.speed, 1e-12), k.along_path_acceleration, lim
 
         return toppra_constraint(accel=accel)
 

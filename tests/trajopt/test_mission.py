@@ -17,6 +17,7 @@ from trajopt.trajectory import falling_factorial
 from trajopt.worlds import DELIVERY_POINTS, WAREHOUSE_START, delivery
 
 ROOT = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.slow  # the whole delivery mission, planned once per module
 
 
 @pytest.fixture(scope="module")

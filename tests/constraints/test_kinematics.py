@@ -1,0 +1,66 @@
+"""One source for the kinematics: the formulas against closed forms, and each formula and
+threshold written once in the packages (everything else calls constraints.kinematics)."""
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from constraints import Kinematics
+from constraints.kinematics import CORNER_PACE_FACTOR, JUDGING_SPEED, SLOW_FACTOR, corner_pace, slow_speed
+
+ROOT = Path(__file__).resolve().parents[2]
+SOURCES = {p.relative_to(ROOT).as_posix(): p.read_text()
+           for pkg in ("constraints", "search", "trajopt") for p in (ROOT / pkg).rglob("*.py")}
+
+
+def test_a_circle_and_a_climb_in_closed_form():
+    r, w, vz = 20.0, 0.25, 1.0  # a helix: radius 20 m, 0.25 rad/s, climbing 1 m/s
+    t = np.linspace(0, 10, 11)
+    v = np.column_stack([-r * w * np.sin(w * t), r * w * np.cos(w * t), np.full_like(t, vz)])
+    a = np.column_stack([-r * w**2 * np.cos(w * t), -r * w**2 * np.sin(w * t), np.zeros_like(t)])
+    k = Kinematics(v, a)
+    vh = r * w
+    assert np.allclose(k.speed, math.hypot(vh, vz)) and np.allclose(k.horizontal_speed, vh)
+    assert np.allclose(k.lateral_acceleration, r * w**2)  # the acceleration is all normal to the path
+    assert np.allclose(k.curvature, r / (r**2 + (vz / w) ** 2))  # a helix's curvature
+    assert np.allclose(k.heading_rate, w) and np.allclose(k.heading_rate_signed, w)
+    assert np.allclose(k.climb_angle, math.atan2(vz, vh)) and np.allclose(k.tangential_acceleration, 0, atol=1e-12)
+    assert np.allclose(k.swing_angle(), math.atan(vh * w / 9.80665))
+
+
+def test_at_rest_nothing_is_undefined():
+    k = Kinematics(np.zeros((2, 3)), np.array([[0, 0, 1.0], [1, 0, 0]]))
+    assert np.all(np.isfinite([k.lateral_acceleration, k.heading_rate, k.climb_angle, k.tangential_acceleration]))
+    assert np.allclose(k.tangential_acceleration, 1.0) and not k.judged().any()
+
+
+def test_the_thresholds_keep_their_order():
+    # a corner flown at the pace counts as slow, and slow is under the judging speed
+    assert corner_pace() < slow_speed() < JUDGING_SPEED
+    assert (CORNER_PACE_FACTOR, SLOW_FACTOR, JUDGING_SPEED) == (0.8, 0.85, 0.5)
+
+
+@pytest.mark.parametrize("what, pattern", [
+    ("the judging speed", r"^JUDGING_SPEED\s*="),
+    ("the slow-sample factor", r"^SLOW_FACTOR\s*="),
+    ("the corner pace", r"^CORNER_PACE_FACTOR\s*="),
+    ("standard gravity", r"9\.80665"),
+    ("the heading rate", r"\w+\[:, 0\] \* \w+\[:, 1\] - \w+\[:, 1\] \* \w+\[:, 0\]"),
+    ("the climb angle", r"arctan2\(np\.abs\("),
+    ("the tangential acceleration", r"\([\w.]+ \* [\w.]+\)\.sum\(axis=1\) /"),
+    ("the cross product v x a (lateral acceleration, curvature)", r"np\.cross\("),
+])
+def test_each_formula_and_threshold_is_written_once(what, pattern):
+    where = [f for f, text in SOURCES.items() if re.search(pattern, text, re.M)]
+    if "cross" in what:  # the turning angle between a polyline's segments is geometry, not kinematics
+        where = [f for f in where if f != "trajopt/metrics.py" or SOURCES[f].count("np.cross(") > 1]
+    assert where == ["constraints/kinematics.py"], f"{what}: {where}"
+
+
+def test_no_other_module_defines_a_judging_threshold():
+    for f, text in SOURCES.items():
+        assert not re.search(r"\b(V_MIN|v_min)\s*=\s*0\.\d", text), f
+        assert not re.search(r"speed_eps\s*:\s*float\s*=\s*0\.\d", text), f
