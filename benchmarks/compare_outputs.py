@@ -37,7 +37,7 @@ def main(argv=None) -> int:
         pairs = [(f, args.after / f.name) for f in sorted(args.before.glob("*.json")) if (args.after / f.name).exists()]
     else:
         pairs = [(args.before, args.after)]
-    print(f"| file | samples | " + " | ".join(f"max |d{k}|" for k in KEYS) + " | same |")
+    print("| file | samples | " + " | ".join(f"max |d{k}|" for k in KEYS) + " | same |")
     print("|---" * (len(KEYS) + 3) + "|")
     bad = 0
     for fa, fb in pairs:

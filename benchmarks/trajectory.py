@@ -23,7 +23,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from constraints import Limits  # noqa: E402
-from trajopt.optim.minsnap import allocate_times, closed_form, default_solver, qp  # noqa: E402
+from trajopt.optim.minsnap import allocate_times, closed_form  # noqa: E402
+from trajopt.optim.qp import default_solver, qp  # noqa: E402
 from trajopt.timing import toppra_profile  # noqa: E402
 
 

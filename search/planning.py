@@ -18,7 +18,7 @@ from constraints.errors import InputError, NoPathError, InputTypeError, Unreacha
 
 from . import planners  # noqa: F401  (fills the registry)
 from .grid import OccupancyGrid
-from .registry import algorithms, get_planner
+from .registry import get_planner
 from .result import Query, SearchResult, SearchStatus, path_through
 
 __all__ = ["plan"]

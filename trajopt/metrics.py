@@ -187,5 +187,5 @@ def _samples(samples: Mapping, key: str, n: int | None = None) -> np.ndarray:
     if n is not None and len(arr) != n:
         raise InputError(f"samples[{key!r}]", f"has {len(arr)} rows, samples['p'] has {n}")
     if not np.isfinite(arr).all():
-        raise InputError(f"samples[{key!r}]", f"values must be finite (no NaN or inf)")
+        raise InputError(f"samples[{key!r}]", "values must be finite (no NaN or inf)")
     return arr

@@ -22,7 +22,8 @@ from constraints import (
 )
 
 from .corridor import Corridor
-from .optim.minsnap import allocate_times, closed_form, qp
+from .optim.minsnap import allocate_times, closed_form
+from .optim.qp import qp
 from .optim.nlp import nlp
 from .timing.retime import retime
 from .trajectory import Method, Trajectory

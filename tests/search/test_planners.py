@@ -178,7 +178,6 @@ def test_every_planner_returns_collision_free_paths_from_start_to_goal(seed, ran
 
 def test_warehouse_hybrid_is_smoother_than_astar_at_about_the_same_length(warehouse_world):
     from trajopt.metrics import path_metrics
-    from trajopt.worlds import warehouse
 
     w = warehouse_world
     g = w.grid.inflate(1.1).layer(1.0)

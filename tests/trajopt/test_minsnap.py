@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from constraints import ClimbAngle, CorridorContainment, check
-from trajopt.optim.minsnap import allocate_times, closed_form, qp, qp_cvxpy, snap_cost, trapezoid_time
+from trajopt.optim.minsnap import allocate_times, closed_form, snap_cost, trapezoid_time
+from trajopt.optim.qp import qp, qp_cvxpy
 from trajopt.trajectory import Trajectory
 
 

@@ -14,7 +14,7 @@ import pytest
 from constraints import Limits, check, from_limits
 from trajopt.mission import MissionOptions, plan_mission, summary
 from trajopt.trajectory import falling_factorial
-from trajopt.worlds import DELIVERY_POINTS, WAREHOUSE_START, delivery
+from trajopt.worlds import DELIVERY_POINTS, WAREHOUSE_START
 
 ROOT = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.slow  # the whole delivery mission, planned once per module

@@ -4,7 +4,8 @@ the NLP warm-started from it meets them on dense samples."""
 import numpy as np
 
 from constraints import ClimbAngle, Curvature, LateralAcceleration, Limits, check
-from trajopt.optim.minsnap import allocate_times, qp
+from trajopt.optim.minsnap import allocate_times
+from trajopt.optim.qp import qp
 from trajopt.optim.nlp import nlp
 
 LIM = Limits(h_min=0.5, h_max=20.0)

@@ -39,7 +39,6 @@ def test_free_space_waypoints_retimed_meet_every_bound_on_dense_samples():
 def test_warehouse_corridor_trajectory_is_collision_free_and_within_bounds(warehouse_world):
     from search import plan
     from trajopt.corridor import build_corridor
-    from trajopt.worlds import warehouse
 
     w = warehouse_world
     lim = Limits()
@@ -97,7 +96,6 @@ def test_out_and_back_is_not_stretched_by_a_sample_at_walking_pace(warehouse_wor
     """Review regression: one slow sample with a high heading rate once set the stretch of the
     whole flight (429 s). A sample below the speed threshold is not judged on heading."""
     from trajopt import plan_route
-    from trajopt.worlds import warehouse
 
     tr = plan_route(warehouse_world, [[5, 5, 1], [50, 50, 1.5], [5, 5, 1]], Limits())
     assert tr.report.ok and tr.duration < 3.5 * tr.reference_duration_s

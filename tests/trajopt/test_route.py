@@ -7,7 +7,6 @@ import pytest
 from constraints import Limits, check, from_limits
 from search import NoPathError
 from trajopt import plan_route
-from trajopt.worlds import warehouse
 
 
 def test_warehouse_route_visits_the_points_and_keeps_clear(warehouse_world):
@@ -56,7 +55,6 @@ def test_repeated_points_are_one_visit_and_2d_worlds_have_one_altitude(warehouse
 
 def test_long_city_leg_is_timed_close_to_the_toppra_bound(city_world):
     # the retiming stretches each piece by what it needs, not the whole flight by the worst piece
-    from trajopt.worlds import city
 
     w = city_world
     lim = Limits(h_min=10.0, h_max=95.0)

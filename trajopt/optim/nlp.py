@@ -27,7 +27,8 @@ from constraints import ClimbAngle, Curvature, LateralAcceleration, check
 from constraints.kinematics import slow_speed
 
 from ..trajectory import Method, falling_factorial
-from .minsnap import NC, qp_matrices, to_trajectory
+from .minsnap import NC
+from .qp import qp_matrices, to_trajectory
 from .result import SolverResult, SolveStatus
 
 __all__ = ["nlp"]

@@ -9,7 +9,8 @@ import math
 
 import numpy as np
 
-from ..optim.minsnap import closed_form, qp
+from ..optim.minsnap import closed_form
+from ..optim.qp import qp
 from .stretch import segment_need
 
 __all__ = ["subdivide", "local_fit", "resolve"]

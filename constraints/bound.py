@@ -1,0 +1,86 @@
+"""The base of every bound object: a name, a unit, a limit, which side it bounds, how it
+scales under a time stretch (``time_power``), the check over samples, and the helpers the
+faces share. The faces and their signatures are declared in :mod:`constraints.faces`."""
+
+from __future__ import annotations
+
+import abc
+import math
+
+import numpy as np
+
+from .kinematics import Kinematics
+from .report import Check
+
+__all__ = ["Bound", "Windowed", "worst", "qp_rows_of", "in_windows", "norm"]
+
+
+def norm(x):
+    """Row norms of (M, 3)."""
+    return np.linalg.norm(x, axis=1)
+
+
+def worst(values, t, upper=True):
+    """(the worst value, when) of values (K,) at times t (K,); an upper bound's largest."""
+    if len(values) == 0:
+        return (0.0 if upper else math.inf), None
+    i = int(np.argmax(values) if upper else np.argmin(values))
+    return float(values[i]), float(t[i])
+
+
+def qp_rows_of(rx=None, ry=None, rz=None, h=None, n=0):
+    """(R (m, 3, n + 1), h (m,)): rows sum_axis R[:, axis] @ a_axis <= h."""
+    m = len(h)
+    R = np.zeros((m, 3, n))
+    for axis, r in enumerate((rx, ry, rz)):
+        if r is not None:
+            R[:, axis] = r
+    return R, np.asarray(h, float)
+
+
+class Bound(abc.ABC):
+    name = ""
+    unit = ""
+    upper = True
+    note = ""
+    time_power = 0  # value ~ alpha^-time_power under a uniform time stretch alpha
+
+    def toppra(self, s_windows=()):
+        """This bound as a toppra constraint on the speed profile along a path, or None when
+        it does not bound the speed profile (geometric bounds: curvature, climb, corridor)."""
+        return None
+
+    @abc.abstractmethod
+    def values(self, s):
+        """(values (K,), times (K,)) the bound applies to."""
+
+    def stretch_need(self, s, kin: Kinematics, slow: float):
+        """(M,) per sample: the uniform time stretch alpha this bound needs there (below 1
+        where it has room to spare), or None when no stretch changes it. kin: the samples'
+        :class:`Kinematics`; slow: the speed (m/s) under which a sample counts as below the
+        judging speed (:func:`~constraints.kinematics.slow_speed`)."""
+        return None
+
+    def check(self, s) -> list[Check]:
+        v, t = self.values(s)
+        value, at = worst(v, t, self.upper)
+        return [Check(self.name, value, self.limit, self.upper, self.unit, at, self.note)]
+
+
+class Windowed(Bound):
+    """A bound judged only inside time windows [(t0, t1), ...] s (an ascent column)."""
+
+    def __init__(self, limit, windows=()):
+        self.limit = float(limit)
+        self.windows = [(float(a), float(b)) for a, b in windows]
+
+    def _mask(self, t):
+        return in_windows(t, self.windows)
+
+
+def in_windows(x, windows):
+    """bool (M,): x inside any of the closed windows [(x0, x1), ...]."""
+    m = np.zeros(len(x), bool)
+    for a, b in windows:
+        m |= (x >= a) & (x <= b)
+    return m

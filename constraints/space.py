@@ -1,0 +1,130 @@
+"""The bounds on where the vehicle may be: the altitude band (Eq. 14), the corridor, the
+clearance from obstacles and the range (Eq. 11)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .bound import Bound, norm, qp_rows_of, worst
+from .report import Check
+
+__all__ = ["Altitude", "CorridorContainment", "Clearance", "Range"]
+
+
+class Altitude:
+    """h_min <= z <= h_max (Eq. 14): two checks, ``altitude_min`` and ``altitude_max``.
+
+    bands (N, 2) with knots (N + 1,) s: a band per segment instead (a mission flies indoors
+    and out, each domain with its own band); the checks then report the worst margin, as
+    ``altitude_min`` = h_min + min(z - band low) and ``altitude_max`` = h_max + max(z - band
+    high), against h_min and h_max, the lowest low and the highest high."""
+
+    time_power = 0
+
+    def __init__(self, h_min, h_max, bands=None, knots=None):
+        self.h_min = None if h_min is None else float(h_min)
+        self.h_max = None if h_max is None else float(h_max)
+        self.bands = None if bands is None else np.asarray(bands, float).reshape(-1, 2)
+        self.knots = None if knots is None else np.asarray(knots, float)
+        if self.bands is not None:
+            if self.knots is None or len(self.knots) != len(self.bands) + 1:
+                raise ValueError("altitude: bands need knots, one more than bands")
+            self.h_min, self.h_max = float(self.bands[:, 0].min()), float(self.bands[:, 1].max())
+
+    def qp_rows(self, piece):
+        """Every position control point's z in [h_min, h_max] (so the whole piece is)."""
+        M = piece.position
+        n = M.shape[1]
+        m = len(M)
+        return qp_rows_of(rz=np.vstack([M, -M]), h=np.concatenate([np.full(m, self.h_max), np.full(m, -self.h_min)]), n=n)
+
+    def check(self, s):
+        z, t = s["p"][:, 2], s["t"]
+        if self.bands is not None:
+            i = np.clip(np.searchsorted(self.knots, t, side="right") - 1, 0, len(self.bands) - 1)
+            lo, tlo = worst(self.h_min + z - self.bands[i, 0], t, upper=False)
+            hi, thi = worst(self.h_max + z - self.bands[i, 1], t, upper=True)
+            return [Check("altitude_min", lo, self.h_min, False, "m", tlo, "worst margin over the segment bands"),
+                    Check("altitude_max", hi, self.h_max, True, "m", thi, "worst margin over the segment bands")]
+        lo, tlo = worst(z, t, upper=False)
+        hi, thi = worst(z, t, upper=True)
+        return [Check("altitude_min", lo, self.h_min, False, "m", tlo), Check("altitude_max", hi, self.h_max, True, "m", thi)]
+
+
+class CorridorContainment(Bound):
+    """Every sample inside the box of its segment: the largest distance outside (m) <= 0.
+
+    boxes: (N, 6) (xmin, ymin, zmin, xmax, ymax, zmax); knots: (N + 1,) segment times, s.
+    """
+
+    name, unit = "corridor", "m"
+
+    def __init__(self, boxes, knots=None):
+        self.boxes = np.asarray(boxes, float).reshape(-1, 6)
+        self.knots = None if knots is None else np.asarray(knots, float)
+        self.limit = 0.0
+
+    def qp_rows(self, piece):
+        """Every position control point of piece i inside box i (convex hull: the piece is)."""
+        M = piece.position
+        n, m = M.shape[1], len(M)
+        if getattr(self, "_template", (None,))[0] is not M:  # the rows are the same for every piece
+            R = np.zeros((6 * m, 3, n))
+            for axis in range(3):
+                R[2 * m * axis:2 * m * axis + m, axis] = M
+                R[2 * m * axis + m:2 * m * (axis + 1), axis] = -M
+            self._template = (M, R)
+        lo, hi = self.boxes[piece.index, :3], self.boxes[piece.index, 3:]
+        h = np.repeat(np.column_stack([hi, -lo]), m, axis=1).ravel()
+        return self._template[1], h
+
+    def values(self, s):
+        t, p = s["t"], s["p"]
+        i = np.clip(np.searchsorted(self.knots, t, side="right") - 1, 0, len(self.boxes) - 1)
+        lo, hi = self.boxes[i, :3], self.boxes[i, 3:]
+        out = np.maximum(np.maximum(lo - p, p - hi), 0.0)
+        return norm(out), t
+
+
+class Clearance(Bound):
+    """The distance from every sample to every obstacle box >= radius (m): the vehicle's
+    bounding sphere plus the safety distance."""
+
+    name, unit, upper = "clearance", "m", False
+
+    def __init__(self, boxes, radius):
+        self.boxes = np.asarray(boxes, float).reshape(-1, 6)
+        self.limit = float(radius)
+
+    def values(self, s):
+        p, t = s["p"], s["t"]
+        if len(self.boxes) == 0:
+            return np.full(len(p), math.inf), t
+        best = np.full(len(p), math.inf)
+        lo_b, hi_b = self.boxes[:, :3], self.boxes[:, 3:]
+        for k in range(0, len(p), 256):
+            q = p[k:k + 256]
+            lo, hi = q.min(axis=0), q.max(axis=0)
+            # exact culling: every sample here is within the chunk's diameter of q[0], so a box
+            # farther from the chunk's bounding box than q[0]'s nearest box plus that diameter
+            # is nobody's nearest
+            reach = norm(np.maximum(np.maximum(lo_b - q[0], q[0] - hi_b), 0.0)).min() + float(np.linalg.norm(hi - lo))
+            gap = norm(np.maximum(np.maximum(lo_b - hi, lo - hi_b), 0.0))
+            near = self.boxes[gap <= reach + 1e-9]
+            d = np.maximum(np.maximum(near[None, :, :3] - q[:, None], q[:, None] - near[None, :, 3:]), 0.0)
+            best[k:k + 256] = np.linalg.norm(d, axis=2).min(axis=1)
+        return best, t
+
+
+class Range(Bound):
+    """The flown length (sum of |dp| over the samples) <= range_max (Eq. 11)."""
+
+    name, unit = "range", "m"
+
+    def __init__(self, range_max):
+        self.limit = float(range_max)
+
+    def values(self, s):
+        return np.array([float(norm(np.diff(s["p"], axis=0)).sum())]), np.array([float(s["t"][-1])])

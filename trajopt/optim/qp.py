@@ -1,0 +1,276 @@
+"""The corridor QP of the minimum snap (paper section 4.3): the snap energy over the power
+coefficients (:mod:`trajopt.optim.minsnap`), waypoint, boundary and continuity equalities, and
+the inequality rows every constraint object emits for each piece (its ``qp_rows`` face: the
+corridor, the altitude band, the linear climb bound). Solved through qpsolvers (Clarabel by
+default, any installed backend by name); :func:`qp_cvxpy` states the same problem in cvxpy.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+import warnings
+
+import numpy as np
+import scipy.sparse as sp
+
+from constraints import Altitude, ClimbAngle, CorridorContainment, Piece
+
+from ..trajectory import Method, Trajectory, bernstein_matrix, falling_factorial
+from .minsnap import DEGREE, NC, boundary_state, snap_gram
+from .result import SolverResult, SolveStatus
+
+__all__ = ["qp", "qp_cvxpy", "qp_matrices", "to_trajectory", "default_solver", "DEFAULT_SOLVER", "FAST_OPTIONS"]
+
+log = logging.getLogger(__name__)
+
+
+class _Rows:
+    """Sparse rows collected in blocks: add(rows, cols, vals, rhs) with row numbers local to the
+    block (0 .. len(rhs) - 1); matrix() stacks the blocks in order."""
+
+    def __init__(self):
+        self.r, self.c, self.v, self.rhs = [], [], [], []
+        self.n = 0
+
+    def add(self, rows, cols, vals, rhs):
+        rhs = np.atleast_1d(np.asarray(rhs, float))
+        self.r.append(np.asarray(rows, np.int64) + self.n)
+        self.c.append(np.asarray(cols, np.int64))
+        self.v.append(np.asarray(vals, float))
+        self.rhs.append(rhs)
+        self.n += len(rhs)
+
+    def matrix(self, ncols):
+        if not self.rhs:
+            return None, None
+        r, c, v = (np.concatenate(x) for x in (self.r, self.c, self.v))
+        return sp.csc_matrix((v, (r, c)), shape=(self.n, ncols)), np.concatenate(self.rhs)
+
+
+def _equality_rows(w, T, fixed, start, end) -> _Rows:
+    """Boundary states, interior knots (at their waypoint or merely continuous) and continuity
+    up to snap, over x ordered (segment, axis, coefficient); vectorised over the knots."""
+    N = len(T)
+    eqs = _Rows()
+    k = np.arange(NC)
+    for a in range(3):
+        for d in range(4):
+            eqs.add([0], [(0 * 3 + a) * NC + d], [float(math.factorial(d))], start[d, a])
+            kk = np.arange(d, NC)
+            eqs.add(np.zeros(len(kk), int), ((N - 1) * 3 + a) * NC + kk, [falling_factorial(j, d) for j in kk], end[d, a])
+    if N == 1:
+        return eqs
+    knots = np.arange(1, N)
+    is_fixed = np.array([i in fixed for i in knots])
+    # per knot i and axis a: rows (left end, right start) when fixed, else one junction row;
+    # then 4 continuity rows (d = 1..4) scaled by (T_i / T_{i-1}) ** (d / 2)
+    for a in range(3):
+        left = ((knots - 1) * 3 + a) * NC  # first column of segment i - 1, axis a
+        right = (knots * 3 + a) * NC
+        fk = knots[is_fixed]
+        if len(fk):
+            m = len(fk)
+            eqs.add(np.repeat(np.arange(m), NC), (left[is_fixed][:, None] + k).ravel(), np.ones(m * NC), w[fk, a])
+            eqs.add(np.arange(m), right[is_fixed], np.ones(m), w[fk, a])
+        free = ~is_fixed
+        if free.any():
+            m = int(free.sum())
+            rows = np.repeat(np.arange(m), NC + 1)
+            cols = np.hstack([left[free][:, None] + k, right[free][:, None]]).ravel()
+            vals = np.tile(np.r_[np.ones(NC), -1.0], m)
+            eqs.add(rows, cols, vals, np.zeros(m))
+        for d in range(1, 5):
+            kk = np.arange(d, NC)
+            lf = (T[1:] / T[:-1]) ** (d / 2)
+            rf = (T[:-1] / T[1:]) ** (d / 2)
+            m = N - 1
+            vals_l = lf[:, None] * np.array([falling_factorial(j, d) for j in kk])[None, :]
+            rows = np.repeat(np.arange(m), len(kk) + 1)
+            cols = np.hstack([left[:, None] + kk, right[:, None] + d]).ravel()
+            vals = np.hstack([vals_l, (-math.factorial(d) * rf)[:, None]]).ravel()
+            eqs.add(rows, cols, vals, np.zeros(m))
+    return eqs
+
+
+def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
+                v0=None, a0=None, vT=None, aT=None, pass_waypoints=True, extra=()):
+    """P, q, A, b, G, h of the corridor QP (sparse) over x (N * 3 * 8,).
+
+    boxes: (N, 6) one axis-aligned box per segment (xmin, ymin, zmin, xmax, ymax, zmax) that
+    every position control point of that segment must lie in; z_band (lo, hi); tan_gamma: the
+    climb bound as tan(gamma_max), applied to the velocity control points of every segment not
+    in climb_exempt, along the segment's horizontal direction (a linear inner approximation:
+    |v_z| <= tan(gamma) v . d_h implies |v_z| <= tan(gamma) |v_h|). pass_waypoints: True (every
+    interior knot at its waypoint), False (knots free inside the boxes) or the interior knot
+    indices to fix. extra: more constraint objects with a ``qp_rows(piece)`` face. The rows
+    come from the constraint objects (``constraints.bounds``): corridor, altitude, climb. The
+    altitude rows are left out when every box already lies inside the band (they would repeat
+    the corridor's).
+    """
+    w = np.asarray(waypoints, float)
+    T = np.asarray(durations, float).reshape(-1)
+    N = len(T)
+    nx = N * 3 * NC
+    if pass_waypoints is True:
+        fixed = set(range(1, N))
+    elif pass_waypoints is False or pass_waypoints is None:
+        fixed = set()
+    else:
+        fixed = {int(k) for k in pass_waypoints}
+    # objective: scaled by Tref^7 so that it is O(1)
+    Tref = float(np.exp(np.log(T).mean()))
+    G = snap_gram()
+    P = sp.kron(sp.diags(np.repeat((Tref / T) ** 7, 3)), sp.csc_matrix(G), format="csc")
+    q = np.zeros(nx)
+    z = np.zeros(3)
+    start = boundary_state([w[0], z if v0 is None else v0, z if a0 is None else a0, z], T[0], "start")
+    end = boundary_state([w[-1], z if vT is None else vT, z if aT is None else aT, z], T[-1], "end")
+    A, b = _equality_rows(w, T, fixed, start, end).matrix(nx)
+
+    # the inequality faces: each constraint object emits its rows for each piece
+    faces = []
+    box = None if boxes is None else np.asarray(boxes, float).reshape(-1, 6)
+    if box is not None:
+        faces.append(CorridorContainment(box))
+    if z_band is not None and not (box is not None and np.all(box[:, 2] >= z_band[0]) and np.all(box[:, 5] <= z_band[1])):
+        faces.append(Altitude(*z_band))
+    if tan_gamma is not None:
+        faces.append(ClimbAngle(math.atan(tan_gamma), exempt_pieces=climb_exempt))
+    faces += list(extra)
+    M = bernstein_matrix(DEGREE)
+    Mv = bernstein_matrix(DEGREE - 1) @ np.array([[(k + 1) if c == k + 1 else 0.0 for c in range(NC)]
+                                                  for k in range(NC - 1)])  # a -> T * velocity control points
+    dh = w[1:, :2] - w[:-1, :2]
+    Lh = np.linalg.norm(dh, axis=1)
+    Rs, hs, owner = [], [], []
+    for i in range(N):
+        piece = Piece(i, M, Mv, dh[i] / Lh[i] if Lh[i] > 1e-9 else None)
+        for face in faces:
+            out = face.qp_rows(piece)
+            if out is not None:
+                Rs.append(out[0])
+                hs.append(out[1])
+                owner.append(np.full(len(out[1]), i))
+    ineqs = _Rows()
+    if Rs:
+        R, hh, own = np.concatenate(Rs), np.concatenate(hs), np.concatenate(owner)
+        known = np.zeros(N + 1, bool)
+        known[[0, N]] = True
+        known[sorted(k for k in fixed if 0 < k < N)] = True
+        keep = _not_implied(R, hh, own, w, known)
+        R, hh, own = R[keep], hh[keep], own[keep]
+        r, ax, kk = np.nonzero(R)
+        ineqs.add(r, (own[r] * 3 + ax) * NC + kk, R[r, ax, kk], hh)
+    G, h = ineqs.matrix(nx)
+    return P, q, A, b, G, h
+
+
+def _not_implied(R, h, piece, w, known):
+    """(m,) bool: the rows R (m, 3, 8) <= h (m,) of pieces piece (m,) to keep. A row on a
+    piece's first control point alone (p(0)) or on its last alone (p(1): equal weights on all
+    coefficients of one axis) is implied by the equalities when that knot is fixed (known
+    (N + 1,) bool, at w (N + 1, 3)) and holds there; leaving those out shrinks the KKT system
+    by a fifth on corridor QPs."""
+    nnz = np.count_nonzero(R.reshape(len(R), -1), axis=1)
+    c0 = R[:, :, 0]
+    first = (nnz == 1) & (np.count_nonzero(c0, axis=1) == 1) & known[piece]
+    last = (nnz == NC) & np.any((c0 != 0) & np.all(R == R[:, :, :1], axis=2), axis=1) & known[piece + 1]
+    tol = 1e-12 * np.maximum(1.0, np.abs(h))
+    first &= np.einsum("ma,ma->m", c0, w[piece]) <= h + tol
+    last &= np.einsum("ma,ma->m", c0, w[piece + 1]) <= h + tol
+    return ~(first | last)
+
+
+def to_trajectory(x, durations, waypoints, method: Method, solver: str = "") -> Trajectory:
+    """The trajectory of a solution vector x (N * 3 * NC,) over durations (N,) s."""
+    N = len(durations)
+    coeffs = np.asarray(x).reshape(N, 3, NC)
+    return Trajectory(coeffs, np.asarray(durations, float), waypoints=np.asarray(waypoints, float), method=method,
+                      solver=solver)
+
+
+def qp(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(), solver: str | None = None,
+       solver_options: dict | None = None, **boundary) -> tuple[Trajectory | None, SolverResult]:
+    """Solve the corridor QP with qpsolvers; returns the trajectory (None when the solver did
+    not solve it) and a :class:`~trajopt.optim.result.SolverResult`. solver: a qpsolvers backend name (default
+    :data:`DEFAULT_SOLVER` when installed, else the first available); solver_options: passed
+    to that backend (for instance a time or iteration limit), over :data:`FAST_OPTIONS`."""
+    P, q, A, b, G, h = qp_matrices(waypoints, durations, boxes, z_band, tan_gamma, climb_exempt, **boundary)
+    name = solver or default_solver()
+    given = dict(solver_options or {})
+    fast = {**FAST_OPTIONS.get(name, {}), **given}
+    t0 = time.perf_counter()
+    x, status, detail = _solve(P, q, A, b, G, h, name, fast)
+    if x is None and fast != given:
+        # the measured fast settings did not solve it: again with the backend's defaults
+        log.info("qp: %s with %s: %s (%s); again without them", name, fast, status.value, detail)
+        x, status, detail = _solve(P, q, A, b, G, h, name, given)
+    res = SolverResult(status, name, time.perf_counter() - t0, x, detail)
+    if x is None:
+        return None, res
+    return to_trajectory(x, durations, waypoints, Method.QP, name), res
+
+
+def _solve(P, q, A, b, G, h, name, options):
+    """(x or None, :class:`SolveStatus`, the solver's words)."""
+    import qpsolvers
+
+    with warnings.catch_warnings(record=True) as caught:  # solver chatter becomes the status
+        warnings.simplefilter("always")
+        try:
+            sol = qpsolvers.solve_problem(qpsolvers.Problem(P, q, G, h, A, b), solver=name, **options)
+        except Exception as exc:  # a backend failing is a status, not a crash
+            log.info("qp: %s failed: %s", name, exc)
+            return None, SolveStatus.FAILED, str(exc)
+    x = getattr(sol, "x", None)
+    if sol.found:
+        return x, SolveStatus.SOLVED, ""
+    why = "; ".join(str(w.message) for w in caught) or "no solution returned"
+    # an interior-point method that stalls just short of its tolerances ("AlmostSolved")
+    # often has a usable point: take it when it satisfies the constraints to 1e-6
+    scale = max(1.0, float(np.abs(b).max()) if len(b) else 1.0)
+    if x is not None and np.all(np.isfinite(x)) and "Almost" in why:
+        eq = float(np.abs(A @ x - b).max()) if A is not None else 0.0
+        ineq = float(np.maximum(G @ x - h, 0.0).max()) if G is not None else 0.0
+        if max(eq, ineq) <= 1e-6 * scale:
+            return x, SolveStatus.ALMOST_SOLVED, f"residual {max(eq, ineq):.1e}"
+    return None, SolveStatus.NOT_SOLVED, why
+
+
+def qp_cvxpy(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(), **boundary):
+    """The same QP stated in cvxpy (the cross-check); returns the trajectory or None."""
+    import cvxpy as cp
+
+    P, q, A, b, G, h = qp_matrices(waypoints, durations, boxes, z_band, tan_gamma, climb_exempt, **boundary)
+    x = cp.Variable(P.shape[0])
+    cons = [A @ x == b]
+    if G is not None:
+        cons.append(G @ x <= h)
+    prob = cp.Problem(cp.Minimize(0.5 * cp.quad_form(x, cp.psd_wrap(P)) + q @ x), cons)
+    prob.solve(solver=cp.CLARABEL)
+    if x.value is None:
+        return None
+    return to_trajectory(x.value, durations, waypoints, Method.QP, "cvxpy/clarabel")
+
+
+#: chosen by ``benchmarks/trajectory.py`` (corridor QPs of 10 / 50 / 100 segments)
+DEFAULT_SOLVER = "clarabel"
+
+#: settings tried first when the caller gives no ``solver_options`` (measured by
+#: ``benchmarks/trajectory.py``): Clarabel's iterative refinement of every KKT solve costs
+#: about 40 % of its time on corridor QPs and changes the optimum by less than 1e-9 there;
+#: the termination tests still use the true residuals, and a failure retries with defaults
+FAST_OPTIONS = {"clarabel": {"iterative_refinement_enable": False}}
+
+
+def default_solver() -> str:
+    import qpsolvers
+
+    available = qpsolvers.available_solvers
+    if DEFAULT_SOLVER in available:
+        return DEFAULT_SOLVER
+    if not available:
+        raise RuntimeError("qp: no QP solver is installed (pip install clarabel or osqp)")  # an installation fault
+    return available[0]
