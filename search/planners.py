@@ -137,8 +137,7 @@ def plan_improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn
     moves between cell centres; the connectors from the exact start and goal to their cells'
     centres (within one cell) are not filtered, the trajectory layer smooths them.
     """
-    from .improved_astar import state_bytes, turn_astar_cells
-    from .moves import move_set, turn_costs
+    from .moves import move_set, turn_costs  # numba: compiled on first use
 
     grid = query.grid
     lam, k = number("lam", lam, 0.0), number("k", k, 0.0)
@@ -156,37 +155,17 @@ def plan_improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn
     moves = move_set(grid.is_2d, corner_cutting, level, gamma)
     P = grid.coverage_ratio(query.start, query.goal) if adaptive_heuristic else 0.0
     info = {"coverage_ratio": P, "moves": len(moves), "exact": bool(exact) and not variable_step and not jps}
-    if jps:
-        from .jps import jps_cells
+    _check_lattice(grid, moves, level, connectivity, gamma, jps, exact)
 
-        full = 2 if grid.is_2d else 3
-        if level != full:
-            raise InputError("jps", f"jump-point pruning needs the full lattice (connectivity {8 if grid.is_2d else 26}), "
-                                    f"got connectivity={connectivity!r}")
-        if len(moves) != (8 if grid.is_2d else 26):
-            raise InputError(
-                "jps", "jump-point pruning needs the 26-connected lattice, but the climb bound of "
-                f"{math.degrees(gamma):g} deg (limits.gamma_max) removes or replaces its steep moves; "
-                "use jps=False, or limits with gamma_max_deg=90"
-            )
-    elif exact and state_bytes(grid.occupied.size, len(moves), True) > EXACT_STATE_BUDGET_BYTES:
-        raise InputError(
-            "exact", f"the (cell, incoming move) search would need {state_bytes(grid.occupied.size, len(moves), True) / 2**30:.1f} GiB "
-            f"for {grid.occupied.size} cells x {len(moves) + 1} directions; use exact=False (the paper's cell-state search) or a coarser grid"
-        )
+    def search(turn):
+        return _turn_search(query, moves, turn, allowed, 1.0 - P, jps, exact, step_divisor if variable_step else 0,
+                            corner_cutting)
+
     lam_try = lam
     replans = []
     expanded_total = 0
     while True:
-        turn = turn_costs(moves, lam_try, k, turn_kernel)
-        if jps:
-            cells, obj, expanded = jps_cells(grid.occupied, query.start_cell, query.goal_cell, moves, turn=turn,
-                                             allowed_z=allowed, h_weight=1.0 - P, corner_cutting=corner_cutting)
-        else:
-            cells, obj, expanded = turn_astar_cells(
-                grid.occupied, query.start_cell, query.goal_cell, moves, turn, allowed, 1.0 - P,
-                exact, step_divisor if variable_step else 0,
-            )
+        cells, obj, expanded = search(turn_costs(moves, lam_try, k, turn_kernel))
         expanded_total += expanded
         if len(cells) == 0:
             if allowed is not None:
@@ -211,6 +190,42 @@ def plan_improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn
 
 
 register("improved_astar", **IMPROVED_ASTAR_OPTIONS)(plan_improved_astar)
+
+
+def _check_lattice(grid, moves, level, connectivity, gamma, jps, exact):
+    """JPS needs the full lattice; the exact search must fit the memory budget."""
+    from .improved_astar import state_bytes
+
+    if jps:
+        full = 2 if grid.is_2d else 3
+        if level != full:
+            raise InputError("jps", f"jump-point pruning needs the full lattice (connectivity {8 if grid.is_2d else 26}), "
+                                    f"got connectivity={connectivity!r}")
+        if len(moves) != (8 if grid.is_2d else 26):
+            raise InputError(
+                "jps", "jump-point pruning needs the 26-connected lattice, but the climb bound of "
+                f"{math.degrees(gamma):g} deg (limits.gamma_max) removes or replaces its steep moves; "
+                "use jps=False, or limits with gamma_max_deg=90"
+            )
+    elif exact and state_bytes(grid.occupied.size, len(moves), True) > EXACT_STATE_BUDGET_BYTES:
+        need = state_bytes(grid.occupied.size, len(moves), True) / 2**30
+        raise InputError(
+            "exact", f"the (cell, incoming move) search would need {need:.1f} GiB for {grid.occupied.size} cells x "
+            f"{len(moves) + 1} directions; use exact=False (the paper's cell-state search) or a coarser grid"
+        )
+
+
+def _turn_search(query, moves, turn, allowed, h_weight, jps, exact, step_div, corner_cutting):
+    """One search with the turn penalty: JPS on the lattice, or the (cell, incoming move) A*."""
+    from .improved_astar import turn_astar_cells
+    from .jps import jps_cells
+
+    grid = query.grid
+    if jps:
+        return jps_cells(grid.occupied, query.start_cell, query.goal_cell, moves, turn=turn, allowed_z=allowed,
+                         h_weight=h_weight, corner_cutting=corner_cutting)
+    return turn_astar_cells(grid.occupied, query.start_cell, query.goal_cell, moves, turn, allowed, h_weight, exact,
+                            step_div)
 
 
 # ------------------------------------------------------------------------------ JPS

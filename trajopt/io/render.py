@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from constraints import InfeasibleError, InputError
+from constraints.kinematics import JUDGING_SPEED
 
 from .. import worlds
 from ..mission import PAPER_HYBRID
@@ -79,8 +80,8 @@ def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) 
     return written + [out / "summary.md"], short
 
 
-def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, str]:
-    """summary.md's text and the short table for the terminal."""
+def _parts_table(doc, cold_s, command_s, command) -> tuple[list, list]:
+    """The paper's parts beside its hybrid rows: (markdown rows, the terminal's short table)."""
     mi = doc["mission"]
     parts = mi["parts"]
     nodes = {"indoor": 0, "outdoor": 0}
@@ -112,8 +113,37 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
                  f"{cold_s:.2f} s first in a fresh process" + (f", {command_s:.2f} s the cold command" if command else ""))
     short.append(f"flight {doc['duration_s']:.1f} s, {doc['length_m']:.1f} m; "
                  f"{sum(v['ok'] for v in doc['constraints'].values())}/{len(doc['constraints'])} bounds hold")
+    return lines, short
+
+
+def _payload_rows(doc) -> list:
+    """What the payload feels, each figure beside its bound (markdown rows)."""
+    mi, c = doc["mission"], doc["constraints"]
     pay = mi["payload"]
-    c = doc["constraints"]
+    return [
+        "| figure | worst | bound |",
+        "|---|---|---|",
+        f"| lateral acceleration | {pay['a_lat_max']:.2f} m/s^2 | {c['lateral_acceleration']['limit']:.2f} |",
+        f"| payload swing angle atan(v omega / g) | {pay['swing_angle_max_deg']:.1f} deg | (follows from the lateral bound) |",
+        f"| heading rate (where speed >= {JUDGING_SPEED:g} m/s) | {math.degrees(c['heading_rate']['worst']):.1f} deg/s | "
+        f"{math.degrees(c['heading_rate']['limit']):.0f} |",
+        f"| climb angle (outside the ascent and descent columns) | {math.degrees(c['climb_angle']['worst']):.1f} deg | "
+        f"{math.degrees(c['climb_angle']['limit']):.0f} |",
+        f"| vertical speed in the columns | {c['ascent_speed']['worst']:.2f} m/s | {c['ascent_speed']['limit']:.2f} |",
+        f"| vertical acceleration in the columns | {c['ascent_acceleration']['worst']:.2f} m/s^2 | "
+        f"{c['ascent_acceleration']['limit']:.2f} |",
+        f"| minimum clearance (centre to nearest real box) | {c['clearance']['worst']:.2f} m | >= "
+        f"{c['clearance']['limit']:.2f} (bounding sphere + safety distance) |",
+        f"| time below {JUDGING_SPEED:g} m/s in mid-air (tight corners, > 5 m from any stop) | {mi['slow_in_mid_air_s']:.1f} s | |",
+        f"| sideways drift in the ascent and descent columns (per axis) | {mi['column_drift_m']:.2f} m | "
+        f"{mi['options']['boundary_margin']:g} (the column's box) |",
+    ]
+
+
+def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, str]:
+    """summary.md's text and the short table for the terminal."""
+    mi, c = doc["mission"], doc["constraints"]
+    lines, short = _parts_table(doc, cold_s, command_s, command)
     text = [
         "# The delivery mission",
         "",
@@ -162,22 +192,7 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
         "",
         "## What the payload feels (the whole trajectory, dense samples)",
         "",
-        "| figure | worst | bound |",
-        "|---|---|---|",
-        f"| lateral acceleration | {pay['a_lat_max']:.2f} m/s^2 | {c['lateral_acceleration']['limit']:.2f} |",
-        f"| payload swing angle atan(v omega / g) | {pay['swing_angle_max_deg']:.1f} deg | (follows from the lateral bound) |",
-        f"| heading rate (where speed >= 0.5 m/s) | {math.degrees(c['heading_rate']['worst']):.1f} deg/s | "
-        f"{math.degrees(c['heading_rate']['limit']):.0f} |",
-        f"| climb angle (outside the ascent and descent columns) | {math.degrees(c['climb_angle']['worst']):.1f} deg | "
-        f"{math.degrees(c['climb_angle']['limit']):.0f} |",
-        f"| vertical speed in the columns | {c['ascent_speed']['worst']:.2f} m/s | {c['ascent_speed']['limit']:.2f} |",
-        f"| vertical acceleration in the columns | {c['ascent_acceleration']['worst']:.2f} m/s^2 | "
-        f"{c['ascent_acceleration']['limit']:.2f} |",
-        f"| minimum clearance (centre to nearest real box) | {c['clearance']['worst']:.2f} m | >= "
-        f"{c['clearance']['limit']:.2f} (bounding sphere + safety distance) |",
-        f"| time below 0.5 m/s in mid-air (tight corners, > 5 m from any stop) | {mi['slow_in_mid_air_s']:.1f} s | |",
-        f"| sideways drift in the ascent and descent columns (per axis) | {mi['column_drift_m']:.2f} m | "
-        f"{mi['options']['boundary_margin']:g} (the column's box) |",
+        *_payload_rows(doc),
         "",
         "## Every bound on dense samples",
         "",
