@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: run test bench clean
+.PHONY: run test test-fast bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -14,18 +14,20 @@ $(STAMP): pyproject.toml
 
 # the main job: the delivery mission (results/delivery) and the world figures (results/worlds)
 run: $(STAMP)
-	$(PY) -m trajopt.render worlds --out results/worlds
-	$(PY) -m trajopt.render delivery --task examples/delivery.json --out results/delivery
+	$(VENV)/bin/trajopt render worlds --out results/worlds
+	$(VENV)/bin/trajopt render delivery --task examples/delivery.json --out results/delivery
 
 test: $(STAMP)
 	$(PY) -m pytest -q --nbmake tests notebooks
 
-# the benchmark tables (measurements, not tests); installs the peers of the `bench` extra
+# the suite without the long tests (the whole delivery mission)
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not slow" tests
+
+# the benchmark tables into docs/benchmarks.md (measurements, not tests); installs the peers of the `bench` extra
 bench: $(STAMP)
 	$(PY) -m pip install -e ".[dev,bench]"
-	$(PY) benchmarks/search.py
-	$(PY) benchmarks/warehouse_paths.py
-	$(PY) benchmarks/trajectory.py
+	$(PY) benchmarks/run_all.py --out docs/benchmarks.md
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis
