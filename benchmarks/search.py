@@ -25,16 +25,15 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from constraints import Limits  # noqa: E402
 from search import NoPathError, OccupancyGrid, plan  # noqa: E402
 from search.graph import move_graph  # noqa: E402
 
 MOVINGAI = Path(os.environ.get("TRAJOPT_MOVINGAI", ROOT.parent / "shared" / "benchmarks" / "movingai"))
 
 
-class Outdoor:
-    """The limits the outdoor rows use: the city's altitude band instead of the indoor one."""
-
-    h_min, h_max, gamma_max, range_max = 5.0, 95.0, np.radians(30.0), 15000.0
+#: the limits of the outdoor rows: an altitude band of 5-95 m, the paper's climb bound and range
+OUTDOOR = Limits(h_min=5.0, h_max=95.0)
 
 
 def best_of(fn, repeat):
@@ -150,8 +149,8 @@ def city_rows(repeat):
     case = "city 2 km (20 m, 26-conn), 7 legs takeoff-D1..D6-takeoff: worst leg"
     rows = []
     for alg, opts, label in [("astar", {}, "astar"), ("jps", {}, "jps"), ("theta_star", {}, "theta_star"),
-                             ("improved_astar", {"limits": Outdoor()}, "improved_astar (exact)"),
-                             ("hybrid", {"limits": Outdoor()}, "hybrid")]:
+                             ("improved_astar", {"limits": OUTDOOR}, "improved_astar (exact)"),
+                             ("hybrid", {"limits": OUTDOOR}, "hybrid")]:
         legs = [run_plan(g, d.points[a], d.points[b], alg, repeat, **opts) for a, b in zip(stops[:-1], stops[1:])]
         worst = max(legs, key=lambda r: r["ms"])
         rows.append((case, label, {"ms": worst["ms"], "nodes": worst["nodes"], "length": sum(r["length"] for r in legs),

@@ -8,6 +8,7 @@ import math
 import numpy as np
 
 from .bound import Bound, norm, qp_rows_of, worst
+from .errors import InputError
 from .report import Check
 
 __all__ = ["Altitude", "CorridorContainment", "Clearance", "Range"]
@@ -30,7 +31,7 @@ class Altitude:
         self.knots = None if knots is None else np.asarray(knots, float)
         if self.bands is not None:
             if self.knots is None or len(self.knots) != len(self.bands) + 1:
-                raise ValueError("altitude: bands need knots, one more than bands")
+                raise InputError("bands", "need knots, one more than bands (one band per segment)")
             self.h_min, self.h_max = float(self.bands[:, 0].min()), float(self.bands[:, 1].max())
 
     def qp_rows(self, piece):

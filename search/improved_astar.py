@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 import threading
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -55,9 +56,46 @@ def _gentle(i, j, k, gi, gj, gk, climb, rho):
     return max(e, max(rho * o, c * climb))
 
 
+class TurnQuery(NamedTuple):
+    """What the (cell, incoming move) search reads: occ (nx, ny, nz) bool; allowed_z (nz,)
+    bool, the levels in the altitude band; s, t (3,) the start and goal cells; the move set's
+    off (K, 3), cost (K,), guards and gstart; turn (K + 1, K) the turn penalty of each move
+    after each move (row K: from the start); dom (K + 1, K + 1) the dominance margins;
+    h_weight: the heuristic's weight (1 - P, Eq. 23); lattice: the moves are the full lattice;
+    exact: search (cell, incoming move) states; step_div: the variable step's divisor (0: off)."""
+
+    occ: np.ndarray
+    allowed_z: np.ndarray
+    s: np.ndarray
+    t: np.ndarray
+    off: np.ndarray
+    cost: np.ndarray
+    guards: np.ndarray
+    gstart: np.ndarray
+    turn: np.ndarray
+    dom: np.ndarray
+    h_weight: float
+    lattice: bool
+    exact: bool
+    step_div: int
+
+
+class TurnBuffers(NamedTuple):
+    """The search's state arrays, reused between searches (see :func:`_state_arrays`)."""
+
+    mark: np.ndarray
+    base: np.ndarray
+    g_arr: np.ndarray
+    par: np.ndarray
+    dir_of: np.ndarray
+    rep: np.ndarray
+    vmask: np.ndarray
+
+
 @njit(cache=True)
-def _turn_astar(occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_weight, lattice, exact, step_div,
-                mark, base, g_arr, par, dir_of, rep, vmask):
+def _turn_astar(query, buffers):
+    occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_weight, lattice, exact, step_div = query
+    mark, base, g_arr, par, dir_of, rep, vmask = buffers
     nx, ny, nz = occ.shape
     K = off.shape[0]
     S = K + 1 if exact else 1
@@ -244,10 +282,8 @@ def turn_astar_cells(occ, start_cell, goal_cell, moves, turn, allowed_z=None, h_
     # dom[b, a] = max over moves m of turn[b, m] - turn[a, m] (rows and columns: K moves + start)
     padded = np.vstack([turn[:K], turn[K:K + 1]])
     dom = (padded[:, None, :] - padded[None, :, :]).max(axis=2)
-    cells, obj, expanded = _turn_astar(
-        occ, allowed, np.asarray(start_cell, np.int64), np.asarray(goal_cell, np.int64),
-        moves.offsets, moves.cost, moves.guards, moves.guard_start, turn, dom,
-        float(h_weight), bool(moves.lattice), bool(exact), int(step_divisor),
-        mark, base, g_arr, par, dir_of, rep, vmask,
-    )
+    query = TurnQuery(occ, allowed, np.asarray(start_cell, np.int64), np.asarray(goal_cell, np.int64),
+                      moves.offsets, moves.cost, moves.guards, moves.guard_start, turn, dom,
+                      float(h_weight), bool(moves.lattice), bool(exact), int(step_divisor))
+    cells, obj, expanded = _turn_astar(query, TurnBuffers(mark, base, g_arr, par, dir_of, rep, vmask))
     return cells, float(obj), int(expanded)

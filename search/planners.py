@@ -69,6 +69,11 @@ def read_limits(limits):
     return limits
 
 
+def _band(lim):
+    """(h_min, h_max) of any limits object, or None when it has no band."""
+    return None if lim.h_min is None else (lim.h_min, lim.h_max)
+
+
 def altitude_mask(query: Query, lim) -> np.ndarray:
     """(nz,) bool: the levels whose cell centres lie in [h_min, h_max] (Eq. 14), every level
     when the limits have no band. Raises :class:`UnreachablePointError` when the start or goal
@@ -270,7 +275,7 @@ def _run_field(query: Query, enhanced: bool, limits, **params) -> Found:
     z_band = gamma = None
     if not grid.is_2d:
         altitude_mask(query, lim)
-        z_band, gamma = lim.z_band, float(lim.gamma_max)
+        z_band, gamma = _band(lim), float(lim.gamma_max)
     for name in ("influence", "step", "eta"):
         if name in params:
             params[name] = number(name, params[name], 0.0, above=True)
@@ -381,7 +386,7 @@ def _plan_hybrid(query: Query, refine, corner_radius, rdp_epsilon, influence, et
                 global_waypoints=len(waypoints), corners_refined=0)
     path = waypoints
     if refine and len(waypoints) > 2:
-        z_band = None if grid.is_2d else lim.z_band
+        z_band = None if grid.is_2d else _band(lim)
         rounded, info["corners_refined"] = _corner_pieces(grid, waypoints, float(corner_radius), gamma, z_band,
                                                           float(influence), float(eta), int(seed))
         path = simplify(grid, rounded, rdp_epsilon, gamma)

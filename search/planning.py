@@ -56,7 +56,7 @@ def plan(grid: OccupancyGrid, start, goal, algorithm: str = "improved_astar", **
     for an unknown option, :class:`NoPathError` when there is no path.
     """
     if not isinstance(grid, OccupancyGrid):
-        raise TypeError(f"grid: expected an OccupancyGrid, got {type(grid).__name__}")
+        raise InputTypeError("grid", f"expected an OccupancyGrid, got {type(grid).__name__}")
     planner = get_planner(algorithm)
     unknown = sorted(set(options) - set(planner.defaults))
     if unknown:

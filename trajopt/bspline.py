@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from constraints import Kinematics
+from constraints import InfeasibleError, InputError, Kinematics
 
 __all__ = ["SplinePath", "interpolate", "smooth"]
 
@@ -46,13 +46,13 @@ class SplinePath:
 def _points(points, k):
     p = np.asarray(points, float)
     if p.ndim != 2 or p.shape[1] != 3:
-        raise ValueError(f"points: expected (M, 3) points [x, y, z], got an array of shape {p.shape}")
+        raise InputError("points", f"expected (M, 3) points [x, y, z], got an array of shape {p.shape}")
     if not np.isfinite(p).all():
-        raise ValueError("points: coordinates must be finite")
+        raise InputError("points", "coordinates must be finite")
     keep = np.concatenate([[True], np.linalg.norm(np.diff(p, axis=0), axis=1) > 1e-12])
     p = p[keep]
     if len(p) < k + 1:
-        raise ValueError(f"points: a degree-{k} spline needs at least {k + 1} distinct points, got {len(p)}")
+        raise InputError("points", f"a degree-{k} spline needs at least {k + 1} distinct points, got {len(p)}")
     u = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
     return p, u / u[-1]
 
@@ -104,7 +104,8 @@ def smooth(points, smoothing: float | None = None, kappa_max: float | None = Non
         if worst(cand) <= kappa_max:
             break
         if hi > 1e12 * max(1.0, len(p)):
-            raise ValueError(f"kappa_max: no smoothing brings the curvature down to {kappa_max:g} 1/m")
+            raise InfeasibleError(f"kappa_max: no smoothing brings the curvature down to {kappa_max:g} 1/m",
+                                  failed=["curvature"])
         lo = hi
     best = cand
     for _ in range(30):  # bisection on s: the least smoothing that meets the bound

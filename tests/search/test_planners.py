@@ -1,5 +1,7 @@
 """theta_star, RDP, the potential fields and the hybrid; properties every planner must keep."""
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -189,3 +191,16 @@ def test_warehouse_hybrid_is_smoother_than_astar_at_about_the_same_length(wareho
     assert h["L"] <= 1.01 * a["L"]
     assert_collision_free(g, res.path)
     assert_collision_free(w.grid.inflate(1.1), res.path)  # and in the 3-D world it was cut from
+
+
+def test_any_object_with_the_four_limits_serves_as_limits():
+    """read_limits takes any object with h_min, h_max, gamma_max and range_max (not only
+    constraints.Limits); the potential fields read the band from it too."""
+    from types import SimpleNamespace
+
+    grid = OccupancyGrid(np.zeros((12, 12, 6), bool))
+    duck = SimpleNamespace(h_min=0.5, h_max=5.5, gamma_max=math.radians(30), range_max=15000.0)
+    for alg in ("improved_astar", "hybrid", "enhanced_apf"):
+        a = plan(grid, (0.5, 0.5, 0.5), (11.5, 11.5, 2.5), alg, limits=duck)
+        b = plan(grid, (0.5, 0.5, 0.5), (11.5, 11.5, 2.5), alg, limits=Limits(h_min=0.5, h_max=5.5))
+        assert np.array_equal(a.path, b.path), alg

@@ -26,6 +26,8 @@ import math
 import numpy as np
 from scipy.linalg import solve_banded
 
+from constraints import InputError
+
 from ..trajectory import Method, Trajectory, falling_factorial
 
 __all__ = ["allocate_times", "closed_form", "snap_cost", "snap_gram", "boundary_state", "DEGREE", "NC"]
@@ -57,7 +59,7 @@ def allocate_times(waypoints, v_max: float, a_max: float, minimum: float = 1e-3,
     if strategy == "segment":
         return np.maximum(trapezoid_time(seg, v_max, a_max), minimum)
     if strategy != "path":
-        raise ValueError(f"strategy: unknown {strategy!r} (valid: segment, path)")
+        raise InputError("strategy", f"unknown {strategy!r} (valid: segment, path)")
     s = np.concatenate([[0.0], np.cumsum(seg)])
     L = s[-1]
     v = min(v_max, math.sqrt(a_max * L))  # peak speed of the (possibly triangular) profile
@@ -91,7 +93,7 @@ def closed_form(waypoints, durations, v0=None, a0=None, vT=None, aT=None) -> Tra
     T = np.asarray(durations, float).reshape(-1)
     N = len(T)
     if w.ndim != 2 or w.shape[1] != 3 or len(w) != N + 1:
-        raise ValueError(f"waypoints: expected ({N + 1}, 3) for {N} durations, got {w.shape}")
+        raise InputError("waypoints", f"expected ({N + 1}, 3) for {N} durations, got {w.shape}")
     z = np.zeros(3)
     start = boundary_state([w[0], z if v0 is None else v0, z if a0 is None else a0, z], T[0], "start")
     end = boundary_state([w[-1], z if vT is None else vT, z if aT is None else aT, z], T[-1], "end")

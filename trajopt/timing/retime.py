@@ -42,24 +42,26 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
            fixed=None, n_grid: int = 400, piece_s: float = 1.0, min_spacing: float = 1.0,
            dt_check: float = 0.02, near_optimal: float = 1.20, worth_qp: float = 1.35) -> Trajectory:
     """The trajectory along traj's curve, timed close to time-optimally and smooth, with its
-    report (checked on samples every dt_check seconds).
+    report (checked on samples every dt_check seconds and at every knot), its ``retiming``,
+    ``reference_duration_s`` (toppra's) and ``timings``.
 
-    Candidates, each finally stretched or shrunk uniformly until the tightest time-dependent
-    bound (speed, acceleration, jerk, lateral acceleration, heading rate) is just met, which
-    keeps its curve: (1) the closed-form min-snap through knots pinned on traj's curve about
-    every piece_s seconds of toppra's timing (at most one per min_spacing metres), then each
-    piece's duration scaled by the stretch it needs on its own and solved again, for a few
-    rounds (:func:`~trajopt.timing.resolve.local_fit`: one tight corner then slows its own neighbourhood instead of
-    the whole flight), kept only if every piece's Bernstein hull is inside its box; (2) unless
-    (1) already holds every bound within near_optimal times toppra's duration, the same with
-    the corridor QP (the corridor, the band and the climb bound kept exactly); (3) traj
-    itself. The fastest candidate whose report holds wins (else the one with fewer failures):
-    re-solving can make the curve bend harder than traj did, and then traj's own curve,
-    merely retimed, is the safe answer.
+    The stages: toppra's reference along the curve; (0) the curve itself under a smooth time
+    map (:func:`~trajopt.timing.time_map.time_map`: the corridor guarantee stays, continuous up
+    to jerk). Only when that is not within ``near_optimal`` of toppra's duration: (1) the
+    closed-form min snap through knots pinned on the curve about every piece_s seconds of
+    toppra's timing (at most one per min_spacing metres), each piece's duration then scaled by
+    what it needs on its own and solved again for a few rounds
+    (:func:`~trajopt.timing.resolve.local_fit`), kept only if every piece's Bernstein hull is
+    inside its box; (2) unless (1) is within ``worth_qp`` of toppra, the same with the corridor
+    QP (corridor, band and climb bound kept exactly); (3) traj uniformly retimed. Each candidate
+    is finally stretched or shrunk uniformly until the tightest time-dependent bound is just met
+    (:func:`~trajopt.timing.stretch.fit_time`); the fastest whose report holds wins (else the
+    one with the fewest failures).
 
     corridor: (N, 6) boxes per segment of traj; boxes: obstacle boxes for the clearance check;
     z_band, tan_gamma: the altitude band and climb bound of the QP; climb_exempt: segments of
-    traj exempt from the climb bound (a vertical ascent).
+    traj exempt from the climb bound (a vertical ascent); fixed: knots of traj the re-solves
+    keep. Raises :class:`~constraints.errors.InfeasibleError` when toppra finds no profile.
     """
     t_start = time.perf_counter()
     climb_exempt = tuple(int(i) for i in climb_exempt)
