@@ -92,18 +92,19 @@ class FieldProblem(NamedTuple):
 
 @njit(cache=True)
 def _apf(pb):
-    """The field from pb.start through pb.targets: (points (n, 3) in cells, status,
+    """The field from the problem's start through its targets: (points (n, 3) in cells, status,
     iterations, virtual targets used, random jumps)."""
-    occ, targets = pb.occ, pb.targets
+    (occ, near, has_obst, rho, start, targets, switch_r, enhanced, xi, eta, d_base, step0, patience, max_iter,
+     memory_weight, w_turn, seed, z_lo, z_hi, tan_g, off, guards, gstart) = pb
     nx, ny, nz = occ.shape
     three_d = nz > 1
-    np.random.seed(pb.seed)
-    cap = 2 * pb.max_iter + 4  # a step and a jump per iteration at most
+    np.random.seed(seed)
+    cap = 2 * max_iter + 4  # a step and a jump per iteration at most
     pts = np.empty((cap, 3))
-    p = pb.start.copy()
+    p = start.copy()
     pts[0] = p
     n = 1
-    memory = np.zeros(nx * ny * nz if pb.enhanced else 1)  # learned potential of visited cells
+    memory = np.zeros(nx * ny * nz if enhanced else 1)  # learned potential of visited cells
     # pursuit: the targets are taken in turn, the next one once within switch_r of the current
     T = targets.shape[0]
     goal = targets[T - 1].copy()
@@ -118,7 +119,7 @@ def _apf(pb):
     last_improve = 0
     virtual_count = 0
     jumps = 0
-    n_cells = nx * ny * nz if pb.enhanced else 1
+    n_cells = nx * ny * nz if enhanced else 1
     parent = np.empty(n_cells, np.int64)
     stamp = np.zeros(n_cells, np.int32)
     queue = np.empty(n_cells, np.int64)
@@ -126,8 +127,8 @@ def _apf(pb):
     r_idx = 0
     searches = 0  # escape-route searches so far: each stamps its visited cells with its own id
     c0 = np.empty(3, np.int64)
-    for it in range(pb.max_iter):
-        if ti < T - 1 and norm3(p[0] - aim[0], p[1] - aim[1], p[2] - aim[2]) <= pb.switch_r:
+    for it in range(max_iter):
+        if ti < T - 1 and norm3(p[0] - aim[0], p[1] - aim[1], p[2] - aim[2]) <= switch_r:
             ti += 1
             aim[:] = targets[ti]
             if not following_virtual:
@@ -135,18 +136,18 @@ def _apf(pb):
                 best_d = norm3(p[0] - tgt[0], p[1] - tgt[1], p[2] - tgt[2])
                 last_improve = it
         dg = norm3(p[0] - goal[0], p[1] - goal[1], p[2] - goal[2])
-        if ti == T - 1 and dg <= max(pb.step0, 0.8) + 1e-9:
+        if ti == T - 1 and dg <= max(step0, 0.8) + 1e-9:
             for c in range(3):
                 a[c] = p[c]
                 b[c] = goal[c]
             # the last step obeys the same filters as every other (free, band, climb)
-            if step_ok(occ, p, goal, pb.z_lo, pb.z_hi, pb.tan_g, three_d, a, b):
+            if step_ok(occ, p, goal, z_lo, z_hi, tan_g, three_d, a, b):
                 pts[n] = goal
                 n += 1
                 return pts[:n], SUCCESS, it, virtual_count, jumps
         if following_virtual:
             # the virtual target is the farthest point of the escape route in sight
-            r_next = advance_on_route(pb, p, route, r_idx, three_d, a, b)
+            r_next = advance_on_route(occ, tan_g, p, route, r_idx, three_d, a, b)
             moved_on = r_next > r_idx
             r_idx = r_next
             for c in range(3):
@@ -161,19 +162,21 @@ def _apf(pb):
                 tgt[:] = aim
                 best_d = norm3(p[0] - tgt[0], p[1] - tgt[1], p[2] - tgt[2])
                 last_improve = it
-        d = clearance(pb.near, pb.has_obst, p, nx, ny, nz, tmp)
+        d = clearance(near, has_obst, p, nx, ny, nz, tmp)
         ci = cell_index(p, nx, ny, nz)
-        d0 = pb.d_base * (1.0 + pb.rho.ravel()[ci]) if pb.enhanced else pb.d_base
-        f[0], f[1], f[2] = force(pb, p, tgt, d, d0, three_d, tmp)
-        if pb.enhanced:
+        d0 = d_base * (1.0 + rho.ravel()[ci]) if enhanced else d_base
+        f[0], f[1], f[2] = force(xi, eta, p, tgt, d, d0, three_d, tmp)
+        if enhanced:
             step = min(0.8, max(0.1, 0.8 * d / d0))  # the adaptive step
-            moved, best_v = explore(pb, p, tgt, f, heading, memory, dirs, step, three_d, q, best, a, b, tmp)
+            moved, best_v = explore(occ, near, has_obst, rho, xi, eta, d_base, w_turn, z_lo, z_hi, tan_g, p, tgt, f,
+                                   heading, memory, dirs, step, three_d, q, best, a, b, tmp)
             if moved:
-                remember_and_move(pb, p, tgt, best, best_v, ci, heading, memory, tmp)
+                remember_and_move(near, has_obst, rho, xi, eta, d_base, memory_weight, p, tgt, best, best_v, ci,
+                                  heading, memory, tmp)
         else:
             if norm3(f[0], f[1], f[2]) < 1e-9:
                 return pts[:n], STALLED, it, 0, 0
-            moved = classic_step(pb, p, f, three_d, q, a, b)
+            moved = classic_step(occ, step0, z_lo, z_hi, tan_g, p, f, three_d, q, a, b)
             if not moved:
                 return pts[:n], BLOCKED, it, 0, 0
         if moved:
@@ -183,10 +186,10 @@ def _apf(pb):
         if dtn < best_d - 0.25:
             best_d = dtn
             last_improve = it
-        if it - last_improve < pb.patience and moved:
+        if it - last_improve < patience and moved:
             continue
         # a local minimum (or no free step)
-        if not pb.enhanced:
+        if not enhanced:
             return pts[:n], STALLED, it, 0, 0
         need_jump = following_virtual or not moved
         if not need_jump:
@@ -196,7 +199,7 @@ def _apf(pb):
                 c0[c] = min(max(int(math.floor(p[c])), 0), occ.shape[c] - 1)
             d_stall = norm3(p[0] - aim[0], p[1] - aim[1], p[2] - aim[2])
             searches += 1
-            route = escape_route(occ, c0, aim, d_stall, pb.off, pb.guards, pb.gstart, pb.z_lo, pb.z_hi, n_cells,
+            route = escape_route(occ, c0, aim, d_stall, off, guards, gstart, z_lo, z_hi, n_cells,
                                   parent, stamp, searches, queue)
             if route.shape[0] > 0:
                 r_idx = 0
@@ -210,7 +213,7 @@ def _apf(pb):
                 need_jump = True
         if need_jump:
             # the virtual target did not help (or there is none): a seeded random jump
-            if random_jump(pb, p, three_d, q, a, b):
+            if random_jump(occ, z_lo, z_hi, tan_g, p, three_d, q, a, b):
                 pts[n] = p
                 n += 1
                 jumps += 1
@@ -218,7 +221,7 @@ def _apf(pb):
             tgt[:] = aim
         best_d = norm3(p[0] - tgt[0], p[1] - tgt[1], p[2] - tgt[2])
         last_improve = it
-    return pts[:n], MAX_ITER, pb.max_iter, virtual_count, jumps
+    return pts[:n], MAX_ITER, max_iter, virtual_count, jumps
 
 
 def _obstacle_maps(grid, d_base_cells: float, need_density: bool):

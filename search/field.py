@@ -166,7 +166,7 @@ def compass(three_d):
 
 
 @njit(cache=True)
-def advance_on_route(pb, p, route, r_idx, three_d, a, b):
+def advance_on_route(occ, tan_g, p, route, r_idx, three_d, a, b):
     """The index of the farthest point of the escape route in sight from p (and not steeper
     than the climb bound), from r_idx on."""
     while r_idx + 1 < route.shape[0]:
@@ -175,24 +175,24 @@ def advance_on_route(pb, p, route, r_idx, three_d, a, b):
             b[c] = route[r_idx + 1, c] + 0.5
         if not three_d:
             b[2] = p[2]
-        elif pb.tan_g >= 0 and abs(b[2] - a[2]) > pb.tan_g * norm3(b[0] - a[0], b[1] - a[1], 0.0) + 1e-12:
+        elif tan_g >= 0 and abs(b[2] - a[2]) > tan_g * norm3(b[0] - a[0], b[1] - a[1], 0.0) + 1e-12:
             break  # in sight but too steep to fly straight at
-        if segment_blocked(pb.occ, a, b):
+        if segment_blocked(occ, a, b):
             break
         r_idx += 1
     return r_idx
 
 
 @njit(cache=True)
-def force(pb, p, tgt, d, d0, three_d, tmp):
+def force(xi, eta, p, tgt, d, d0, three_d, tmp):
     """Minus the gradient of the attractive (conic) and repulsive potentials at p (tmp holds
     the unit push from the nearest obstacle)."""
     dt = max(norm3(tgt[0] - p[0], tgt[1] - p[1], tgt[2] - p[2]), 1e-12)
-    fx = pb.xi * (tgt[0] - p[0]) / dt
-    fy = pb.xi * (tgt[1] - p[1]) / dt
-    fz = pb.xi * (tgt[2] - p[2]) / dt
+    fx = xi * (tgt[0] - p[0]) / dt
+    fy = xi * (tgt[1] - p[1]) / dt
+    fz = xi * (tgt[2] - p[2]) / dt
     if d < d0:
-        mag = pb.eta * (1.0 / d - 1.0 / d0) / (d * d)
+        mag = eta * (1.0 / d - 1.0 / d0) / (d * d)
         fx += mag * tmp[0]
         fy += mag * tmp[1]
         fz += mag * tmp[2]
@@ -202,11 +202,12 @@ def force(pb, p, tgt, d, d0, three_d, tmp):
 
 
 @njit(cache=True)
-def explore(pb, p, tgt, f, heading, memory, dirs, step, three_d, q, best, a, b, tmp):
+def explore(occ, near, has_obst, rho, xi, eta, d_base, w_turn, z_lo, z_hi, tan_g, p, tgt, f, heading, memory, dirs,
+            step, three_d, q, best, a, b, tmp):
     """Multi-direction exploration: the force direction f and the compass directions, each
     scored by step + potential there + learned memory + turn; the best free one into best.
     Returns (found, its score)."""
-    nx, ny, nz = pb.occ.shape
+    nx, ny, nz = occ.shape
     fn = norm3(f[0], f[1], f[2])
     best_v = 1e300
     moved = False
@@ -220,11 +221,11 @@ def explore(pb, p, tgt, f, heading, memory, dirs, step, three_d, q, best, a, b, 
         q[0] = p[0] + step * ux
         q[1] = p[1] + step * uy
         q[2] = p[2] + step * uz
-        if not step_ok(pb.occ, p, q, pb.z_lo, pb.z_hi, pb.tan_g, three_d, a, b):
+        if not step_ok(occ, p, q, z_lo, z_hi, tan_g, three_d, a, b):
             continue
-        uq, _, _ = potential(q, tgt, pb.near, pb.has_obst, pb.rho, pb.xi, pb.eta, pb.d_base, True, nx, ny, nz, tmp)
+        uq, _, _ = potential(q, tgt, near, has_obst, rho, xi, eta, d_base, True, nx, ny, nz, tmp)
         v = step + uq + memory[cell_index(q, nx, ny, nz)]
-        v += pb.w_turn * (1.0 - (ux * heading[0] + uy * heading[1] + uz * heading[2]))
+        v += w_turn * (1.0 - (ux * heading[0] + uy * heading[1] + uz * heading[2]))
         if v < best_v:
             best_v = v
             best[0] = q[0]
@@ -235,15 +236,16 @@ def explore(pb, p, tgt, f, heading, memory, dirs, step, three_d, q, best, a, b, 
 
 
 @njit(cache=True)
-def remember_and_move(pb, p, tgt, best, best_v, ci, heading, memory, tmp):
+def remember_and_move(near, has_obst, rho, xi, eta, d_base, memory_weight, p, tgt, best, best_v, ci, heading, memory,
+                      tmp):
     """Memory (Eq. 27): raise the potential of the cell being left to what the best way on
     costs, so explored ground pushes the vehicle away (an LRTA*-style update that fills a local
     minimum instead of sitting in it); then step to best and turn the heading."""
-    nx, ny, nz = pb.occ.shape
-    up, _, _ = potential(p, tgt, pb.near, pb.has_obst, pb.rho, pb.xi, pb.eta, pb.d_base, True, nx, ny, nz, tmp)
+    nx, ny, nz = near.shape[1], near.shape[2], near.shape[3]
+    up, _, _ = potential(p, tgt, near, has_obst, rho, xi, eta, d_base, True, nx, ny, nz, tmp)
     deficit = best_v - (up + memory[ci])
     if deficit > 0:
-        memory[ci] += pb.memory_weight * deficit
+        memory[ci] += memory_weight * deficit
     hx, hy, hz = best[0] - p[0], best[1] - p[1], best[2] - p[2]
     hn = norm3(hx, hy, hz)
     heading[0], heading[1], heading[2] = hx / hn, hy / hn, hz / hn
@@ -251,16 +253,16 @@ def remember_and_move(pb, p, tgt, best, best_v, ci, heading, memory, tmp):
 
 
 @njit(cache=True)
-def classic_step(pb, p, f, three_d, q, a, b):
+def classic_step(occ, step0, z_lo, z_hi, tan_g, p, f, three_d, q, a, b):
     """The classic field's step along the force, halved up to three times until free; False
     when no step is free."""
     fn = norm3(f[0], f[1], f[2])
-    step = pb.step0
+    step = step0
     for _ in range(4):
         q[0] = p[0] + step * f[0] / fn
         q[1] = p[1] + step * f[1] / fn
         q[2] = p[2] + step * f[2] / fn
-        if step_ok(pb.occ, p, q, pb.z_lo, pb.z_hi, pb.tan_g, three_d, a, b):
+        if step_ok(occ, p, q, z_lo, z_hi, tan_g, three_d, a, b):
             p[:] = q
             return True
         step *= 0.5
@@ -268,7 +270,7 @@ def classic_step(pb, p, f, three_d, q, a, b):
 
 
 @njit(cache=True)
-def random_jump(pb, p, three_d, q, a, b):
+def random_jump(occ, z_lo, z_hi, tan_g, p, three_d, q, a, b):
     """A seeded random jump of 1-3 cells to a free point in reach (32 tries); True if taken."""
     for _ in range(32):
         vx, vy = np.random.normal(), np.random.normal()
@@ -280,7 +282,7 @@ def random_jump(pb, p, three_d, q, a, b):
         q[0] = p[0] + length * vx / vn
         q[1] = p[1] + length * vy / vn
         q[2] = p[2] + length * vz / vn
-        if step_ok(pb.occ, p, q, pb.z_lo, pb.z_hi, pb.tan_g, three_d, a, b):
+        if step_ok(occ, p, q, z_lo, z_hi, tan_g, three_d, a, b):
             p[:] = q
             return True
     return False
