@@ -21,6 +21,13 @@ SCRIPTS = [
 ]
 
 
+def _table(stdout: str) -> str:
+    """A script's output from its own header line on (solver banners before it are dropped)."""
+    lines = stdout.strip().splitlines()
+    start = next((i for i, line in enumerate(lines) if line.startswith("`python benchmarks/")), 0)
+    return "\n".join(lines[start:])
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", type=Path, default=HERE.parent / "docs" / "benchmarks.md")
@@ -40,7 +47,7 @@ def main(argv=None) -> int:
             failed += 1
             parts += [f"`{script}` failed (exit {run.returncode}):", "", "```", run.stderr.strip()[-2000:], "```", ""]
         else:
-            parts += [run.stdout.strip(), ""]
+            parts += [_table(run.stdout), ""]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(parts) + "\n")
     print(args.out)

@@ -4,14 +4,18 @@
 
 Planned from [5, 5, 1] to [95, 95, 1] on the z = 1 m layer, once on the raw grid (what the
 paper's numbers appear to use) and once on the grid inflated by 1.1 m (what the toolkit flies).
-The paper's "smoothness" column is 1 - S (see README, Metrics). Times are single warm runs in
+The paper's "smoothness" column is 1 - S (see docs/worlds.md, Metrics). Times are single warm runs in
 milliseconds; the paper's are MATLAB seconds and are not comparable.
 """
 
 from __future__ import annotations
 
+import os
+import platform
 import sys
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -31,7 +35,7 @@ PAPER = {  # Table 5: length m, nodes, 1 - S, turns, mean turn deg
 def main():
     w = warehouse()
     s, t = w.points["start"], w.points["goal"]
-    print("`python benchmarks/warehouse_paths.py`:\n")
+    print(f"`python benchmarks/warehouse_paths.py` ({platform.machine()}, {os.cpu_count()} cpus, numpy {np.__version__}):\n")
     print("| grid | planner | L (m) | nodes | time (ms) | 1 - S | C | A (deg) | paper L / nodes / 1-S / C / A |")
     print("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |")
     for label, grid in (("raw", w.grid.layer(1.0)), ("inflated 1.1 m", w.grid.inflate(1.1).layer(1.0))):

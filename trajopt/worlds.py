@@ -13,7 +13,8 @@ Choices the paper leaves open, kept in one place (the constants below):
   ``[14, 4, 0, 26, 16, 5]`` is the first one). Full height, so the warehouse is the planar
   problem of Table 2. With this footprint the optimal 8-connected path from [5, 5] to [95, 95]
   (no corner cutting, raw grid) is 141.34 m, not the 135.48 m the paper reports for its A*;
-  no centred footprint with 8 m aisles reproduces 135.48 m (see the search issue's notes).
+  no centred footprint with 8 m aisles reproduces 135.48 m (docs/worlds.md;
+  ``python benchmarks/warehouse_footprints.py`` tries them all).
 * **Walls 1 m thick, roof a 0.2 m slab under the 5 m ceiling** (net height 4.8 m >= 4.5 m).
 * **The exit is the open north-east corner**: the north and east walls stop at 88 m, and
   the 12 m x 12 m bay x, y in [88, 100] has no roof. The indoor goal [95, 95, 1] lies in the

@@ -74,13 +74,14 @@ a path is searched between consecutive waypoints on the grid inflated by the veh
 bounding sphere plus the safety distance, wrapped in a corridor of free boxes, optimised and
 retimed. The output JSON holds status, duration_s, length_m, planning_time_s, waypoints,
 samples (t, p, v, a every dt seconds, first at 0, last at the end), constraints (worst value,
-limit and ok for each bound), metrics (L, N, T, S, C, A), the limits used, the segments
+limit and ok for each bound), metrics (L, N, T, S, 1-S, C, A), dt, the limits used, the segments
 (durations and coefficients) and, with a world, its real obstacle boxes. Without -o it goes
 to standard output.
 
 Exit status: 0 success; 2 the input is wrong (the message names the field); 3 the task is
 well formed but cannot be done (a point in an obstacle, no path, or bounds that cannot all
-hold: the message says which). A failed run writes no file.
+hold: the message says which); 1 an internal error (a bug: please report it) or an interrupt.
+A failed run writes no file.
 """
 
 

@@ -167,7 +167,7 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
         "",
         "## The paper's metrics",
         "",
-        "L path length; N waypoints of the planner's polyline after RDP (N of docs/design.md); search nodes, the",
+        "L path length; N waypoints of the planner's polyline after RDP (N of docs/worlds.md); search nodes, the",
         "paper's 'Number of Search Nodes' column (nodes expanded); T search time of the part's legs (for the",
         "whole mission: every stage); S Eq. 15 (1 is straight); 1 - S the tables' 'Smoothness' column (it falls",
         "as paths get smoother); C turns above 5 deg; A mean turning angle over those turns. The paper's",
@@ -210,7 +210,8 @@ def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("what", choices=["worlds", "delivery"], help="which results to render")
     parser.add_argument("--out", type=Path, default=None, help="output folder (default results/<what>)")
     parser.add_argument("--seed", type=int, default=0, help="city seed (worlds)")
-    parser.add_argument("--task", type=Path, default=Path("examples/delivery.json"), help="the mission (delivery)")
+    parser.add_argument("--task", type=Path, default=Path("examples/delivery.json"),
+                        help="the mission (delivery; default examples/delivery.json)")
     parser.add_argument("--no-cold", action="store_true", help="skip timing the cold command (delivery)")
 
 

@@ -17,7 +17,7 @@ How the pieces join:
 * **The ascent column** (transition -> take-off, and the descent back) is vertical, so the
   climb-angle bound cannot apply there: the column's segment is exempt from it (in the QP and
   in the report) and has its own bounds instead, ``ascent_speed_max`` on |v_z| and
-  ``ascent_accel_max`` on |a_z`` (``constraints.AscentSpeed``, ``AscentAcceleration``). The
+  ``ascent_accel_max`` on |a_z| (``constraints.AscentSpeed``, ``AscentAcceleration``). The
   report's climb-angle row names the exempt windows. The turns between the inclined exit and
   the vertical column, and between the column and the first outdoor leg, happen inside the
   column's box.

@@ -1,6 +1,6 @@
 """The NLP stage (CasADi + IPOPT): the corridor QP plus the bounds that are not linear.
 
-Same variables, energy and linear constraints as :func:`trajopt.minsnap.qp` (waypoints,
+Same variables, energy and linear constraints as :func:`trajopt.optim.qp.qp` (waypoints,
 continuity up to snap, corridor boxes on the Bernstein control points, the altitude band),
 plus at collocation points of every piece:
 

@@ -1,6 +1,7 @@
-"""Timing a fixed curve: the toppra reference (:mod:`.toppra_reference`), the uniform stretch
-(:mod:`.stretch`), the smooth time map (:mod:`.time_map`), the re-solve candidates
-(:mod:`.resolve`) and :func:`retime`, which tries them in that order of preference."""
+"""Timing a fixed curve. :func:`retime` tries, in order of preference, the smooth time map
+(:mod:`.time_map`), then the re-solve candidates (:mod:`.resolve`), then the curve uniformly
+retimed; every candidate is finally fitted by the uniform stretch (:mod:`.stretch`) and
+measured against the toppra reference (:mod:`.toppra_reference`)."""
 
 from .retime import Candidate, retime
 from .time_map import TimeMapResult, time_map
