@@ -53,6 +53,8 @@ class InputError(TrajoptError, ValueError):
     what is wrong with it, naming the value; ``sep``: between the two in the message (": " by
     default; " " where the problem starts with the value, as in "start [1, 2, 3] is inside")."""
 
+    context = ""
+
     def __init__(self, field, problem: str, sep: str = ": "):
         self.path = _path(field)
         self.problem = str(problem)
@@ -64,7 +66,8 @@ class InputError(TrajoptError, ValueError):
         return field_name(self.path)
 
     def __str__(self) -> str:
-        return f"{self.field}{self.sep}{self.problem}" if self.path else self.problem
+        text = f"{self.field}{self.sep}{self.problem}" if self.path else self.problem
+        return f"{self.context}: {text}" if self.context else text
 
     def _copy(self, path):
         err = self.__class__.__new__(self.__class__)
@@ -82,6 +85,15 @@ class InputError(TrajoptError, ValueError):
         """The same error with its first ``drop`` parts replaced: ``e.at("waypoints", 3)`` on
         ``start`` gives ``waypoints[3]`` (a planner's start is the caller's fourth waypoint)."""
         return self._copy((*field, *self.path[drop:]))
+
+    def within(self, context: str) -> "InputError":
+        """The same error (the same field) with where it happened in front: "outdoor: D3 ..."."""
+        err = self._copy(self.path)
+        err.context = f"{context}: {err.context}" if err.context else context
+        err.args = (str(err),)
+        if hasattr(err, "reason"):
+            err.reason = str(err)
+        return err
 
 
 class InputTypeError(InputError, TypeError):
@@ -142,5 +154,7 @@ class UnreachablePointError(InfeasibleError, ValueError):
         err.reason = str(err)
         return err
 
+    context = ""
     prefixed = InputError.prefixed
     at = InputError.at
+    within = InputError.within

@@ -1,9 +1,10 @@
 """The faces a constraint object may have, each with one declared signature, and what the QP
 face is given about a polynomial piece.
 
-A bound implements :class:`Checked` always and any of the others where it applies; the solvers
-find a face by ``isinstance(bound, QPFace)`` (the protocols are runtime-checkable), never by
-the bound's name.
+A bound implements :class:`Checked` always and any of the others where it applies. The
+protocols are runtime-checkable: the QP accepts extra bounds only when ``isinstance(bound,
+QPFace)``, and ``tests/constraints/test_faces.py`` holds every bound to the signature of each
+face it has. Nothing dispatches on a bound's name.
 """
 
 from __future__ import annotations

@@ -25,6 +25,11 @@ log = logging.getLogger(__name__)
 _SNAP = 1e-9  # cell units: box faces this close to a cell face are taken to lie on it
 
 
+#: the most cells a grid built from boxes may have (1 byte each; inflation and the planners
+#: keep a few more arrays of the same size)
+MAX_CELLS = 2**31
+
+
 def _snap_tol(abs_coord, resolution: float):
     """Face tolerance in cell units: 1e-9 plus the rounding error of coordinates this large."""
     return _SNAP + 8.0 * np.finfo(float).eps * np.abs(abs_coord) / resolution
@@ -114,6 +119,11 @@ class OccupancyGrid:
             raise InputError(("size", ax), f"= {size_arr[ax]:g} is not a positive whole multiple of resolution {r:g}",
                              sep=" ")
         shape = tuple(int(v) for v in n)
+        cells = float(np.prod(n))
+        if cells > MAX_CELLS:
+            raise InputError("resolution", f"{r:g} m over a world of {size_arr.tolist()} m makes {cells:.3g} cells, more "
+                                           f"than {MAX_CELLS:.3g} (a bool each, and planners copy the grid); use a "
+                                           "coarser resolution")
         two_d = shape[2] == 1  # one layer: a 2-D map, box z ignored (as everywhere for nz == 1)
         b = as_boxes(boxes)
         lo, hi = o, o + size_arr

@@ -173,11 +173,11 @@ def plan_improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn
         cells, obj, expanded = search(turn_costs(moves, lam_try, k, turn_kernel))
         expanded_total += expanded
         if len(cells) == 0:
+            filters = ""
             if allowed is not None:
                 band = "" if lim.h_min is None else f"with the altitude band [{lim.h_min:g}, {lim.h_max:g}] m and "
-                info["filters"] = (f"{band}climbs of at most "
-                                   f"{math.degrees(gamma):g} deg")
-            return Found(cells, expanded_total, info=info)
+                filters = f"{band}climbs of at most {math.degrees(gamma):g} deg"
+            return Found(cells, expanded_total, info=info, filters=filters)
         length = path_length(query, cells)
         if length <= lim.range_max:
             break

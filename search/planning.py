@@ -73,7 +73,7 @@ def plan(grid: OccupancyGrid, start, goal, algorithm: str = "improved_astar", **
         raise NoPathError(
             f"{algorithm}: no path from start {start_pt.tolist()} to goal {goal_pt.tolist()} "
             f"({found.nodes_expanded} nodes expanded; the free cells reachable from the start "
-            "do not include the goal's" + (f", {found.info['filters']}" if "filters" in found.info else "") + ")"
+            "do not include the goal's" + (f", {found.filters}" if found.filters else "") + ")"
         )
     path = found.path if found.path is not None else path_through(grid.cell_to_world(found.cells), start_pt, goal_pt)
     elapsed = time.perf_counter() - t0

@@ -69,6 +69,7 @@ class Found:
     nodes_expanded: int
     path: np.ndarray | None = None
     info: dict = field(default_factory=dict)
+    filters: str = ""  # the hard filters in force, for the message when there is no path
 
 
 def path_through(centres: np.ndarray, start: np.ndarray, goal: np.ndarray) -> np.ndarray:

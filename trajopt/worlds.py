@@ -343,12 +343,12 @@ def world_from_spec(spec, name: str = "world") -> World:
     if "size" not in spec:
         raise InputError((name, "size"), "required (the world's extent in metres, [x, y, z])")
     try:
-        boxes = as_boxes(spec.get("boxes", []), name=f"{name}.boxes")
+        boxes = as_boxes(spec.get("boxes", []), name="boxes")
         grid = OccupancyGrid.from_boxes(
             spec["size"], spec.get("resolution", 1.0), boxes, spec.get("origin", (0.0, 0.0, 0.0))
         )
     except InputError as exc:
-        raise exc if exc.field.startswith(name) else exc.prefixed(name) from None
+        raise exc.prefixed(name) from None
     return World(name="custom", domains=(Domain("world", grid),))
 
 

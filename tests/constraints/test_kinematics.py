@@ -64,3 +64,30 @@ def test_no_other_module_defines_a_judging_threshold():
     for f, text in SOURCES.items():
         assert not re.search(r"\b(V_MIN|v_min)\s*=\s*0\.\d", text), f
         assert not re.search(r"speed_eps\s*:\s*float\s*=\s*0\.\d", text), f
+
+
+def test_toppras_reference_flies_a_too_tight_corner_at_the_corner_pace():
+    """The reference models the problem the time map solves: where the curve is tighter than
+    R_min, x = sdot^2 is capped at corner_pace^2 / |q'|^2 (the same pace, not a pace of its own)."""
+    ta = pytest.importorskip("toppra")
+    from constraints import Curvature
+
+    s = np.linspace(0, 1, 9)
+    corner = np.column_stack([np.cos(3 * s), np.sin(3 * s), np.zeros_like(s)])  # radius 1 m, R_min 2 m
+    path = ta.SplineInterpolator(s, corner)
+    grid = np.linspace(0, 1, 21)
+    xbound = Curvature(0.5).toppra().compute_constraint_params(path, grid)[-1]
+    speed_at_cap = np.sqrt(xbound[:, 1]) * np.linalg.norm(path(grid, 1), axis=1)
+    assert np.allclose(speed_at_cap, corner_pace(), rtol=1e-9)
+
+
+def test_payload_metrics_judge_directions_at_the_judging_speed():
+    from trajopt.metrics import payload_metrics
+
+    # spinning on the spot at 0.1 m/s: no heading rate, swing or climb is judged there
+    v = np.array([[0.1, 0, 0.05], [0, 0.1, 0.05]])
+    a = np.array([[0, 1.0, 0], [-1.0, 0, 0]])
+    m = payload_metrics({"p": np.zeros((2, 3)), "v": v, "a": a})
+    assert m["heading_rate_max"] == 0 and m["swing_angle_max"] == 0 and m["climb_angle_max"] == 0
+    m = payload_metrics({"p": np.zeros((2, 3)), "v": 10 * v, "a": a})
+    assert m["heading_rate_max"] == pytest.approx(1.0) and m["climb_angle_max"] == pytest.approx(math.atan(0.5))

@@ -120,3 +120,38 @@ def test_the_console_script_and_python_m_take_the_same_arguments(tmp_path):
     assert a["samples"] == b["samples"]
     help_ = subprocess.run([str(script), "--help"], capture_output=True, text=True)
     assert help_.returncode == 0 and "solve" in help_.stdout and "render" in help_.stdout
+
+
+@pytest.mark.parametrize("task, code, message", [
+    ({"world": "delivery", "limits": 5}, 2, "limits: expected an object"),
+    ({"world": "delivery", "limits": "h_max"}, 2, "limits: expected an object"),
+    ({"waypoints": [[1, 1, 1], [5, 5, 1]], "world": {"size": [10, 10, 5], "resolution": 1e-9}}, 2,
+     "world.resolution: 1e-09 m over a world of"),
+    ({"waypoints": [[1, 1, 1], [5, 5, 1]], "world": {"size": [10, 10, 5], "boxes": [[1, 1, 1, 2, 2, 2], [1, 2]]}}, 2,
+     "world.boxes"),
+    ({"world": "delivery", "waypoints": [[5000, 500, 30]]}, 2, "outdoor: waypoints[0] [5000.0, 500.0, 30.0] is outside"),
+])
+def test_malformed_tasks_the_review_found(tmp_path, capsys, task, code, message):
+    assert cli.main(["solve", _task(tmp_path, task)]) == code
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_a_world_error_keeps_its_field_as_parts():
+    from trajopt.worlds import world_from_spec
+
+    with pytest.raises(InputError) as e:
+        world_from_spec({"size": [10, 10, 5], "boxes": [[1, 1, 1, 2, 2, 2], [3, 3, 3, 2, 4, 4]]})
+    assert e.value.path == ("world", "boxes", 1) and str(e.value).startswith("world.boxes[1] = ")
+
+
+def test_render_exit_codes_come_from_the_class_too(tmp_path, capsys):
+    assert cli.main(["render", "delivery", "--task", _task(tmp_path, [[0, 0, 1], [5, 0, 1]]), "--no-cold",
+                     "--out", str(tmp_path / "out")]) == 2
+    assert "world: render delivery needs the delivery world" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_help_and_bad_arguments_return_instead_of_exiting(capsys):
+    assert cli.main(["--help"]) == 0 and cli.main(["solve", "--help"]) == 0
+    assert cli.main([]) == 2 and cli.main(["bogus"]) == 2 and solve_module.main([]) == 2

@@ -155,14 +155,24 @@ def _solve_parser(prog: str) -> _Parser:
     return ap
 
 
+def _parse(parser: argparse.ArgumentParser, argv):
+    """(args, None), or (None, the exit status) where argparse would exit (--help: 0, a bad
+    argument: 2 with one line on standard error)."""
+    try:
+        return parser.parse_args(argv), None
+    except SystemExit as done:
+        return None, done.code if isinstance(done.code, int) else (0 if done.code is None else EXIT_INPUT)
+
+
 def solve_main(argv=None) -> int:
-    """``python -m trajopt.solve ARGS`` as a function: the exit status (no ``sys.exit``)."""
-    return run_solve(_solve_parser("python -m trajopt.solve").parse_args(argv))
+    """``python -m trajopt.solve ARGS`` as a function: the exit status (never ``sys.exit``)."""
+    args, code = _parse(_solve_parser("python -m trajopt.solve"), argv)
+    return code if args is None else run_solve(args)
 
 
 def main(argv=None) -> int:
     """The ``trajopt`` console script: ``trajopt solve ...``, ``trajopt render ...``; the exit
-    status (no ``sys.exit``)."""
+    status (never ``sys.exit``)."""
     ap = _Parser(prog="trajopt", description="Payload-aware trajectory planning for cargo drones.")
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
     sp = sub.add_parser("solve", help="plan a trajectory from a task file", description="Plan a payload-safe drone "
@@ -172,8 +182,8 @@ def main(argv=None) -> int:
     rp = sub.add_parser("render", help="make the figures and tables of results/", description=render.__doc__)
     render.add_arguments(rp)
     rp.set_defaults(run=render.run)
-    args = ap.parse_args(argv)
-    return args.run(args)
+    args, code = _parse(ap, argv)
+    return code if args is None else args.run(args)
 
 
 if __name__ == "__main__":

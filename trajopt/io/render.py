@@ -22,7 +22,7 @@ from ..mission import PAPER_HYBRID
 from . import plotting
 from .files import write_all
 from .output import csv_text, output_document
-from .task import read_task, solve
+from .task import is_delivery, read_task, solve
 
 __all__ = ["render_worlds", "render_delivery", "summary_markdown", "main"]
 
@@ -61,14 +61,14 @@ def _cold_command(task: Path) -> tuple[float, str]:
 def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) -> tuple[list[Path], str]:
     """Plan the mission of ``task``, write trajectory.json / .csv, the figures and summary.md
     into out; return the paths and the short table printed to the terminal."""
-    out.mkdir(parents=True, exist_ok=True)
     t_in = read_task(str(task))
+    if not is_delivery(t_in.get("world")):
+        raise InputError("world", f"render delivery needs the delivery world, got {t_in.get('world')!r}")
+    out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     solve(t_in)  # the first plan in this process: loads the kernel cache, imports the solvers
     cold_s = time.perf_counter() - t0
     sol = solve(t_in)  # warm
-    if sol.mission is None:
-        raise InputError("world", f"render delivery needs the delivery world, got {t_in['world']!r}")
     command_s, command = _cold_command(task) if cold else (float("nan"), "")
     doc = output_document(sol, t_in.get("waypoints", []), dt)
     doc["mission"]["planning_time_cold_s"] = cold_s
@@ -216,7 +216,8 @@ def add_arguments(parser: argparse.ArgumentParser):
 
 
 def run(args) -> int:
-    """Render what args asks for; prints the paths written (this is the command line)."""
+    """Render what args asks for; prints the paths written (this is the command line). The exit
+    status as ``trajopt solve``'s: 2 input error, 3 cannot be done, 1 a file error."""
     out = args.out or Path("results") / args.what
     try:
         if args.what == "worlds":
@@ -224,7 +225,10 @@ def run(args) -> int:
         else:
             written, short = render_delivery(args.task, out, cold=not args.no_cold)
             print(short)
-    except (InputError, InfeasibleError, OSError) as exc:
+    except (InputError, InfeasibleError) as exc:
+        print(f"{'cannot be done' if isinstance(exc, InfeasibleError) else 'error'}: {exc}", file=sys.stderr)
+        return 3 if isinstance(exc, InfeasibleError) else 2
+    except OSError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     for p in written:

@@ -126,11 +126,12 @@ def solve(task: dict) -> Solution:
 
 def _solve_mission(task: dict) -> Solution:
     """The delivery mission: the world's route (or the task's waypoints as delivery points)."""
+    raw = task.get("limits")
     for key in ("h_min", "h_max"):
-        if key in (task.get("limits") or {}):
+        if isinstance(raw, dict) and key in raw:
             raise InputError(("limits", key), "the delivery mission takes its altitude bands from mission.indoor_band "
                                               "and mission.outdoor_band")
-    limits = Limits.from_dict(task.get("limits"))
+    limits = Limits.from_dict(raw)
     world = world_from_spec(task["world"])
     options = MissionOptions.from_dict(task.get("mission"))
     t0 = time.perf_counter()

@@ -164,7 +164,7 @@ def _search_domain(m: _Mission, grids, kind: LegKind, pts, names, planner) -> li
     except NoPathError as e:
         raise e.within(domain) from None
     except (InputError, UnreachablePointError) as e:
-        raise e if e.path[:1] == ("planner",) else e.prefixed(domain) from None
+        raise e if e.path[:1] == ("planner",) else e.within(domain) from None
     m.stages["search_s"] += time.perf_counter() - ts
     tc = time.perf_counter()
     out = []

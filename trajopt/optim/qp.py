@@ -15,7 +15,7 @@ import warnings
 import numpy as np
 import scipy.sparse as sp
 
-from constraints import Altitude, ClimbAngle, CorridorContainment, Piece
+from constraints import Altitude, ClimbAngle, CorridorContainment, InputTypeError, Piece, QPFace
 
 from ..trajectory import Method, Trajectory, bernstein_matrix, falling_factorial
 from .minsnap import DEGREE, NC, boundary_state, snap_gram
@@ -105,7 +105,7 @@ def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, c
     |v_z| <= tan(gamma) v . d_h implies |v_z| <= tan(gamma) |v_h|). pass_waypoints: True (every
     interior knot at its waypoint), False (knots free inside the boxes) or the interior knot
     indices to fix. extra: more constraint objects with a ``qp_rows(piece)`` face. The rows
-    come from the constraint objects (``constraints.bounds``): corridor, altitude, climb. The
+    come from the constraint objects' QP faces: corridor, altitude, climb. The
     altitude rows are left out when every box already lies inside the band (they would repeat
     the corridor's).
     """
@@ -138,7 +138,10 @@ def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, c
         faces.append(Altitude(*z_band))
     if tan_gamma is not None:
         faces.append(ClimbAngle(math.atan(tan_gamma), exempt_pieces=climb_exempt))
-    faces += list(extra)
+    for j, face in enumerate(extra):
+        if not isinstance(face, QPFace):
+            raise InputTypeError(("extra", j), f"{type(face).__name__} has no qp_rows(piece) face")
+        faces.append(face)
     M = bernstein_matrix(DEGREE)
     Mv = bernstein_matrix(DEGREE - 1) @ np.array([[(k + 1) if c == k + 1 else 0.0 for c in range(NC)]
                                                   for k in range(NC - 1)])  # a -> T * velocity control points

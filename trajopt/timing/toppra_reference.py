@@ -69,7 +69,11 @@ def toppra_profile(traj: Trajectory, limits, n_grid: int = 400, columns=()):
         bounds += [AscentSpeed(limits.ascent_speed_max), AscentAcceleration(limits.ascent_accel_max)]
     cons = [b.toppra(ranges) for b in bounds]
     instance = ta.algorithm.TOPPRA(cons, path, gridpoints=grid, solver_wrapper="seidel")
-    _, sd, _ = instance.compute_parameterization(0.0, 0.0)
+    try:
+        _, sd, _ = instance.compute_parameterization(0.0, 0.0)
+    except (RuntimeError, ValueError, ArithmeticError) as exc:  # toppra's own numerical failure
+        raise InfeasibleError(f"retiming: toppra failed along the path ({type(exc).__name__}: {exc})",
+                              failed=["speed profile"]) from None
     if sd is None or np.isnan(sd).any():
         raise InfeasibleError("retiming: toppra cannot parametrise the path under these bounds",
                               failed=["speed profile"])

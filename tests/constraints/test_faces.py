@@ -1,0 +1,63 @@
+"""Every bound object has the faces it says it has, each with the one declared signature
+(constraints.faces), and a face it lacks is not pretended."""
+
+import inspect
+
+import numpy as np
+import pytest
+
+from constraints import (
+    Acceleration, Altitude, AscentAcceleration, AscentSpeed, CasadiFace, Checked, ClimbAngle, Clearance,
+    CorridorContainment, Curvature, HeadingRate, InputTypeError, Jerk, LateralAcceleration, QPFace, Range, Speed,
+    ToppraFace,
+)
+from constraints.faces import Piece
+
+BOUNDS = {
+    "speed": Speed(5.0), "acceleration": Acceleration(2.5), "jerk": Jerk(10.0),
+    "lateral_acceleration": LateralAcceleration(2.5), "heading_rate": HeadingRate(0.5), "curvature": Curvature(0.5),
+    "climb_angle": ClimbAngle(0.5), "altitude": Altitude(0.5, 4.5), "ascent_speed": AscentSpeed(2.0, [(0, 1)]),
+    "ascent_acceleration": AscentAcceleration(1.0, [(0, 1)]), "corridor": CorridorContainment(np.zeros((1, 6)), [0, 1]),
+    "clearance": Clearance(np.zeros((1, 6)), 1.1), "range": Range(15000.0),
+}
+QP = {"altitude", "corridor", "climb_angle"}
+CASADI = {"lateral_acceleration", "curvature", "climb_angle"}
+TOPPRA = {"speed", "acceleration", "lateral_acceleration", "heading_rate", "curvature", "ascent_speed",
+          "ascent_acceleration"}
+SIGNATURES = {"check": ["s"], "toppra": ["s_windows"], "qp_rows": ["piece"], "casadi": ["v", "a", "v_ref", "margin"]}
+
+
+@pytest.mark.parametrize("name", sorted(BOUNDS))
+def test_each_bound_has_its_faces_with_the_declared_signatures(name):
+    bound = BOUNDS[name]
+    assert isinstance(bound, Checked) and isinstance(bound.time_power, int)
+    assert isinstance(bound, QPFace) == (name in QP)
+    assert isinstance(bound, CasadiFace) == (name in CASADI)
+    for face, params in SIGNATURES.items():
+        if hasattr(bound, face):
+            assert list(inspect.signature(getattr(bound, face)).parameters) == params, (name, face)
+    if isinstance(bound, ToppraFace):
+        assert (bound.toppra() is not None) == (name in TOPPRA), name
+
+
+def test_time_power_is_how_the_worst_value_scales_under_a_stretch():
+    # a curve flown alpha times slower: speed / alpha, accelerations / alpha^2, jerk / alpha^3
+    t = np.linspace(0, 1, 5)
+    v, a, j = np.tile([3.0, 1, 0], (5, 1)), np.tile([0.5, 2, 0], (5, 1)), np.tile([1.0, 1, 1], (5, 1))
+    s1 = {"t": t, "p": np.zeros((5, 3)), "v": v, "a": a, "j": j}
+    alpha = 2.0
+    s2 = {"t": alpha * t, "p": np.zeros((5, 3)), "v": v / alpha, "a": a / alpha**2, "j": j / alpha**3}
+    for name in ("speed", "acceleration", "jerk", "lateral_acceleration", "heading_rate"):
+        b = BOUNDS[name]
+        w1, w2 = b.check(s1)[0].worst, b.check(s2)[0].worst
+        assert w2 == pytest.approx(w1 / alpha**b.time_power), name
+
+
+def test_the_qp_takes_only_bounds_with_a_qp_face():
+    from trajopt.optim.qp import qp_matrices
+
+    w = np.array([[0, 0, 1.0], [10, 0, 1.0]])
+    with pytest.raises(InputTypeError, match=r"extra\[0\]: Speed has no qp_rows"):
+        qp_matrices(w, [4.0], extra=[Speed(5.0)])
+    assert qp_matrices(w, [4.0], extra=[Altitude(0.5, 4.5)])[4] is not None
+    assert isinstance(Piece(0, np.eye(8), np.eye(7, 8), None), Piece)
