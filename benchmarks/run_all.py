@@ -18,6 +18,7 @@ SCRIPTS = [
     ("search.py", "Search speed and memory against pyastar2d and scipy (the `bench` extra)", []),
     ("warehouse_paths.py", "The warehouse (paper Table 5) beside ours", []),
     ("trajectory.py", "Every trajectory stage, the QP per backend, the examples end to end", []),
+    ("ompl_motion_check.py", "How the sampling planners check a motion", []),
 ]
 
 

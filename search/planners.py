@@ -13,6 +13,7 @@ from constraints.errors import InputError, InputTypeError, NoPathError, Unreacha
 
 from .registry import register
 from .result import Found, Query, SearchResult, SearchStatus, path_through
+from .sampling import sampling_path
 
 log = logging.getLogger(__name__)
 
@@ -391,3 +392,48 @@ def _plan_hybrid(query: Query, refine, corner_radius, rdp_epsilon, influence, et
                                                           float(influence), float(eta), int(seed))
         path = simplify(grid, rounded, rdp_epsilon, gamma)
     return Found(_path_cells(grid, path), found.nodes_expanded, path=path, info=info)
+
+
+# ------------------------------------------------------------------ sampling (OMPL)
+SAMPLING_OPTIONS = dict(time_limit_s=1.0, iterations=None, seed=0, limits=None, planner_params=None)
+
+
+def _run_sampling(query: Query, planner_name, time_limit_s, iterations, seed, limits, planner_params) -> Found:
+    """An OMPL planner on the query (see :mod:`search.sampling`)."""
+    grid = query.grid
+    time_limit_s = number("time_limit_s", time_limit_s, 0.0, above=True)
+    iterations = number("iterations", iterations, 1, integer=True, none_ok=True)
+    seed = number("seed", seed, 0, integer=True)
+    if planner_params is not None and not isinstance(planner_params, dict):
+        raise InputTypeError("planner_params", f"expected an object of parameter -> value, got {planner_params!r}")
+    lim = read_limits(limits)
+    z_band = gamma = None
+    if not grid.is_2d:
+        altitude_mask(query, lim)  # the start and goal must be in the band
+        z_band, gamma = _band(lim), float(lim.gamma_max)
+    path, vertices = sampling_path(grid, query.start, query.goal, planner_name, time_limit_s, iterations, seed,
+                                   z_band=z_band, gamma_max=gamma, params=planner_params)
+    return Found(_path_cells(grid, path), vertices, path=path, info={"planner": planner_name, "tree_vertices": vertices})
+
+
+@register("rrt_star", **SAMPLING_OPTIONS)
+def _plan_rrt_star(query: Query, **options):
+    """OMPL's RRT* with the path-length objective (the paper's RRT*). ``nodes_expanded``: the
+    tree's vertices. Reproducible with ``iterations`` (see :mod:`search.sampling`)."""
+    return _run_sampling(query, "RRTstar", **options)
+
+
+@register("informed_rrt_star", **SAMPLING_OPTIONS)
+def _plan_informed_rrt_star(query: Query, **options):
+    """OMPL's Informed RRT* (samples the ellipse of the best path so far once there is one)."""
+    return _run_sampling(query, "InformedRRTstar", **options)
+
+
+@register("ompl", planner="RRTConnect", **SAMPLING_OPTIONS)
+def _plan_ompl(query: Query, planner, **options):
+    """Any geometric planner of OMPL by name (``planner="BITstar"``), its parameters through
+    ``planner_params`` ({"range": 5.0} calls ``setRange(5.0)``); an unknown planner or
+    parameter is an input error listing the valid ones."""
+    if not isinstance(planner, str):
+        raise InputTypeError("planner", f"expected an OMPL planner name, got {planner!r}")
+    return _run_sampling(query, planner, **options)

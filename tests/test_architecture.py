@@ -16,7 +16,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("constraints", "search", "trajopt")
 #: libraries worth keeping out of ``import search`` / ``import trajopt`` (import time, memory)
-HEAVY = {"numba", "scipy", "toppra", "casadi", "cvxpy", "qpsolvers", "clarabel", "osqp", "matplotlib", "mpl_toolkits"}
+HEAVY = {"numba", "scipy", "toppra", "casadi", "cvxpy", "qpsolvers", "clarabel", "osqp", "matplotlib", "mpl_toolkits",
+         "ompl"}
 
 
 def _modules() -> dict[str, Path]:

@@ -63,3 +63,13 @@ def test_long_city_leg_is_timed_close_to_the_toppra_bound(city_world):
     # toppra's time-optimal profile along the QP's curve: measured 1.04 times it (the uniform
     # stretch of the input curve alone: 1.9)
     assert tr.duration <= 1.15 * tr.reference_duration_s, tr.info["candidates"]
+
+
+@pytest.mark.parametrize("algorithm", ["rrt_star", "informed_rrt_star"])
+def test_sampling_planners_route_through_the_warehouse_and_every_bound_holds(algorithm, warehouse_world):
+    pytest.importorskip("ompl")
+    pts = [[5, 5, 1], [95, 95, 1]]
+    tr = plan_route(warehouse_world, pts, planner={"algorithm": algorithm, "iterations": 3000, "seed": 0})
+    assert tr.report.ok, tr.report
+    assert np.allclose(tr.position(tr.knots[tr.route.visit]), pts, atol=1e-6)
+    assert tr.route.legs[0].algorithm == algorithm and tr.route.legs[0].nodes_expanded > 100
