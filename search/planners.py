@@ -437,3 +437,92 @@ def _plan_ompl(query: Query, planner, **options):
     if not isinstance(planner, str):
         raise InputTypeError("planner", f"expected an OMPL planner name, got {planner!r}")
     return _run_sampling(query, planner, **options)
+
+
+# ------------------------------------------------------------------ metaheuristics
+VIA_OPTIONS = dict(via_points=8, collision=50.0, lam=0.0, seed=0, limits=None)
+GA_OPTIONS = dict(VIA_OPTIONS, population=60, generations=150, tournament=3, crossover_rate=0.9, mutation_rate=0.2,
+                  mutation_scale=0.05, elite=2)
+PSO_OPTIONS = dict(VIA_OPTIONS, particles=40, iterations=150, inertia=0.9, inertia_end=0.4, cognitive=1.5,
+                   social=1.5, max_velocity=0.1)
+
+
+def _via_problem(query: Query, limits, via_points, collision, lam, seed):
+    """What the via-point searches share, validated: the grid in cell units, its box, the band and
+    climb bound as cell-unit filters."""
+    grid = query.grid
+    lim = read_limits(limits)
+    lo = np.zeros(3)
+    hi = np.asarray(grid.shape, float)
+    z_lo, z_hi, tan_g = -1e18, 1e18, -1.0
+    if not grid.is_2d:
+        altitude_mask(query, lim)
+        band = _band(lim)
+        if band is not None:
+            z_lo = (band[0] - grid.origin[2]) / grid.resolution
+            z_hi = (band[1] - grid.origin[2]) / grid.resolution
+            lo[2], hi[2] = max(lo[2], z_lo), min(hi[2], z_hi)
+        tan_g = math.tan(min(float(lim.gamma_max), math.pi / 2 - 1e-9))
+    start, goal = grid.to_units(query.start), grid.to_units(query.goal)
+    if grid.is_2d:
+        start[2] = goal[2] = 0.5
+    common = dict(collision=number("collision", collision, 0.0, above=True), lam=number("lam", lam, 0.0),
+                  z_lo=float(z_lo), z_hi=float(z_hi), tan_g=float(tan_g), seed=number("seed", seed, 0, integer=True))
+    return np.ascontiguousarray(grid.occupied), start, goal, lo, hi, number("via_points", via_points, 1, integer=True), common
+
+
+def _via_found(query: Query, name, via, feasible, evaluations, budget) -> Found:
+    grid = query.grid
+    if not feasible:
+        raise NoPathError(f"{name}: no feasible path from start {query.start.tolist()} to goal {query.goal.tolist()} "
+                          f"after {budget} ({evaluations} fitness evaluations)", status="no_path")
+    path = np.vstack([query.start, via * grid.resolution + grid.origin, query.goal])
+    if grid.is_2d:
+        path[:, 2] = query.start[2]
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-12])
+    path = path[keep]
+    return Found(_path_cells(grid, path), evaluations, path=path, info={"fitness_evaluations": evaluations})
+
+
+@register("ga", **GA_OPTIONS)
+def _plan_ga(query: Query, limits, via_points, collision, lam, seed, population, generations, tournament,
+             crossover_rate, mutation_rate, mutation_scale, elite):
+    """The genetic algorithm over via-point paths (:mod:`search.ga`): via_points K (8),
+    population (60), generations (150), tournament size (3), crossover_rate (0.9),
+    mutation_rate per via point (0.2), mutation_scale (0.05 of the world's extent), elite (2),
+    collision weight per cell of depth in obstacles (50), lam the turn penalty weight (0), seed.
+    ``nodes_expanded``: fitness evaluations (population x (generations + 1)). No feasible path
+    after the generations is ``NoPathError(status="no_path")``."""
+    from .ga import ga_path  # numba fitness: compiled on first use
+
+    occ, s, t, lo, hi, k, common = _via_problem(query, limits, via_points, collision, lam, seed)
+    population = number("population", population, 4, integer=True)
+    elite = number("elite", elite, 0, population - 1, integer=True)
+    via, _, feasible, evals = ga_path(
+        occ, s, t, lo, hi, query.grid.is_2d, population=population,
+        generations=number("generations", generations, 0, integer=True), via_points=k,
+        tournament=number("tournament", tournament, 1, integer=True),
+        crossover_rate=number("crossover_rate", crossover_rate, 0.0, 1.0),
+        mutation_rate=number("mutation_rate", mutation_rate, 0.0, 1.0),
+        mutation_scale=number("mutation_scale", mutation_scale, 0.0), elite=elite, **common)
+    return _via_found(query, "ga", via, feasible, evals, f"{generations} generations")
+
+
+@register("pso", **PSO_OPTIONS)
+def _plan_pso(query: Query, limits, via_points, collision, lam, seed, particles, iterations, inertia, inertia_end,
+              cognitive, social, max_velocity):
+    """Particle swarm optimisation over via-point paths (:mod:`search.pso`): via_points K (8),
+    particles (40), iterations (150), inertia falling linearly from ``inertia`` (0.9) to
+    ``inertia_end`` (0.4), cognitive and social coefficients (1.5 each), max_velocity (0.1 of the world's extent per iteration), collision (50), lam (0),
+    seed. ``nodes_expanded``: fitness evaluations (particles x (iterations + 1)). No feasible
+    path after the iterations is ``NoPathError(status="no_path")``."""
+    from .pso import pso_path  # numba fitness: compiled on first use
+
+    occ, s, t, lo, hi, k, common = _via_problem(query, limits, via_points, collision, lam, seed)
+    via, _, feasible, evals = pso_path(
+        occ, s, t, lo, hi, query.grid.is_2d, particles=number("particles", particles, 2, integer=True),
+        iterations=number("iterations", iterations, 0, integer=True), via_points=k,
+        inertia=number("inertia", inertia, 0.0), inertia_end=number("inertia_end", inertia_end, 0.0), cognitive=number("cognitive", cognitive, 0.0),
+        social=number("social", social, 0.0), max_velocity=number("max_velocity", max_velocity, 0.0, above=True),
+        **common)
+    return _via_found(query, "pso", via, feasible, evals, f"{iterations} iterations")

@@ -73,3 +73,14 @@ def test_sampling_planners_route_through_the_warehouse_and_every_bound_holds(alg
     assert tr.report.ok, tr.report
     assert np.allclose(tr.position(tr.knots[tr.route.visit]), pts, atol=1e-6)
     assert tr.route.legs[0].algorithm == algorithm and tr.route.legs[0].nodes_expanded > 100
+
+
+@pytest.mark.parametrize("algorithm", ["ga", "pso"])
+def test_metaheuristics_route_through_the_warehouse_and_every_bound_holds(algorithm, warehouse_world):
+    # a seed for which the swarm or population finds a feasible path in the 3-D warehouse (not
+    # every seed does: then the route is NoPathError, which the search tests cover)
+    pts = [[5, 5, 1], [95, 95, 1]]
+    tr = plan_route(warehouse_world, pts, planner={"algorithm": algorithm, "seed": 2})
+    assert tr.report.ok, tr.report
+    assert np.allclose(tr.position(tr.knots[tr.route.visit]), pts, atol=1e-6)
+    assert tr.route.legs[0].nodes_expanded > 1000

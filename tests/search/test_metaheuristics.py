@@ -1,0 +1,56 @@
+"""GA, PSO (and ACO) behind search.plan, checked independently: dense sampling on the occupancy
+array, the query's own points, the same seed twice, a walled-off goal."""
+
+import numpy as np
+import pytest
+
+from constraints import Limits, NoPathError
+from search import OccupancyGrid, plan
+
+from .checks import assert_collision_free
+
+META = ["ga", "pso"]
+
+
+@pytest.mark.parametrize("alg", META)
+def test_returned_paths_are_feasible_and_most_queries_find_one(alg, random_query):
+    found = 0
+    for seed in range(8):
+        shape = [(30, 24, 1), (14, 12, 6)][seed % 2]
+        occ, s, t = random_query(1300 + seed, shape, 0.12)
+        g = OccupancyGrid(occ, resolution=0.5, origin=(1.0, -2.0, 0.0))
+        a, b = g.cell_to_world(s) + 0.05, g.cell_to_world(t) - 0.05
+        try:
+            res = plan(g, a, b, alg, seed=seed, limits=Limits(h_min=0.0, h_max=3.0))
+        except NoPathError as e:
+            assert e.status == "no_path" and "no feasible path" in e.reason
+            continue
+        found += 1
+        assert np.allclose(res.path[0], g.to_units(a) * 0.5 + g.origin) and np.allclose(res.path[-1], g.to_units(b) * 0.5 + g.origin)
+        assert_collision_free(g, res.path)
+        if not g.is_2d:  # the band and the climb bound hold on every segment
+            d = np.diff(res.path, axis=0)
+            assert (np.abs(d[:, 2]) <= np.tan(np.radians(30)) * np.hypot(d[:, 0], d[:, 1]) + 1e-9).all()
+            assert res.path[:, 2].min() >= -1e-9 and res.path[:, 2].max() <= 3.0 + 1e-9
+    assert found >= 5, found
+
+
+@pytest.mark.parametrize("alg", META)
+def test_the_same_seed_gives_the_same_path(alg, warehouse_world):
+    g = warehouse_world.grid.layer(1.0)
+    runs = [plan(g, (5, 5, 1), (95, 95, 1), alg, seed=s).path for s in (1, 1, 2)]
+    assert np.array_equal(runs[0], runs[1]) and not np.array_equal(runs[0], runs[2])
+
+
+@pytest.mark.parametrize("alg", META)
+def test_a_walled_off_goal_is_no_path(alg):
+    occ = np.zeros((20, 20, 1), bool)
+    occ[10, :, 0] = True
+    with pytest.raises(NoPathError, match="no feasible path"):
+        plan(OccupancyGrid(occ), (2.5, 2.5), (17.5, 2.5), alg)
+
+
+def test_nodes_are_fitness_evaluations():
+    g = OccupancyGrid(np.zeros((20, 20, 1), bool))
+    assert plan(g, (0.5, 0.5), (19.5, 19.5), "pso").nodes_expanded == 40 * 151  # the paper's 6040
+    assert plan(g, (0.5, 0.5), (19.5, 19.5), "ga", population=10, generations=5).nodes_expanded == 60
