@@ -19,6 +19,7 @@ SCRIPTS = [
     ("warehouse_paths.py", "The warehouse (paper Table 5) beside ours", []),
     ("trajectory.py", "Every trajectory stage, the QP per backend, the examples end to end", []),
     ("ompl_motion_check.py", "How the sampling planners check a motion", []),
+    ("planners.py", "The paper's nine planners on its two scenarios (Tables 5 and 6)", []),
 ]
 
 

@@ -441,7 +441,7 @@ def _plan_ompl(query: Query, planner, **options):
 
 # ------------------------------------------------------------------ metaheuristics
 VIA_OPTIONS = dict(via_points=8, collision=50.0, lam=0.0, seed=0, limits=None)
-GA_OPTIONS = dict(VIA_OPTIONS, population=60, generations=150, tournament=3, crossover_rate=0.9, mutation_rate=0.2,
+GA_OPTIONS = dict(VIA_OPTIONS, population=50, generations=99, tournament=3, crossover_rate=0.9, mutation_rate=0.2,
                   mutation_scale=0.05, elite=2)
 PSO_OPTIONS = dict(VIA_OPTIONS, particles=40, iterations=150, inertia=0.9, inertia_end=0.4, cognitive=1.5,
                    social=1.5, max_velocity=0.1)
@@ -488,7 +488,8 @@ def _via_found(query: Query, name, via, feasible, evaluations, budget) -> Found:
 def _plan_ga(query: Query, limits, via_points, collision, lam, seed, population, generations, tournament,
              crossover_rate, mutation_rate, mutation_scale, elite):
     """The genetic algorithm over via-point paths (:mod:`search.ga`): via_points K (8),
-    population (60), generations (150), tournament size (3), crossover_rate (0.9),
+    population (50), generations (99: 50 x 100 = the 5000 fitness evaluations of the paper's
+    Table 5 GA), tournament size (3), crossover_rate (0.9),
     mutation_rate per via point (0.2), mutation_scale (0.05 of the world's extent), elite (2),
     collision weight per cell of depth in obstacles (50), lam the turn penalty weight (0), seed.
     ``nodes_expanded``: fitness evaluations (population x (generations + 1)). No feasible path
@@ -526,3 +527,35 @@ def _plan_pso(query: Query, limits, via_points, collision, lam, seed, particles,
         social=number("social", social, 0.0), max_velocity=number("max_velocity", max_velocity, 0.0, above=True),
         **common)
     return _via_found(query, "pso", via, feasible, evals, f"{iterations} iterations")
+
+
+ACO_OPTIONS = dict(ants=20, iterations=50, alpha=1.0, beta=16.0, rho=0.3, q=100.0, elite=5.0, max_steps=None,
+                   corner_cutting=False, seed=0, limits=None)
+
+
+@register("aco", **ACO_OPTIONS)
+def _plan_aco(query: Query, ants, iterations, alpha, beta, rho, q, elite, max_steps, corner_cutting, seed, limits):
+    """Ant colony optimisation on the move graph (:mod:`search.aco`): ants (20) per iteration,
+    iterations (50), alpha (1, the pheromone's weight), beta (2, the heuristic's), rho (0.1,
+    evaporation), q (100, the deposit scale: q / path length in cells), max_steps per ant
+    (default 10 x the grid's largest side), corner_cutting, seed, limits (the band and climb
+    bound in 3-D, as for improved A*). ``nodes_expanded``: ant steps over all ants and
+    iterations. No ant reaching the goal is ``NoPathError(status="no_path")``."""
+    from .aco import aco_cells  # numba: compiled on first use
+    from .moves import move_set
+
+    grid = query.grid
+    lim = read_limits(limits)
+    allowed, gamma = (None, None) if grid.is_2d else (altitude_mask(query, lim), float(lim.gamma_max))
+    moves = move_set(grid.is_2d, flag("corner_cutting", corner_cutting), None, gamma)
+    cells, _, steps = aco_cells(
+        grid.occupied, query.start_cell, query.goal_cell, moves, allowed, ants=number("ants", ants, 1, integer=True),
+        iterations=number("iterations", iterations, 1, integer=True), alpha=number("alpha", alpha, 0.0),
+        beta=number("beta", beta, 0.0), rho=number("rho", rho, 0.0, 1.0), q=number("q", q, 0.0, above=True),
+        elite=number("elite", elite, 0.0),
+        max_steps=10 * max(grid.shape) if max_steps is None else number("max_steps", max_steps, 1, integer=True),
+        seed=number("seed", seed, 0, integer=True))
+    if len(cells) == 0:
+        raise NoPathError(f"aco: no ant reached goal {query.goal.tolist()} from start {query.start.tolist()} in "
+                          f"{iterations} iterations of {ants} ants ({steps} steps)", status="no_path")
+    return Found(cells, steps, info={"ant_steps": steps})

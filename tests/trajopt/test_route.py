@@ -84,3 +84,10 @@ def test_metaheuristics_route_through_the_warehouse_and_every_bound_holds(algori
     assert tr.report.ok, tr.report
     assert np.allclose(tr.position(tr.knots[tr.route.visit]), pts, atol=1e-6)
     assert tr.route.legs[0].nodes_expanded > 1000
+
+
+def test_aco_routes_through_the_warehouse_and_every_bound_holds(warehouse_world):
+    pts = [[5, 5, 1], [95, 95, 1]]
+    tr = plan_route(warehouse_world, pts, planner={"algorithm": "aco", "seed": 0})
+    assert tr.report.ok, tr.report
+    assert np.allclose(tr.position(tr.knots[tr.route.visit]), pts, atol=1e-6)

@@ -1,0 +1,117 @@
+"""Every planner of the paper's evaluation on its two scenarios, beside its Tables 5 and 6:
+per planner the median over seeds of length, search nodes, time, 1 - S, turns C and mean
+turning angle A, with the spread (min-max) of the length.
+
+    python benchmarks/planners.py [--seeds 10] [--quick]
+
+Indoor: the warehouse inflated by 1.1 m, on its z = 1 m layer, start -> goal (Table 5's
+query). Outdoor: the city (seed 0) inflated by 1.1 m, 26-connected, the band 10-95 m,
+take-off -> D1 -> ... -> D6 -> take-off, the legs summed (Table 6's route). Metrics on the
+planner's own path (no RDP). The sampling planners run 0.5 s per leg; the deterministic ones
+give the same row for every seed. Targets: RRT* and Informed RRT* within 5 % of Theta*'s
+median length; GA, PSO and ACO at least 5 x faster than the paper's time with a median length
+no worse than the paper's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from constraints import Limits  # noqa: E402
+from search import NoPathError, plan  # noqa: E402
+from trajopt.metrics import path_metrics  # noqa: E402
+from trajopt.worlds import delivery, warehouse  # noqa: E402
+
+#: the paper's rows (mean): L, nodes, T (s), 1 - S, C, A
+PAPER = {
+    "indoor": {"astar": (135.48, 643, 0.148, 0.1444, 16.0, 45.0), "ga": (163.80, 5000, 0.726, 0.0092, 1.5, 81.3),
+               "rrt_star": (148.72, 503, 0.199, 0.0605, 14.5, 33.1), "pso": (141.22, 6040, 1.551, 0.0202, 4.8, 50.1),
+               "apf": (146.73, 27, 0.048, 0.2731, 11.6, 49.8), "hybrid": (135.11, 2383, 0.656, 0.0168, 4.0, 23.1),
+               "aco": (143.23, 10027, 1.000, 0.0799, 15.4, 50.2), "theta_star": (136.05, 1852, 0.325, 0.0512, 5.2, 33.8),
+               "informed_rrt_star": (140.56, 2512, 0.282, 0.0418, 11.2, 28.5)},
+    "outdoor": {"astar": (6883.29, 11941, 1.757, 0.0128, 65.0, 49.5), "ga": (7998.51, 12000, 0.118, 0.0052, 15.2, 88.6),
+                "rrt_star": (7201.06, 5983, 0.332, 0.0222, 178.3, 28.6), "pso": (6453.60, 24240, 2.064, 0.0182, 7.3, 81.0),
+                "apf": (12057.13, 1795, 0.262, 0.0235, 70.0, 79.0), "hybrid": (6634.80, 8379, 0.969, 0.0124, 45.0, 40.0),
+                "aco": (7487.23, 298679, 22.899, 0.0144, 72.0, 54.8), "theta_star": (6785.62, 9261, 1.452, 0.0118, 48.4, 42.1),
+                "informed_rrt_star": (6828.35, 4238, 0.435, 0.0168, 127.5, 25.8)},
+}
+ORDER = ["astar", "ga", "rrt_star", "pso", "apf", "hybrid", "aco", "theta_star", "informed_rrt_star"]
+SEEDED = {"ga", "rrt_star", "pso", "aco", "informed_rrt_star", "hybrid"}
+SAMPLING = {"rrt_star", "informed_rrt_star"}
+
+
+def scenarios():
+    wh = warehouse()
+    indoor = wh.grid.inflate(1.1).layer(1.0)
+    d = delivery(0)
+    outdoor = d.domain("outdoor").grid.inflate(1.1)
+    stops = ["takeoff", "D1", "D2", "D3", "D4", "D5", "D6", "takeoff"]
+    legs = [(d.points[a], d.points[b]) for a, b in zip(stops[:-1], stops[1:])]
+    return {"indoor": (indoor, [(wh.points["start"], wh.points["goal"])], None),
+            "outdoor": (outdoor, legs, Limits(h_min=10.0, h_max=95.0))}
+
+
+def run(grid, legs, limits, alg, seed):
+    opts = {}
+    if alg in SEEDED:
+        opts["seed"] = seed
+    if alg in SAMPLING:
+        opts["time_limit_s"] = 0.5
+    if limits is not None and alg not in ("astar", "theta_star"):
+        opts["limits"] = limits
+    path, nodes, t = [], 0, 0.0
+    for a, b in legs:
+        t0 = time.perf_counter()
+        res = plan(grid, a, b, alg, **opts)
+        t += time.perf_counter() - t0
+        nodes += res.nodes_expanded
+        path.append(res.path if not path else res.path[1:])
+    m = path_metrics(np.vstack(path))
+    return m["L"], nodes, t, 1.0 - m["S"], m["C"], m["A"]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--quick", action="store_true", help="3 seeds")
+    args = ap.parse_args(argv)
+    seeds = range(3 if args.quick else args.seeds)
+    print(f"`python benchmarks/planners.py{' --quick' if args.quick else ''}` ({platform.machine()}, {os.cpu_count()} cpus, "
+          f"numpy {np.__version__}; median over {len(seeds)} seeds, length spread min-max):\n")
+    print("| scenario | planner | L (m) | L spread | nodes | T (s) | 1 - S | C | A (deg) | paper L / nodes / T / 1-S / C / A | found |")
+    print("| --- | --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | --- | --- |")
+    for name, (grid, legs, limits) in scenarios().items():
+        for alg in ORDER:
+            rows, failed = [], 0
+            try:
+                run(grid, legs[:1], limits, alg, 0)  # warm: numba's cache and OMPL's import
+            except NoPathError:
+                pass
+            for seed in (seeds if alg in SEEDED else [0]):
+                try:
+                    rows.append(run(grid, legs, limits, alg, seed))
+                except NoPathError:
+                    failed += 1
+            paper = " / ".join(f"{v:g}" for v in PAPER[name][alg])
+            n = len(seeds) if alg in SEEDED else 1
+            if not rows:
+                print(f"| {name} | {alg} | | | | | | | | {paper} | 0 of {n} |")
+                continue
+            r = np.array(rows)
+            med = np.median(r, axis=0)
+            print(f"| {name} | {alg} | {med[0]:.2f} | {r[:, 0].min():.1f}-{r[:, 0].max():.1f} | {med[1]:.0f} | {med[2]:.3f} | "
+                  f"{med[3]:.4f} | {med[4]:.1f} | {med[5]:.1f} | {paper} | {len(rows)} of {n} |")
+
+
+if __name__ == "__main__":
+    main()
