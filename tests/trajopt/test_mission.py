@@ -255,3 +255,10 @@ def test_render_delivery_writes_the_results(tmp_path):
     assert "paper (hybrid, Table 5)" in text and "planning time" in short
     doc = json.loads((tmp_path / "out" / "trajectory.json").read_text())
     assert doc["mission"]["planning_time_cold_s"] > 0 and doc["planning_time_s"] > 0
+
+
+def test_the_mission_flies_a_sampling_planners_legs(delivery_world):
+    pytest.importorskip("ompl")
+    m = plan_mission(delivery_world, planner={"algorithm": "rrt_star", "iterations": 1500, "seed": 0})
+    assert m.report.ok, m.report
+    assert all(leg.search_s >= 0 for leg in m.legs) and {leg.kind.value for leg in m.legs} >= {"indoor", "outdoor"}
