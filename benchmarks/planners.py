@@ -5,7 +5,7 @@ turning angle A, with the spread (min-max) of the length.
     python benchmarks/planners.py [--seeds 10] [--quick]
 
 Indoor: the warehouse inflated by 1.1 m, on its z = 1 m layer, start -> goal (Table 5's
-query). Outdoor: the city (seed 0) inflated by 1.1 m, 26-connected, the band 10-95 m,
+query), and the same on the raw grid (what the paper's 135.48 m for A* suggests it used). Outdoor: the city (seed 0) inflated by 1.1 m, 26-connected, the band 10-95 m,
 take-off -> D1 -> ... -> D6 -> take-off, the legs summed (Table 6's route). Metrics on the
 planner's own path (no RDP). The sampling planners run 0.5 s per leg; the deterministic ones
 give the same row for every seed. Targets: RRT* and Informed RRT* within 5 % of Theta*'s
@@ -57,7 +57,8 @@ def scenarios():
     outdoor = d.domain("outdoor").grid.inflate(1.1)
     stops = ["takeoff", "D1", "D2", "D3", "D4", "D5", "D6", "takeoff"]
     legs = [(d.points[a], d.points[b]) for a, b in zip(stops[:-1], stops[1:])]
-    return {"indoor": (indoor, [(wh.points["start"], wh.points["goal"])], None),
+    query = [(wh.points["start"], wh.points["goal"])]
+    return {"indoor": (indoor, query, None), "indoor, raw grid": (wh.grid.layer(1.0), query, None),
             "outdoor": (outdoor, legs, Limits(h_min=10.0, h_max=95.0))}
 
 
@@ -102,7 +103,7 @@ def main(argv=None):
                     rows.append(run(grid, legs, limits, alg, seed))
                 except NoPathError:
                     failed += 1
-            paper = " / ".join(f"{v:g}" for v in PAPER[name][alg])
+            paper = " / ".join(f"{v:g}" for v in PAPER[name.split(",")[0]][alg])
             n = len(seeds) if alg in SEEDED else 1
             if not rows:
                 print(f"| {name} | {alg} | | | | | | | | {paper} | 0 of {n} |")

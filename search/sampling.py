@@ -38,8 +38,7 @@ from constraints.errors import InputError, InputTypeError, NoPathError
 
 __all__ = ["ompl_planners", "sampling_path", "planner_setters"]
 
-#: OMPL's planners that take no optimisation objective well, or need more than a geometric
-#: state space; everything else in ``ompl.geometric`` that is a Planner is offered by name
+#: names in ``ompl.geometric`` that are Planner classes but not planners to offer (the base)
 _NOT_GEOMETRIC = {"Planner"}
 
 
