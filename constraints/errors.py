@@ -22,7 +22,7 @@ from __future__ import annotations
 
 __all__ = [
     "TrajoptError", "InputError", "InputTypeError", "InfeasibleError", "NoPathError", "UnreachablePointError",
-    "field_name",
+    "field_name", "known_fields",
 ]
 
 
@@ -36,6 +36,18 @@ def field_name(path) -> str:
             part = str(part)
             out += f".{part}" if out and not part.startswith("[") else part
     return out
+
+
+def known_fields(data, cls, name: str, what: str = "field", expected: str = "an object") -> dict:
+    """A copy of the mapping ``data`` for the dataclass ``cls``: an :class:`InputError` under
+    ``name`` when it is not a mapping, or on its first key that is not a field of ``cls``."""
+    if not isinstance(data, dict):
+        raise InputError(name, f"expected {expected}, got {type(data).__name__}")
+    known = set(cls.__dataclass_fields__)
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise InputError((name, unknown[0]), f"unknown {what} (known: {', '.join(sorted(known))})")
+    return dict(data)
 
 
 def _path(field) -> tuple:

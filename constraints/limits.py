@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, replace
 
-from .errors import InputError
+from .errors import InputError, known_fields
 
 __all__ = ["Limits"]
 
@@ -121,13 +121,7 @@ class Limits:
         (under ``name``, the mapping's own field in the caller's input)."""
         if data is None:
             return cls()
-        if not isinstance(data, dict):
-            raise InputError(name, f"expected an object of limit -> value, got {type(data).__name__}")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise InputError((name, unknown[0]), f"unknown limit (known: {', '.join(sorted(known))})")
-        kwargs = dict(data)
+        kwargs = known_fields(data, cls, name, "limit", "an object of limit -> value")
         if "uav_size" in kwargs and isinstance(kwargs["uav_size"], list):
             kwargs["uav_size"] = tuple(kwargs["uav_size"])
         try:

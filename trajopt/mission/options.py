@@ -6,6 +6,7 @@ import math
 from dataclasses import asdict, dataclass
 
 from constraints import InputError
+from constraints.errors import known_fields
 
 from ..worlds import CITY_BAND, WAREHOUSE_BAND
 
@@ -65,14 +66,9 @@ class MissionOptions:
     def from_dict(cls, data, name: str = "mission") -> "MissionOptions":
         if data is None:
             return cls()
-        if not isinstance(data, dict):
-            raise InputError(name, f"expected an object, got {type(data).__name__}")
-        known = {f for f in cls.__dataclass_fields__}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise InputError((name, unknown[0]), f"unknown field (known: {', '.join(sorted(known))})")
+        kwargs = known_fields(data, cls, name)
         try:
-            return cls(**data)
+            return cls(**kwargs)
         except InputError as e:
             raise e.at(name) from None
 
