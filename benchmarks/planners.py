@@ -11,6 +11,11 @@ planner's own path (no RDP). The sampling planners run 0.5 s per leg; the determ
 give the same row for every seed. Targets: RRT* and Informed RRT* within 5 % of Theta*'s
 median length; GA, PSO and ACO at least 5 x faster than the paper's time with a median length
 no worse than the paper's.
+
+Our worlds are built from the paper's description, not its files, so lengths differ world to
+world (our A* is 157 m indoors on the inflated grid, the paper's 135 m). The length target is
+therefore judged twice, both printed: on L itself, and on L / L(A*), each planner's length over
+standard A*'s on the same scenario, against the same ratio of the paper's rows.
 """
 
 from __future__ import annotations
@@ -81,6 +86,20 @@ def run(grid, legs, limits, alg, seed):
     return m["L"], nodes, t, 1.0 - m["S"], m["C"], m["A"]
 
 
+def target(alg, med, base, ref) -> str:
+    """The issue's target for this row and whether our median meets it."""
+    yes = {True: "met", False: "NOT met"}
+    if alg in SAMPLING and "theta_star" in base:
+        bound = 1.05 * base["theta_star"]
+        return f"L <= 1.05 L(Theta*) = {bound:.1f}: {yes[med[0] <= bound]}"
+    if alg in ("ga", "pso", "aco"):
+        t_bound = ref[alg][2] / 5
+        rel, rel_paper = med[0] / base["astar"], ref[alg][0] / ref["astar"][0]
+        return (f"T <= {t_bound:.3f}: {yes[med[2] <= t_bound]}; L <= {ref[alg][0]:g}: {yes[med[0] <= ref[alg][0]]}; "
+                f"L / L(A*) <= {rel_paper:.3f}: {yes[rel <= rel_paper]}")
+    return ""
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10)
@@ -89,30 +108,40 @@ def main(argv=None):
     seeds = range(3 if args.quick else args.seeds)
     print(f"`python benchmarks/planners.py{' --quick' if args.quick else ''}` ({platform.machine()}, {os.cpu_count()} cpus, "
           f"numpy {np.__version__}; median over {len(seeds)} seeds, length spread min-max):\n")
-    print("| scenario | planner | L (m) | L spread | nodes | T (s) | 1 - S | C | A (deg) | paper L / nodes / T / 1-S / C / A | found |")
-    print("| --- | --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | --- | --- |")
+    print("| scenario | planner | L (m) | L spread | L / L(A*) (paper) | nodes | T (s) | 1 - S | C | A (deg) "
+          "| paper L / nodes / T / 1-S / C / A | found | target |")
+    print("| --- | --- | ---: | --- | --- | ---: | ---: | ---: | ---: | ---: | --- | --- | --- |")
     for name, (grid, legs, limits) in scenarios().items():
+        runs = {alg: measure(grid, legs, limits, alg, seeds) for alg in ORDER}
+        base = {alg: np.median(np.array(rows)[:, 0]) for alg, rows in runs.items() if rows}
+        ref = PAPER[name.split(",")[0]]
         for alg in ORDER:
-            rows, failed = [], 0
-            try:
-                run(grid, legs[:1], limits, alg, 0)  # warm: numba's cache and OMPL's import
-            except NoPathError:
-                pass
-            for seed in (seeds if alg in SEEDED else [0]):
-                try:
-                    rows.append(run(grid, legs, limits, alg, seed))
-                except NoPathError:
-                    failed += 1
-            paper = " / ".join(f"{v:g}" for v in PAPER[name.split(",")[0]][alg])
+            paper = " / ".join(f"{v:g}" for v in ref[alg])
             n = len(seeds) if alg in SEEDED else 1
-            if not rows:
-                print(f"| {name} | {alg} | | | | | | | | {paper} | 0 of {n} |")
+            if not runs[alg]:
+                print(f"| {name} | {alg} | | | | | | | | | {paper} | 0 of {n} | |")
                 continue
-            r = np.array(rows)
+            r = np.array(runs[alg])
             med = np.median(r, axis=0)
-            print(f"| {name} | {alg} | {med[0]:.2f} | {r[:, 0].min():.1f}-{r[:, 0].max():.1f} | {med[1]:.0f} | {med[2]:.3f} | "
-                  f"{med[3]:.4f} | {med[4]:.1f} | {med[5]:.1f} | {paper} | {len(rows)} of {n} |")
+            ratio = f"{med[0] / base['astar']:.3f} ({ref[alg][0] / ref['astar'][0]:.3f})"
+            print(f"| {name} | {alg} | {med[0]:.2f} | {r[:, 0].min():.1f}-{r[:, 0].max():.1f} | {ratio} | {med[1]:.0f} | "
+                  f"{med[2]:.3f} | {med[3]:.4f} | {med[4]:.1f} | {med[5]:.1f} | {paper} | {len(r)} of {n} | "
+                  f"{target(alg, med, base, ref)} |")
 
+
+def measure(grid, legs, limits, alg, seeds):
+    """The rows of every seed whose run found a path (a seeded planner: every seed; else one)."""
+    try:
+        run(grid, legs[:1], limits, alg, 0)  # warm: numba's cache and OMPL's import
+    except NoPathError:
+        pass
+    rows = []
+    for seed in (seeds if alg in SEEDED else [0]):
+        try:
+            rows.append(run(grid, legs, limits, alg, seed))
+        except NoPathError:
+            pass
+    return rows
 
 if __name__ == "__main__":
     main()

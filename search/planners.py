@@ -440,11 +440,11 @@ def _plan_ompl(query: Query, planner, **options):
 
 
 # ------------------------------------------------------------------ metaheuristics
-VIA_OPTIONS = dict(via_points=8, collision=50.0, lam=0.0, seed=0, limits=None)
+VIA_OPTIONS = dict(via_points=8, collision=50.0, lam=0.0, shortcut=True, seed=0, limits=None)
 GA_OPTIONS = dict(VIA_OPTIONS, population=50, generations=99, tournament=3, crossover_rate=0.9, mutation_rate=0.2,
                   mutation_scale=0.05, elite=2)
-PSO_OPTIONS = dict(VIA_OPTIONS, particles=40, iterations=150, inertia=0.9, inertia_end=0.4, cognitive=1.5,
-                   social=1.5, max_velocity=0.1)
+PSO_OPTIONS = dict(VIA_OPTIONS, via_points=6, particles=40, iterations=150, inertia=0.9, inertia_end=0.4,
+                   cognitive=1.5, social=1.5, max_velocity=0.1, neighbours=2)
 
 
 def _via_problem(query: Query, limits, via_points, collision, lam, seed):
@@ -471,7 +471,19 @@ def _via_problem(query: Query, limits, via_points, collision, lam, seed):
     return np.ascontiguousarray(grid.occupied), start, goal, lo, hi, number("via_points", via_points, 1, integer=True), common
 
 
-def _via_found(query: Query, name, via, feasible, evaluations, budget) -> Found:
+def _shortened(query: Query, path, shortcut, limits):
+    """The path after line-of-sight shortcutting (:func:`search.rdp.shortcut`) when asked for:
+    the standard post-smoothing of metaheuristic and grid-walk paths (the paper's GA, PSO and
+    ACO rows have 1.5-15 turns, not a raw walk's 60)."""
+    if not flag("shortcut", shortcut):
+        return path
+    from .rdp import shortcut as shorten  # numba
+
+    grid = query.grid
+    return shorten(grid, path, None if grid.is_2d else float(read_limits(limits).gamma_max))
+
+
+def _via_found(query: Query, name, via, feasible, evaluations, budget, shortcut, limits) -> Found:
     grid = query.grid
     if not feasible:
         raise NoPathError(f"{name}: no feasible path from start {query.start.tolist()} to goal {query.goal.tolist()} "
@@ -480,19 +492,20 @@ def _via_found(query: Query, name, via, feasible, evaluations, budget) -> Found:
     if grid.is_2d:
         path[:, 2] = query.start[2]
     keep = np.concatenate([[True], np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-12])
-    path = path[keep]
+    path = _shortened(query, path[keep], shortcut, limits)
     return Found(_path_cells(grid, path), evaluations, path=path, info={"fitness_evaluations": evaluations})
 
 
 @register("ga", **GA_OPTIONS)
-def _plan_ga(query: Query, limits, via_points, collision, lam, seed, population, generations, tournament,
+def _plan_ga(query: Query, limits, via_points, collision, lam, shortcut, seed, population, generations, tournament,
              crossover_rate, mutation_rate, mutation_scale, elite):
     """The genetic algorithm over via-point paths (:mod:`search.ga`): via_points K (8),
     population (50), generations (99: 50 x 100 = the 5000 fitness evaluations of the paper's
     Table 5 GA), tournament size (3), crossover_rate (0.9),
     mutation_rate per via point (0.2), mutation_scale (0.05 of the world's extent), elite (2),
-    collision weight per cell of depth in obstacles (50), lam the turn penalty weight (0), seed.
-    ``nodes_expanded``: fitness evaluations (population x (generations + 1)). No feasible path
+    collision weight per cell of depth in obstacles (50), lam the turn penalty weight (0),
+    shortcut (True: the best path shortened by line of sight, :func:`search.rdp.shortcut`),
+    seed. ``nodes_expanded``: fitness evaluations (population x (generations + 1)). No feasible path
     after the generations is ``NoPathError(status="no_path")``."""
     from .ga import ga_path  # numba fitness: compiled on first use
 
@@ -506,16 +519,18 @@ def _plan_ga(query: Query, limits, via_points, collision, lam, seed, population,
         crossover_rate=number("crossover_rate", crossover_rate, 0.0, 1.0),
         mutation_rate=number("mutation_rate", mutation_rate, 0.0, 1.0),
         mutation_scale=number("mutation_scale", mutation_scale, 0.0), elite=elite, **common)
-    return _via_found(query, "ga", via, feasible, evals, f"{generations} generations")
+    return _via_found(query, "ga", via, feasible, evals, f"{generations} generations", shortcut, limits)
 
 
 @register("pso", **PSO_OPTIONS)
-def _plan_pso(query: Query, limits, via_points, collision, lam, seed, particles, iterations, inertia, inertia_end,
-              cognitive, social, max_velocity):
-    """Particle swarm optimisation over via-point paths (:mod:`search.pso`): via_points K (8),
+def _plan_pso(query: Query, limits, via_points, collision, lam, shortcut, seed, particles, iterations, inertia, inertia_end,
+              cognitive, social, max_velocity, neighbours):
+    """Particle swarm optimisation over via-point paths (:mod:`search.pso`): via_points K (6),
     particles (40), iterations (150), inertia falling linearly from ``inertia`` (0.9) to
-    ``inertia_end`` (0.4), cognitive and social coefficients (1.5 each), max_velocity (0.1 of the world's extent per iteration), collision (50), lam (0),
-    seed. ``nodes_expanded``: fitness evaluations (particles x (iterations + 1)). No feasible
+    ``inertia_end`` (0.4), cognitive and social coefficients (1.5 each), max_velocity (0.1 of
+    the world's extent per iteration), neighbours n (2: each particle follows the best of the
+    ring i - n .. i + n; 0: the global best), collision (50), lam (0), shortcut (True, as for
+    GA), seed. ``nodes_expanded``: fitness evaluations (particles x (iterations + 1)). No feasible
     path after the iterations is ``NoPathError(status="no_path")``."""
     from .pso import pso_path  # numba fitness: compiled on first use
 
@@ -525,22 +540,26 @@ def _plan_pso(query: Query, limits, via_points, collision, lam, seed, particles,
         iterations=number("iterations", iterations, 0, integer=True), via_points=k,
         inertia=number("inertia", inertia, 0.0), inertia_end=number("inertia_end", inertia_end, 0.0), cognitive=number("cognitive", cognitive, 0.0),
         social=number("social", social, 0.0), max_velocity=number("max_velocity", max_velocity, 0.0, above=True),
-        **common)
-    return _via_found(query, "pso", via, feasible, evals, f"{iterations} iterations")
+        neighbours=number("neighbours", neighbours, 0, integer=True), **common)
+    return _via_found(query, "pso", via, feasible, evals, f"{iterations} iterations", shortcut, limits)
 
 
 ACO_OPTIONS = dict(ants=20, iterations=50, alpha=1.0, beta=16.0, rho=0.3, q=100.0, elite=5.0, max_steps=None,
-                   corner_cutting=False, seed=0, limits=None)
+                   corner_cutting=False, shortcut=True, seed=0, limits=None)
 
 
 @register("aco", **ACO_OPTIONS)
-def _plan_aco(query: Query, ants, iterations, alpha, beta, rho, q, elite, max_steps, corner_cutting, seed, limits):
+def _plan_aco(query: Query, ants, iterations, alpha, beta, rho, q, elite, max_steps, corner_cutting, shortcut, seed,
+              limits):
     """Ant colony optimisation on the move graph (:mod:`search.aco`): ants (20) per iteration,
-    iterations (50), alpha (1, the pheromone's weight), beta (2, the heuristic's), rho (0.1,
-    evaporation), q (100, the deposit scale: q / path length in cells), max_steps per ant
-    (default 10 x the grid's largest side), corner_cutting, seed, limits (the band and climb
-    bound in 3-D, as for improved A*). ``nodes_expanded``: ant steps over all ants and
-    iterations. No ant reaching the goal is ``NoPathError(status="no_path")``."""
+    iterations (50), alpha (1, the pheromone's weight), beta (16, the heuristic's: the goal
+    pull that keeps 26-connected walks from wandering), rho (0.3, evaporation), q (100, the
+    deposit scale: q / path length in cells), elite (5, the best walk's extra deposits),
+    max_steps per ant (default 10 x the grid's largest side), corner_cutting, shortcut (True:
+    the best walk shortened by line of sight, :func:`search.rdp.shortcut`; False: the bare
+    walk), seed, limits (the band and climb bound in 3-D, as for improved A*).
+    ``nodes_expanded``: ant steps over all ants and iterations. No ant reaching the goal is
+    ``NoPathError(status="no_path")``."""
     from .aco import aco_cells  # numba: compiled on first use
     from .moves import move_set
 
@@ -558,4 +577,5 @@ def _plan_aco(query: Query, ants, iterations, alpha, beta, rho, q, elite, max_st
     if len(cells) == 0:
         raise NoPathError(f"aco: no ant reached goal {query.goal.tolist()} from start {query.start.tolist()} in "
                           f"{iterations} iterations of {ants} ants ({steps} steps)", status="no_path")
-    return Found(cells, steps, info={"ant_steps": steps})
+    path = _shortened(query, path_through(grid.cell_to_world(cells), query.start, query.goal), shortcut, limits)
+    return Found(_path_cells(grid, path), steps, path=path, info={"ant_steps": steps})

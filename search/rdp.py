@@ -1,4 +1,5 @@
-"""Collision-aware Ramer-Douglas-Peucker simplification (Eq. 31-33), numba.
+"""Path simplification on the grid, numba: the collision-aware Ramer-Douglas-Peucker of the
+paper (Eq. 31-33), and line-of-sight shortcutting (the post-smoothing of grid paths).
 
 A run of points is replaced by its chord only when every point lies within ``epsilon`` of the
 chord (Eq. 33) *and* the chord has line of sight on the grid (and, when a climb bound is given,
@@ -19,7 +20,7 @@ from constraints.errors import InputError
 
 from .line_of_sight import segment_blocked
 
-__all__ = ["rdp_keep", "simplify"]
+__all__ = ["rdp_keep", "simplify", "shortcut_keep", "shortcut"]
 
 
 @njit(cache=True, inline="always")
@@ -97,4 +98,41 @@ def simplify(grid, path, epsilon: float = 1.0, gamma_max: float | None = None) -
         u[:, 2] = 0.5
     tan_g = -1.0 if gamma_max is None or grid.is_2d else math.tan(min(gamma_max, math.pi / 2 - 1e-9))
     keep = rdp_keep(np.ascontiguousarray(grid.occupied), np.ascontiguousarray(u, np.float64), float(epsilon), tan_g)
+    return path[keep]
+
+
+@njit(cache=True)
+def shortcut_keep(occ, pts, tan_gamma):
+    """Keep mask (M,) bool for pts (M, 3) in cell units: from each kept point, the path goes
+    straight to the farthest later point it sees (line of sight, and the climb bound unless
+    tan_gamma < 0), scanning forward until the first point it cannot see. Every kept segment
+    is free and, by the triangle inequality, the path only gets shorter."""
+    M = pts.shape[0]
+    keep = np.zeros(M, np.bool_)
+    keep[0] = True
+    keep[M - 1] = True
+    anchor = 0
+    j = 2
+    while j < M:
+        if _climb_ok(pts[anchor], pts[j], tan_gamma) and not segment_blocked(occ, pts[anchor], pts[j]):
+            j += 1
+            continue
+        anchor = j - 1  # the last point the anchor sees (its segment is one of the path's own)
+        keep[anchor] = True
+        j = anchor + 2
+    return keep
+
+
+def shortcut(grid, path, gamma_max: float | None = None) -> np.ndarray:
+    """The path (M, 3) in metres shortened by line-of-sight shortcutting (see
+    :func:`shortcut_keep`); gamma_max in radians (None: no climb bound; ignored on a 2-D map).
+    The path's own segments must be free; so is every segment of the result."""
+    path = np.asarray(path, float)
+    if len(path) <= 2:
+        return path.copy()
+    u = grid.to_units(path)
+    if grid.is_2d:
+        u[:, 2] = 0.5
+    tan_g = -1.0 if gamma_max is None or grid.is_2d else math.tan(min(gamma_max, math.pi / 2 - 1e-9))
+    keep = shortcut_keep(np.ascontiguousarray(grid.occupied), np.ascontiguousarray(u, np.float64), tan_g)
     return path[keep]

@@ -48,6 +48,8 @@ def _path_cost(pts, occ, collision, lam, z_lo, z_hi, tan_g, a, b):
             if occ[i, j, m]:
                 inside += 1
         cost += collision * inside * seg / (n + 1)
+        if inside > 0:
+            feasible = False  # a sample in an obstacle: no need for the exact check below
         if three_d:
             h = math.sqrt(dx * dx + dy * dy)
             if tan_g >= 0 and abs(dz) > tan_g * h + 1e-12:

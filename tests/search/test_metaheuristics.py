@@ -65,3 +65,45 @@ def test_nodes_are_fitness_evaluations():
     assert plan(g, (0.5, 0.5), (19.5, 19.5), "pso").nodes_expanded == 40 * 151  # the paper's 6040
     assert plan(g, (0.5, 0.5), (19.5, 19.5), "ga").nodes_expanded == 50 * 100  # the paper's 5000
     assert plan(g, (0.5, 0.5), (19.5, 19.5), "ga", population=10, generations=5).nodes_expanded == 60
+
+
+@pytest.mark.parametrize("alg", META)
+def test_the_shortcut_keeps_points_of_the_bare_path_and_never_lengthens_it(alg, random_query):
+    for seed in range(3):
+        occ, s, t = random_query(1700 + seed, (30, 24, 1), 0.12)
+        g = OccupancyGrid(occ)
+        a, b = g.cell_to_world(s), g.cell_to_world(t)
+        try:
+            bare = plan(g, a, b, alg, seed=seed, shortcut=False)
+        except NoPathError:
+            continue
+        short = plan(g, a, b, alg, seed=seed)  # the shortcut draws no random numbers
+        assert short.length <= bare.length + 1e-9
+        rows = [np.flatnonzero((np.abs(bare.path - p) < 1e-12).all(axis=1)) for p in short.path]
+        assert all(len(r) for r in rows) and np.all(np.diff([r[0] for r in rows]) > 0)  # a subsequence, in order
+        assert_collision_free(g, short.path)
+
+
+def test_the_shortcut_holds_the_climb_bound_in_3d():
+    from search.rdp import shortcut
+
+    g = OccupancyGrid(np.zeros((4, 14, 12), bool))
+    # out along y and back, climbing at 10 deg all the way: every chord across the turn climbs
+    # steeper than that (the same rise over less ground), so the turn must stay
+    y = np.concatenate([np.arange(1.5, 11.6, 1.0), np.arange(10.5, 1.4, -1.0)])
+    z = 1.5 + np.tan(np.radians(10)) * np.arange(len(y))
+    path = np.column_stack([np.full_like(y, 1.5), y, z])
+    out = shortcut(g, path, np.radians(10))
+    d = np.diff(out, axis=0)
+    assert (np.abs(d[:, 2]) <= np.tan(np.radians(10)) * np.hypot(d[:, 0], d[:, 1]) + 1e-9).all()
+    assert len(out) == 3 and np.allclose(out[1], [1.5, 11.5, z[10]])
+    assert len(shortcut(g, path, None)) == 2  # without the bound the chord goes straight up
+
+
+def test_pso_follows_a_ring_by_default_and_the_global_best_on_request(warehouse_world):
+    g = warehouse_world.grid.layer(1.0)
+    ring = plan(g, (5, 5, 1), (95, 95, 1), "pso", seed=3)
+    star = plan(g, (5, 5, 1), (95, 95, 1), "pso", seed=3, neighbours=0)
+    wide = plan(g, (5, 5, 1), (95, 95, 1), "pso", seed=3, neighbours=1000)  # clipped to the whole swarm
+    assert not np.array_equal(ring.path, star.path)
+    assert np.array_equal(wide.path, plan(g, (5, 5, 1), (95, 95, 1), "pso", seed=3, neighbours=19).path)

@@ -76,6 +76,21 @@ def test_more_iterations_give_shorter_paths(alg):
     assert med[3000] < med[300], med
 
 
+@pytest.mark.parametrize("alg", ["rrt_star", "informed_rrt_star"])
+def test_a_longer_time_limit_gives_shorter_paths(alg):
+    # what a user of the time limit sees (not reproducible run by run, so compared as medians
+    # over seeds; 20x the time is thousands more samples on any machine)
+    occ = np.zeros((60, 40, 1), bool)
+    occ[20:24, 0:30, 0] = True
+    occ[38:42, 10:40, 0] = True
+    g = OccupancyGrid(occ)
+    med = {}
+    for limit in (0.02, 0.4):
+        lengths = [plan(g, (2.5, 2.5), (57.5, 37.5), alg, time_limit_s=limit, seed=seed).length for seed in range(5)]
+        med[limit] = float(np.median(lengths))
+    assert med[0.4] < med[0.02], med
+
+
 def test_options_are_named_when_wrong():
     g = OccupancyGrid(np.zeros((10, 10, 1), bool))
     with pytest.raises(InputError, match=r"planner: unknown OMPL planner 'RRTstarr' \(valid: .*BITstar"):
