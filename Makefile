@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: run test test-fast bench clean
+.PHONY: run test test-fast bench evaluate clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -28,6 +28,10 @@ test-fast: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m pip install -e ".[dev,bench]"
 	$(PY) benchmarks/run_all.py --out docs/benchmarks.md
+
+# the paper's evaluation, Tables 5-9 with the paper's run counts, into results/evaluation (a few minutes)
+evaluate: $(STAMP)
+	$(VENV)/bin/trajopt evaluate --out results/evaluation
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis

@@ -35,22 +35,13 @@ sys.path.insert(0, str(ROOT))
 from constraints import Limits  # noqa: E402
 from search import NoPathError, plan  # noqa: E402
 from trajopt.metrics import path_metrics  # noqa: E402
+from trajopt.paper import PLANNER_ORDER, TABLE5, TABLE6  # noqa: E402
 from trajopt.worlds import delivery, warehouse  # noqa: E402
 
 #: the paper's rows (mean): L, nodes, T (s), 1 - S, C, A
-PAPER = {
-    "indoor": {"astar": (135.48, 643, 0.148, 0.1444, 16.0, 45.0), "ga": (163.80, 5000, 0.726, 0.0092, 1.5, 81.3),
-               "rrt_star": (148.72, 503, 0.199, 0.0605, 14.5, 33.1), "pso": (141.22, 6040, 1.551, 0.0202, 4.8, 50.1),
-               "apf": (146.73, 27, 0.048, 0.2731, 11.6, 49.8), "hybrid": (135.11, 2383, 0.656, 0.0168, 4.0, 23.1),
-               "aco": (143.23, 10027, 1.000, 0.0799, 15.4, 50.2), "theta_star": (136.05, 1852, 0.325, 0.0512, 5.2, 33.8),
-               "informed_rrt_star": (140.56, 2512, 0.282, 0.0418, 11.2, 28.5)},
-    "outdoor": {"astar": (6883.29, 11941, 1.757, 0.0128, 65.0, 49.5), "ga": (7998.51, 12000, 0.118, 0.0052, 15.2, 88.6),
-                "rrt_star": (7201.06, 5983, 0.332, 0.0222, 178.3, 28.6), "pso": (6453.60, 24240, 2.064, 0.0182, 7.3, 81.0),
-                "apf": (12057.13, 1795, 0.262, 0.0235, 70.0, 79.0), "hybrid": (6634.80, 8379, 0.969, 0.0124, 45.0, 40.0),
-                "aco": (7487.23, 298679, 22.899, 0.0144, 72.0, 54.8), "theta_star": (6785.62, 9261, 1.452, 0.0118, 48.4, 42.1),
-                "informed_rrt_star": (6828.35, 4238, 0.435, 0.0168, 127.5, 25.8)},
-}
-ORDER = ["astar", "ga", "rrt_star", "pso", "apf", "hybrid", "aco", "theta_star", "informed_rrt_star"]
+PAPER = {name: {alg: tuple(cell[0] for cell in row.values()) for alg, row in table.items()}
+         for name, table in (("indoor", TABLE5), ("outdoor", TABLE6))}
+ORDER = list(PLANNER_ORDER)
 SEEDED = {"ga", "rrt_star", "pso", "aco", "informed_rrt_star", "hybrid"}
 SAMPLING = {"rrt_star", "informed_rrt_star"}
 

@@ -22,14 +22,11 @@ sys.path.insert(0, str(ROOT))
 
 from search import NoPathError, plan  # noqa: E402
 from trajopt.metrics import path_metrics  # noqa: E402
+from trajopt.paper import TABLE5  # noqa: E402
 from trajopt.worlds import warehouse  # noqa: E402
 
-PAPER = {  # Table 5: length m, nodes, 1 - S, turns, mean turn deg
-    "astar": (135.48, 643, 0.1444, 16.0, 45.0),
-    "theta_star": (136.05, 1852, 0.0512, 5.2, 33.8),
-    "apf": (146.73, 27, 0.2731, 11.6, 49.8),
-    "hybrid": (135.11, 2383, 0.0168, 4.0, 23.1),
-}
+PAPER = {alg: tuple(TABLE5[alg][k][0] for k in ("L", "N", "1-S", "C", "A"))  # Table 5
+         for alg in ("astar", "theta_star", "apf", "hybrid")}
 
 
 def main():

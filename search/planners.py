@@ -317,11 +317,14 @@ def _plan_enhanced_apf(query: Query, limits, **params):
 
 
 # --------------------------------------------------------------------------- hybrid
-HYBRID_OPTIONS = dict(IMPROVED_ASTAR_OPTIONS, refine=True, corner_radius=2.0, rdp_epsilon=1.0, influence=3.0,
-                      eta=2.0, seed=0)
+HYBRID_OPTIONS = dict(IMPROVED_ASTAR_OPTIONS, global_planner="improved_astar", local_planner="enhanced_apf",
+                      refine=True, corner_radius=2.0, rdp_epsilon=1.0, influence=3.0, eta=2.0, seed=0)
+#: the hybrid's stages (the paper's ablation, Table 8, swaps each for its standard form)
+GLOBAL_PLANNERS = ("improved_astar", "astar")
+LOCAL_PLANNERS = ("enhanced_apf", "apf")
 
 
-def _corner_pieces(grid, waypoints, radius_cells, gamma, z_band, influence, eta, seed):
+def _corner_pieces(grid, waypoints, radius_cells, gamma, z_band, influence, eta, seed, enhanced=True):
     """Round every interior corner of the waypoints with the enhanced field: from a point
     ``radius`` before the corner, pursue the corner, hand over to a point ``radius`` after it.
     A refined piece replaces the two straight pieces only when the field reaches its end and the
@@ -342,7 +345,7 @@ def _corner_pieces(grid, waypoints, radius_cells, gamma, z_band, influence, eta,
         x = w + (b - w) * (r / lb)
         out.append(e)
         try:
-            piece, status, *_ = apf_path(grid, e, x, True, influence=influence, eta=eta, seed=seed + i,
+            piece, status, *_ = apf_path(grid, e, x, enhanced, influence=influence, eta=eta, seed=seed + i,
                                          via=[w], switch_radius=0.7 * r / grid.resolution, gamma_max=gamma,
                                          z_band=z_band, max_iter=int(40 * r / grid.resolution) + 200)
         except ValueError:
@@ -358,23 +361,34 @@ def _corner_pieces(grid, waypoints, radius_cells, gamma, z_band, influence, eta,
 
 
 @register("hybrid", **HYBRID_OPTIONS)
-def _plan_hybrid(query: Query, refine, corner_radius, rdp_epsilon, influence, eta, seed, **astar_options):
+def _plan_hybrid(query: Query, global_planner, local_planner, refine, corner_radius, rdp_epsilon, influence, eta, seed,
+                 **astar_options):
     """The paper's hybrid (Figure 3): improved A* for the global path, collision-aware RDP, the
     enhanced APF rounding its corners (the global waypoints as successive targets), RDP again.
 
     Every piece of the result has line of sight on the grid: the global pieces because RDP keeps
     only free chords, the refined ones because the field takes only free steps; a refined corner
     that stalls or comes out longer than the global one is dropped for the global corner.
+    global_planner: ``"improved_astar"`` (the paper's, with its turn penalty ``lam``) or
+    ``"astar"`` (standard A*: the same search with ``lam = 0``, so the band and the climb bound
+    still hold); local_planner: ``"enhanced_apf"`` (section 4.2) or ``"apf"`` (the classic
+    field, no memory, virtual targets or jumps): the ablation's variants (Table 8).
     corner_radius (cells): how far before and after a corner the refinement starts and ends;
     rdp_epsilon (cells): the RDP tolerance (Eq. 33).
     """
     from .rdp import simplify
 
+    for name, value, valid in (("global_planner", global_planner, GLOBAL_PLANNERS),
+                               ("local_planner", local_planner, LOCAL_PLANNERS)):
+        if value not in valid:
+            raise InputError(name, f"expected one of {', '.join(valid)}, got {value!r}")
     refine = flag("refine", refine)
     corner_radius = number("corner_radius", corner_radius, 0.0, above=True)
     rdp_epsilon = number("rdp_epsilon", rdp_epsilon, 0.0)
     influence, eta = number("influence", influence, 0.0, above=True), number("eta", eta, 0.0, above=True)
     seed = number("seed", seed, 0, integer=True)
+    if global_planner == "astar":
+        astar_options = dict(astar_options, lam=0.0)
     found = plan_improved_astar(query, **astar_options)
     if len(found.cells) == 0:
         return found
@@ -383,13 +397,15 @@ def _plan_hybrid(query: Query, refine, corner_radius, rdp_epsilon, influence, et
     gamma = None if grid.is_2d else float(lim.gamma_max)
     global_path = path_through(grid.cell_to_world(found.cells), query.start, query.goal)
     waypoints = simplify(grid, global_path, rdp_epsilon, gamma)
-    info = dict(found.info, global_length=float(np.linalg.norm(np.diff(global_path, axis=0), axis=1).sum()),
+    info = dict(found.info, global_planner=global_planner, local_planner=local_planner,
+                global_length=float(np.linalg.norm(np.diff(global_path, axis=0), axis=1).sum()),
                 global_waypoints=len(waypoints), corners_refined=0)
     path = waypoints
     if refine and len(waypoints) > 2:
         z_band = None if grid.is_2d else _band(lim)
         rounded, info["corners_refined"] = _corner_pieces(grid, waypoints, float(corner_radius), gamma, z_band,
-                                                          float(influence), float(eta), int(seed))
+                                                          float(influence), float(eta), int(seed),
+                                                          enhanced=local_planner == "enhanced_apf")
         path = simplify(grid, rounded, rdp_epsilon, gamma)
     return Found(_path_cells(grid, path), found.nodes_expanded, path=path, info=info)
 

@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("constraints", "search", "trajopt")
 #: libraries worth keeping out of ``import search`` / ``import trajopt`` (import time, memory)
 HEAVY = {"numba", "scipy", "toppra", "casadi", "cvxpy", "qpsolvers", "clarabel", "osqp", "matplotlib", "mpl_toolkits",
-         "ompl"}
+         "ompl", "dask", "distributed", "tqdm"}
 
 
 def _modules() -> dict[str, Path]:

@@ -36,9 +36,12 @@ __all__ = [
     "path_metrics",
     "composite_score",
     "payload_metrics",
+    "slow_in_mid_air_s",
+    "STOP_RADIUS_M",
 ]
 
 TURN_THRESHOLD_DEG = 5.0
+STOP_RADIUS_M = 5.0  # a sample this close to a stop is landing or leaving it, not in mid-air
 PAPER_WEIGHTS = {"L": 0.30, "N": 0.15, "T": 0.10, "S": 0.25, "C": 0.05, "A": 0.15}  # Eq. 20
 
 
@@ -189,3 +192,15 @@ def _samples(samples: Mapping, key: str, n: int | None = None) -> np.ndarray:
     if not np.isfinite(arr).all():
         raise InputError(f"samples[{key!r}]", "values must be finite (no NaN or inf)")
     return arr
+
+
+def slow_in_mid_air_s(samples: Mapping, dt: float, stops, speed: float = JUDGING_SPEED,
+                      radius: float = STOP_RADIUS_M) -> float:
+    """Seconds at walking pace in mid-air: the samples (``p``, ``v`` (M, 3), every ``dt`` s)
+    slower than ``speed`` (m/s, by default the judging speed of curvature and heading rate)
+    and more than ``radius`` m from every stop (K, 3) m: the tight corners a retiming slows
+    for, not the stops themselves."""
+    p, v = np.asarray(samples["p"], float), np.asarray(samples["v"], float)
+    stops = np.asarray(stops, float).reshape(-1, 3)
+    away = np.min(np.linalg.norm(p[:, None, :] - stops[None], axis=2), axis=1) > radius if len(stops) else np.ones(len(p), bool)
+    return float(((np.linalg.norm(v, axis=1) < speed) & away).sum() * dt)

@@ -22,7 +22,7 @@ from search.rdp import simplify
 from .corridor import build_corridor
 from .optimizer import optimize
 
-__all__ = ["plan_route", "search_path", "limits_in", "Route", "LegSearch", "PLANNER_DEFAULTS"]
+__all__ = ["plan_route", "search_path", "route_of", "fly_route", "limits_in", "Route", "LegSearch", "PLANNER_DEFAULTS"]
 
 log = logging.getLogger(__name__)
 
@@ -99,6 +99,17 @@ def plan_route(world, points, limits: Limits | None = None, planner: dict | None
     pts = _points(world, points)
     grid = world.grid.inflate(limits.inflation_radius)
     route = search_path(grid, pts, limits, planner)
+    traj = fly_route(world, grid, route, limits, dt_check)
+    route.planning_time_s = time.perf_counter() - t0
+    return traj
+
+
+def fly_route(world, grid, route: Route, limits: Limits, dt_check: float = 0.02):
+    """The searched ``route`` flown: a corridor on ``grid`` (the world's grid inflated for the
+    vehicle) around its path, the corridor QP with the visited points as fixed knots, the
+    retiming and the report (clearance to the world's real boxes). ``limits`` as flown (their
+    band the corridor's). Returns the :class:`Trajectory`, its ``route`` the route; raises
+    :class:`InfeasibleError` (its ``trajectory`` carrying the route) when a bound cannot hold."""
     band = None if grid.is_2d else limits.z_band
     corridor = build_corridor(grid, route.path, band)
     # the corridor keeps every input point (it only inserts midpoints): find the visited ones
@@ -111,7 +122,6 @@ def plan_route(world, points, limits: Limits | None = None, planner: dict | None
             e.trajectory.route = route
         raise
     route.visit = [int(k) for k in np.asarray(traj.knot_map)[visit_c]]
-    route.planning_time_s = time.perf_counter() - t0
     traj.route = route
     return traj
 
@@ -139,7 +149,7 @@ def search_path(grid, points, limits: Limits, planner: dict | None = None, names
     algorithm, opts = _options(planner, limits)
     gamma = None if grid.is_2d else limits.gamma_max
     label = (lambda k: ("waypoints", k)) if names is None else (lambda k: (names[k],))
-    path, index, legs = [pts[0]], [0], []
+    results = []
     for i, (a, b) in enumerate(zip(pts[:-1], pts[1:])):
         try:
             res = plan(grid, a, b, algorithm, **opts)
@@ -150,8 +160,20 @@ def search_path(grid, points, limits: Limits, planner: dict | None = None, names
             if point is not None:
                 raise e.at(*label(point)) from None
             raise e.prefixed("planner") if isinstance(e, InputError) else e from None
-        leg = simplify(grid, res.path, 1.0, gamma)
-        legs.append(LegSearch(algorithm, res.time_s, res.nodes_expanded, res.length, len(leg)))
+        results.append(res)
+    return route_of(grid, results, gamma, t0, start=pts[0])
+
+
+def route_of(grid, results, gamma_max: float | None = None, t0: float | None = None, start=None) -> Route:
+    """The :class:`Route` of searched legs (``search.SearchResult`` each, leg k ending where
+    leg k + 1 starts), each simplified by the collision-aware RDP on ``grid`` (gamma_max: the
+    climb bound, radians, None on a 2-D map). ``search_s`` is the time since t0 (default: the
+    legs' own search times); start: the route's first point (default the first leg's)."""
+    path, index, legs = [results[0].path[0] if start is None else np.asarray(start, float)], [0], []
+    for res in results:
+        leg = simplify(grid, res.path, 1.0, gamma_max)
+        legs.append(LegSearch(res.algorithm, res.time_s, res.nodes_expanded, res.length, len(leg)))
         path.extend(leg[1:])
         index.append(len(path) - 1)
-    return Route(np.array(path), index, legs, search_s=time.perf_counter() - t0)
+    search_s = sum(leg.time_s for leg in legs) if t0 is None else time.perf_counter() - t0
+    return Route(np.array(path), index, legs, search_s=search_s)

@@ -16,19 +16,16 @@ import math
 import sys
 import warnings
 
-from constraints import InfeasibleError, InputError
+from constraints import InputError
 
-from . import render
+from . import evaluate_cmd, render
+from .exits import EXIT_CODES, EXIT_INFEASIBLE, EXIT_INPUT, EXIT_INTERNAL, EXIT_OK, exit_code  # noqa: F401  (re-exported)
+from .exits import Parser as _Parser, parse as _parse
 from .files import check_targets, write_all
 from .output import csv_text, figure_png, output_document
 from .task import read_task, solve
 
 __all__ = ["main", "solve_main", "exit_code", "EXIT_OK", "EXIT_INTERNAL", "EXIT_INPUT", "EXIT_INFEASIBLE"]
-
-EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
-
-#: error class -> exit status, the first match wins (an UnreachablePointError is infeasible)
-EXIT_CODES = ((InfeasibleError, EXIT_INFEASIBLE), (InputError, EXIT_INPUT))
 
 TASK_HELP = """\
 The task file is JSON: a plain list of points [[x, y, z], ...] (the waypoints, joined in free
@@ -83,19 +80,6 @@ well formed but cannot be done (a point in an obstacle, no path, or bounds that 
 hold: the message says which); 1 an internal error (a bug: please report it) or an interrupt.
 A failed run writes no file.
 """
-
-
-def exit_code(exc: BaseException) -> int:
-    """The exit status of an error, by its class."""
-    for cls, code in EXIT_CODES:
-        if isinstance(exc, cls):
-            return code
-    return EXIT_INTERNAL
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, exit 2, like every other input error
-        self.exit(EXIT_INPUT, f"error: {message} (see --help)\n")
 
 
 def add_solve_arguments(ap: argparse.ArgumentParser):
@@ -155,15 +139,6 @@ def _solve_parser(prog: str) -> _Parser:
     return ap
 
 
-def _parse(parser: argparse.ArgumentParser, argv):
-    """(args, None), or (None, the exit status) where argparse would exit (--help: 0, a bad
-    argument: 2 with one line on standard error)."""
-    try:
-        return parser.parse_args(argv), None
-    except SystemExit as done:
-        return None, done.code if isinstance(done.code, int) else (0 if done.code is None else EXIT_INPUT)
-
-
 def solve_main(argv=None) -> int:
     """``python -m trajopt.solve ARGS`` as a function: the exit status (never ``sys.exit``)."""
     args, code = _parse(_solve_parser("python -m trajopt.solve"), argv)
@@ -171,7 +146,8 @@ def solve_main(argv=None) -> int:
 
 
 def main(argv=None) -> int:
-    """The ``trajopt`` console script: ``trajopt solve ...``, ``trajopt render ...``; the exit
+    """The ``trajopt`` console script: ``trajopt solve ...``, ``trajopt render ...``, ``trajopt
+    evaluate ...``; the exit
     status (never ``sys.exit``)."""
     ap = _Parser(prog="trajopt", description="Payload-aware trajectory planning for cargo drones.")
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -182,6 +158,9 @@ def main(argv=None) -> int:
     rp = sub.add_parser("render", help="make the figures and tables of results/", description=render.__doc__)
     render.add_arguments(rp)
     rp.set_defaults(run=render.run)
+    ep = sub.add_parser("evaluate", help="rerun the paper's evaluation (Tables 5-9)", description=evaluate_cmd.__doc__)
+    evaluate_cmd.add_arguments(ep)
+    ep.set_defaults(run=evaluate_cmd.run)
     args, code = _parse(ap, argv)
     return code if args is None else args.run(args)
 

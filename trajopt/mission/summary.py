@@ -6,9 +6,8 @@ import math
 
 import numpy as np
 
-from constraints.kinematics import JUDGING_SPEED
-
-from ..metrics import path_metrics, payload_metrics
+from ..metrics import path_metrics, payload_metrics, slow_in_mid_air_s
+from ..paper import TABLE5, TABLE6, TABLE7
 from .result import LegKind, MissionResult
 
 __all__ = ["summary", "PAPER_HYBRID"]
@@ -16,13 +15,8 @@ __all__ = ["summary", "PAPER_HYBRID"]
 
 #: the paper's hybrid A*-APF rows (mean over its runs): Table 5 indoor, Table 6 outdoor,
 #: Table 7 overall; "1-S" is the tables' smoothness column (it falls as paths get smoother).
-#: Its text gives other figures for the outdoor row (6500.42 m, 40.1 turns, 34.7 deg) than
-#: its Table 6 (6634.80 m, 45, 40.0 deg); we quote the table.
-PAPER_HYBRID = {
-    "indoor": {"L": 135.11, "N": 2383, "T": 0.656, "1-S": 0.0168, "C": 4.0, "A": 23.1},
-    "outdoor": {"L": 6634.80, "N": 8379, "T": 0.969, "1-S": 0.0124, "C": 45.0, "A": 40.0},
-    "overall": {"L": 6770.94, "N": 8920, "T": 1.409, "1-S": 0.0130, "C": 51.7, "A": 37.8},
-}
+PAPER_HYBRID = {part: {k: cell[0] for k, cell in table["hybrid"].items()}
+                for part, table in (("indoor", TABLE5), ("outdoor", TABLE6), ("overall", TABLE7))}
 
 
 def summary(m: MissionResult, dt: float = 0.05) -> dict:
@@ -50,11 +44,8 @@ def summary(m: MissionResult, dt: float = 0.05) -> dict:
     }
     s = m.trajectory.sample(dt)
     pay = payload_metrics(s, m.obstacles)
-    # walking pace in mid-air: below the judging speed of curvature and heading rate, more
-    # than 5 m from every stop (tight corners the time map slows for)
     stops = np.array(list(m.points.values()) + [m.trajectory.position([a])[0] for a, _ in m.columns])
-    away = np.min(np.linalg.norm(s["p"][:, None, :] - stops[None], axis=2), axis=1) > 5.0
-    slow_s = float(((np.linalg.norm(s["v"], axis=1) < JUDGING_SPEED) & away).sum() * dt)
+    slow_s = slow_in_mid_air_s(s, dt, stops)
     drift = 0.0
     for a, b in m.columns:
         p = m.trajectory.position(np.linspace(a, b, 2001))

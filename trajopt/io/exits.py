@@ -1,0 +1,37 @@
+"""The exit statuses of the command line, by error class, and the argument parser that
+answers a bad argument with one line and exit 2 (shared by every subcommand)."""
+
+from __future__ import annotations
+
+import argparse
+
+from constraints import InfeasibleError, InputError
+
+__all__ = ["EXIT_OK", "EXIT_INTERNAL", "EXIT_INPUT", "EXIT_INFEASIBLE", "EXIT_CODES", "exit_code", "Parser", "parse"]
+
+EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
+
+#: error class -> exit status, the first match wins (an UnreachablePointError is infeasible)
+EXIT_CODES = ((InfeasibleError, EXIT_INFEASIBLE), (InputError, EXIT_INPUT))
+
+
+def exit_code(exc: BaseException) -> int:
+    """The exit status of an error, by its class."""
+    for cls, code in EXIT_CODES:
+        if isinstance(exc, cls):
+            return code
+    return EXIT_INTERNAL
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2, like every other input error
+        self.exit(EXIT_INPUT, f"error: {message} (see --help)\n")
+
+
+def parse(parser: argparse.ArgumentParser, argv):
+    """(args, None), or (None, the exit status) where argparse would exit (--help: 0, a bad
+    argument: 2 with one line on standard error)."""
+    try:
+        return parser.parse_args(argv), None
+    except SystemExit as done:
+        return None, done.code if isinstance(done.code, int) else (0 if done.code is None else EXIT_INPUT)
