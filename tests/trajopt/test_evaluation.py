@@ -195,3 +195,26 @@ def test_through_a_scheduler_and_a_worker_in_their_own_processes(tmp_path, tiny)
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 p.kill()
+
+
+def test_quick_writes_every_table_figure_and_claim(tmp_path):
+    """`trajopt evaluate --quick` end to end, as CI's first look: every file, every section."""
+    from trajopt.io.cli import main
+
+    out = tmp_path / "quick"
+    assert main(["evaluate", "--quick", "--workers", "2", "--out", str(out)]) == 0
+    for t in (5, 6, 7, 8, 9):
+        rows = read_table(out / f"table{t}.csv")
+        assert rows and all(r["status"] in ("ok", "no_path", "stalled", "infeasible", "error") for r in rows)
+        assert all(math.isnan(r["F"]) == (r["status"] != "ok") for r in rows)  # F on exactly the ok rows
+    assert {r["global_planner"] + "+" + r["local_planner"] for r in read_table(out / "table8.csv")} == \
+        {g + "+" + lo for g, lo in ABLATION.values()}
+    assert sorted({r["lam"] for r in read_table(out / "table9.csv")}) == [0, 0.5, 1, 1.5, 2, 2.5, 3, 5, 10, 20]
+    text = (out / "summary.md").read_text()
+    for heading in ("## Table 5", "## Table 6", "## Table 7", "## Table 8", "## Table 9", "## The paper's claims"):
+        assert heading in text
+    assert "lambda = 1 minimises F" in text and "the variants ranked by mean turning angle" in text
+    assert "--quick" in text  # the summary says it is not the paper's run counts
+    for name in ("fig20_F_boxplots.png", "fig21_radar.png", "paths_warehouse.png", "paths_city.png",
+                 "fig22_ablation.png", "fig23_lambda.png", "flight_per_planner.png"):
+        assert (out / name).exists(), name

@@ -34,7 +34,8 @@ DEFAULT_OUT = Path("results") / "evaluation"
 @dataclass
 class TableResult:
     """One table: its runs (``rows``, F set), the flights (Tables 5 and 6), each row's
-    statistics, the weight-sensitivity check, the tests on F, and run 0's path per row."""
+    statistics, the weight-sensitivity check, the tests on F, and each row's first successful
+    run's path."""
 
     table: int
     labels: list
@@ -135,7 +136,10 @@ def _table_result(table, specs, results) -> TableResult:
             r["lam"] = s.planner["lam"]
     add_composite(rows)
     flights = [r["flight"] for r in results] if specs and specs[0].fly else None
-    paths = {r["row"]["algorithm"]: r["path"] for r in results if r.get("path") is not None}
+    paths = {}
+    for r in sorted(results, key=lambda r: r["row"]["run"]):  # each row's first successful run
+        if r.get("path") is not None:
+            paths.setdefault(r["row"]["algorithm"], r["path"])
     return TableResult(table, labels, rows, flights, row_stats(rows, labels), weight_sensitivity(rows, labels),
                        f_tests(rows, labels), paths)
 

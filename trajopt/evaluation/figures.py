@@ -89,7 +89,7 @@ def paths(result, table: int, path: Path, title: str) -> Path | None:
         ax = fig.add_subplot(rows, cols, i + 1)
         p = tr.paths.get(lab)
         plot_world_top(world, ax=ax, path=None if p is None else np.asarray(p),
-                       title=f"{_name(lab)}" + (" (no path)" if p is None else ""))
+                       title=f"{_name(lab)}" + (" (no run found a path)" if p is None else ""))
     fig.suptitle(title)
     return _save(fig, path)
 
@@ -135,8 +135,8 @@ def draw_all(result, out: Path) -> list[Path]:
     """Every figure whose tables were run, into ``out``; the paths written."""
     out = Path(out)
     made = [f_boxplots(result, out / "fig20_F_boxplots.png"), radar(result, out / "fig21_radar.png"),
-            paths(result, 5, out / "paths_warehouse.png", "Table 5: each planner's path on the warehouse (run 0)"),
-            paths(result, 6, out / "paths_city.png", "Table 6: each planner's path on the city (run 0)"),
-            paths(result, 8, out / "fig22_ablation.png", "Table 8: the ablation's paths on the city (run 0)"),
+            paths(result, 5, out / "paths_warehouse.png", "Table 5: each planner's path on the warehouse (first successful run)"),
+            paths(result, 6, out / "paths_city.png", "Table 6: each planner's path on the city (first successful run)"),
+            paths(result, 8, out / "fig22_ablation.png", "Table 8: the ablation's paths on the city (first successful run)"),
             lambda_trends(result, out / "fig23_lambda.png"), flights(result, out / "flight_per_planner.png")]
     return [p for p in made if p is not None]

@@ -112,7 +112,7 @@ def _flight(spec: RunSpec, results) -> dict:
 
 def run_spec(spec: RunSpec) -> dict:
     """``{"key", "table", "row": {PATH_COLUMNS...}, "flight": {FLIGHT_COLUMNS...} or None,
-    "path": the searched polyline as a list for run 0, else None}`` for one run; never raises
+    "path": the searched polyline as a list, None when the search failed}`` for one run; never raises
     for a run that fails (see the module docstring)."""
     _warm(spec)
     flight, path = None, None
@@ -134,6 +134,6 @@ def run_spec(spec: RunSpec) -> dict:
         flight = {k: math.nan for k in FLIGHT_COLUMNS}
         flight.update(algorithm=spec.label, run=spec.run, seed=spec.seed, status="no_path", message="no path to fly",
                       failed_bounds="", bounds_ok=False)
-    # the first run's path, for the figures of each planner's path (Figures 11-19, 22)
-    keep = path.tolist() if path is not None and spec.run == 0 else None
-    return {"key": spec.key, "table": spec.table, "row": row, "flight": flight, "path": keep}
+    # the path, for the figures of each planner's path (Figures 11-19, 22)
+    return {"key": spec.key, "table": spec.table, "row": row, "flight": flight,
+            "path": None if path is None else path.tolist()}
