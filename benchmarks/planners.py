@@ -6,7 +6,7 @@ turning angle A, with the spread (min-max) of the length.
 
 Indoor: the warehouse inflated by 1.1 m, on its z = 1 m layer, start -> goal (Table 5's
 query), and the same on the raw grid (what the paper's 135.48 m for A* suggests it used). Outdoor: the city (seed 0) inflated by 1.1 m, 26-connected, the band 10-95 m,
-take-off -> D1 -> ... -> D6 -> take-off, the legs summed (Table 6's route). Metrics on the
+take-off -> D1 -> ... -> D6 -> take-off (Table 6's route), the legs' polylines joined. Metrics on the
 planner's own path (no RDP). The sampling planners run 0.5 s per leg; the deterministic ones
 give the same row for every seed. Targets: RRT* and Informed RRT* within 5 % of Theta*'s
 median length; GA, PSO and ACO at least 5 x faster than the paper's time with a median length
@@ -32,11 +32,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from constraints import Limits  # noqa: E402
 from search import NoPathError, plan  # noqa: E402
 from trajopt.metrics import path_metrics  # noqa: E402
 from trajopt.paper import PLANNER_ORDER, TABLE5, TABLE6  # noqa: E402
-from trajopt.worlds import delivery, warehouse  # noqa: E402
+from trajopt.evaluation.scenarios import scenario  # noqa: E402
+from trajopt.worlds import warehouse  # noqa: E402
 
 #: the paper's rows (mean): L, nodes, T (s), 1 - S, C, A
 PAPER = {name: {alg: tuple(cell[0] for cell in row.values()) for alg, row in table.items()}
@@ -47,15 +47,14 @@ SAMPLING = {"rrt_star", "informed_rrt_star"}
 
 
 def scenarios():
-    wh = warehouse()
-    indoor = wh.grid.inflate(1.1).layer(1.0)
-    d = delivery(0)
-    outdoor = d.domain("outdoor").grid.inflate(1.1)
-    stops = ["takeoff", "D1", "D2", "D3", "D4", "D5", "D6", "takeoff"]
-    legs = [(d.points[a], d.points[b]) for a, b in zip(stops[:-1], stops[1:])]
-    query = [(wh.points["start"], wh.points["goal"])]
-    return {"indoor": (indoor, query, None), "indoor, raw grid": (wh.grid.layer(1.0), query, None),
-            "outdoor": (outdoor, legs, Limits(h_min=10.0, h_max=95.0))}
+    """The evaluation's warehouse and city (``trajopt.evaluation.scenarios``), and the warehouse
+    on its raw grid: name -> (grid, legs, limits or None)."""
+    wh, city = scenario("warehouse"), scenario("city")
+    leg = wh.legs[0]
+    raw = warehouse().grid.layer(float(leg.start[2]))
+    query = [(leg.start, leg.goal)]
+    return {"indoor": (leg.grid, query, None), "indoor, raw grid": (raw, query, None),
+            "outdoor": (city.legs[0].grid, [(g.start, g.goal) for g in city.legs], city.legs[0].limits)}
 
 
 def run(grid, legs, limits, alg, seed):

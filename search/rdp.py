@@ -103,10 +103,10 @@ def simplify(grid, path, epsilon: float = 1.0, gamma_max: float | None = None) -
 
 @njit(cache=True)
 def shortcut_keep(occ, pts, tan_gamma):
-    """Keep mask (M,) bool for pts (M, 3) in cell units: from each kept point, the path goes
-    straight to the farthest later point it sees (line of sight, and the climb bound unless
-    tan_gamma < 0), scanning forward until the first point it cannot see. Every kept segment
-    is free and, by the triangle inequality, the path only gets shorter."""
+    """Keep mask (M,) bool for pts (M, 3) in cell units: from each kept point the path goes
+    straight to the last point before the first later point it cannot see (line of sight, and
+    the climb bound unless tan_gamma < 0), scanning forward. Every kept segment is free and, by
+    the triangle inequality, the path only gets shorter."""
     M = pts.shape[0]
     keep = np.zeros(M, np.bool_)
     keep[0] = True
@@ -124,7 +124,7 @@ def shortcut_keep(occ, pts, tan_gamma):
 
 
 def shortcut(grid, path, gamma_max: float | None = None) -> np.ndarray:
-    """The path (M, 3) in metres shortened by line-of-sight shortcutting (see
+    """The path (M, 3) in metres shortened by greedy line-of-sight shortcutting (see
     :func:`shortcut_keep`); gamma_max in radians (None: no climb bound; ignored on a 2-D map).
     The path's own segments must be free; so is every segment of the result."""
     path = np.asarray(path, float)

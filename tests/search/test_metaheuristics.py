@@ -104,6 +104,6 @@ def test_pso_follows_a_ring_by_default_and_the_global_best_on_request(warehouse_
     g = warehouse_world.grid.layer(1.0)
     ring = plan(g, (5, 5, 1), (95, 95, 1), "pso", seed=3)
     star = plan(g, (5, 5, 1), (95, 95, 1), "pso", seed=3, neighbours=0)
-    wide = plan(g, (5, 5, 1), (95, 95, 1), "pso", seed=3, neighbours=1000)  # clipped to the whole swarm
+    wide = plan(g, (5, 5, 1), (95, 95, 1), "pso", seed=3, neighbours=1000)  # clipped to 19 a side (39 of the 40)
     assert not np.array_equal(ring.path, star.path)
     assert np.array_equal(wide.path, plan(g, (5, 5, 1), (95, 95, 1), "pso", seed=3, neighbours=19).path)

@@ -205,7 +205,7 @@ def test_quick_writes_every_table_figure_and_claim(tmp_path):
     assert main(["evaluate", "--quick", "--workers", "2", "--out", str(out)]) == 0
     for t in (5, 6, 7, 8, 9):
         rows = read_table(out / f"table{t}.csv")
-        assert rows and all(r["status"] in ("ok", "no_path", "stalled", "infeasible", "error") for r in rows)
+        assert rows and all(r["status"] in ("ok", "no_path", "stalled", "range", "infeasible", "error") for r in rows)
         assert all(math.isnan(r["F"]) == (r["status"] != "ok") for r in rows)  # F on exactly the ok rows
     assert {r["global_planner"] + "+" + r["local_planner"] for r in read_table(out / "table8.csv")} == \
         {g + "+" + lo for g, lo in ABLATION.values()}
@@ -218,3 +218,39 @@ def test_quick_writes_every_table_figure_and_claim(tmp_path):
     for name in ("fig20_F_boxplots.png", "fig21_radar.png", "paths_warehouse.png", "paths_city.png",
                  "fig22_ablation.png", "fig23_lambda.png", "flight_per_planner.png"):
         assert (out / name).exists(), name
+
+
+def test_a_run_that_raises_is_an_error_row_and_the_rest_go_on(tmp_path, monkeypatch):
+    import trajopt.evaluation.runs as runs
+
+    real = runs._search
+
+    def flaky(spec):
+        if spec.label == "astar" and spec.run == 1:
+            raise RuntimeError("boom")
+        return real(spec)
+
+    monkeypatch.setattr(runs, "_search", flaky)
+    res = [run_spec(s) for s in specs_for(5, runs=2, rows=("astar",))]
+    assert [r["row"]["status"] for r in res] == ["ok", "error"] and "boom" in res[1]["row"]["message"]
+    assert res[1]["flight"]["status"] == "error"
+
+
+def test_an_output_path_that_is_a_file_is_refused_before_any_run(tmp_path):
+    f = tmp_path / "taken"
+    f.write_text("x")
+    with pytest.raises(InputError, match="out"):
+        evaluate(tables=(5,), planners=("astar",), runs=1, out=f)
+
+
+def test_an_earlier_evaluations_files_are_replaced_not_mixed(tmp_path):
+    out = tmp_path / "ev"
+    out.mkdir()
+    (out / "table6.csv").write_text("stale")
+    (out / "paths_city.png").write_text("stale")
+    (out / "notes.txt").write_text("mine")  # not an evaluation file: left alone
+    evaluate(tables=(9,), planners=("lambda=1",), runs=1, workers=1, out=out, figures=False)
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt", "summary.md", "table9.csv"]
+    text = (out / "summary.md").read_text()
+    assert "--tables 9 --runs 1 --planners lambda=1" in text and "not the paper's counts" in text
+    assert "not comparable" in text and "(1 run)" in text

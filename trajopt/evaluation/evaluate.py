@@ -53,7 +53,9 @@ class TableResult:
 @dataclass
 class EvaluationResult:
     """The evaluation: a :class:`TableResult` per table, where it ran, how long it took (s),
-    the files written, and ``status`` ("ok")."""
+    the files written, the runs per row of each table, the ``command`` that makes it again,
+    whether the run counts are the paper's, whether only a ``subset`` of rows ran, and
+    ``status`` ("ok": every run is a row, whatever its own status)."""
 
     tables: dict
     out: Path
@@ -62,10 +64,17 @@ class EvaluationResult:
     files: list
     quick: bool
     runs: dict
+    command: str = "python -m trajopt.evaluate"
+    paper_counts: bool = True
+    subset: bool = False
     status: str = "ok"
 
 
 def _check(tables, runs, workers, rows) -> tuple:
+    if isinstance(tables, (str, bytes)):
+        raise InputError("tables", f"expected a list of table numbers such as [5, 6], got {tables!r}")
+    if isinstance(rows, (str, bytes)):
+        raise InputError("planners", f"expected a list of row names such as [\"astar\", \"hybrid\"], got {rows!r}")
     try:
         tables = tuple(int(t) for t in tables)
     except (TypeError, ValueError):
@@ -125,6 +134,27 @@ def read_table(path) -> list[dict]:
     return rows
 
 
+#: the files an evaluation writes (an earlier evaluation's are removed from ``out`` first)
+OUTPUT_PATTERNS = ("table*.csv", "fig*.png", "paths_*.png", "flight_per_planner.png", "summary.md")
+
+
+def _previous_outputs(out: Path) -> list[Path]:
+    return sorted({p for pattern in OUTPUT_PATTERNS for p in out.glob(pattern) if p.is_file()})
+
+
+def _command(tables, runs, quick, rows) -> str:
+    parts = ["python -m trajopt.evaluate"]
+    if tuple(tables) != ALL_TABLES:
+        parts.append("--tables " + ",".join(map(str, tables)))
+    if runs is not None:
+        parts.append(f"--runs {runs}")
+    if quick:
+        parts.append("--quick")
+    if rows is not None:
+        parts.append("--planners " + ",".join(rows))
+    return " ".join(parts)
+
+
 def _table_result(table, specs, results) -> TableResult:
     labels = list(dict.fromkeys(s.label for s in specs))
     rows = [r["row"] for r in results]
@@ -157,9 +187,16 @@ def evaluate(tables=ALL_TABLES, runs: int | None = None, quick: bool = False, sc
     a temporary directory and moved into ``out`` when all are done, so a failed evaluation
     leaves no half-written table. Raises :class:`InputError` for bad arguments.
     """
+    tables = _check(tables, runs, workers, planners)
     rows = None if planners is None else tuple(planners)
-    tables = _check(tables, runs, workers, rows)
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError("out", f"{str(out)!r} exists and is not a directory")
+    try:  # where the files will go must be writable before any run starts
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryDirectory(prefix=".evaluation-", dir=out.parent).cleanup()
+    except OSError as e:
+        raise InputError("out", f"cannot write into {str(out.parent)!r}: {e.strerror or e}") from None
     specs = {t: specs_for(t, runs, quick, rows) for t in tables}
     everything = [s for t in tables for s in specs[t]]
     t0 = time.perf_counter()
@@ -170,8 +207,11 @@ def evaluate(tables=ALL_TABLES, runs: int | None = None, quick: bool = False, sc
     by_table = {t: [r for r in results if r["table"] == t] for t in tables}
     done = {t: _table_result(t, specs[t], by_table[t]) for t in tables}
     elapsed = time.perf_counter() - t0
-    where = f"{where}; {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
-    result = EvaluationResult(done, out, where, elapsed, [], quick, {t: len(specs[t]) // max(1, len(done[t].labels)) for t in tables})
+    if scheduler is None:
+        where = f"{where}; {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+    result = EvaluationResult(done, out, where, elapsed, [], quick, {t: len(specs[t]) // max(1, len(done[t].labels)) for t in tables},
+                              command=_command(tables, runs, quick, rows), paper_counts=runs is None and not quick,
+                              subset=rows is not None)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=".evaluation-", dir=out.parent))
     try:
@@ -186,6 +226,8 @@ def evaluate(tables=ALL_TABLES, runs: int | None = None, quick: bool = False, sc
         result.files = [out / f.relative_to(tmp) for f in files] + [out / "summary.md"]
         (tmp / "summary.md").write_text(summary_markdown(result))
         out.mkdir(parents=True, exist_ok=True)
+        for old in _previous_outputs(out):  # an earlier evaluation's files would mix with these
+            old.unlink()
         for f in sorted(tmp.rglob("*")):
             if f.is_file():
                 target = out / f.relative_to(tmp)

@@ -8,7 +8,9 @@ import logging
 import os
 from contextlib import contextmanager
 
-from .runs import run_spec
+from constraints import InputError
+
+from .runs import error_result, run_spec
 
 __all__ = ["run_all", "cluster_client"]
 
@@ -23,7 +25,10 @@ def cluster_client(scheduler: str | None = None, workers: int | None = None):
     from dask.distributed import Client, LocalCluster  # heavy; only the evaluation needs it
 
     if scheduler:
-        client = Client(scheduler, timeout="20s")
+        try:
+            client = Client(scheduler, timeout="20s")
+        except (OSError, ValueError, TypeError) as e:
+            raise InputError("scheduler", f"cannot reach a Dask scheduler at {scheduler!r}: {e}") from None
         try:
             yield client, f"the Dask cluster at {scheduler} ({len(client.scheduler_info()['workers'])} workers)"
         finally:
@@ -39,13 +44,19 @@ def cluster_client(scheduler: str | None = None, workers: int | None = None):
 def run_all(specs, client, on_result=None) -> list[dict]:
     """Run every spec on ``client``; ``on_result(result)`` after each finishes (for a progress
     bar). Returns the results (see :func:`run_spec`) in the order of ``specs``."""
+    from dask.base import tokenize
     from dask.distributed import as_completed
 
-    futures = client.map(run_spec, specs, key=[s.key for s in specs], pure=False)
+    # the key carries a token of the whole spec: two evaluations on one scheduler never share a result
+    keys = [f"{s.key}-{tokenize(s.table, s.label, s.run, s.seed, s.planner, s.fly, s.iterations)}" for s in specs]
+    futures = client.map(run_spec, specs, key=keys, pure=False)
     index = {f.key: i for i, f in enumerate(futures)}
     out = [None] * len(specs)
     for fut in as_completed(futures):
-        res = fut.result()
+        try:
+            res = fut.result()
+        except Exception as e:  # noqa: BLE001  (a worker lost or killed: that run is an error row)
+            res = error_result(specs[index[fut.key]], e)
         out[index[fut.key]] = res
         fut.release()
         if on_result is not None:

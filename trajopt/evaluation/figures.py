@@ -44,7 +44,9 @@ def f_boxplots(result, path: Path) -> Path | None:
         tr = result.tables[t]
         ax = fig.add_subplot(1, len(tables), i + 1)
         data = [[r["F"] for r in tr.rows if r["algorithm"] == lab and r["status"] == "ok"] for lab in tr.labels]
-        ax.boxplot([d if d else [np.nan] for d in data], tick_labels=[_name(lab) for lab in tr.labels])
+        ax.boxplot([d if d else [np.nan] for d in data])
+        ax.set_xticks(range(1, len(tr.labels) + 1))  # not boxplot's labels: renamed in matplotlib 3.9
+        ax.set_xticklabels([_name(lab) for lab in tr.labels])
         ax.set_title(f"Table {t}: {TABLE_SCENARIO[t]}")
         ax.set_ylabel("F (lower is better)")
         ax.tick_params(axis="x", rotation=60, labelsize=7)

@@ -3,8 +3,10 @@ planner and seed, score the path (L, nodes, T, S, C, A), and for Tables 5 and 6 
 corridor, min snap and retiming of :func:`trajopt.route.fly_route`) and score the flight.
 
 A run that fails is a row with its status, never an exception: ``no_path`` (or the search's
-own status, e.g. ``stalled`` for a potential field in a local minimum), ``infeasible`` (a
-flight whose bounds cannot all hold), ``error`` (anything else, with its message).
+own status: ``stalled`` for a potential field in a local minimum, ``range`` for a path longer
+than ``range_max``), ``infeasible`` (a flight whose bounds cannot all hold), ``error``
+(anything else, with its message). Path metrics are on the joined polyline of all legs, so C,
+A and S include the turns at each stop.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from ..route import fly_route, route_of
 from .scenarios import scenario
 from .tables import RunSpec
 
-__all__ = ["run_spec", "PATH_COLUMNS", "FLIGHT_COLUMNS", "FLIGHT_DT"]
+__all__ = ["run_spec", "error_result", "PATH_COLUMNS", "FLIGHT_COLUMNS", "FLIGHT_DT"]
 
 PATH_COLUMNS = ("algorithm", "run", "seed", "status", "L", "nodes", "T", "S", "1-S", "C", "A", "message")
 FLIGHT_COLUMNS = ("algorithm", "run", "seed", "status", "flight_time_s", "a_lat_max", "swing_max_deg",
@@ -76,7 +78,7 @@ def _warm(spec: RunSpec):
     algorithm, opts = _options(spec.planner, leg, spec)
     try:
         plan(leg.grid, leg.start, leg.goal, algorithm, **opts)
-    except (NoPathError, InfeasibleError, InputError):
+    except Exception:  # noqa: BLE001  (the timed run reports whatever this was)
         pass
 
 
@@ -96,36 +98,59 @@ def _flight(spec: RunSpec, results) -> dict:
         route = route_of(sc.flight_grid, results, gamma, start=sc.legs[0].start)
         traj = fly_route(sc.world, sc.flight_grid, route, sc.flight_limits, dt_check=FLIGHT_DT)
     except InfeasibleError as e:
-        row.update(status="infeasible", message=str(e)[:300], bounds_ok=False, planning_s=time.perf_counter() - t0)
+        row.update(status="infeasible", message=str(e)[:300], bounds_ok=False, failed_bounds=" ".join(e.failed or ()),
+                   planning_s=time.perf_counter() - t0)
         return row
     except Exception as e:  # noqa: BLE001  (a row, not a lost evaluation)
         row.update(status="error", message=f"{type(e).__name__}: {e}"[:300], planning_s=time.perf_counter() - t0)
         return row
-    samples = traj.sample(FLIGHT_DT)
-    pay = payload_metrics(samples, sc.world.boxes)
+    planning_s = time.perf_counter() - t0
+    try:
+        samples = traj.sample(FLIGHT_DT)
+        pay = payload_metrics(samples, sc.world.boxes)
+        slow = slow_in_mid_air_s(samples, FLIGHT_DT, sc.stops)
+    except Exception as e:  # noqa: BLE001
+        row.update(status="error", message=f"{type(e).__name__}: {e}"[:300], planning_s=planning_s)
+        return row
     row.update(status="ok", flight_time_s=traj.duration, a_lat_max=pay["a_lat_max"],
-               swing_max_deg=math.degrees(pay["swing_angle_max"]), slow_in_mid_air_s=slow_in_mid_air_s(samples, FLIGHT_DT, sc.stops),
-               bounds_ok=bool(traj.report.ok), failed_bounds=" ".join(traj.report.failed()),
-               planning_s=time.perf_counter() - t0)
+               swing_max_deg=math.degrees(pay["swing_angle_max"]), slow_in_mid_air_s=slow,
+               bounds_ok=bool(traj.report.ok), failed_bounds=" ".join(traj.report.failed()), planning_s=planning_s)
     return row
+
+
+def error_result(spec: RunSpec, exc: BaseException) -> dict:
+    """The result of a run that died outside its own guard (a worker lost, a crash): an
+    ``error`` row, so the evaluation goes on."""
+    flight = None
+    if spec.fly:
+        flight = {k: math.nan for k in FLIGHT_COLUMNS}
+        flight.update(algorithm=spec.label, run=spec.run, seed=spec.seed, status="error", message="the run failed",
+                      failed_bounds="", bounds_ok=False)
+    return {"key": spec.key, "table": spec.table, "row": _nan_row(spec, "error", f"{type(exc).__name__}: {exc}"[:300]),
+            "flight": flight, "path": None}
 
 
 def run_spec(spec: RunSpec) -> dict:
     """``{"key", "table", "row": {PATH_COLUMNS...}, "flight": {FLIGHT_COLUMNS...} or None,
-    "path": the searched polyline as a list, None when the search failed}`` for one run; never raises
-    for a run that fails (see the module docstring)."""
+    "path": the searched polyline as a list, None when the search failed}`` for one run; never
+    raises for a run that fails (see the module docstring)."""
+    try:
+        return _run(spec)
+    except Exception as e:  # noqa: BLE001  (one bad run is a row, never a lost evaluation)
+        return error_result(spec, e)
+
+
+def _run(spec: RunSpec) -> dict:
     _warm(spec)
     flight, path = None, None
     try:
         results, path, nodes, T = _search(spec)
-    except NoPathError as e:
-        row = _nan_row(spec, e.status or "no_path", str(e)[:300])
-    except (InfeasibleError, InputError) as e:
-        row = _nan_row(spec, "infeasible" if isinstance(e, InfeasibleError) else "error", str(e)[:300])
-    except Exception as e:  # noqa: BLE001
-        row = _nan_row(spec, "error", f"{type(e).__name__}: {e}"[:300])
-    else:
         m = path_metrics(path)
+    except NoPathError as e:
+        row, path = _nan_row(spec, e.status or "no_path", str(e)[:300]), None
+    except (InfeasibleError, InputError) as e:
+        row, path = _nan_row(spec, "infeasible" if isinstance(e, InfeasibleError) else "error", str(e)[:300]), None
+    else:
         row = {"algorithm": spec.label, "run": spec.run, "seed": spec.seed, "status": "ok", "L": m["L"], "nodes": nodes,
                "T": T, "S": m["S"], "1-S": 1.0 - m["S"], "C": m["C"], "A": m["A"], "message": ""}
         if spec.fly:

@@ -38,8 +38,8 @@ def add_composite(rows: list[dict], weights=None) -> list[dict]:
 
 @dataclass(frozen=True)
 class RowStats:
-    """One row of a table: its runs, how many succeeded, and mean and sd (ddof 1; 0 for one
-    run) of each metric over the successful runs (NaN when none did)."""
+    """One row of a table: its runs, how many succeeded, and mean and sd (ddof 1; NaN for a
+    single run) of each metric over the successful runs (NaN when none did)."""
 
     label: str
     runs: int
@@ -63,7 +63,7 @@ def row_stats(rows: list[dict], labels) -> list[RowStats]:
         for k in METRICS:
             v = np.array([r[k] for r in ok], float)
             mean[k] = float(v.mean()) if len(v) else math.nan
-            sd[k] = float(v.std(ddof=1)) if len(v) > 1 else (0.0 if len(v) else math.nan)
+            sd[k] = float(v.std(ddof=1)) if len(v) > 1 else math.nan  # one run has no spread to speak of
         statuses = {}
         for r in mine:
             statuses[r["status"]] = statuses.get(r["status"], 0) + 1
@@ -101,9 +101,10 @@ def weight_sensitivity(rows: list[dict], labels) -> list[dict]:
 
 @dataclass(frozen=True)
 class FTests:
-    """One-way ANOVA of F between rows (``anova_p``, ``anova_f``; NaN when fewer than two rows
-    have two successful runs, or F is constant) and Tukey HSD: ``tukey_p[(a, b)]`` for every
-    pair of rows with successful runs; ``best`` the row with the lowest mean F."""
+    """One-way ANOVA of F between the rows with two or more successful runs (``anova_p``,
+    ``anova_f``; NaN when fewer than two such rows, or F is constant) and Tukey HSD:
+    ``tukey_p[(a, b)]`` for every pair of them; ``best`` the row with the lowest mean F among
+    all rows with a successful run."""
 
     anova_f: float
     anova_p: float
@@ -114,10 +115,11 @@ class FTests:
 
 def f_tests(rows: list[dict], labels) -> FTests:
     groups = [(lab, np.array([r["F"] for r in rows if r["algorithm"] == lab and r["status"] == "ok"], float)) for lab in labels]
-    groups = [(lab, g) for lab, g in groups if len(g) >= 2]
+    groups = [(lab, g) for lab, g in groups if len(g)]
     if not groups:
         return FTests(math.nan, math.nan, {}, None, ())
-    best = min(groups, key=lambda lg: lg[1].mean())[0]
+    best = min(groups, key=lambda lg: lg[1].mean())[0]  # over every row with a successful run, as the claims
+    groups = [(lab, g) for lab, g in groups if len(g) >= 2]
     data = [g for _, g in groups]
     if len(groups) < 2 or np.ptp(np.concatenate(data)) == 0 or all(np.ptp(g) == 0 for g in data):
         return FTests(math.nan, math.nan, {}, best, tuple(lab for lab, _ in groups))

@@ -10,19 +10,26 @@ import numpy as np
 from scipy import stats
 
 from ..metrics import PAPER_WEIGHTS
-from ..paper import PAPER_NAMES, TABLES
+from constraints.kinematics import JUDGING_SPEED
+from search import planner_options
+
+from ..metrics import STOP_RADIUS_M
+from ..paper import PAPER_NAMES, PLANNER_ORDER, TABLES
 from .stats import WEIGHT_STEP
 from .tables import ABLATION, PAPER_RUNS, SAMPLING_ITERATIONS, QUICK_SAMPLING_ITERATIONS, TABLE_TITLES
 
 __all__ = ["summary_markdown", "claims"]
 
 GRAPH_PLANNERS = ("astar", "theta_star", "hybrid")  # the paper's "graph-based planners" (section 5.2.1)
-DETERMINISTIC = ("astar", "theta_star", "apf")  # no seed: their spread over runs is timing noise
+#: the planners without a seed: their spread over runs is timing noise
+UNSEEDED = tuple(a for a in PLANNER_ORDER if "seed" not in planner_options(a))
 
 
 def _pm(mean, sd, digits):
     if mean is None or (isinstance(mean, float) and math.isnan(mean)):
         return "-"
+    if isinstance(sd, float) and math.isnan(sd):
+        return f"{mean:.{digits}f} (1 run)"
     return f"{mean:.{digits}f} ± {sd:.{digits}f}"
 
 
@@ -98,8 +105,16 @@ def _tests(tr) -> list[str]:
         lines.append(f"- One-way ANOVA on F between the {len(t.groups)} rows with at least two successful runs: "
                      f"F = {t.anova_f:.3g}, p = {t.anova_p:.3g}.")
         others = [g for g in t.groups if g != t.best]
-        cells = ", ".join(f"{g} p = {t.tukey_p[(t.best, g)]:.3g}" for g in others)
-        lines.append(f"- Lowest mean F: **{t.best}**. Tukey HSD, {t.best} against each other row: {cells}.")
+        if t.best in t.groups:
+            cells = ", ".join(f"{g} p = {t.tukey_p[(t.best, g)]:.3g}" for g in others)
+            lines.append(f"- Lowest mean F: **{t.best}**. Tukey HSD, {t.best} against each other row: {cells}.")
+        else:
+            lines.append(f"- Lowest mean F: **{t.best}** (one successful run: not in the tests).")
+    same = _same_paths(tr)
+    if same:
+        lines.append("- Caution: " + "; ".join(", ".join(g) for g in same) + " give identical paths (the same L, C, A "
+                     "and S in every run), so between them F, the ANOVA and Tukey HSD measure only the search's node "
+                     "count and T (timing noise), not the path.")
     changed = [c for c in tr.sensitivity if c["changed"]]
     best_moved = [c for c in tr.sensitivity if not c["best_same"]]
     lines.append(f"- Weight sensitivity (each of the six weights {WEIGHT_STEP:+g} and {-WEIGHT_STEP:+g}, the others "
@@ -110,22 +125,36 @@ def _tests(tr) -> list[str]:
     return lines
 
 
+def _same_paths(tr) -> list[list[str]]:
+    """Groups of rows whose every successful run has the same path metrics L, S, C, A (their F
+    differs by the node count and T only)."""
+    keys = {}
+    for st in tr.stats:
+        mine = [r for r in tr.rows if r["algorithm"] == st.label and r["status"] == "ok"]
+        if not mine:
+            continue
+        sig = {tuple(round(r[k], 9) for k in ("L", "S", "C", "A")) for r in mine}
+        if len(sig) == 1:
+            keys.setdefault(sig.pop(), []).append(st.label)
+    return [g for g in keys.values() if len(g) > 1]
+
+
 def _flight_table(tr) -> list[str]:
-    lines = ["| planner | flown | bounds held | flight time (s) | worst lateral acc. (m/s²) | worst swing (deg) | "
-             "walking pace in mid-air (s) | what failed |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines = ["| planner | flown (every bound held) | flight time (s) | worst lateral acc. (m/s²) | worst swing (deg) | "
+             "walking pace in mid-air (s) | what failed |", "| --- | --- | --- | --- | --- | --- | --- |"]
     for label in tr.labels:
         mine = [f for f in tr.flights if f["algorithm"] == label]
         ok = [f for f in mine if f["status"] == "ok"]
 
         def ms(key, digits):
             v = np.array([f[key] for f in ok], float)
-            return _pm(float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else 0.0, digits) if len(v) else "-"
+            return _pm(float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else math.nan, digits) if len(v) else "-"
 
-        held = sum(1 for f in ok if f["bounds_ok"])
-        failed = sorted({f["status"] if f["status"] != "ok" else f["failed_bounds"] for f in mine} - {""})
+        failed = sorted({f"{f['status']}" + (f" ({f['failed_bounds']})" if f["failed_bounds"] else "")
+                         for f in mine if f["status"] != "ok"})
         example = next((f["message"] for f in mine if f["status"] not in ("ok", "no_path")), "")
         why = ", ".join(failed) + (f" (\"{example[:120]}\")" if example else "")
-        lines.append(f"| {PAPER_NAMES.get(label, label)} | {len(ok)}/{len(mine)} | {held}/{len(mine)} | {ms('flight_time_s', 1)} | "
+        lines.append(f"| {PAPER_NAMES.get(label, label)} | {len(ok)}/{len(mine)} | {ms('flight_time_s', 1)} | "
                      f"{ms('a_lat_max', 2)} | {ms('swing_max_deg', 2)} | {ms('slow_in_mid_air_s', 1)} | {why} |")
     return lines
 
@@ -193,7 +222,7 @@ def claims(result) -> list[str]:
         at1 = next(s for s in st if s.label == "lambda=1")
         same = [s.label for s in st if s is not best and all(abs(s.mean[k] - best.mean[k]) < 1e-9 for k in ("L", "C", "A", "S"))]
         note = (f"; but {', '.join(same)} give the same path as {best.label} (the same L, C, A and S), so between them F "
-                "differs only through T, the timing noise" if same else "")
+                "differs only through the node count and T, the timing noise" if same else "")
         out.append(f"- Table 9, \"lambda = 1 minimises F\": {'holds' if best.label == 'lambda=1' else 'does not hold'} "
                    f"(lowest mean F at {best.label}, {best.mean['F']:.3f}; at lambda=1 {at1.mean['F']:.3f}{note}).")
     tr = result.tables.get(8)
@@ -221,11 +250,13 @@ def _budget_note(result) -> list[str]:
 
 def summary_markdown(result) -> str:
     """The summary of an :class:`~trajopt.evaluation.evaluate.EvaluationResult` as markdown."""
+    counts = (" (the paper's counts)" if result.paper_counts else
+              " (not the paper's counts: " + ", ".join(f"{t}: {n}" for t, n in PAPER_RUNS.items()) + ")")
+    subset = (["F is min-max scaled over the rows that ran (`--planners`), so it is not comparable with a full "
+               "evaluation's.", ""] if result.subset else [])
     lines = ["# The paper's evaluation (section 5), rerun", "",
-             f"Made by `python -m trajopt.evaluate{' --quick' if result.quick else ''}` on {result.where}, in "
-             f"{result.elapsed_s:.0f} s. Runs per row: " + ", ".join(f"Table {t} {n}" for t, n in result.runs.items())
-             + (" (--quick: not the paper's counts, " + ", ".join(f"{t}: {n}" for t, n in PAPER_RUNS.items()) + ")"
-                if result.quick else " (the paper's counts)") + ". Run k has seed k.", "",
+             f"Made by `{result.command}` on {result.where}, in {result.elapsed_s:.0f} s. Runs per row: "
+             + ", ".join(f"Table {t} {n}" for t, n in result.runs.items()) + counts + ". Run k has seed k.", "", *subset,
              "How to read it:", "",
              "- Each cell is mean ± sd over the row's runs whose status is ok; `ok` is how many were. A run that failed "
              "is a row of `tableN.csv` with its status, never dropped.",
@@ -235,8 +266,8 @@ def summary_markdown(result) -> str:
              "weights (" + ", ".join(f"{k} {v:g}" for k, v in PAPER_WEIGHTS.items()) + ") and the node column as N; "
              "lower is better. F includes T, so it carries timing noise. A row's F is over its successful runs only: "
              "a planner that fails on the hard legs is scored on the easy ones, so read F beside `ok`.",
-             "- Standard A*, Theta* and the basic APF take no seed: their spread over runs is timing noise only "
-             "(T, and F through T).",
+             f"- {', '.join(PAPER_NAMES[a] for a in UNSEEDED)} take no seed: their spread over runs is timing noise "
+             "only (T, and F through T).",
              "- Our worlds are built from the paper's description, not its files: lengths differ world to world "
              "(the README explains the warehouse's shelves).", "", *_budget_note(result), ""]
     for t, tr in result.tables.items():
@@ -251,8 +282,9 @@ def summary_markdown(result) -> str:
             lines += ["### What the payload feels (beyond the paper)", "",
                       "Every run's path flown through the corridor, min snap and retiming (`trajopt.route.fly_route`); "
                       "the worst values over the flight, mean ± sd over the flown runs. 'Walking pace in mid-air' is the "
-                      "time below 0.5 m/s more than 5 m from any stop, where corners too tight for the curve are slowed "
-                      "for.", "", *_flight_table(tr), "", "Does a smoother path give a calmer, faster flight?", "",
+                      f"time below {JUDGING_SPEED:g} m/s more than {STOP_RADIUS_M:g} m from any stop, where corners too "
+                      "tight for the curve are slowed for. A flight is flown only when every bound holds on dense "
+                      "samples; the rest are `infeasible` rows naming the bound.", "", *_flight_table(tr), "", "Does a smoother path give a calmer, faster flight?", "",
                       *_smooth_vs_flight(tr), ""]
     lines += ["## The paper's claims beside ours", "", *claims(result), ""]
     figs = [f for f in result.files if f.suffix == ".png"]

@@ -40,7 +40,7 @@ LAMBDAS = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 5.0, 10.0, 20.0)
 #: iterations per leg of the sampling planners, by the leg's domain (see the module docstring)
 SAMPLING_ITERATIONS = {"indoor": {"rrt_star": 4000, "informed_rrt_star": 4500},
                        "outdoor": {"rrt_star": 300, "informed_rrt_star": 400}}
-#: --quick: a tenth of that indoors, the same outdoors (already small)
+#: --quick: about a quarter of that indoors, the same outdoors (already small)
 QUICK_SAMPLING_ITERATIONS = {"indoor": {"rrt_star": 1000, "informed_rrt_star": 1000},
                              "outdoor": {"rrt_star": 300, "informed_rrt_star": 400}}
 
