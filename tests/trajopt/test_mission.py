@@ -130,11 +130,26 @@ def test_position_velocity_acceleration_are_continuous_at_every_knot(mission):
         right = c[1:, :, d] * math.factorial(d) / T[1:, None] ** d  # start of segment i
         scale = max(1.0, float(np.abs(left).max()))
         assert np.abs(left - right).max() <= 1e-6 * scale, f"derivative {d} jumps"
-    # the indoor-outdoor junctions lie inside one flight: continuous there without a stop
+    # the indoor-boundary junctions lie inside a flight (the exit bay is flown through without a
+    # stop); the boundary-outdoor ones are the top of a vertical column, where the drone is at rest
     names = [j.between for j in mission.junctions]
     assert names == ["indoor -> boundary", "boundary -> outdoor", "outdoor -> boundary", "boundary -> indoor"]
-    for t in [j.t for j in mission.junctions]:
-        assert np.linalg.norm(tr.velocity([t])[0]) > 0.1
+    speeds = [np.linalg.norm(tr.velocity([j.t])[0]) for j in mission.junctions]
+    assert speeds[0] > 0.1 and speeds[3] > 0.1 and speeds[1] < 1e-6 and speeds[2] < 1e-6
+
+
+def test_the_columns_are_vertical(mission):
+    # the ascent and descent start and end at rest and fly straight up and down the column's axis
+    tr = mission.trajectory
+    axis = mission.points["start"] * 0 + [100.0, 100.0, 0.0]
+    drift = 0.0
+    for a, b in mission.columns:
+        p = tr.position(np.linspace(a, b, 4001))
+        drift = max(drift, float(np.abs(p[:, :2] - axis[:2]).max()))
+        assert np.linalg.norm(tr.velocity([a])[0]) < 1e-9 and np.linalg.norm(tr.velocity([b])[0]) < 1e-9
+        assert abs(p[-1, 2] - p[0, 2]) == pytest.approx(20.0)
+    assert drift <= 0.5 and drift < 1e-6  # the issue's bound, and what a straight rest-to-rest min snap gives
+    assert summary(mission)["column_drift_m"] == pytest.approx(drift, abs=1e-9)
 
 
 def test_the_whole_mission_is_within_range(mission):
@@ -162,7 +177,10 @@ def test_hover_and_a_shorter_route(world):
     p = m.trajectory.position(np.linspace(t_arrive, t_arrive + 3.0, 31))
     assert np.allclose(p, DELIVERY_POINTS[0], atol=1e-9)
     assert m.report.ok
-    assert len(m.flights) == 2
+    # start -> transition, the ascent, take-off -> D1, D1 -> take-off, the descent, transition -> start
+    assert len(m.flights) == 6
+    hovers = [k for k in range(len(m.trajectory.durations)) if m.trajectory.coeffs[k, :, 1:].any() == 0]
+    assert len(hovers) == 1  # the hover is at the delivery point, not at the columns' ends
 
 
 def test_bad_options_name_the_field(world):
@@ -174,6 +192,8 @@ def test_bad_options_name_the_field(world):
         MissionOptions(hover_s=2, stop_at_deliveries=False)
     with pytest.raises(ValueError, match="mission.outdoor_band"):
         MissionOptions(outdoor_band=(50, 20))
+    with pytest.raises(ValueError, match="mission.vertical_columns"):
+        MissionOptions(vertical_columns="yes")
     with pytest.raises(ValueError, match="mission.colour"):
         MissionOptions.from_dict({"colour": "red"})
 
@@ -214,8 +234,12 @@ def test_cli_mission_input_errors(tmp_path):
 
 
 def test_fly_through_without_stops(world):
-    m = plan_mission(world, options=MissionOptions(route=("D1", "D2"), stop_at_deliveries=False))
+    m = plan_mission(world, options=MissionOptions(route=("D1", "D2"), stop_at_deliveries=False, vertical_columns=False))
     assert len(m.flights) == 1 and m.report.ok
+    # without the stops the columns are flown at speed, inside the column's box
+    for a, b in m.columns:
+        p = m.trajectory.position(np.linspace(a, b, 1001))
+        assert np.abs(p[:, :2] - [100.0, 100.0]).max() <= m.options.boundary_margin + 1e-9
     t = m.arrivals["D1"][0]
     assert np.allclose(m.trajectory.position([t])[0], DELIVERY_POINTS[0], atol=1e-6)
     assert np.linalg.norm(m.trajectory.velocity([t])[0]) > 1.0  # flown through, not stopped at

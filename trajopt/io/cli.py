@@ -56,8 +56,8 @@ start -> warehouse exit -> ascent -> the delivery points -> back to the start, w
 optional "mission" object (all fields optional):
 
     "mission": {"route": ["D1", "D2", "D3", "D4", "D5", "D6"], "stop_at_deliveries": true,
-                "hover_s": 0.0, "indoor_band": [0.5, 4.5], "outdoor_band": [10.0, 95.0],
-                "boundary_margin": 4.0}
+                "hover_s": 0.0, "vertical_columns": true, "indoor_band": [0.5, 4.5],
+                "outdoor_band": [10.0, 95.0], "boundary_margin": 4.0}
 
 There "waypoints" is optional (given, they are the delivery points, in place of the route);
 limits.h_min and h_max are not accepted (each domain has its band), and the limits take two

@@ -18,6 +18,7 @@ from constraints import InfeasibleError, InputError
 from constraints.kinematics import JUDGING_SPEED
 
 from .. import worlds
+from ..metrics import STOP_RADIUS_M
 from ..mission import PAPER_HYBRID
 from . import plotting
 from .files import write_all
@@ -134,9 +135,11 @@ def _payload_rows(doc) -> list:
         f"{c['ascent_acceleration']['limit']:.2f} |",
         f"| minimum clearance (centre to nearest real box) | {c['clearance']['worst']:.2f} m | >= "
         f"{c['clearance']['limit']:.2f} (bounding sphere + safety distance) |",
-        f"| time below {JUDGING_SPEED:g} m/s in mid-air (tight corners, > 5 m from any stop) | {mi['slow_in_mid_air_s']:.1f} s | |",
-        f"| sideways drift in the ascent and descent columns (per axis) | {mi['column_drift_m']:.2f} m | "
-        f"{mi['options']['boundary_margin']:g} (the column's box) |",
+        f"| time below {JUDGING_SPEED:g} m/s in mid-air (tight corners, > {STOP_RADIUS_M:g} m from any stop) | "
+        f"{mi['slow_in_mid_air_s']:.1f} s | target under 2 s |",
+        f"| sideways drift in the ascent and descent columns (per axis) | {mi['column_drift_m']:.2g} m | "
+        + ("0.5 (vertical columns: at rest at both ends, straight up and down) |" if mi["options"]["vertical_columns"]
+           else f"{mi['options']['boundary_margin']:g} (the column's box) |"),
     ]
 
 
@@ -152,9 +155,10 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
         "writes them), `overview_3d.png`, `top.png`, `indoor.png`, `exit_3d.png`, `profiles.png`.",
         "",
         f"Flight: {doc['duration_s']:.1f} s, {doc['length_m']:.1f} m flown (range {c['range']['limit']:.0f} m), "
-        f"{len(mi['flights'])} rest-to-rest flight" + ("s (a stop at each delivery point"
-                                                       + (f", {mi['options']['hover_s']:g} s hover" if mi['options']['hover_s'] else "")
-                                                       + ")." if mi["options"]["stop_at_deliveries"] else ", through the delivery points without stopping."),
+        f"{len(mi['flights'])} rest-to-rest flight" + ("s (" if len(mi["flights"]) > 1 else " (")
+        + ("a stop at each delivery point" + (f", {mi['options']['hover_s']:g} s hover" if mi['options']['hover_s'] else "")
+           if mi["options"]["stop_at_deliveries"] else "through the delivery points without stopping")
+        + ("; at rest at the foot and the top of each vertical column" if mi["options"]["vertical_columns"] else "") + ").",
         "",
         "## Planning time",
         "",

@@ -21,7 +21,10 @@ class MissionOptions:
 
     route: names of the world's points to deliver to, in order (default D1 ... D6, Table 2);
     stop_at_deliveries: come to rest at each delivery point (default True: a parcel is released
-    there); hover_s: seconds to hover there (default 0; needs the stop); indoor_band,
+    there); hover_s: seconds to hover there (default 0; needs the stop); vertical_columns: the
+    ascent and descent start and end at rest and fly straight up and down (default True;
+    False: they pass through at speed, and the drone may drift sideways in the column's box,
+    up to ``boundary_margin``); indoor_band,
     outdoor_band: altitude bands (m) of the two domains (the warehouse's 0.5-4.5 m under its
     5 m roof; outdoors 10-95 m, under the 100 m ceiling of the city model and over the lowest
     buildings' rooftop clutter); boundary_margin: how far (m) the boxes of the exit and the
@@ -31,6 +34,7 @@ class MissionOptions:
     route: tuple = DEFAULT_ROUTE
     stop_at_deliveries: bool = True
     hover_s: float = 0.0
+    vertical_columns: bool = True
     indoor_band: tuple = WAREHOUSE_BAND
     outdoor_band: tuple = CITY_BAND
     boundary_margin: float = 4.0
@@ -42,8 +46,9 @@ class MissionOptions:
             if self.route[i] == self.route[i - 1]:
                 raise InputError(("mission", "route", i), f"{self.route[i]!r} again right after itself (one visit is one stop)")
         object.__setattr__(self, "route", tuple(self.route))
-        if not isinstance(self.stop_at_deliveries, bool):
-            raise InputError(("mission", "stop_at_deliveries"), f"expected true or false, got {self.stop_at_deliveries!r}")
+        for name in ("stop_at_deliveries", "vertical_columns"):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(("mission", name), f"expected true or false, got {getattr(self, name)!r}")
         for name, lo in (("hover_s", 0.0), ("boundary_margin", 0.5)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < lo:

@@ -74,10 +74,16 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
     indoor_out, outdoor, indoor_back = search_legs(m, planner)
     exit_out, ascent, descent, exit_in = boundary_pieces(m)
     chain = indoor_out + [exit_out, ascent] + outdoor + [descent, exit_in] + indoor_back
-    first_delivery = len(indoor_out) + 2  # the chain piece after which the drone is at D1
-    flights = split_flights(chain, first_delivery, len(m.route) if m.options.stop_at_deliveries else 0)
+    i_exit = len(indoor_out)  # the exit piece; the ascent follows it, D1 is reached after the piece after that
+    deliveries = {i_exit + 2 + k for k in range(len(m.route))} if m.options.stop_at_deliveries else set()
+    i_descent = i_exit + 2 + len(outdoor)
+    # a vertical column starts and ends at rest: the climb bound outside it allows no steeper
+    # velocity, so turning into it at speed would swing the drone sideways inside it
+    columns = {i_exit, i_exit + 1, i_descent - 1, i_descent} if m.options.vertical_columns else set()
+    flights = split_flights(chain, deliveries | columns)
+    hover_after = [k < len(flights) - 1 and _last_piece(flights, k) in deliveries for k in range(len(flights))]
     flown = [fly(m, pieces, dt_check, method) for pieces in flights]
-    return join_and_check(m, flights, flown, dt_check, t0)
+    return join_and_check(m, flights, flown, dt_check, t0, hover_after)
 
 
 def validate(world, limits: Limits, options: MissionOptions, deliveries) -> _Mission:
@@ -194,18 +200,22 @@ def boundary_pieces(m: _Mission) -> tuple:
             piece(LegKind.ENTRY, m.transition, m.indoor_goal, "transition", "indoor_goal", exit_box))
 
 
-def split_flights(chain: list, first_stop: int, n_stops: int) -> list:
-    """The chain of pieces cut into rest-to-rest flights after pieces first_stop,
-    first_stop + 1, ... (n_stops of them; 0: one flight that passes through)."""
-    stops = {first_stop + k for k in range(n_stops)}
+def split_flights(chain: list, stops) -> list:
+    """The chain of pieces cut into rest-to-rest flights after each piece whose index is in
+    ``stops`` (none: one flight that passes through)."""
     flights, current = [], []
     for k, piece in enumerate(chain):
         current.append(piece)
-        if k in stops:
+        if k in stops and k < len(chain) - 1:
             flights.append(current)
             current = []
     flights.append(current)
     return flights
+
+
+def _last_piece(flights: list, k: int) -> int:
+    """The chain index of flight k's last piece."""
+    return sum(len(f) for f in flights[:k + 1]) - 1
 
 
 @dataclass
@@ -267,11 +277,13 @@ def _join(trajs) -> Trajectory:
     return Trajectory(coeffs, durations, waypoints=np.array(w), method=Method.JOINED)
 
 
-def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0: float) -> MissionResult:
-    """The flights (and hovers) stacked into one trajectory, the arrivals, junctions, columns
-    and bands in the joined time, and the report of every bound on the whole mission."""
+def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0: float, hover_after=None) -> MissionResult:
+    """The flights (and hovers, after the flights that end at a delivery point: hover_after
+    (F,) bool) stacked into one trajectory, the arrivals, junctions, columns and bands in the
+    joined time, and the report of every bound on the whole mission."""
+    hover_after = [f < len(flown) - 1 for f in range(len(flown))] if hover_after is None else hover_after
     trajs, flight_rows, seg_bands, seg_boxes, columns, junctions, arrivals = [], [], [], [], [], [], {}
-    t_offset = 0.0
+    t_offset, prev_kind = 0.0, None
     for f, fl in enumerate(flown):
         traj = fl.trajectory
         km = np.asarray(traj.knot_map)  # input segment start -> knot of the result
@@ -280,15 +292,16 @@ def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0:
             seg_bands.extend([fl.band_rows[i]] * (km[i + 1] - km[i]))
             if i in fl.exempt:
                 columns.append((float(knots[km[i]]), float(knots[km[i + 1]])))
-            if i > 0 and fl.kinds[i] != fl.kinds[i - 1]:
-                junctions.append(Junction(f"{fl.kinds[i - 1]} -> {fl.kinds[i]}", float(knots[km[i]])))
+            if prev_kind is not None and fl.kinds[i] != prev_kind:  # within a flight or where one meets the next
+                junctions.append(Junction(f"{prev_kind} -> {fl.kinds[i]}", float(knots[km[i]])))
+            prev_kind = fl.kinds[i]
         seg_boxes.extend(traj.corridor)
         for (_, leg), k in zip(fl.pieces, fl.visit[1:]):
             arrivals.setdefault(leg.end, []).append(float(knots[km[k]]))
         trajs.append(traj)
         flight_rows.append(Flight(fl.name, float(t_offset), float(t_offset + traj.duration)))
         t_offset += traj.duration
-        if f < len(flown) - 1 and m.options.hover_s > 0:
+        if hover_after[f] and m.options.hover_s > 0:
             trajs.append(_hover(traj.position([traj.duration])[0], m.options.hover_s))
             p = trajs[-1].waypoints[0]
             seg_bands.append(m.options.outdoor_band)
