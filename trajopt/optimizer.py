@@ -116,22 +116,38 @@ def check_reachable(g: _Geometry, limits: Limits):
 
 def split_long(g: _Geometry, durations, max_piece_s: float):
     """Cut segments longer than max_piece_s seconds into equal pieces (knots placed on the
-    segment, the same box): a long polynomial's Bernstein hull is a loose bound, and tight
-    boxes then make the QP infeasible. Returns the new geometry and durations."""
+    segment): a long polynomial's Bernstein hull is a loose bound, and tight boxes then make the
+    QP infeasible. Each piece keeps its segment's box cut, along the segment's main axis, to the
+    piece's own stretch (and half a piece either side): with the whole box, the free knots of a
+    long straight tube could slide together along it, and the curve would idle where they
+    bunch (a near-stop with a cusp, flown at walking pace), because the pieces' durations are
+    fixed. Returns the new geometry and durations."""
     n = np.maximum(1, np.ceil(durations / max_piece_s).astype(int))
     if g.boxes is None or (n == 1).all():  # without boxes the knots are the waypoints
         return g, durations
     w = g.w
-    pts, dur, parent = [w[0]], [], []
+    pts, dur, parent, boxes = [w[0]], [], [], []
     for i, k in enumerate(n):
-        f = np.arange(1, k + 1) / k
-        pts.extend(w[i] + f[:, None] * (w[i + 1] - w[i]))
+        f = np.arange(0, k + 1) / k
+        ends = w[i] + f[:, None] * (w[i + 1] - w[i])
+        pts.extend(ends[1:])
         dur.extend([durations[i] / k] * k)
         parent.extend([i] * k)
+        box = g.boxes[i]
+        if k == 1:
+            boxes.append(box)
+            continue
+        ax = int(np.argmax(np.abs(w[i + 1] - w[i])))
+        half = 0.5 * abs(w[i + 1, ax] - w[i, ax]) / k
+        for j in range(k):
+            b = box.copy()
+            lo, hi = sorted((ends[j, ax], ends[j + 1, ax]))
+            b[ax], b[ax + 3] = max(box[ax], lo - half), min(box[ax + 3], hi + half)
+            boxes.append(b)
     parent = np.array(parent)
     exempt = tuple(int(j) for j in np.flatnonzero(np.isin(parent, list(g.climb_exempt))))
     index = np.concatenate([[0], np.cumsum(n)])
-    return _Geometry(np.array(pts), g.boxes[parent], exempt, index), np.array(dur)
+    return _Geometry(np.array(pts), np.array(boxes), exempt, index), np.array(dur)
 
 
 def _bends_too_hard(traj, limits, climb_exempt, dt):

@@ -152,6 +152,21 @@ def test_the_columns_are_vertical(mission):
     assert summary(mission)["column_drift_m"] == pytest.approx(drift, abs=1e-9)
 
 
+def test_the_city_flights_never_idle_at_walking_pace(mission):
+    # in the city the curve is smooth enough to be flown above the judging speed everywhere but
+    # at the stops (the pieces of a long street keep their stretch of its box: their free knots
+    # once bunched up in one, a near-stop flown at walking pace, 19 s over three flights)
+    from trajopt.metrics import slow_in_mid_air_s
+
+    city = [(f, t) for f, t in zip(mission.flights, mission.flight_trajectories)
+            if f.name.startswith(("takeoff", "D")) and "transition" not in f.name]
+    assert len(city) == 7
+    for f, traj in city:
+        s = traj.sample(0.05)
+        ends = traj.position([0.0, traj.duration])
+        assert slow_in_mid_air_s(s, 0.05, ends) == 0.0, f.name
+
+
 def test_the_whole_mission_is_within_range(mission):
     L = mission.trajectory.length()
     assert L <= Limits().range_max

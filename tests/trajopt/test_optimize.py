@@ -107,3 +107,30 @@ def test_a_chord_steeper_than_the_climb_bound_is_named():
     assert e.value.failed == ["climb_angle"]
     tr = optimize([[0, 0, 1.0], [0, 0, 4.0]], Limits(), climb_exempt=[0])  # a vertical ascent, exempt
     assert tr.report.ok
+
+
+def test_the_pieces_of_a_long_tube_keep_their_stretch_and_the_flight_never_idles():
+    # one long straight segment in a wide box (as the corridor of a long city street gives):
+    # cut into pieces, each piece keeps its own stretch of the box, so the free knots cannot
+    # bunch up and the curve does not idle (walking pace) in the middle of the tube
+    from trajopt.corridor import Corridor
+    from trajopt.metrics import slow_in_mid_air_s
+    from trajopt.optimizer import _Geometry, split_long
+
+    w = np.array([[0.0, 0.0, 30.0], [1000.0, 0.0, 30.0], [1000.0, 300.0, 30.0]])
+    boxes = np.array([[-10.0, -10.0, 20.0, 1010.0, 10.0, 40.0], [990.0, -10.0, 20.0, 1010.0, 310.0, 40.0]])
+    g, dur = split_long(_Geometry(w, boxes, (), np.arange(3)), np.array([200.0, 60.0]), 8.0)
+    assert len(g.w) > 30 and np.isclose(dur.sum(), 260.0)
+    for i in range(len(g.w) - 1):  # each piece lies in its box, and its box is its own stretch
+        b = g.boxes[i]
+        assert np.all(g.w[i] >= b[:3] - 1e-9) and np.all(g.w[i + 1] <= b[3:] + 1e-9)
+        ax = int(np.argmax(np.abs(g.w[i + 1] - g.w[i])))
+        assert b[ax + 3] - b[ax] <= 2 * abs(g.w[i + 1, ax] - g.w[i, ax]) + 1e-9
+    lim = Limits(h_min=10.0, h_max=95.0)
+    traj = optimize(None, lim, corridor=Corridor(w, boxes), dt_check=0.05)
+    assert traj.report.ok
+    s = traj.sample(0.05)
+    assert slow_in_mid_air_s(s, 0.05, w[[0, -1]]) == 0.0  # at walking pace only near the two stops
+    knots = traj.position(traj.knots)[:, 0]
+    first_leg = knots[knots < 990.0]
+    assert np.all(np.diff(first_leg) > 0)  # the knots run along the tube in order
