@@ -16,8 +16,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("constraints", "search", "trajopt")
 #: libraries worth keeping out of ``import search`` / ``import trajopt`` (import time, memory)
+#: submodules heavy on their own, beyond their package (scipy.stats alone adds 0.3 s to an import)
+HEAVY_SUBMODULES = {"scipy.stats"}
 HEAVY = {"numba", "scipy", "toppra", "casadi", "cvxpy", "qpsolvers", "clarabel", "osqp", "matplotlib", "mpl_toolkits",
-         "ompl", "dask", "distributed", "tqdm"}
+         "ompl", "dask", "distributed", "tqdm"} | HEAVY_SUBMODULES
 
 
 def _modules() -> dict[str, Path]:
@@ -43,7 +45,8 @@ class _Import:
     def targets(self) -> list[str]:
         """The project modules (or the top-level library) this import loads."""
         if self.module.split(".")[0] not in PACKAGES:
-            return [self.module.split(".")[0]]
+            named = [self.module] + [f"{self.module}.{n}" for n in self.names]
+            return [self.module.split(".")[0]] + [m for m in named if m in HEAVY_SUBMODULES]
         subs = [f"{self.module}.{n}" for n in self.names if f"{self.module}.{n}" in MODULES]
         return subs if subs and len(subs) == len(self.names) else [self.module] + subs
 
@@ -221,5 +224,13 @@ def test_imports_inside_functions_only_keep_a_heavy_library_out():
 @pytest.mark.parametrize("package", ["search", "trajopt", "constraints"])
 def test_importing_a_package_stays_light(package):
     code = f"import sys, {package}; print(sorted(m for m in {sorted(HEAVY)!r} if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert out.stdout.strip() == "[]"
+
+
+def test_the_command_line_starts_without_the_evaluations_libraries():
+    # `trajopt solve` should not pay for `trajopt evaluate`: scipy.stats, Dask, tqdm, matplotlib
+    code = ("import sys, trajopt.io.cli; print(sorted(m for m in ['scipy.stats', 'dask', 'distributed', 'tqdm', "
+            "'matplotlib'] if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
     assert out.stdout.strip() == "[]"

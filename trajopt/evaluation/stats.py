@@ -8,7 +8,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import stats
 
 from ..metrics import PAPER_WEIGHTS, composite_score
 
@@ -114,6 +113,8 @@ class FTests:
 
 
 def f_tests(rows: list[dict], labels) -> FTests:
+    from scipy import stats  # 0.3 s to import: not on the command line's start
+
     groups = [(lab, np.array([r["F"] for r in rows if r["algorithm"] == lab and r["status"] == "ok"], float)) for lab in labels]
     groups = [(lab, g) for lab, g in groups if len(g)]
     if not groups:

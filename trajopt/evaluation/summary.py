@@ -7,7 +7,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import stats
 
 from ..metrics import PAPER_WEIGHTS
 from constraints.kinematics import JUDGING_SPEED
@@ -160,6 +159,8 @@ def _flight_table(tr) -> list[str]:
 
 
 def _spearman(x, y):
+    from scipy import stats  # 0.3 s to import: not on the command line's start
+
     if len(x) < 3 or np.ptp(x) == 0 or np.ptp(y) == 0:
         return math.nan, math.nan
     r = stats.spearmanr(x, y)
