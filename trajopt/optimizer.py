@@ -202,7 +202,8 @@ def raise_if_failed(traj: Trajectory, context: str = ""):
 
 
 def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str = "auto", obstacles=None,
-             climb_exempt=(), visit=(), dt_check: float = 0.02, timed: bool = True, max_piece_s: float = 8.0):
+             climb_exempt=(), visit=(), dt_check: float = 0.02, timed: bool = True, max_piece_s: float = 8.0,
+             allocation: str = "path"):
     """A minimum-snap trajectory through (or, with a corridor, along) the waypoints (M, 3) m,
     retimed under ``limits`` and checked on samples every dt_check s.
 
@@ -217,7 +218,11 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
     check; climb_exempt: segment indices a climb bound cannot apply to (vertical). timed:
     retime near time-optimally (:func:`trajopt.timing.retime`: a smooth time map, toppra as the
     reference); False keeps the min snap on the trapezoid allocation. max_piece_s: segments
-    longer than this (in the initial allocation) are cut into pieces.
+    longer than this (in the initial allocation) are cut into pieces. allocation: the time
+    allocation of :func:`trajopt.optim.minsnap.allocate_times`, "path" (one trapezoidal
+    profile over the whole polyline, the default) or "segment" (each segment from rest to rest:
+    slower in short segments, so the min snap idles and turns tighter there; measured on the
+    examples and the mission, "path" flies 0-12 % faster with no more time at walking pace).
 
     Returns the :class:`Trajectory` with its ``report``, ``method``, ``knot_map`` (the knot of
     each waypoint), ``corridor``, ``timings`` and ``reference_duration_s``. Raises
@@ -231,7 +236,7 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
         raise InputError("method", f"unknown {method!r} (valid: {', '.join(METHODS)})")
     g = read_geometry(waypoints, corridor, climb_exempt, visit)
     check_reachable(g, limits)
-    g, durations = split_long(g, allocate_times(g.w, limits.v_max, limits.a_max), max_piece_s)
+    g, durations = split_long(g, allocate_times(g.w, limits.v_max, limits.a_max, strategy=allocation), max_piece_s)
     visit = [int(g.index[i]) for i in visit]
     curve = shape_curve(g, durations, limits, method, visit, dt_check)
     if timed:

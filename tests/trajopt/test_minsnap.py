@@ -152,3 +152,12 @@ def test_path_allocation_is_one_trapezoid_over_the_whole_polyline():
     assert T[0] == pytest.approx(2.0 + 1.0)  # 5 m to reach 5 m/s in 2 s, then 5 m at 5 m/s
     with pytest.raises(ValueError, match="strategy"):
         allocate_times(w, 5.0, 2.5, strategy="even")
+
+
+def test_path_allocation_gives_a_tiny_segment_a_share_of_its_own_time():
+    from trajopt.optim.minsnap import PATH_FLOOR
+
+    w = np.array([[0, 0, 0], [100, 0, 0], [100.05, 0, 0], [200, 0, 0]], float)  # a 5 cm segment at cruise speed
+    T = allocate_times(w, 5.0, 2.5, strategy="path")
+    assert T[1] == pytest.approx(PATH_FLOOR * trapezoid_time(0.05, 5.0, 2.5))  # not 0.05 / 5 = 0.01 s
+    assert T[0] == pytest.approx(allocate_times(w[[0, 1, 3]], 5.0, 2.5, strategy="path")[0])  # the rest: the profile's

@@ -9,7 +9,9 @@ The reference is remade only for a change of the numbers that is meant, named he
 - issue 13: the delivery mission's columns are vertical, at rest at both ends
   (``mission.vertical_columns``); and a long segment cut into pieces gives each piece its own
   stretch of the segment's box, so the free knots of a long tube cannot bunch (the city and the
-  delivery examples changed; free space and the warehouse did not)."""
+  delivery examples changed; free space and the warehouse did not); then the time allocation
+  became one trapezoidal profile over the whole path (``optimize(allocation="path")``; every
+  example changed, each flying faster)."""
 
 from pathlib import Path
 

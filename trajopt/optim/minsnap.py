@@ -46,6 +46,13 @@ def trapezoid_time(distance, v_max: float, a_max: float):
     return np.where(d >= ramp, d / v_max + v_max / a_max, 2.0 * np.sqrt(np.maximum(d, 0.0) / a_max))
 
 
+#: the "path" allocation gives a segment at least this share of its own rest-to-rest time: a
+#: 8 cm segment at cruise speed (0.016 s) made Clarabel fail on the QP's conditioning (the snap
+#: weights scale as T^-7); 0.3 was the smallest share that held on the mission's flights, 0.6
+#: already slowed them (1585 s -> 1601 s)
+PATH_FLOOR = 0.3
+
+
 def allocate_times(waypoints, v_max: float, a_max: float, minimum: float = 1e-3, strategy: str = "segment") -> np.ndarray:
     """Time allocation, (N + 1, 3) waypoints -> (N,) seconds.
 
@@ -53,7 +60,8 @@ def allocate_times(waypoints, v_max: float, a_max: float, minimum: float = 1e-3,
     and a_max, conservative (the optimised trajectory does not stop at the waypoints; the
     retiming makes it time-optimal). "path": one trapezoidal profile over the whole polyline,
     each segment getting the time the profile spends on it, which suits corridors of many
-    short pieces (a per-segment allocation times them as if it stopped at every knot)."""
+    short pieces (a per-segment allocation times them as if it stopped at every knot); each
+    segment gets at least :data:`PATH_FLOOR` of its own rest-to-rest time."""
     w = np.asarray(waypoints, float)
     seg = np.linalg.norm(np.diff(w, axis=0), axis=1)
     if strategy == "segment":
@@ -73,7 +81,7 @@ def allocate_times(waypoints, v_max: float, a_max: float, minimum: float = 1e-3,
         down = (v - np.sqrt(np.maximum(v * v - 2.0 * a_max * down_x, 0.0))) / a_max
         return up + cruise + down
 
-    return np.maximum(np.diff(time_at(s)), minimum)
+    return np.maximum(np.maximum(np.diff(time_at(s)), PATH_FLOOR * trapezoid_time(seg, v_max, a_max)), minimum)
 
 
 # ------------------------------------------------------------------ the closed form
