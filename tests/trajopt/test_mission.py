@@ -152,6 +152,27 @@ def test_the_columns_are_vertical(mission):
     assert summary(mission)["column_drift_m"] == pytest.approx(drift, abs=1e-9)
 
 
+def test_curvature_is_held_by_the_curve_not_by_crawling(mission):
+    # the paper's curvature bound (Eq. 39) wherever the drone moves at the judging speed or more,
+    # and walking pace only near the stops (the target: under 2 s in mid-air)
+    from constraints.kinematics import JUDGING_SPEED
+    from trajopt.metrics import slow_in_mid_air_s
+
+    tr = mission.trajectory
+    s = tr.sample(0.01)
+    v, a = s["v"], s["a"]
+    speed = np.linalg.norm(v, axis=1)
+    moving = speed >= JUDGING_SPEED
+    kappa = np.linalg.norm(np.cross(v[moving], a[moving]), axis=1) / speed[moving] ** 3
+    assert kappa.max() <= 1.0 / mission.limits.r_min + 1e-9
+    stops = np.array(list(mission.points.values()) + [tr.position([t])[0] for col in mission.columns for t in col])
+    assert slow_in_mid_air_s(s, 0.01, stops) < 2.0
+    # the indoor goal ends the indoor leg's search; the flight rounds the turn into the exit
+    # near it, at the knot between the two pieces (in both of their boxes)
+    t_goal = mission.arrivals["indoor_goal"][0]
+    assert t_goal == pytest.approx(next(j.t for j in mission.junctions if j.between == "indoor -> boundary"))
+
+
 def test_the_city_flights_never_idle_at_walking_pace(mission):
     # in the city the curve is smooth enough to be flown above the judging speed everywhere but
     # at the stops (the pieces of a long street keep their stretch of its box: their free knots

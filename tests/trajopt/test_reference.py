@@ -11,7 +11,9 @@ The reference is remade only for a change of the numbers that is meant, named he
   stretch of the segment's box, so the free knots of a long tube cannot bunch (the city and the
   delivery examples changed; free space and the warehouse did not); then the time allocation
   became one trapezoidal profile over the whole path (``optimize(allocation="path")``; every
-  example changed, each flying faster)."""
+  example changed, each flying faster); then the mission's knot where the indoor leg meets
+  the exit bay became free within the two pieces' boxes (``trajopt.mission.plan.FREE_JOINTS``;
+  the delivery example changed)."""
 
 from pathlib import Path
 

@@ -231,10 +231,21 @@ class _Flown:
     pieces: list
 
 
+#: the joints at which a flight passes from one piece into the next without being held to the
+#: point itself: where an indoor leg meets the exit bay. The indoor goal only ends the search of
+#: the indoor leg; held there, the curve had to turn 52 deg into the 29.5 deg exit climb at the
+#: point, at about 1 m radius, flown at walking pace (8 s over the mission). Free, the knot
+#: moves within the two pieces' boxes and the turn is rounded above R_min.
+FREE_JOINTS = {(LegKind.INDOOR, LegKind.EXIT), (LegKind.ENTRY, LegKind.INDOOR)}
+
+
 def fly(m: _Mission, pieces: list, dt_check: float, method: str) -> _Flown:
-    """One rest-to-rest flight over its pieces as one corridor QP + retiming."""
+    """One rest-to-rest flight over its pieces as one corridor QP + retiming. The flight passes
+    through each piece's end point, except at the :data:`FREE_JOINTS`, where the knot is free
+    within the pieces' boxes."""
     w, boxes, exempt, visit, band_rows, kinds = [pieces[0][0].waypoints[0]], [], [], [0], [], []
-    for corridor, leg in pieces:
+    free = set()
+    for p, (corridor, leg) in enumerate(pieces):
         for i in range(len(corridor.boxes)):
             if leg.kind.in_column:
                 exempt.append(len(boxes))
@@ -243,11 +254,13 @@ def fly(m: _Mission, pieces: list, dt_check: float, method: str) -> _Flown:
             band_rows.append(m.bands[leg.domain])
             kinds.append(leg.domain)
         visit.append(len(w) - 1)
+        if p + 1 < len(pieces) and (leg.kind, pieces[p + 1][1].kind) in FREE_JOINTS:
+            free.add(len(w) - 1)
     w, boxes = np.array(w), np.array(boxes)
     name = f"{pieces[0][1].start} -> {pieces[-1][1].end}"
     try:
         traj = optimize(None, m.wide, corridor=Corridor(w, boxes), obstacles=m.obstacles, climb_exempt=exempt,
-                        visit=visit, dt_check=dt_check, method=method)
+                        visit=[k for k in visit if k not in free], dt_check=dt_check, method=method)
     except InfeasibleError as e:
         raise e.within(f"flight {name}") from None
     except InputError as e:
