@@ -62,9 +62,9 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
     ``options``); planner: ``{"algorithm": name, **options}`` for the legs (default the hybrid);
     deliveries: (K, 3) m delivery points to visit instead of ``options.route`` (named
     ``waypoints[i]`` in messages and arrivals); method: the optimiser of each flight (see
-    :func:`trajopt.optimize`); "qp" by default, not "auto": on flights of 50-200 segments the
-    NLP hit IPOPT's 2 s cap in every trial, and where the QP's curve bends tighter than R_min
-    the retiming slows to the corner pace, below the judging speed of curvature.
+    :func:`trajopt.optimize`); "qp" by default, not "auto": on flights of 36-200 segments the
+    NLP hit IPOPT's 2 s cap in every trial, and the QP's curve holds the curvature bound on the
+    mission's flights by itself (no walking pace in mid-air; tested).
     Raises ``search.NoPathError`` or :class:`InfeasibleError` when the mission cannot be flown,
     :class:`InputError` for bad input.
     """
