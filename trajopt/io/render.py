@@ -158,7 +158,9 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
         f"{len(mi['flights'])} rest-to-rest flight" + ("s (" if len(mi["flights"]) > 1 else " (")
         + ("a stop at each delivery point" + (f", {mi['options']['hover_s']:g} s hover" if mi['options']['hover_s'] else "")
            if mi["options"]["stop_at_deliveries"] else "through the delivery points without stopping")
-        + ("; at rest at the foot and the top of each vertical column" if mi["options"]["vertical_columns"] else "") + ").",
+        + ("; at rest at the foot and the top of each vertical column" if mi["options"]["vertical_columns"] else "") + ")."
+        + (f" Toppra's time-optimal bound on the same curves: {mi['reference_flight_time_s']:.1f} s, so the flight takes "
+           f"{doc['duration_s'] / mi['reference_flight_time_s']:.3f}x it (target 1.05x)." if mi.get("reference_flight_time_s") else ""),
         "",
         "## Planning time",
         "",

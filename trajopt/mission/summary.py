@@ -71,5 +71,9 @@ def summary(m: MissionResult, dt: float = 0.05) -> dict:
         "column_drift_m": drift,
         "stages_s": m.stages,
         "flight_time_s": m.trajectory.duration,
+        # toppra's time-optimal profile on each flight's own curve (the hovers added): a lower bound
+        "reference_flight_time_s": (sum(t.reference_duration_s for t in m.flight_trajectories)
+                                    + m.trajectory.duration - sum(t.duration for t in m.flight_trajectories)
+                                    if all(t.reference_duration_s for t in m.flight_trajectories) else None),
         "planning_time_s": m.planning_time_s,
     }
