@@ -118,10 +118,11 @@ def split_long(g: _Geometry, durations, max_piece_s: float):
     """Cut segments longer than max_piece_s seconds into equal pieces (knots placed on the
     segment): a long polynomial's Bernstein hull is a loose bound, and tight boxes then make the
     QP infeasible. Each piece keeps its segment's box cut, along the segment's main axis, to the
-    piece's own stretch (and half a piece either side): with the whole box, the free knots of a
-    long straight tube could slide together along it, and the curve would idle where they
-    bunch (a near-stop with a cusp, flown at walking pace), because the pieces' durations are
-    fixed. Returns the new geometry and durations."""
+    piece's own stretch and a quarter piece either side, so each knot stays within a quarter
+    piece of its place and neighbouring knots at least half a piece apart: with the whole box,
+    the free knots of a long straight tube slid together along it, and the curve idled where
+    they bunched (a near-stop with a cusp, flown at walking pace), because the pieces'
+    durations are fixed. Returns the new geometry and durations."""
     n = np.maximum(1, np.ceil(durations / max_piece_s).astype(int))
     if g.boxes is None or (n == 1).all():  # without boxes the knots are the waypoints
         return g, durations
@@ -138,11 +139,11 @@ def split_long(g: _Geometry, durations, max_piece_s: float):
             boxes.append(box)
             continue
         ax = int(np.argmax(np.abs(w[i + 1] - w[i])))
-        half = 0.5 * abs(w[i + 1, ax] - w[i, ax]) / k
+        margin = 0.25 * abs(w[i + 1, ax] - w[i, ax]) / k  # a quarter piece: neighbouring knots stay apart
         for j in range(k):
             b = box.copy()
             lo, hi = sorted((ends[j, ax], ends[j + 1, ax]))
-            b[ax], b[ax + 3] = max(box[ax], lo - half), min(box[ax + 3], hi + half)
+            b[ax], b[ax + 3] = max(box[ax], lo - margin), min(box[ax + 3], hi + margin)
             boxes.append(b)
     parent = np.array(parent)
     exempt = tuple(int(j) for j in np.flatnonzero(np.isin(parent, list(g.climb_exempt))))
@@ -203,14 +204,16 @@ def raise_if_failed(traj: Trajectory, context: str = ""):
 
 def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str = "auto", obstacles=None,
              climb_exempt=(), visit=(), dt_check: float = 0.02, timed: bool = True, max_piece_s: float = 8.0,
-             allocation: str = "path"):
+             allocation: str = "path", keep=()):
     """A minimum-snap trajectory through (or, with a corridor, along) the waypoints (M, 3) m,
     retimed under ``limits`` and checked on samples every dt_check s.
 
     corridor: a :class:`trajopt.corridor.Corridor` (its waypoints replace ``waypoints``) or
     (M - 1, 6) boxes, one per segment; with a corridor the knots may move inside the boxes,
     without one the trajectory passes through every waypoint; visit: indices of waypoints the
-    trajectory must pass through even with a corridor (the first and last always are).
+    trajectory must pass through even with a corridor (the first and last always are); keep:
+    indices of waypoints that stay knots of the result (the retiming never merges them into a
+    neighbour; ``knot_map`` finds them) but are free in their boxes.
     method: "closed_form" (waypoints and continuity only), "qp" (corridor, altitude band,
     climb-angle bound on top), "nlp" (the QP, then curvature, exact climb and lateral
     acceleration by CasADi + IPOPT), "auto" (the QP; the NLP where its curve bends too hard;
@@ -234,17 +237,20 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
         raise InputTypeError("limits", f"expected constraints.Limits, got {type(limits).__name__}")
     if method not in METHODS:
         raise InputError("method", f"unknown {method!r} (valid: {', '.join(METHODS)})")
+    if allocation not in ("path", "segment"):
+        raise InputError("allocation", f"unknown {allocation!r} (valid: path, segment)")
     g = read_geometry(waypoints, corridor, climb_exempt, visit)
     check_reachable(g, limits)
     g, durations = split_long(g, allocate_times(g.w, limits.v_max, limits.a_max, strategy=allocation), max_piece_s)
     visit = [int(g.index[i]) for i in visit]
+    keep = [int(g.index[i]) for i in keep]
     curve = shape_curve(g, durations, limits, method, visit, dt_check)
     if timed:
         held = curve.method in (Method.QP, Method.NLP)  # a curve the band and climb bound hold on
         fixed = None if g.boxes is None else [0, len(g.w) - 1, *visit]
         traj = retime(curve, limits, corridor=g.boxes, boxes=obstacles, z_band=limits.z_band if held else None,
                       tan_gamma=_tan_gamma(limits) if held else None, climb_exempt=g.climb_exempt, fixed=fixed,
-                      dt_check=dt_check)
+                      keep=keep, dt_check=dt_check)
     else:
         traj = curve
         exempt = [(traj.knots[i], traj.knots[i + 1]) for i in g.climb_exempt]

@@ -281,6 +281,17 @@ def test_fly_through_without_stops(world):
     assert np.linalg.norm(m.trajectory.velocity([t])[0]) > 1.0  # flown through, not stopped at
 
 
+def test_vertical_columns_without_stops_at_the_deliveries(world):
+    # the outdoor loop is one flight (take-off -> D1 -> D2 -> take-off), the columns stay vertical
+    m = plan_mission(world, options=MissionOptions(route=("D1", "D2"), stop_at_deliveries=False))
+    assert [f.name for f in m.flights] == ["start -> transition", "transition -> takeoff", "takeoff -> takeoff",
+                                           "takeoff -> transition", "transition -> start"]
+    assert m.report.ok and np.linalg.norm(m.trajectory.velocity([m.arrivals["D1"][0]])[0]) > 1.0
+    for a, b in m.columns:
+        p = m.trajectory.position(np.linspace(a, b, 501))
+        assert np.abs(p[:, :2] - [100.0, 100.0]).max() < 1e-6
+
+
 def test_cli_waypoints_are_the_delivery_points(tmp_path, delivery_world):
     task = tmp_path / "t.json"
     out = tmp_path / "o.json"

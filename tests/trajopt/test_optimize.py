@@ -117,20 +117,28 @@ def test_the_pieces_of_a_long_tube_keep_their_stretch_and_the_flight_never_idles
     from trajopt.metrics import slow_in_mid_air_s
     from trajopt.optimizer import _Geometry, split_long
 
-    w = np.array([[0.0, 0.0, 30.0], [1000.0, 0.0, 30.0], [1000.0, 300.0, 30.0]])
-    boxes = np.array([[-10.0, -10.0, 20.0, 1010.0, 10.0, 40.0], [990.0, -10.0, 20.0, 1010.0, 310.0, 40.0]])
+    w = np.array([[1000.0, 0.0, 30.0], [0.0, 0.0, 30.0], [0.0, 300.0, 30.0]])  # the first tube runs towards -x
+    boxes = np.array([[-10.0, -10.0, 20.0, 1010.0, 10.0, 40.0], [-10.0, -10.0, 20.0, 10.0, 310.0, 40.0]])
     g, dur = split_long(_Geometry(w, boxes, (), np.arange(3)), np.array([200.0, 60.0]), 8.0)
     assert len(g.w) > 30 and np.isclose(dur.sum(), 260.0)
     for i in range(len(g.w) - 1):  # each piece lies in its box, and its box is its own stretch
         b = g.boxes[i]
-        assert np.all(g.w[i] >= b[:3] - 1e-9) and np.all(g.w[i + 1] <= b[3:] + 1e-9)
+        for p in (g.w[i], g.w[i + 1]):
+            assert np.all(p >= b[:3] - 1e-9) and np.all(p <= b[3:] + 1e-9)
         ax = int(np.argmax(np.abs(g.w[i + 1] - g.w[i])))
-        assert b[ax + 3] - b[ax] <= 2 * abs(g.w[i + 1, ax] - g.w[i, ax]) + 1e-9
+        piece = abs(g.w[i + 1, ax] - g.w[i, ax])
+        assert b[ax + 3] - b[ax] <= 1.5 * piece + 1e-9  # a quarter piece either side
+    # a knot lies in the boxes of both its pieces: neighbouring knots stay half a piece apart
+    lo = np.maximum(g.boxes[:-1, 0], g.boxes[1:, 0])
+    hi = np.minimum(g.boxes[:-1, 3], g.boxes[1:, 3])
+    first = slice(0, int(np.flatnonzero(g.w[1:, 0] <= 1e-9)[0]))  # the knots inside the first tube
+    order = np.argsort(lo[first])
+    assert np.all(lo[first][order][1:] - hi[first][order][:-1] > 0)  # the knots' ranges do not overlap
     lim = Limits(h_min=10.0, h_max=95.0)
     traj = optimize(None, lim, corridor=Corridor(w, boxes), dt_check=0.05)
     assert traj.report.ok
     s = traj.sample(0.05)
     assert slow_in_mid_air_s(s, 0.05, w[[0, -1]]) == 0.0  # at walking pace only near the two stops
     knots = traj.position(traj.knots)[:, 0]
-    first_leg = knots[knots < 990.0]
-    assert np.all(np.diff(first_leg) > 0)  # the knots run along the tube in order
+    first_leg = knots[knots > 10.0]
+    assert np.all(np.diff(first_leg) < 0)  # the knots run along the tube in order

@@ -8,7 +8,8 @@ The reference is remade only for a change of the numbers that is meant, named he
 - the redesign (issue 10) kept them bit for bit (the file then came from commit 5aa0e58);
 - issue 13: the delivery mission's columns are vertical, at rest at both ends
   (``mission.vertical_columns``); and a long segment cut into pieces gives each piece its own
-  stretch of the segment's box, so the free knots of a long tube cannot bunch (the city and the
+  stretch of the segment's box (and a quarter piece either side), so the free knots of a long
+  tube cannot bunch (the city and the
   delivery examples changed; free space and the warehouse did not); then the time allocation
   became one trapezoidal profile over the whole path (``optimize(allocation="path")``; every
   example changed, each flying faster); then the mission's knot where the indoor leg meets

@@ -12,21 +12,25 @@ How the pieces join:
 * **The boundary** (the world's ``exit``: indoor goal [95, 95, 1] -> transition point
   [100, 100, 5] -> take-off point [100, 100, 25]) is flown as given, not searched: a box
   around each of its two segments, as wide as ``boundary_margin`` allows while keeping the
-  clearance from every real obstacle box, verified exactly (box-to-box distance). Its points
-  are fixed knots of the trajectory.
+  clearance from every real obstacle box, verified exactly (box-to-box distance). The
+  transition and take-off points are knots the trajectory passes through; the indoor goal ends
+  the indoor leg's search, and the knot there is free within the two pieces' boxes (held to
+  the point, the turn into the 29.5 deg exit climb was flown at walking pace).
 * **The ascent column** (transition -> take-off, and the descent back) is vertical, so the
   climb-angle bound cannot apply there: the column's segment is exempt from it (in the QP and
   in the report) and has its own bounds instead, ``ascent_speed_max`` on |v_z| and
   ``ascent_accel_max`` on |a_z| (``constraints.AscentSpeed``, ``AscentAcceleration``). The
-  report's climb-angle row names the exempt windows. The turns between the inclined exit and
-  the vertical column, and between the column and the first outdoor leg, happen inside the
-  column's box.
+  report's climb-angle row names the exempt windows. With ``vertical_columns`` (the default)
+  the column is flown from rest to rest, straight up (and down): outside it the climb bound
+  leaves no steeper velocity, so a drone entering it at speed would turn inside it, sideways in
+  its box. With ``vertical_columns=False`` it is flown through at speed, inside its box.
 * **Flights**: the trajectory stops at each delivery point (a parcel is released there; a
-  hover time can be added), so the mission is a chain of rest-to-rest flights, each one
-  corridor QP + retiming over every domain it crosses: the first runs start -> indoor goal ->
-  transition -> take-off -> D1 in one optimisation, so it is continuous up to jerk across the
-  indoor-outdoor junctions (the retiming writes C^3 pieces), with no stop there. With ``stop_at_deliveries=False`` the whole
-  mission is one flight that passes through the delivery points.
+  hover time can be added) and at the foot and top of each column, so the mission is a chain of
+  rest-to-rest flights, each one corridor QP + retiming over every domain it crosses: the
+  first runs start -> indoor goal -> transition in one optimisation, so it is continuous up to
+  jerk across the indoor-boundary junction (the retiming writes C^3 pieces), with no stop
+  there. With ``stop_at_deliveries=False`` the outdoor loop (take-off -> the delivery points
+  -> take-off) is one flight; with ``vertical_columns=False`` too, the whole mission is.
 * **The report** is computed on the joined trajectory: every bound of the limits on dense
   samples, the altitude band of each segment's domain, the clearance from every real obstacle
   box indoors and out, the corridor, the range (15 km) over the whole mission, and the ascent

@@ -64,7 +64,8 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
     ``waypoints[i]`` in messages and arrivals); method: the optimiser of each flight (see
     :func:`trajopt.optimize`); "qp" by default, not "auto": on flights of 36-200 segments the
     NLP hit IPOPT's 2 s cap in every trial, and the QP's curve holds the curvature bound on the
-    mission's flights by itself (no walking pace in mid-air; tested).
+    mission's flights by itself (no walking pace in mid-air in the example; the test holds it
+    under 2 s).
     Raises ``search.NoPathError`` or :class:`InfeasibleError` when the mission cannot be flown,
     :class:`InputError` for bad input.
     """
@@ -75,13 +76,13 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
     exit_out, ascent, descent, exit_in = boundary_pieces(m)
     chain = indoor_out + [exit_out, ascent] + outdoor + [descent, exit_in] + indoor_back
     i_exit = len(indoor_out)  # the exit piece; the ascent follows it, D1 is reached after the piece after that
-    deliveries = {i_exit + 2 + k for k in range(len(m.route))} if m.options.stop_at_deliveries else set()
+    at_delivery = {i_exit + 2 + k for k in range(len(m.route))} if m.options.stop_at_deliveries else set()
     i_descent = i_exit + 2 + len(outdoor)
     # a vertical column starts and ends at rest: the climb bound outside it allows no steeper
     # velocity, so turning into it at speed would swing the drone sideways inside it
     columns = {i_exit, i_exit + 1, i_descent - 1, i_descent} if m.options.vertical_columns else set()
-    flights = split_flights(chain, deliveries | columns)
-    hover_after = [k < len(flights) - 1 and _last_piece(flights, k) in deliveries for k in range(len(flights))]
+    flights = split_flights(chain, at_delivery | columns)
+    hover_after = [k < len(flights) - 1 and _last_piece(flights, k) in at_delivery for k in range(len(flights))]
     flown = [fly(m, pieces, dt_check, method) for pieces in flights]
     return join_and_check(m, flights, flown, dt_check, t0, hover_after)
 
@@ -260,7 +261,8 @@ def fly(m: _Mission, pieces: list, dt_check: float, method: str) -> _Flown:
     name = f"{pieces[0][1].start} -> {pieces[-1][1].end}"
     try:
         traj = optimize(None, m.wide, corridor=Corridor(w, boxes), obstacles=m.obstacles, climb_exempt=exempt,
-                        visit=[k for k in visit if k not in free], dt_check=dt_check, method=method)
+                        visit=[k for k in visit if k not in free], keep=sorted(free), dt_check=dt_check,
+                        method=method)
     except InfeasibleError as e:
         raise e.within(f"flight {name}") from None
     except InputError as e:
@@ -290,11 +292,10 @@ def _join(trajs) -> Trajectory:
     return Trajectory(coeffs, durations, waypoints=np.array(w), method=Method.JOINED)
 
 
-def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0: float, hover_after=None) -> MissionResult:
+def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0: float, hover_after: list) -> MissionResult:
     """The flights (and hovers, after the flights that end at a delivery point: hover_after
     (F,) bool) stacked into one trajectory, the arrivals, junctions, columns and bands in the
     joined time, and the report of every bound on the whole mission."""
-    hover_after = [f < len(flown) - 1 for f in range(len(flown))] if hover_after is None else hover_after
     trajs, flight_rows, seg_bands, seg_boxes, columns, junctions, arrivals = [], [], [], [], [], [], {}
     t_offset, prev_kind = 0.0, None
     for f, fl in enumerate(flown):

@@ -99,7 +99,8 @@ class MissionResult:
     the :class:`Leg` list in flight order; flights: each rest-to-rest :class:`Flight`, and
     ``flight_trajectories`` the trajectory of each (what its optimiser and retiming recorded);
     arrivals: point name -> [times, s] at that point (the take-off point, visited twice, has
-    two); junctions: where the domain changes; columns: (t0, t1) s of the ascent and descent
+    two; for the indoor goal, which ends the indoor leg's search but is not held, the time at
+    the knot between the indoor leg and the exit, within a few metres of it); junctions: where the domain changes; columns: (t0, t1) s of the ascent and descent
     columns (exempt from the climb angle); altitude_bands: the band in force over time;
     route: the delivery points' names in order, ``points`` name -> (3,) m; obstacles: the
     world's real boxes (K, 6); planning_time_s: wall time of every stage, ``stages`` stage ->

@@ -61,7 +61,9 @@ def allocate_times(waypoints, v_max: float, a_max: float, minimum: float = 1e-3,
     retiming makes it time-optimal). "path": one trapezoidal profile over the whole polyline,
     each segment getting the time the profile spends on it, which suits corridors of many
     short pieces (a per-segment allocation times them as if it stopped at every knot); each
-    segment gets at least :data:`PATH_FLOOR` of its own rest-to-rest time."""
+    segment gets at least :data:`PATH_FLOOR` of its own rest-to-rest time (at 5 m/s and
+    2.5 m/s^2 that floor sets every segment under 3.6 m, so the total can exceed the one
+    profile's time)."""
     w = np.asarray(waypoints, float)
     seg = np.linalg.norm(np.diff(w, axis=0), axis=1)
     if strategy == "segment":

@@ -18,16 +18,16 @@ __all__ = ["subdivide", "local_fit", "resolve"]
 log = logging.getLogger(__name__)
 
 
-def _groups(traj, new_time, piece_s, corridor, climb_exempt, fixed):
+def _groups(traj, new_time, piece_s, corridor, climb_exempt, fixed, keep=()):
     """Runs of consecutive segments of traj to re-solve as one stretch, with the box that holds
     the old curve over the whole run: a segment the profile crosses in under piece_s / 2 joins
     its neighbour when one of their boxes holds both (a piece much shorter in time than the
-    others makes the QP ill-conditioned: its snap weight grows as 1 / T^7). Knots in fixed,
-    and exempt segments, are never merged. Returns [(first, last, box or None)]."""
+    others makes the QP ill-conditioned: its snap weight grows as 1 / T^7). Knots in fixed or
+    keep, and exempt segments, are never merged. Returns [(first, last, box or None)]."""
     T_new = np.diff(new_time(traj.knots))
     keep_knot = np.zeros(traj.n_segments + 1, bool)
     keep_knot[[0, -1]] = True
-    for k in fixed or ():
+    for k in (*(fixed or ()), *keep):
         keep_knot[int(k)] = True
     for i in climb_exempt:
         keep_knot[[int(i), int(i) + 1]] = True
@@ -57,15 +57,15 @@ def _groups(traj, new_time, piece_s, corridor, climb_exempt, fixed):
     return groups
 
 
-def subdivide(traj, new_time, piece_s, min_spacing, corridor, climb_exempt, fixed=None):
+def subdivide(traj, new_time, piece_s, min_spacing, corridor, climb_exempt, fixed=None, keep=()):
     """Knots every ~piece_s seconds of the new timing, but no closer than min_spacing metres
     along the curve (dense knots where the flight is slow make the min-snap wiggle), over the
-    runs of :func:`_groups`: old-curve positions there (M + 1, 3), their durations (M,), each
+    runs of :func:`_groups` (fixed and keep: knots of traj never merged away): old-curve positions there (M + 1, 3), their durations (M,), each
     piece's box, the exempt pieces and the new index of each knot of traj (a knot merged
     away maps to the next kept one)."""
     pts, dur, box, parent = [traj.position([0.0])[0]], [], [], []
     knot_map = np.zeros(traj.n_segments + 1, int)
-    for i, j, gbox in _groups(traj, new_time, piece_s, corridor, climb_exempt, fixed):
+    for i, j, gbox in _groups(traj, new_time, piece_s, corridor, climb_exempt, fixed, keep):
         a, b = traj.knots[i], traj.knots[j + 1]
         ta_, tb_ = new_time(np.array([a, b]))
         seg_len = float(np.linalg.norm(np.diff(traj.position(np.linspace(a, b, 33)), axis=0), axis=1).sum())

@@ -39,7 +39,7 @@ log = logging.getLogger(__name__)
 
 
 def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
-           fixed=None, n_grid: int = 400, piece_s: float = 1.0, min_spacing: float = 1.0,
+           fixed=None, keep=(), n_grid: int = 400, piece_s: float = 1.0, min_spacing: float = 1.0,
            dt_check: float = 0.02, near_optimal: float = 1.20, worth_qp: float = 1.35) -> Trajectory:
     """The trajectory along traj's curve, timed close to time-optimally and smooth, with its
     report (checked on samples every dt_check seconds and at every knot), its ``retiming``,
@@ -61,7 +61,8 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
     corridor: (N, 6) boxes per segment of traj; boxes: obstacle boxes for the clearance check;
     z_band, tan_gamma: the altitude band and climb bound of the QP; climb_exempt: segments of
     traj exempt from the climb bound (a vertical ascent); fixed: knots of traj the re-solves
-    keep. Raises :class:`~constraints.errors.InfeasibleError` when toppra finds no profile.
+    keep in place; keep: knots they keep as knots (never merged into a neighbour), free to
+    move. Raises :class:`~constraints.errors.InfeasibleError` when toppra finds no profile.
     """
     t_start = time.perf_counter()
     climb_exempt = tuple(int(i) for i in climb_exempt)
@@ -77,10 +78,10 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
     if not settled(near_optimal):
         length = traj.length()
         spacing = max(min_spacing, length / 400)
-        candidates += _resolved_closed_form(traj, ref, piece_s, spacing, corridor, climb_exempt, fixed, z_band, fit, notes)
+        candidates += _resolved_closed_form(traj, ref, piece_s, spacing, corridor, climb_exempt, fixed, keep, z_band, fit, notes)
         if not settled(worth_qp):
-            candidates += _resolved_qp(traj, ref, piece_s, min_spacing, length, corridor, climb_exempt, fixed, z_band,
-                                       tan_gamma, fit, notes)
+            candidates += _resolved_qp(traj, ref, piece_s, min_spacing, length, corridor, climb_exempt, fixed, keep,
+                                       z_band, tan_gamma, fit, notes)
         candidates.append(fit(traj, corridor, climb_exempt, np.arange(traj.n_segments + 1), Retiming.UNIFORM))
     return _finish(traj, candidates, ref, notes, t_start)
 
@@ -121,10 +122,11 @@ def _time_mapped(traj, limits, corridor, climb_exempt, z_band, dt_check, fit, no
     return c
 
 
-def _resolved_closed_form(traj, ref, piece_s, spacing, corridor, climb_exempt, fixed, z_band, fit, notes):
+def _resolved_closed_form(traj, ref, piece_s, spacing, corridor, climb_exempt, fixed, keep, z_band, fit, notes):
     """(1) the closed form through knots pinned on traj's curve (O(N) per round); it keeps the
     corridor guarantee only if every piece's Bernstein hull is inside its box, checked exactly."""
-    w, durations, boxes, exempt, knot_map = subdivide(traj, ref.new_time, piece_s, spacing, corridor, climb_exempt, fixed)
+    w, durations, boxes, exempt, knot_map = subdivide(traj, ref.new_time, piece_s, spacing, corridor, climb_exempt, fixed,
+                                                      keep)
     cf, _, _ = local_fit(fit.limits, durations, exempt, lambda T: (closed_form(w, T), "closed_form"), fit.dt_check)
     if cf is not None and hull_inside(cf, boxes, z_band):
         return [fit(cf, boxes, exempt, knot_map, Retiming.RESOLVED_CLOSED_FORM)]
@@ -132,7 +134,8 @@ def _resolved_closed_form(traj, ref, piece_s, spacing, corridor, climb_exempt, f
     return []
 
 
-def _resolved_qp(traj, ref, piece_s, min_spacing, length, corridor, climb_exempt, fixed, z_band, tan_gamma, fit, notes):
+def _resolved_qp(traj, ref, piece_s, min_spacing, length, corridor, climb_exempt, fixed, keep, z_band, tan_gamma, fit,
+                 notes):
     """(2) the QP (corridor, band, climb) re-solved the same way: finer knots follow the profile
     better but make a bigger QP, which can stall, so coarser next; pinned to traj's curve, then
     (in a corridor) free but for the fixed knots (free knots can bunch up and leave the timing
@@ -140,7 +143,7 @@ def _resolved_qp(traj, ref, piece_s, min_spacing, length, corridor, climb_exempt
     sizes = [(piece_s, max(min_spacing, length / 200)), (4 * piece_s, max(16 * min_spacing, length / 50))]
     attempts = [(ps, ms, True) for ps, ms in sizes] + ([(ps, ms, False) for ps, ms in sizes] if corridor is not None else [])
     for ps, ms, pinned in attempts:
-        w, durations, boxes, exempt, knot_map = subdivide(traj, ref.new_time, ps, ms, corridor, climb_exempt, fixed)
+        w, durations, boxes, exempt, knot_map = subdivide(traj, ref.new_time, ps, ms, corridor, climb_exempt, fixed, keep)
         pin = True if pinned else (set(range(1, len(w) - 1)) if fixed is None else {int(knot_map[i]) for i in fixed})
         out, how, rounds = local_fit(fit.limits, durations, exempt,
                                      lambda T: resolve(w, T, boxes, z_band, tan_gamma, exempt, pin), fit.dt_check)
