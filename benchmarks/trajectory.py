@@ -147,8 +147,9 @@ def main(argv=None):
         traj = sol.trajectory
         if name == "delivery":
             tops = sum(f.reference_duration_s for f in sol.mission.flight_trajectories)
-            rows.append(("end to end, the whole mission (7 flights)", f"examples/{name}.json", "", ms,
-                         f"{traj.duration:.1f} s flight, toppra bound {tops:.1f} s", "< 100 ms warm"))
+            rows.append((f"end to end, the whole mission ({len(sol.mission.flights)} flights)", f"examples/{name}.json", "",
+                         ms, f"{traj.duration:.1f} s flight, toppra bound {tops:.1f} s ({traj.duration / tops:.3f}x; "
+                         "target 1.05x)", "< 100 ms warm"))
             continue
         rows.append(("end to end (search, corridor, QP, retime, check)", f"examples/{name}.json", "", ms,
                      f"{traj.duration:.1f} s flight, toppra bound {traj.reference_duration_s:.1f} s", ""))
