@@ -63,12 +63,17 @@ def test_a_walled_off_goal_is_no_path_within_the_time_limit(alg, opts):
     assert time.perf_counter() - t0 < 5.0  # the limit, plus OMPL's setup and a first compile
 
 
-@pytest.mark.parametrize("alg", ["rrt_star", "informed_rrt_star"])
-def test_more_iterations_give_shorter_paths(alg):
+def _two_walls():
+    """A 60 x 40 map with two staggered walls: the shortest path weaves between them."""
     occ = np.zeros((60, 40, 1), bool)
     occ[20:24, 0:30, 0] = True
     occ[38:42, 10:40, 0] = True
-    g = OccupancyGrid(occ)
+    return OccupancyGrid(occ)
+
+
+@pytest.mark.parametrize("alg", ["rrt_star", "informed_rrt_star"])
+def test_more_iterations_give_shorter_paths(alg):
+    g = _two_walls()
     med = {}
     for n in (300, 3000):
         lengths = [plan(g, (2.5, 2.5), (57.5, 37.5), alg, iterations=n, seed=seed).length for seed in range(7)]
@@ -80,10 +85,7 @@ def test_more_iterations_give_shorter_paths(alg):
 def test_a_longer_time_limit_gives_shorter_paths(alg):
     # what a user of the time limit sees (not reproducible run by run, so compared as medians
     # over seeds; 20x the time is thousands more samples on any machine)
-    occ = np.zeros((60, 40, 1), bool)
-    occ[20:24, 0:30, 0] = True
-    occ[38:42, 10:40, 0] = True
-    g = OccupancyGrid(occ)
+    g = _two_walls()
     med = {}
     for limit in (0.02, 0.4):
         lengths = [plan(g, (2.5, 2.5), (57.5, 37.5), alg, time_limit_s=limit, seed=seed).length for seed in range(5)]
