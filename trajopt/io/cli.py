@@ -11,7 +11,6 @@ a point in an obstacle, or bounds that cannot all hold); 1 anything else.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import warnings
@@ -22,7 +21,7 @@ from . import evaluate_cmd, render
 from .exits import EXIT_CODES, EXIT_INFEASIBLE, EXIT_INPUT, EXIT_INTERNAL, EXIT_OK, exit_code  # noqa: F401  (re-exported)
 from .exits import Parser as _Parser, parse as _parse
 from .files import check_targets, write_all
-from .output import csv_text, figure_png, output_document
+from .output import csv_text, document_text, figure_png, output_document
 from .task import read_task, solve
 
 __all__ = ["main", "solve_main", "exit_code", "EXIT_OK", "EXIT_INTERNAL", "EXIT_INPUT", "EXIT_INFEASIBLE"]
@@ -103,7 +102,7 @@ def run_solve(args) -> int:
             doc = output_document(sol, task.get("waypoints", []), args.dt)
         except InputError as e:  # too many samples at this dt
             raise (e.at("--dt") if e.field == "dt" else e) from None
-        text = json.dumps(doc, indent=1)
+        text = document_text(doc)
         outputs = {}
         if args.output:
             outputs[args.output] = text.encode()

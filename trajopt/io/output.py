@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import json
 
 import numpy as np
 
@@ -11,7 +12,7 @@ from ..mission import summary
 from .plotting import plot_world_top
 from .task import Solution
 
-__all__ = ["output_document", "csv_text", "figure_png"]
+__all__ = ["output_document", "document_text", "csv_text", "figure_png"]
 
 
 def output_document(sol: Solution, waypoints, dt: float) -> dict:
@@ -42,6 +43,14 @@ def output_document(sol: Solution, waypoints, dt: float) -> dict:
                         "domains": [{"name": d.name, "size": d.grid.size.tolist(), "resolution": d.grid.resolution,
                                      "origin": d.grid.origin.tolist()} for d in world.domains]}
     return doc
+
+
+def document_text(doc: dict) -> str:
+    """The output document as JSON text: one top-level field per line (readable at a glance),
+    each value compact. Python's C encoder writes compact JSON; with ``indent`` it falls back to
+    the pure-Python one, twice as slow on the mission's 31 000 samples (0.67 s against 0.33 s)."""
+    fields = [f"{json.dumps(k)}: {json.dumps(v, separators=(',', ':'))}" for k, v in doc.items()]
+    return "{\n" + ",\n".join(fields) + "\n}\n"
 
 
 def csv_text(traj, dt: float) -> str:

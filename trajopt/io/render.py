@@ -6,7 +6,6 @@ from ``make run``; ``python -m trajopt.render`` takes the same arguments."""
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import subprocess
 import sys
@@ -22,7 +21,7 @@ from ..metrics import STOP_RADIUS_M
 from ..mission import PAPER_HYBRID
 from . import plotting
 from .files import write_all
-from .output import csv_text, output_document
+from .output import csv_text, document_text, output_document
 from .task import is_delivery, read_task, solve
 
 __all__ = ["render_worlds", "render_delivery", "summary_markdown", "main"]
@@ -73,7 +72,7 @@ def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) 
     command_s, command = _cold_command(task) if cold else (float("nan"), "")
     doc = output_document(sol, t_in.get("waypoints", []), dt)
     doc["mission"]["planning_time_cold_s"] = cold_s
-    files = {out / "trajectory.json": json.dumps(doc, indent=1).encode(), out / "trajectory.csv": csv_text(sol.trajectory, dt).encode()}
+    files = {out / "trajectory.json": document_text(doc).encode(), out / "trajectory.csv": csv_text(sol.trajectory, dt).encode()}
     write_all({str(k): v for k, v in files.items()})
     written = list(files) + plotting.mission_figures(sol.mission, sol.world, out, dt)
     text, short = summary_markdown(doc, task, out, cold_s, command_s, command)
