@@ -255,13 +255,23 @@ def remember_and_move(near, has_obst, rho, xi, eta, d_base, memory_weight, p, tg
 @njit(cache=True)
 def classic_step(occ, step0, z_lo, z_hi, tan_g, p, f, three_d, q, a, b):
     """The classic field's step along the force, halved up to three times until free; False
-    when no step is free."""
-    fn = norm3(f[0], f[1], f[2])
+    when no step is free. In 3-D a force steeper than the climb bound is flattened to it first
+    (its vertical part cut to tan_g times its horizontal one): the field still decides where to
+    go, the bound how steeply (unflattened, a drone leaving a rooftop was pushed straight up and
+    never took a first step)."""
+    fx, fy, fz = f[0], f[1], f[2]
+    if three_d and tan_g >= 0:
+        fh = norm3(fx, fy, 0.0)
+        if abs(fz) > tan_g * fh:
+            fz = math.copysign(tan_g * fh, fz)
+    fn = norm3(fx, fy, fz)
+    if fn <= 0.0:
+        return False
     step = step0
     for _ in range(4):
-        q[0] = p[0] + step * f[0] / fn
-        q[1] = p[1] + step * f[1] / fn
-        q[2] = p[2] + step * f[2] / fn
+        q[0] = p[0] + step * fx / fn
+        q[1] = p[1] + step * fy / fn
+        q[2] = p[2] + step * fz / fn
         if step_ok(occ, p, q, z_lo, z_hi, tan_g, three_d, a, b):
             p[:] = q
             return True
