@@ -204,3 +204,20 @@ def test_any_object_with_the_four_limits_serves_as_limits():
         a = plan(grid, (0.5, 0.5, 0.5), (11.5, 11.5, 2.5), alg, limits=duck)
         b = plan(grid, (0.5, 0.5, 0.5), (11.5, 11.5, 2.5), alg, limits=Limits(h_min=0.5, h_max=5.5))
         assert np.array_equal(a.path, b.path), alg
+
+
+def test_the_classic_field_flattens_a_steep_force_to_the_climb_bound():
+    # just above a roof the repulsion points almost straight up; the classic field still takes
+    # its steps, each no steeper than the climb bound (unflattened it took none)
+    occ = np.zeros((40, 10, 8), bool)
+    occ[:12, :, :2] = True  # a roof 2 cells high under the start
+    g = OccupancyGrid(occ)
+    lim = Limits(h_min=0.0, h_max=8.0, gamma_max_deg=30)
+    try:
+        path = plan(g, (6.5, 5.5, 2.3), (36.5, 5.5, 2.5), "apf", limits=lim).path
+    except NoPathError as e:
+        path = e.partial.path
+    assert len(path) > 5
+    d = np.diff(path, axis=0)
+    assert (np.abs(d[:, 2]) <= np.tan(np.radians(30)) * np.hypot(d[:, 0], d[:, 1]) + 1e-9).all()
+    assert_collision_free(g, path)
