@@ -85,6 +85,16 @@ def rdp_keep(occ, pts, eps, tan_gamma):
     return keep
 
 
+def _kernel_args(grid, path, gamma_max):
+    """What the kernels take: the occupancy, the points in cell units (a 2-D map's on its
+    layer) and tan of the climb bound (-1: none, as on a 2-D map)."""
+    u = grid.to_units(path)
+    if grid.is_2d:
+        u[:, 2] = 0.5
+    tan_g = -1.0 if gamma_max is None or grid.is_2d else math.tan(min(gamma_max, math.pi / 2 - 1e-9))
+    return np.ascontiguousarray(grid.occupied), np.ascontiguousarray(u, np.float64), tan_g
+
+
 def simplify(grid, path, epsilon: float = 1.0, gamma_max: float | None = None) -> np.ndarray:
     """The path (M, 3) in metres with redundant points removed; epsilon in cells; gamma_max in
     radians (None: no climb bound; ignored on a 2-D map). Every kept segment has line of sight."""
@@ -93,11 +103,8 @@ def simplify(grid, path, epsilon: float = 1.0, gamma_max: float | None = None) -
         return path.copy()
     if not np.isfinite(epsilon) or epsilon < 0:
         raise InputError("epsilon", f"expected a number >= 0 (cells), got {epsilon!r}")
-    u = grid.to_units(path)
-    if grid.is_2d:
-        u[:, 2] = 0.5
-    tan_g = -1.0 if gamma_max is None or grid.is_2d else math.tan(min(gamma_max, math.pi / 2 - 1e-9))
-    keep = rdp_keep(np.ascontiguousarray(grid.occupied), np.ascontiguousarray(u, np.float64), float(epsilon), tan_g)
+    occ, u, tan_g = _kernel_args(grid, path, gamma_max)
+    keep = rdp_keep(occ, u, float(epsilon), tan_g)
     return path[keep]
 
 
@@ -130,9 +137,5 @@ def shortcut(grid, path, gamma_max: float | None = None) -> np.ndarray:
     path = np.asarray(path, float)
     if len(path) <= 2:
         return path.copy()
-    u = grid.to_units(path)
-    if grid.is_2d:
-        u[:, 2] = 0.5
-    tan_g = -1.0 if gamma_max is None or grid.is_2d else math.tan(min(gamma_max, math.pi / 2 - 1e-9))
-    keep = shortcut_keep(np.ascontiguousarray(grid.occupied), np.ascontiguousarray(u, np.float64), tan_g)
+    keep = shortcut_keep(*_kernel_args(grid, path, gamma_max))
     return path[keep]
