@@ -139,20 +139,22 @@ def main(argv=None):
                                  max(1, repeat // 2))
         rows.append(("NLP (CasADi + IPOPT), curvature + climb + lateral", label, "ipopt", ms,
                      f"{nres}, {nres.iterations} iterations", ""))
+    from trajopt.mission import add_reference
     from trajopt.solve import read_task, solve
+    from trajopt.timing import reference_duration
 
     for name in ("free_space", "warehouse", "city", "delivery"):
         task = read_task(str(ROOT / "examples" / f"{name}.json"))
         ms, sol = best_of(lambda: solve(task), 1)
         traj = sol.trajectory
         if name == "delivery":
-            tops = sum(f.reference_duration_s for f in sol.mission.flight_trajectories)
+            tops = add_reference(sol.mission)  # the yardstick, outside the timed plan
             rows.append((f"end to end, the whole mission ({len(sol.mission.flights)} flights)", f"examples/{name}.json", "",
                          ms, f"{traj.duration:.1f} s flight, toppra bound {tops:.1f} s ({traj.duration / tops:.3f}x; "
                          "target 1.05x)", "< 100 ms warm"))
             continue
         rows.append(("end to end (search, corridor, QP, retime, check)", f"examples/{name}.json", "", ms,
-                     f"{traj.duration:.1f} s flight, toppra bound {traj.reference_duration_s:.1f} s", ""))
+                     f"{traj.duration:.1f} s flight, toppra bound {reference_duration(traj, sol.limits):.1f} s", ""))
     print(f"`python benchmarks/trajectory.py{' --quick' if args.quick else ''}` "
           f"({platform.machine()}, {os.cpu_count()} cpus, numpy {np.__version__}):\n")
     print("| stage | size | solver | time (ms) | result | target |")

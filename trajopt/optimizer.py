@@ -26,6 +26,7 @@ from .optim.minsnap import allocate_times, closed_form
 from .optim.qp import qp
 from .optim.nlp import nlp
 from .timing.retime import retime
+from .timing.toppra_reference import reference_duration
 from .trajectory import Method, Trajectory
 
 __all__ = ["optimize", "METHODS"]
@@ -204,7 +205,7 @@ def raise_if_failed(traj: Trajectory, context: str = ""):
 
 def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str = "auto", obstacles=None,
              climb_exempt=(), visit=(), dt_check: float = 0.02, timed: bool = True, max_piece_s: float = 8.0,
-             allocation: str = "path", keep=()):
+             allocation: str = "path", keep=(), reference: bool = False):
     """A minimum-snap trajectory through (or, with a corridor, along) the waypoints (M, 3) m,
     retimed under ``limits`` and checked on samples every dt_check s.
 
@@ -226,6 +227,9 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
     profile over the whole polyline, the default) or "segment" (each segment from rest to rest:
     slower in short segments, so the min snap idles and turns tighter there; measured on the
     examples and the mission, "path" flies 0-12 % faster with no more time at walking pace).
+    reference: also run toppra along the final curve and record its time-optimal duration in
+    ``reference_duration_s`` (off by default: it is a yardstick, not part of the plan; the
+    retiming runs it on its own only where a re-solve needs its timing).
 
     Returns the :class:`Trajectory` with its ``report``, ``method``, ``knot_map`` (the knot of
     each waypoint), ``corridor``, ``timings`` and ``reference_duration_s``. Raises
@@ -250,13 +254,15 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
         fixed = None if g.boxes is None else [0, len(g.w) - 1, *visit]
         traj = retime(curve, limits, corridor=g.boxes, boxes=obstacles, z_band=limits.z_band if held else None,
                       tan_gamma=_tan_gamma(limits) if held else None, climb_exempt=g.climb_exempt, fixed=fixed,
-                      keep=keep, dt_check=dt_check)
+                      keep=keep, dt_check=dt_check, reference=reference)
     else:
         traj = curve
         exempt = [(traj.knots[i], traj.knots[i + 1]) for i in g.climb_exempt]
         traj.corridor, traj.climb_exempt, traj.knot_map = g.boxes, g.climb_exempt, np.arange(traj.n_segments + 1)
         traj.report = check(traj.sample_with_knots(dt_check),
                             from_limits(limits, boxes=obstacles, corridor=g.boxes, knots=traj.knots, climb_exempt=exempt))
+    if reference and traj.reference_duration_s is None:
+        traj.reference_duration_s = reference_duration(traj, limits)
     traj.knot_map = np.asarray(traj.knot_map)[g.index]
     traj.timings["optimize"] = time.perf_counter() - t0
     raise_if_failed(traj)

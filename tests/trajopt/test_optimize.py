@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from constraints import Limits, check, from_limits
 from trajopt import InfeasibleError, optimize
+from trajopt.timing import reference_duration
 
 
 def _dense_report(traj, limits, dt=0.004, **kw):
@@ -26,7 +27,7 @@ def _assert_smooth(traj, limits, dt=0.004):
 def test_free_space_waypoints_retimed_meet_every_bound_on_dense_samples():
     lim = Limits(h_min=0.5, h_max=20.0)
     w = np.array([[0, 0, 2.0], [30, 0, 2.0], [30, 30, 6.0], [0, 40, 6.0]])
-    tr = optimize(w, lim)
+    tr = optimize(w, lim, reference=True)
     assert tr.report.ok
     rep = _dense_report(tr, lim)
     assert rep.ok, rep
@@ -98,7 +99,7 @@ def test_out_and_back_is_not_stretched_by_a_sample_at_walking_pace(warehouse_wor
     from trajopt import plan_route
 
     tr = plan_route(warehouse_world, [[5, 5, 1], [50, 50, 1.5], [5, 5, 1]], Limits())
-    assert tr.report.ok and tr.duration < 3.5 * tr.reference_duration_s
+    assert tr.report.ok and tr.duration < 3.5 * reference_duration(tr, Limits())
 
 
 def test_a_chord_steeper_than_the_climb_bound_is_named():

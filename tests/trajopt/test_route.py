@@ -7,6 +7,7 @@ import pytest
 from constraints import Limits, check, from_limits
 from search import NoPathError
 from trajopt import plan_route
+from trajopt.timing import reference_duration
 
 
 def test_warehouse_route_visits_the_points_and_keeps_clear(warehouse_world):
@@ -62,7 +63,7 @@ def test_long_city_leg_is_timed_close_to_the_toppra_bound(city_world):
     assert tr.report.ok, tr.report
     # toppra's time-optimal profile along the QP's curve: measured 1.04 times it (the uniform
     # stretch of the input curve alone: 1.9)
-    assert tr.duration <= 1.15 * tr.reference_duration_s, tr.info["candidates"]
+    assert tr.duration <= 1.15 * reference_duration(tr, lim), tr.info["candidates"]
 
 
 @pytest.mark.parametrize("algorithm", ["rrt_star", "informed_rrt_star"])

@@ -18,7 +18,7 @@ from constraints.kinematics import JUDGING_SPEED
 
 from .. import worlds
 from ..metrics import STOP_RADIUS_M
-from ..mission import PAPER_HYBRID
+from ..mission import PAPER_HYBRID, add_reference
 from . import plotting
 from .files import write_all
 from .output import csv_text, document_text, output_document
@@ -69,6 +69,7 @@ def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) 
     solve(t_in)  # the first plan in this process: loads the kernel cache, imports the solvers
     cold_s = time.perf_counter() - t0
     sol = solve(t_in)  # warm
+    add_reference(sol.mission)  # toppra's bound on the same curves: the yardstick, not part of the plan
     command_s, command = _cold_command(task) if cold else (float("nan"), "")
     doc = output_document(sol, t_in.get("waypoints", []), dt)
     doc["mission"]["planning_time_cold_s"] = cold_s

@@ -44,7 +44,7 @@ summary gives the paper's parts and the whole mission separately.
 from .options import DEFAULT_ROUTE, MissionOptions
 from .plan import plan_mission
 from .result import BandWindow, Flight, Junction, Leg, LegKind, MissionResult, PlanStatus
-from .summary import PAPER_HYBRID, summary
+from .summary import PAPER_HYBRID, add_reference, summary
 
 __all__ = ["plan_mission", "MissionOptions", "MissionResult", "Leg", "LegKind", "Flight", "Junction", "BandWindow",
-           "PlanStatus", "summary", "DEFAULT_ROUTE", "PAPER_HYBRID"]
+           "PlanStatus", "summary", "add_reference", "DEFAULT_ROUTE", "PAPER_HYBRID"]

@@ -8,15 +8,34 @@ import numpy as np
 
 from ..metrics import path_metrics, payload_metrics, slow_in_mid_air_s
 from ..paper import TABLE5, TABLE6, TABLE7
+from ..timing.toppra_reference import reference_duration
 from .result import LegKind, MissionResult
 
-__all__ = ["summary", "PAPER_HYBRID"]
+__all__ = ["summary", "add_reference", "PAPER_HYBRID"]
 
 
 #: the paper's hybrid A*-APF rows (mean over its runs): Table 5 indoor, Table 6 outdoor,
 #: Table 7 overall; "1-S" is the tables' smoothness column (it falls as paths get smoother).
 PAPER_HYBRID = {part: {k: cell[0] for k, cell in table["hybrid"].items()}
                 for part, table in (("indoor", TABLE5), ("outdoor", TABLE6), ("overall", TABLE7))}
+
+
+def add_reference(m: MissionResult) -> float:
+    """toppra's time-optimal duration on each flight's own curve, recorded in the flights'
+    ``reference_duration_s`` (planning does not run it: it is the yardstick the summary's
+    ``reference_flight_time_s`` and the 1.05x target are measured by); returns the mission's
+    reference flight time (s), the hovers added."""
+    for t in m.flight_trajectories:
+        if t.reference_duration_s is None:
+            t.reference_duration_s = reference_duration(t, m.limits)
+    return _reference_flight_time(m)
+
+
+def _reference_flight_time(m: MissionResult):
+    if not all(t.reference_duration_s for t in m.flight_trajectories):
+        return None
+    return (sum(t.reference_duration_s for t in m.flight_trajectories)
+            + m.trajectory.duration - sum(t.duration for t in m.flight_trajectories))
 
 
 def summary(m: MissionResult, dt: float = 0.05) -> dict:
@@ -71,9 +90,8 @@ def summary(m: MissionResult, dt: float = 0.05) -> dict:
         "column_drift_m": drift,
         "stages_s": m.stages,
         "flight_time_s": m.trajectory.duration,
-        # toppra's time-optimal profile on each flight's own curve (the hovers added): a lower bound
-        "reference_flight_time_s": (sum(t.reference_duration_s for t in m.flight_trajectories)
-                                    + m.trajectory.duration - sum(t.duration for t in m.flight_trajectories)
-                                    if all(t.reference_duration_s for t in m.flight_trajectories) else None),
+        # toppra's time-optimal profile on each flight's own curve (the hovers added): a lower
+        # bound, there when add_reference ran (None otherwise)
+        "reference_flight_time_s": _reference_flight_time(m),
         "planning_time_s": m.planning_time_s,
     }

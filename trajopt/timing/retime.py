@@ -2,11 +2,14 @@
 
 toppra gives the time-optimal reference along the fixed curve
 (:mod:`trajopt.timing.toppra_reference`); it is measured against, not flown (its acceleration
-jumps at every gridpoint). :func:`retime` delivers, in order of preference:
+jumps at every gridpoint), and it runs only when asked for (``reference=True``) or when the time
+map falls short and a re-solve needs its timing. :func:`retime` delivers, in order of preference:
 
 1. the same curve under a smooth time map (:mod:`trajopt.timing.time_map`): the corridor guarantee
    stays, the result is continuous up to jerk;
-2. when that is not within ``near_optimal`` of toppra's duration, the min snap re-solved on
+2. when that is not within ``near_optimal`` of the time-optimal duration (toppra's when it ran,
+   else the time map's own unsmoothed profile: its passes are the numerical-integration TOPP
+   under the same caps, within a few per cent above toppra's on the mission's flights), the min snap re-solved on
    toppra's timing through knots pinned on the curve (closed form, then the corridor QP), each
    piece's duration then scaled by what its own samples need and solved again, a few rounds;
 3. the input curve itself.
@@ -40,14 +43,18 @@ log = logging.getLogger(__name__)
 
 def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
            fixed=None, keep=(), n_grid: int = 400, piece_s: float = 1.0, min_spacing: float = 1.0,
-           dt_check: float = 0.02, near_optimal: float = 1.20, worth_qp: float = 1.35) -> Trajectory:
+           dt_check: float = 0.02, near_optimal: float = 1.20, worth_qp: float = 1.35,
+           reference: bool = False) -> Trajectory:
     """The trajectory along traj's curve, timed close to time-optimally and smooth, with its
     report (checked on samples every dt_check seconds and at every knot), its ``retiming``,
-    ``reference_duration_s`` (toppra's) and ``timings``.
+    ``reference_duration_s`` (toppra's, when it ran: always with ``reference=True``) and
+    ``timings``.
 
-    The stages: toppra's reference along the curve; (0) the curve itself under a smooth time
-    map (:func:`~trajopt.timing.time_map.time_map`: the corridor guarantee stays, continuous up
-    to jerk). Only when that is not within ``near_optimal`` of toppra's duration: (1) the
+    The stages: (0) the curve itself under a smooth time map
+    (:func:`~trajopt.timing.time_map.time_map`: the corridor guarantee stays, continuous up to
+    jerk). Only when that is not within ``near_optimal`` of the time-optimal duration (toppra's
+    with ``reference=True``, else the time map's unsmoothed profile; toppra then runs for the
+    re-solves' timing): (1) the
     closed-form min snap through knots pinned on the curve about every piece_s seconds of
     toppra's timing (at most one per min_spacing metres), each piece's duration then scaled by
     what it needs on its own and solved again for a few rounds
@@ -66,16 +73,27 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
     """
     t_start = time.perf_counter()
     climb_exempt = tuple(int(i) for i in climb_exempt)
-    ref = toppra_profile(traj, limits, n_grid, [(traj.knots[i], traj.knots[i + 1]) for i in climb_exempt])
+
+    def toppra():
+        return toppra_profile(traj, limits, n_grid, [(traj.knots[i], traj.knots[i + 1]) for i in climb_exempt])
+
+    ref = toppra() if reference else None
     fit = _Fitter(limits, boxes, dt_check)
     notes: list[str] = []
     candidates = [c for c in [_time_mapped(traj, limits, corridor, climb_exempt, z_band, dt_check, fit, notes)] if c]
 
     def settled(factor):
         ok = [c for c in candidates if c.report.ok]
-        return bool(ok) and min(c.trajectory.duration for c in ok) <= factor * ref.duration_s
+        if not ok:
+            return False
+        if ref is not None:
+            optimum = ref.duration_s
+        else:  # the time map's own TOPP passes (ok holds only the time-mapped candidate here)
+            optimum = ok[0].trajectory.info["time_map"]["unsmoothed_s"]
+        return min(c.trajectory.duration for c in ok) <= factor * optimum
 
     if not settled(near_optimal):
+        ref = ref or toppra()
         length = traj.length()
         spacing = max(min_spacing, length / 400)
         candidates += _resolved_closed_form(traj, ref, piece_s, spacing, corridor, climb_exempt, fixed, keep, z_band, fit, notes)
@@ -159,11 +177,13 @@ def _finish(traj, candidates, ref, notes, t_start):
     it records: its report, the retiming, toppra's duration, the timings."""
     best = min(candidates, key=lambda c: (len(c.report.failed()), c.trajectory.duration))
     cur = best.trajectory
-    cur.report, cur.retiming, cur.reference_duration_s = best.report, best.retiming, ref.duration_s
+    cur.report, cur.retiming = best.report, best.retiming
+    cur.reference_duration_s = None if ref is None else ref.duration_s
     cur.method, cur.solver = traj.method, traj.solver
-    cur.timings = {**traj.timings, **cur.timings, "toppra": ref.time_s, "retime": time.perf_counter() - t_start}
+    cur.timings = {**traj.timings, **cur.timings, "toppra": 0.0 if ref is None else ref.time_s,
+                   "retime": time.perf_counter() - t_start}
     cur.info = {**traj.info, **cur.info, "stretch": best.stretch, "resolve_attempts": notes,
                 "candidates": [(c.retiming.value, round(c.trajectory.duration, 3), c.report.failed()) for c in candidates]}
-    log.debug("retime: %.2f s (toppra %.2f s), %s, report ok=%s", cur.duration, ref.duration_s, best.retiming.value,
-              best.report.ok)
+    log.debug("retime: %.2f s (toppra %s s), %s, report ok=%s", cur.duration, cur.reference_duration_s,
+              best.retiming.value, best.report.ok)
     return cur

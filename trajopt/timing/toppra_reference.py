@@ -23,7 +23,7 @@ from constraints import (
 
 from ..trajectory import Trajectory
 
-__all__ = ["ToppraProfile", "toppra_profile"]
+__all__ = ["ToppraProfile", "toppra_profile", "reference_duration"]
 
 
 @dataclass(frozen=True)
@@ -86,3 +86,11 @@ def toppra_profile(traj: Trajectory, limits, n_grid: int = 400, columns=()):
         return np.interp(np.interp(t_old, tau, s), grid, t_grid)
 
     return ToppraProfile(new_time, float(t_grid[-1]), time.perf_counter() - t0, len(grid))
+
+
+def reference_duration(traj: Trajectory, limits, n_grid: int = 400) -> float:
+    """toppra's time-optimal duration (s) along a finished trajectory's curve, its
+    ``climb_exempt`` pieces as the ascent columns: the yardstick of a retimed flight, computed
+    on request (see :func:`toppra_profile`)."""
+    columns = [(traj.knots[i], traj.knots[i + 1]) for i in (traj.climb_exempt or ())]
+    return toppra_profile(traj, limits, n_grid, columns).duration_s
