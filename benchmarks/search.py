@@ -79,6 +79,7 @@ def maze_rows(repeat):
     case = f"maze512-32-9 longest (opt {opt:.2f})"
     ours = {}
     for alg, opts, label in [("astar", {}, "astar 8-conn"), ("jps", {}, "jps"), ("astar", {"connectivity": 4}, "astar 4-conn"),
+                             ("astar", {"corner_cutting": True, "unit_cost": True}, UNIT_8),
                              ("improved_astar", {}, "improved_astar")]:
         ours[label] = run_plan(g, s, t, alg, repeat, **opts)
         rows.append((case, label, ours[label]))
@@ -104,7 +105,8 @@ def maze_rows(repeat):
                                                 "note": "not installed: pip install -e '.[bench]'"}))
         return rows
     w = np.where(occ, np.inf, 1.0).astype(np.float32)
-    for diag, mine in ((True, "astar 8-conn"), (False, "astar 4-conn")):
+    # pyastar2d's problems: diagonal = 8-connected, corners cut, every move costs 1; 4-connected
+    for diag, mine in ((True, UNIT_8), (False, "astar 4-conn")):
         def pa():
             t0 = time.perf_counter()
             p = pyastar2d.astar_path(w, (sx, sy), (gx, gy), allow_diagonal=diag)
@@ -115,7 +117,8 @@ def maze_rows(repeat):
         label = "pyastar2d diagonal (peer)" if diag else "pyastar2d 4-conn (peer)"
         row = {"ms": 1e3 * sec, "nodes": 0, "length": length, "vs": ours[mine]["ms"] / (1e3 * sec), "vs_of": mine}
         if diag:
-            row["note"] = f"jps/peer {ours['jps']['ms'] / (1e3 * sec):.2f}"
+            row["note"] = (f"astar 8-conn (octile, no corner cutting)/peer {ours['astar 8-conn']['ms'] / (1e3 * sec):.2f}, "
+                           f"jps/peer {ours['jps']['ms'] / (1e3 * sec):.2f}")
         rows.append((case, label, row))
     return rows
 
@@ -228,8 +231,11 @@ def memory_rows():
     return rows
 
 
+#: our A* on pyastar2d's diagonal problem
+UNIT_8 = "astar 8-conn, corners cut, unit cost"
+
 TARGETS = {  # case prefix -> planner -> the target
-    "maze512": {"astar 8-conn": "<= pyastar2d", "jps": "<= pyastar2d"},
+    "maze512": {"jps": "<= pyastar2d", UNIT_8: "<= pyastar2d", "astar 4-conn": "<= pyastar2d"},
     "warehouse": {"improved_astar (exact)": "< 2 ms"},
     "city 2 km": {"astar": "< 4 ms", "jps": "< 4 ms", "improved_astar (exact)": "< 4 ms"},
     "random": {"astar": "< 300 ms", "jps": "< 300 ms", "improved_astar (exact)": "< 300 ms"},

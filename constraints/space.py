@@ -11,7 +11,7 @@ from .bound import Bound, norm, qp_rows_of, worst
 from .errors import InputError
 from .report import Check
 
-__all__ = ["Altitude", "CorridorContainment", "Clearance", "Range"]
+__all__ = ["Altitude", "CorridorContainment", "Clearance", "Range", "nearest_box_distance"]
 
 
 class Altitude:
@@ -100,23 +100,30 @@ class Clearance(Bound):
         self.limit = float(radius)
 
     def values(self, s):
-        p, t = s["p"], s["t"]
-        if len(self.boxes) == 0:
-            return np.full(len(p), math.inf), t
-        best = np.full(len(p), math.inf)
-        lo_b, hi_b = self.boxes[:, :3], self.boxes[:, 3:]
-        for k in range(0, len(p), 256):
-            q = p[k:k + 256]
-            lo, hi = q.min(axis=0), q.max(axis=0)
-            # exact culling: every sample here is within the chunk's diameter of q[0], so a box
-            # farther from the chunk's bounding box than q[0]'s nearest box plus that diameter
-            # is nobody's nearest
-            reach = norm(np.maximum(np.maximum(lo_b - q[0], q[0] - hi_b), 0.0)).min() + float(np.linalg.norm(hi - lo))
-            gap = norm(np.maximum(np.maximum(lo_b - hi, lo - hi_b), 0.0))
-            near = self.boxes[gap <= reach + 1e-9]
-            d = np.maximum(np.maximum(near[None, :, :3] - q[:, None], q[:, None] - near[None, :, 3:]), 0.0)
-            best[k:k + 256] = np.linalg.norm(d, axis=2).min(axis=1)
-        return best, t
+        return nearest_box_distance(s["p"], self.boxes), s["t"]
+
+
+def nearest_box_distance(points, boxes, chunk: int = 256) -> np.ndarray:
+    """(M,) m: the Euclidean distance from each point (M, 3) to its nearest box (K, 6) (0
+    inside one; inf without boxes). Exact, with culling: points are taken chunk by chunk, and
+    every point of a chunk is within the chunk's diameter of its first point, so a box farther
+    from the chunk's bounding box than that point's nearest box plus the diameter is nobody's
+    nearest."""
+    p = np.asarray(points, float).reshape(-1, 3)
+    boxes = np.asarray(boxes, float).reshape(-1, 6)
+    best = np.full(len(p), math.inf)
+    if len(boxes) == 0:
+        return best
+    lo_b, hi_b = boxes[:, :3], boxes[:, 3:]
+    for k in range(0, len(p), chunk):
+        q = p[k:k + chunk]
+        lo, hi = q.min(axis=0), q.max(axis=0)
+        reach = norm(np.maximum(np.maximum(lo_b - q[0], q[0] - hi_b), 0.0)).min() + float(np.linalg.norm(hi - lo))
+        gap = norm(np.maximum(np.maximum(lo_b - hi, lo - hi_b), 0.0))
+        near = boxes[gap <= reach + 1e-9]
+        d = np.maximum(np.maximum(near[None, :, :3] - q[:, None], q[:, None] - near[None, :, 3:]), 0.0)
+        best[k:k + chunk] = np.sqrt(np.einsum("mkc,mkc->mk", d, d)).min(axis=1)
+    return best
 
 
 class Range(Bound):

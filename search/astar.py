@@ -51,6 +51,13 @@ def guarded_lattice(is_2d: bool, corner_cutting: bool, level: int = 3):
 
 @njit(cache=True, inline="always")
 def _octile(i, j, k, gi, gj, gk):
+    """The octile distance in cells (its 3-D form): exact in free space with Euclidean move costs."""
+    return _diagonal_distance(i, j, k, gi, gj, gk, SQRT2, SQRT3)
+
+
+@njit(cache=True, inline="always")
+def _diagonal_distance(i, j, k, gi, gj, gk, c2, c3):
+    """The free-space distance in cells when a move along two axes costs c2 and along three c3."""
     a = abs(i - gi)
     b = abs(j - gj)
     c = abs(k - gk)
@@ -61,17 +68,19 @@ def _octile(i, j, k, gi, gj, gk):
         b, c = c, b
     if a < b:
         a, b = b, a
-    return SQRT3 * c + SQRT2 * (b - c) + (a - b)
+    return c3 * c + c2 * (b - c) + (a - b)
 
 
 @njit(cache=True)
-def _astar(blocked, dims, s, t, dflat, doff, cost, gflat, gstart, h_weight, state, g_best, parent):
+def _astar(blocked, dims, s, t, dflat, doff, cost, gflat, gstart, h_weight, state, g_best, parent, c2, c3):
     """A* on a padded, flattened grid: a move is an index offset, the blocked border stops it,
     so the inner loop has no bounds checks and no index arithmetic beyond one add.
 
     state (N,) uint8: 3 where blocked, 0 elsewhere (then 1 open, 2 closed); g_best (N,) float64
     and parent (N,) int32 come uninitialised from the caller: only the cells the search touches are written, so
-    a short query on a huge grid costs memory for what it visits, not for the grid."""
+    a short query on a huge grid costs memory for what it visits, not for the grid. c2, c3: the
+    cost of a move along two and three axes in the heuristic (sqrt 2 and sqrt 3: the octile
+    distance; 1 and 1 with unit costs: the Chebyshev distance)."""
     NY, NZ = dims[1], dims[2]
     H = np.empty((4096, 2))
     start = (s[0] * NY + s[1]) * NZ + s[2]
@@ -95,8 +104,8 @@ def _astar(blocked, dims, s, t, dflat, doff, cost, gflat, gstart, h_weight, stat
             break
         if NZ == 1:
             k = 0
-            j = n % NY
             i = n // NY
+            j = n - i * NY  # one division, not two
         else:
             k = n % NZ
             j = (n // NZ) % NY
@@ -123,9 +132,9 @@ def _astar(blocked, dims, s, t, dflat, doff, cost, gflat, gstart, h_weight, stat
                 if NZ == 1:
                     a = abs(i + doff[m, 0] - tx)
                     b = abs(j + doff[m, 1] - ty)
-                    h = (a + b) + (SQRT2 - 2.0) * min(a, b)
+                    h = (a + b) + (c2 - 2.0) * min(a, b)
                 else:
-                    h = _octile(i + doff[m, 0], j + doff[m, 1], k + doff[m, 2], tx, ty, tz)
+                    h = _diagonal_distance(i + doff[m, 0], j + doff[m, 1], k + doff[m, 2], tx, ty, tz, c2, c3)
                 size = heap_push(H, size, g2 + h_weight * h * (1.0 + TIE), n2)
     if state[goal] != 2:
         return np.empty((0, 3), np.int64), np.inf, expanded
@@ -172,8 +181,12 @@ def flat_moves(dims, off, guards, n_guards):
 
 
 def astar_cells(occ, start_cell, goal_cell, corner_cutting: bool = False, level: int = 3, h_weight: float = 1.0,
-                padded_grid=None):
+                padded_grid=None, unit_cost: bool = False):
     """Optimal cell path (M, 3) int, its length in cells and the number of expanded nodes.
+
+    unit_cost: every move costs 1 (a diagonal as much as a straight step; the heuristic then
+    the Chebyshev distance), the problem pyastar2d solves with ``allow_diagonal``; the
+    default costs a move its Euclidean length.
 
     An empty path and an infinite length mean the goal cannot be reached. h_weight <= 1 keeps
     the heuristic admissible (and the path optimal). padded_grid: ``padded(occ)`` when the
@@ -182,6 +195,9 @@ def astar_cells(occ, start_cell, goal_cell, corner_cutting: bool = False, level:
     """
     occ = np.ascontiguousarray(occ, dtype=np.bool_)
     off, cost, guards, n_guards = guarded_lattice(occ.shape[2] == 1, corner_cutting, level)
+    c2, c3 = (1.0, 1.0) if unit_cost else (SQRT2, SQRT3)
+    if unit_cost:
+        cost = np.ones_like(cost)
     blocked, dims, pad = padded(occ) if padded_grid is None else padded_grid
     dflat, gflat, gstart = flat_moves(dims, off, guards, n_guards)
     s = np.asarray(start_cell, dtype=np.int64) + pad
@@ -191,7 +207,7 @@ def astar_cells(occ, start_cell, goal_cell, corner_cutting: bool = False, level:
     state = blocked.view(np.uint8) * np.uint8(3)
     g_best, parent = np.empty(n), np.empty(n, np.int32 if n < 2**31 - 1 else np.int64)
     cells, length, expanded = _astar(blocked, dims, s, t, dflat, off, cost, gflat, gstart, float(h_weight),
-                                     state, g_best, parent)
+                                     state, g_best, parent, c2, c3)
     if len(cells):
         cells = cells - pad
     return cells, float(length), int(expanded)

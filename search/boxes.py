@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from constraints.errors import InputError
+from constraints.space import nearest_box_distance
 
 __all__ = ["as_boxes", "point_box_distance", "box_gap", "boxes_overlap_interior"]
 
@@ -53,17 +54,7 @@ def point_box_distance(points, boxes) -> np.ndarray:
     p = np.asarray(points, dtype=float)
     single = p.ndim == 1
     p = np.atleast_2d(p)
-    b = as_boxes(boxes)
-    if b.shape[0] == 0:
-        out = np.full(p.shape[0], np.inf)
-        return float(out[0]) if single else out
-    out = np.full(p.shape[0], np.inf)
-    # Chunk over points so memory stays O(chunk * K).
-    chunk = max(1, 2_000_000 // max(1, b.shape[0]))
-    for s in range(0, p.shape[0], chunk):
-        q = p[s : s + chunk, None, :]
-        gap = np.maximum(np.maximum(b[None, :, :3] - q, q - b[None, :, 3:]), 0.0)
-        out[s : s + chunk] = np.sqrt((gap**2).sum(axis=2)).min(axis=1)
+    out = nearest_box_distance(p, as_boxes(boxes))
     return float(out[0]) if single else out
 
 

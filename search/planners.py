@@ -100,14 +100,14 @@ def path_length(query: Query, cells) -> float:
 
 
 # ------------------------------------------------------------------------------- A*
-@register("astar", connectivity=None, corner_cutting=False)
-def _plan_astar(query: Query, connectivity, corner_cutting):
+@register("astar", connectivity=None, corner_cutting=False, unit_cost=False)
+def _plan_astar(query: Query, connectivity, corner_cutting, unit_cost):
     from .astar import astar_cells
 
     level = connectivity_level(query.grid, connectivity)
     cells, _, expanded = astar_cells(query.grid.occupied, query.start_cell, query.goal_cell,
                                      corner_cutting=flag("corner_cutting", corner_cutting), level=level,
-                                     padded_grid=padded_grid(query.grid))
+                                     padded_grid=padded_grid(query.grid), unit_cost=flag("unit_cost", unit_cost))
     return Found(cells, expanded)
 
 

@@ -104,7 +104,7 @@ def test_result_keeps_exact_endpoints_and_is_reproducible():
     assert np.allclose(res.path[1], [0.5, 0.5, 0.5])  # the start cell's centre follows the start
     again = plan(g, (0.2, 0.3, 0), (9.9, 9.1, 0), "astar")
     assert np.array_equal(res.path, again.path) and res.nodes_expanded == again.nodes_expanded
-    assert res.options == {"connectivity": None, "corner_cutting": False}
+    assert res.options == {"connectivity": None, "corner_cutting": False, "unit_cost": False}
 
 
 def _axis_graph_length(occ, s, t):
@@ -145,3 +145,28 @@ def test_axis_connected_search_is_optimal_against_scipy(seed, random_query):
     res = plan(g, g.cell_to_world(s), g.cell_to_world(t), "astar", connectivity=conn)
     assert res.length == pytest.approx(ref, abs=1e-9)
     assert (np.abs(np.diff(res.cells, axis=0)).sum(axis=1) == 1).all()
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_unit_cost_search_takes_the_fewest_moves_against_scipy(seed, random_query):
+    # pyastar2d's diagonal problem (every move costs 1, corners may be cut) and its variants:
+    # the number of moves equals scipy's Dijkstra on the same move graph with unit weights
+    from scipy.sparse.csgraph import dijkstra
+
+    from search.graph import move_graph
+
+    shape = [(30, 24, 1), (12, 10, 6)][seed % 2]
+    occ, s, t = random_query(3000 + seed, shape, 0.3)
+    g = OccupancyGrid(occ)
+    idx = np.arange(occ.size).reshape(occ.shape)
+    for cut in (True, False):
+        graph = move_graph(occ, corner_cutting=cut)
+        graph.data[:] = 1.0
+        ref = dijkstra(graph, indices=idx[tuple(s)])[idx[tuple(t)]]
+        if not np.isfinite(ref):
+            with pytest.raises(NoPathError):
+                plan(g, g.cell_to_world(s), g.cell_to_world(t), "astar", corner_cutting=cut, unit_cost=True)
+            continue
+        res = plan(g, g.cell_to_world(s), g.cell_to_world(t), "astar", corner_cutting=cut, unit_cost=True)
+        assert len(res.cells) - 1 == ref
+        assert (np.abs(np.diff(res.cells, axis=0)).max(axis=1) == 1).all() and not occ[tuple(res.cells.T)].any()
