@@ -122,7 +122,7 @@ def nearest_box_distance(points, boxes, chunk: int = 256) -> np.ndarray:
         gap = norm(np.maximum(np.maximum(lo_b - hi, lo - hi_b), 0.0))
         near = boxes[gap <= reach + 1e-9]
         d = np.maximum(np.maximum(near[None, :, :3] - q[:, None], q[:, None] - near[None, :, 3:]), 0.0)
-        best[k:k + chunk] = np.sqrt(np.einsum("mkc,mkc->mk", d, d)).min(axis=1)
+        best[k:k + chunk] = np.linalg.norm(d, axis=2).min(axis=1)
     return best
 
 
