@@ -348,7 +348,8 @@ def _stage_times(stages: dict, trajs: list, planning_s: float):
     """Where the planning time went, from what each flight's optimiser recorded (s)."""
     total = {k: sum(t.timings.get(k, 0.0) for t in trajs) for k in ("qp", "nlp", "toppra", "time_map", "retime")}
     stages["qp_s"] = total["qp"]
-    stages["toppra_s"] = total["toppra"]
+    if total["toppra"]:  # only where a re-solve needed toppra's timing
+        stages["toppra_s"] = total["toppra"]
     stages["time_map_s"] = total["time_map"]
     stages["retime_other_s"] = total["retime"] - total["toppra"] - total["time_map"]
     stages["other_s"] = planning_s - sum(stages.values())
