@@ -27,6 +27,7 @@ from .optim.qp import qp
 from .optim.nlp import nlp
 from .timing.retime import retime
 from .timing.toppra_reference import reference_duration
+from .state import MotionState
 from .trajectory import Method, Trajectory
 
 __all__ = ["optimize", "METHODS"]
@@ -160,28 +161,35 @@ def _bends_too_hard(traj, limits, climb_exempt, dt):
     return not rep.ok
 
 
-def shape_curve(g: _Geometry, durations, limits: Limits, method: str, visit, dt_check: float) -> Trajectory:
+def shape_curve(g: _Geometry, durations, limits: Limits, method: str, visit, dt_check: float,
+                boundary: dict | None = None) -> Trajectory:
     """The min-snap curve: the corridor QP (method "qp", "nlp", "auto"), the NLP on top where
     asked or (auto) where the QP's curve bends harder than R_min or climbs too steeply, the
     closed form where asked or where the QP is not solved (auto). ``timings["qp"]``,
-    ``timings["nlp"]`` hold the solvers' wall times."""
+    ``timings["nlp"]`` hold the solvers' wall times. boundary: v0, a0, j0, vT, aT, jT of a
+    flight that does not start or end at rest (the NLP keeps rest ends: "auto" then keeps the
+    QP's curve)."""
     w, boxes, exempt = g.w, g.boxes, g.climb_exempt
+    boundary = boundary or {}
     if method == "closed_form":
-        return closed_form(w, durations)
+        return closed_form(w, durations, **boundary)
     band, tan_g = limits.z_band, _tan_gamma(limits)
     fixed = True if boxes is None else {int(i) for i in visit if 0 < int(i) < len(w) - 1}
-    traj, res = qp(w, durations, boxes=boxes, z_band=band, tan_gamma=tan_g, climb_exempt=exempt, pass_waypoints=fixed)
+    traj, res = qp(w, durations, boxes=boxes, z_band=band, tan_gamma=tan_g, climb_exempt=exempt, pass_waypoints=fixed,
+                   **boundary)
     if traj is None:
         if method == "qp":
             raise InfeasibleError(f"qp: {res} (corridor, altitude band or climb bound {limits.gamma_max_deg:g} deg "
                                   "cannot all hold)", failed=["corridor", "altitude", "climb_angle"])
         log.info("optimize: QP not solved (%s); falling back to the closed form", res)
-        out = closed_form(w, durations)
+        out = closed_form(w, durations, **boundary)
         out.info["fallback"] = f"QP not solved: {res}"
         out.timings["qp"] = res.time_s
         return out
     traj.timings["qp"] = res.time_s
-    if method == "nlp" or (method == "auto" and _bends_too_hard(traj, limits, exempt, dt_check)):
+    if method == "nlp" and boundary:
+        raise InputError("method", "the NLP flies from rest to rest; use method 'qp' from a moving state")
+    if method == "nlp" or (method == "auto" and not boundary and _bends_too_hard(traj, limits, exempt, dt_check)):
         better, nres = nlp(w, durations, limits, boxes=boxes, z_band=band, x0=res.x, climb_exempt=exempt,
                            pass_waypoints=fixed)
         if better is not None:
@@ -203,9 +211,13 @@ def raise_if_failed(traj: Trajectory, context: str = ""):
     raise InfeasibleError(f"{context}bounds that do not hold: {detail}", failed=failed, trajectory=traj)
 
 
+#: the allocations tried, in order, for a flight from (or to) a moving state (see ``optimize``)
+MOVING_ALLOCATION_SCALES = (1.0, 1.3, 0.8, 1.7, 0.6)
+
+
 def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str = "auto", obstacles=None,
              climb_exempt=(), visit=(), dt_check: float = 0.02, timed: bool = True, max_piece_s: float = 8.0,
-             allocation: str = "path", keep=(), reference: bool = False):
+             allocation: str = "path", keep=(), reference: bool = False, start_state=None, end_state=None):
     """A minimum-snap trajectory through (or, with a corridor, along) the waypoints (M, 3) m,
     retimed under ``limits`` and checked on samples every dt_check s.
 
@@ -227,6 +239,11 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
     profile over the whole polyline, the default) or "segment" (each segment from rest to rest:
     slower in short segments, so the min snap idles and turns tighter there; measured on the
     examples and the mission, "path" flies 0-12 % faster with no more time at walking pace).
+    start_state, end_state: the :class:`~trajopt.state.MotionState` (or a dict of ``v``, ``a``,
+    ``j``) at the first and last waypoint, rest by default: a replan starts from the state the
+    vehicle is in, and the result starts exactly in it (continuous up to jerk with the
+    trajectory it replaces); the retiming then keeps that end's timing (no uniform stretch, no
+    re-solve), so a bound the state itself breaks, or one it leaves no room to meet, raises.
     reference: also run toppra along the final curve and record its time-optimal duration in
     ``reference_duration_s`` (off by default: it is a yardstick, not part of the plan; the
     retiming runs it on its own only where a re-solve needs its timing).
@@ -243,19 +260,32 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
         raise InputError("method", f"unknown {method!r} (valid: {', '.join(METHODS)})")
     if allocation not in ("path", "segment"):
         raise InputError("allocation", f"unknown {allocation!r} (valid: path, segment)")
+    start, end = MotionState.coerce(start_state, "start_state"), MotionState.coerce(end_state, "end_state")
     g = read_geometry(waypoints, corridor, climb_exempt, visit)
     check_reachable(g, limits)
-    g, durations = split_long(g, allocate_times(g.w, limits.v_max, limits.a_max, strategy=allocation), max_piece_s)
+    moving = (not start.at_rest, not end.at_rest)
+    boundary = {} if not any(moving) else dict(v0=start.v, a0=start.a, j0=start.j, vT=end.v, aT=end.a, jT=end.j)
+    durations = allocate_times(g.w, limits.v_max, limits.a_max, strategy=allocation,
+                               v_start=float(np.linalg.norm(start.v)), v_end=float(np.linalg.norm(end.v)))
+    g, durations = split_long(g, durations, max_piece_s)
     visit = [int(g.index[i]) for i in visit]
     keep = [int(g.index[i]) for i in keep]
-    curve = shape_curve(g, durations, limits, method, visit, dt_check)
     if timed:
-        held = curve.method in (Method.QP, Method.NLP)  # a curve the band and climb bound hold on
         fixed = None if g.boxes is None else [0, len(g.w) - 1, *visit]
-        traj = retime(curve, limits, corridor=g.boxes, boxes=obstacles, z_band=limits.z_band if held else None,
-                      tan_gamma=_tan_gamma(limits) if held else None, climb_exempt=g.climb_exempt, fixed=fixed,
-                      keep=keep, dt_check=dt_check, reference=reference)
+        tries = []
+        # from a moving state the retiming keeps the min snap's own timing at that end, so the
+        # allocation decides whether the first second can hold the bounds: a few are tried
+        for scale in (MOVING_ALLOCATION_SCALES if any(moving) else (1.0,)):
+            curve = shape_curve(g, durations * scale, limits, method, visit, dt_check, boundary)
+            held = curve.method in (Method.QP, Method.NLP)  # a curve the band and climb bound hold on
+            tries.append(retime(curve, limits, corridor=g.boxes, boxes=obstacles, z_band=limits.z_band if held else None,
+                                tan_gamma=_tan_gamma(limits) if held else None, climb_exempt=g.climb_exempt,
+                                fixed=fixed, keep=keep, dt_check=dt_check, reference=reference, moving=moving))
+            if tries[-1].report.ok:
+                break
+        traj = min(tries, key=lambda tr: (len(tr.report.failed()), tr.duration))
     else:
+        curve = shape_curve(g, durations, limits, method, visit, dt_check, boundary)
         traj = curve
         exempt = [(traj.knots[i], traj.knots[i + 1]) for i in g.climb_exempt]
         traj.corridor, traj.climb_exempt, traj.knot_map = g.boxes, g.climb_exempt, np.arange(traj.n_segments + 1)

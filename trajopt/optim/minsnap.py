@@ -53,7 +53,8 @@ def trapezoid_time(distance, v_max: float, a_max: float):
 PATH_FLOOR = 0.3
 
 
-def allocate_times(waypoints, v_max: float, a_max: float, minimum: float = 1e-3, strategy: str = "segment") -> np.ndarray:
+def allocate_times(waypoints, v_max: float, a_max: float, minimum: float = 1e-3, strategy: str = "segment",
+                   v_start: float = 0.0, v_end: float = 0.0) -> np.ndarray:
     """Time allocation, (N + 1, 3) waypoints -> (N,) seconds.
 
     strategy "segment" (the default): each segment's rest-to-rest trapezoidal time from v_max
@@ -63,7 +64,10 @@ def allocate_times(waypoints, v_max: float, a_max: float, minimum: float = 1e-3,
     short pieces (a per-segment allocation times them as if it stopped at every knot); each
     segment gets at least :data:`PATH_FLOOR` of its own rest-to-rest time (at 5 m/s and
     2.5 m/s^2 that floor sets every segment under 3.6 m, so the total can exceed the one
-    profile's time)."""
+    profile's time). v_start, v_end (m/s): the speeds at the ends of a flight that does not
+    start or end at rest (a replan from a moving state): "path" then starts its profile at
+    that speed, and the first (last) segment gets no floor, which would have it arrive later
+    than its start speed carries it (the curve would loop to spend the time)."""
     w = np.asarray(waypoints, float)
     seg = np.linalg.norm(np.diff(w, axis=0), axis=1)
     if strategy == "segment":
@@ -72,6 +76,8 @@ def allocate_times(waypoints, v_max: float, a_max: float, minimum: float = 1e-3,
         raise InputError("strategy", f"unknown {strategy!r} (valid: segment, path)")
     s = np.concatenate([[0.0], np.cumsum(seg)])
     L = s[-1]
+    if v_start > 0.0 or v_end > 0.0:
+        return _moving_allocation(s, seg, v_max, a_max, minimum, v_start, v_end)
     v = min(v_max, math.sqrt(a_max * L))  # peak speed of the (possibly triangular) profile
     ramp = v * v / (2.0 * a_max)  # distance to accelerate to v
 
@@ -86,6 +92,24 @@ def allocate_times(waypoints, v_max: float, a_max: float, minimum: float = 1e-3,
     return np.maximum(np.maximum(np.diff(time_at(s)), PATH_FLOOR * trapezoid_time(seg, v_max, a_max)), minimum)
 
 
+def _moving_allocation(s, seg, v_max, a_max, minimum, v_start, v_end, n: int = 4000) -> np.ndarray:
+    """The "path" allocation between end speeds v_start and v_end: the speed along the polyline
+    is the least of v_max, sqrt(v_start^2 + 2 a_max x) and sqrt(v_end^2 + 2 a_max (L - x));
+    time is integrated on a fine grid by dt = 2 dx / (v_i + v_i+1), exact for constant
+    acceleration. Floors as for "path", none on a moving end's segment."""
+    L = s[-1]
+    x = np.linspace(0.0, L, n + 1)
+    v = np.minimum.reduce([np.full_like(x, v_max), np.sqrt(v_start**2 + 2.0 * a_max * x),
+                           np.sqrt(v_end**2 + 2.0 * a_max * (L - x))])
+    t = np.concatenate([[0.0], np.cumsum(2.0 * np.diff(x) / np.maximum(v[1:] + v[:-1], 1e-12))])
+    floor = PATH_FLOOR * trapezoid_time(seg, v_max, a_max)
+    if v_start > 0.0:
+        floor[0] = 0.0
+    if v_end > 0.0:
+        floor[-1] = 0.0
+    return np.maximum(np.maximum(np.diff(np.interp(s, x, t)), floor), minimum)
+
+
 # ------------------------------------------------------------------ the closed form
 def boundary_state(state, T, name):
     """(4, 3) p, v, a, j of a boundary, each row scaled to the normalised time (times T^r)."""
@@ -96,17 +120,16 @@ def boundary_state(state, T, name):
     return out
 
 
-def closed_form(waypoints, durations, v0=None, a0=None, vT=None, aT=None) -> Trajectory:
+def closed_form(waypoints, durations, v0=None, a0=None, vT=None, aT=None, j0=None, jT=None) -> Trajectory:
     """The minimum-snap trajectory through the waypoints (N + 1, 3) with segment durations
-    (N,) s, at rest (or with the given velocity and acceleration, jerk 0) at both ends."""
+    (N,) s, at rest (or with the given velocity, acceleration and jerk, (3,) each) at both ends."""
     w = np.asarray(waypoints, float)
     T = np.asarray(durations, float).reshape(-1)
     N = len(T)
     if w.ndim != 2 or w.shape[1] != 3 or len(w) != N + 1:
         raise InputError("waypoints", f"expected ({N + 1}, 3) for {N} durations, got {w.shape}")
-    z = np.zeros(3)
-    start = boundary_state([w[0], z if v0 is None else v0, z if a0 is None else a0, z], T[0], "start")
-    end = boundary_state([w[-1], z if vT is None else vT, z if aT is None else aT, z], T[-1], "end")
+    start = boundary_state([w[0], v0, a0, j0], T[0], "start")
+    end = boundary_state([w[-1], vT, aT, jT], T[-1], "end")
     n = NC * N
     # the rows of one interior knot (2 positions, 6 continuities) over the 16 coefficients of
     # the two segments it joins, built once and scaled per knot; placed into the band by index

@@ -95,7 +95,7 @@ def _equality_rows(w, T, fixed, start, end) -> _Rows:
 
 
 def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
-                v0=None, a0=None, vT=None, aT=None, pass_waypoints=True, extra=()):
+                v0=None, a0=None, vT=None, aT=None, pass_waypoints=True, extra=(), j0=None, jT=None):
     """P, q, A, b, G, h of the corridor QP (sparse) over x (N * 3 * 8,).
 
     boxes: (N, 6) one axis-aligned box per segment (xmin, ymin, zmin, xmax, ymax, zmax) that
@@ -124,9 +124,8 @@ def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, c
     G = snap_gram()
     P = sp.kron(sp.diags(np.repeat((Tref / T) ** 7, 3)), sp.csc_matrix(G), format="csc")
     q = np.zeros(nx)
-    z = np.zeros(3)
-    start = boundary_state([w[0], z if v0 is None else v0, z if a0 is None else a0, z], T[0], "start")
-    end = boundary_state([w[-1], z if vT is None else vT, z if aT is None else aT, z], T[-1], "end")
+    start = boundary_state([w[0], v0, a0, j0], T[0], "start")
+    end = boundary_state([w[-1], vT, aT, jT], T[-1], "end")
     A, b = _equality_rows(w, T, fixed, start, end).matrix(nx)
 
     # the inequality faces: each constraint object emits its rows for each piece

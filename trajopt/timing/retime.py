@@ -44,7 +44,7 @@ log = logging.getLogger(__name__)
 def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
            fixed=None, keep=(), n_grid: int = 400, piece_s: float = 1.0, min_spacing: float = 1.0,
            dt_check: float = 0.02, near_optimal: float = 1.20, worth_qp: float = 1.35,
-           reference: bool = False) -> Trajectory:
+           reference: bool = False, moving=(False, False)) -> Trajectory:
     """The trajectory along traj's curve, timed close to time-optimally and smooth, with its
     report (checked on samples every dt_check seconds and at every knot), its ``retiming``,
     ``reference_duration_s`` (toppra's, when it ran: always with ``reference=True``) and
@@ -69,7 +69,10 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
     z_band, tan_gamma: the altitude band and climb bound of the QP; climb_exempt: segments of
     traj exempt from the climb bound (a vertical ascent); fixed: knots of traj the re-solves
     keep in place; keep: knots they keep as knots (never merged into a neighbour), free to
-    move. Raises :class:`~constraints.errors.InfeasibleError` when toppra finds no profile.
+    move. moving: (start, end) True where traj does not start (end) at rest: the time map
+    keeps the timing there (dtau/dt = 1 and its derivatives 0, so the state is kept exactly),
+    and neither the uniform stretch nor a re-solve (both would change that state) is tried.
+    Raises :class:`~constraints.errors.InfeasibleError` when toppra finds no profile.
     """
     t_start = time.perf_counter()
     climb_exempt = tuple(int(i) for i in climb_exempt)
@@ -78,9 +81,10 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
         return toppra_profile(traj, limits, n_grid, [(traj.knots[i], traj.knots[i + 1]) for i in climb_exempt])
 
     ref = toppra() if reference else None
-    fit = _Fitter(limits, boxes, dt_check)
+    moving = tuple(bool(m) for m in moving)
+    fit = _Fitter(limits, boxes, dt_check, stretch=not any(moving))
     notes: list[str] = []
-    candidates = [c for c in [_time_mapped(traj, limits, corridor, climb_exempt, z_band, dt_check, fit, notes)] if c]
+    candidates = [c for c in [_time_mapped(traj, limits, corridor, climb_exempt, z_band, dt_check, fit, notes, moving)] if c]
 
     def settled(factor):
         ok = [c for c in candidates if c.report.ok]
@@ -92,7 +96,9 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
             optimum = ok[0].trajectory.info["time_map"]["unsmoothed_s"]
         return min(c.trajectory.duration for c in ok) <= factor * optimum
 
-    if not settled(near_optimal):
+    if any(moving):  # the re-solves start and end at rest; the input curve, unstretched, is the fallback
+        candidates.append(fit(traj, corridor, climb_exempt, np.arange(traj.n_segments + 1), Retiming.UNIFORM))
+    elif not settled(near_optimal):
         ref = ref or toppra()
         length = traj.length()
         spacing = max(min_spacing, length / 400)
@@ -118,18 +124,18 @@ class Candidate:
 class _Fitter:
     """Stretch a candidate uniformly to its bounds and check it (:func:`fit_time`)."""
 
-    def __init__(self, limits, obstacles, dt_check):
-        self.limits, self.obstacles, self.dt_check = limits, obstacles, dt_check
+    def __init__(self, limits, obstacles, dt_check, stretch: bool = True):
+        self.limits, self.obstacles, self.dt_check, self.stretch = limits, obstacles, dt_check, stretch
 
     def __call__(self, tr, corridor, exempt, knot_map, retiming) -> Candidate:
-        out, rep, alpha = fit_time(tr, self.limits, self.obstacles, corridor, exempt, self.dt_check)
+        out, rep, alpha = fit_time(tr, self.limits, self.obstacles, corridor, exempt, self.dt_check, self.stretch)
         out.corridor, out.climb_exempt, out.knot_map = corridor, tuple(exempt), np.asarray(knot_map)
         return Candidate(out, rep, retiming, alpha)
 
 
-def _time_mapped(traj, limits, corridor, climb_exempt, z_band, dt_check, fit, notes):
+def _time_mapped(traj, limits, corridor, climb_exempt, z_band, dt_check, fit, notes, moving):
     """(0) traj's own curve under a smooth time map (no re-solve: the corridor guarantee stays)."""
-    tm = time_map(traj, limits, corridor, climb_exempt, z_band=z_band, dt_check=dt_check)
+    tm = time_map(traj, limits, corridor, climb_exempt, z_band=z_band, dt_check=dt_check, moving=moving)
     if tm is None:
         notes.append("time map: no result (a piece leaves its box, or the map folds)")
         return None

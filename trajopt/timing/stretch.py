@@ -75,9 +75,14 @@ def report_of(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: f
     return check(traj.sample_with_knots(dt_check), cons), cons
 
 
-def fit_time(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: float):
+def fit_time(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: float, stretch: bool = True):
     """traj stretched (or shrunk) uniformly just enough for its samples, a little more while a
-    bound a stretch can help still fails (the samples moved): (trajectory, report, alpha)."""
+    bound a stretch can help still fails (the samples moved): (trajectory, report, alpha).
+    stretch=False: traj as it is (alpha 1), checked; a flight from a moving state keeps its
+    timing at that end."""
+    if not stretch:
+        out = traj.retimed(traj.durations)
+        return out, report_of(out, limits, obstacles, corridor, exempt, dt_check)[0], 1.0
     times = [(traj.knots[i], traj.knots[i + 1]) for i in exempt]
     alpha = required_stretch(traj.sample_with_knots(dt_check), limits, times)
     for attempt in range(6):

@@ -219,7 +219,7 @@ def _smooth(G, tau, sp, smooth_s, ramp_m, eps=0.05, dt_u=0.01, dx=0.05):
 
 def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: float = 0.02,
              smooth_s: float = 1.0, piece_s: float = 1.0, slow: float | None = None, margin: float = 0.97,
-             z_band=None, tol: float = 1e-3, rounds: int = 4, dt_check: float = 0.02):
+             z_band=None, tol: float = 1e-3, rounds: int = 4, dt_check: float = 0.02, moving=(False, False)):
     """traj's curve retimed near-optimally and smoothly (see the module docstring); a
     :class:`TimeMapResult`, or None when a piece's hull leaves its box by more than tol m
     even after halving piece_s twice. corridor: (N, 6) a box per segment of traj;
@@ -228,7 +228,10 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     seconds; where a sample still needs a stretch (jerk, which the caps do not see, or what
     the smoothing and the grid let through) the cap there is lowered by that need and the
     profile rebuilt, up to ``rounds`` times; the round with the shortest duration after the
-    caller's final uniform stretch is returned."""
+    caller's final uniform stretch is returned. moving: (start, end) True at an end that is
+    not at rest (a replan from a moving state): there the base's own timing is held, F = 1 with
+    F' = F'' = 0 (so position, velocity, acceleration and jerk there are the base's), over
+    :func:`_hold_m` metres, blended into the profile over as much again."""
     t_start = time.perf_counter()
     slow = corner_pace() if slow is None else slow
     exempt = {int(i) for i in climb_exempt}
@@ -240,7 +243,9 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     # leaving and reaching rest with bounded jerk: within the distance a jerk-limited ramp
     # needs to reach a_max, the speed is at most that ramp's (the passes take over after it)
     x = np.concatenate([[0.0], np.cumsum(0.5 * (sp[1:] + sp[:-1]) * np.diff(tau))])
-    G_cap = np.minimum(G_cap, np.where(sp > 1e-9, _jerk_ramp(np.minimum(x, x[-1] - x), 0.7 * limits.jerk_max,
+    moving = (bool(moving[0]), bool(moving[1]))
+    from_rest = np.minimum(np.inf if moving[0] else x, np.inf if moving[1] else x[-1] - x)
+    G_cap = np.minimum(G_cap, np.where(sp > 1e-9, _jerk_ramp(from_rest, 0.7 * limits.jerk_max,
                                                              limits.a_max * margin) ** 2 / np.maximum(sp, 1e-12) ** 2, 1e12))
     G_cap = G_cap * margin**2
     boxes = None if corridor is None else np.asarray(corridor, float)
@@ -248,7 +253,9 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     for k in range(rounds + 1):
         G = _passes(G_cap, tau, sp, c, a_t * margin, _END_G, _END_G)
         Gs = _smooth(G, tau, sp, smooth_s, limits.v_max**2 / (2.0 * limits.a_max))
-        built = _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol)
+        if any(moving):
+            Gs = _hold_ends(Gs, x, sp, moving)
+        built = _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving)
         if built is None:
             return best
         out, t_of = built
@@ -269,7 +276,27 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     return best
 
 
-def _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol):
+def _hold_m(speed: float) -> float:
+    """Metres over which a moving end keeps the base's timing: half a second at its speed, at
+    least half a metre."""
+    return max(0.5, 0.5 * speed)
+
+
+def _hold_ends(Gs, x, sp, moving):
+    """Gs with G = 1 (the base's own timing) within :func:`_hold_m` of each moving end,
+    blended (smoothstep, flat at both ends of the blend) into Gs over as much again."""
+    out = Gs.copy()
+    for moves, d, k in ((moving[0], x, 0), (moving[1], x[-1] - x, -1)):
+        if not moves:
+            continue
+        h = _hold_m(float(sp[k]))
+        b = np.clip((d - h) / h, 0.0, 1.0)
+        b = b * b * (3.0 - 2.0 * b)
+        out = b * out + (1.0 - b)
+    return out
+
+
+def _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving=(False, False)):
     """Degree-7 Hermite pieces along p(tau(t)) with dtau/dt = sqrt(Gs): (trajectory with its
     pieces' boxes, exempt pieces and knot map, new time at each grid tau), or None when a hull
     leaves its box by more than tol even at a quarter of piece_s."""
@@ -290,6 +317,9 @@ def _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol):
         parent = np.array(parent)
         t_k = np.interp(kt, tau, t_of)
         Fk, F1, F2 = spline(kt), dF(kt), ddF(kt)
+        for moves, k in zip(moving, (0, -1)):  # the held timing, exactly: the end state is the base's
+            if moves:
+                Fk[k], F1[k], F2[k] = 1.0, 0.0, 0.0
         p = [traj.evaluate(kt, d) for d in range(4)]
         # first three derivatives of tau in the new time: F, F' F, F'' F^2 + F'^2 F
         td = [Fk, F1 * Fk, F2 * Fk**2 + F1**2 * Fk]

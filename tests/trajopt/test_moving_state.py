@@ -1,0 +1,81 @@
+"""Planning from a moving state (issue 14, part 1): the start (or end) state is kept exactly,
+a replan splices onto the trajectory it replaces continuously up to jerk, and every bound holds
+on dense samples, or the call raises."""
+
+import numpy as np
+import pytest
+
+from constraints import InfeasibleError, InputError, Limits, check, from_limits
+from trajopt import optimize
+from trajopt.optim.minsnap import allocate_times
+from trajopt.state import REST, MotionState
+
+LIM = Limits(h_min=0.5, h_max=20.0)
+W = np.array([[0, 0, 2.0], [30, 0, 2.0], [30, 30, 6.0], [0, 40, 6.0]])
+
+
+@pytest.fixture(scope="module")
+def flown():
+    return optimize(W, LIM)
+
+
+def _dense_ok(traj, limits, dt=0.004):
+    rep = check(traj.sample(dt), from_limits(limits, knots=traj.knots))
+    # a peak between the 0.02 s samples of the report may exceed a bound by rounding only
+    return all(c.ok or -c.margin <= 2e-3 * max(1.0, abs(c.limit)) for c in rep.values()), rep
+
+
+@pytest.mark.parametrize("t", [3.0, 8.0, 12.0])
+def test_a_replan_at_t_splices_on_continuously_up_to_jerk(flown, t):
+    p, state = flown.position([t])[0], MotionState.of(flown, t)
+    new = optimize(np.vstack([p, W[2:]]), LIM, start_state=state)
+    for d in range(4):  # position, velocity, acceleration, jerk
+        assert np.allclose(new.evaluate([0.0], d)[0], flown.evaluate([t], d)[0], rtol=0, atol=1e-6), d
+    assert new.report.ok
+    ok, rep = _dense_ok(new, LIM)
+    assert ok, rep
+    assert np.allclose(new.position([new.duration])[0], W[-1], atol=1e-6)
+    assert np.allclose(new.velocity([new.duration])[0], 0.0, atol=1e-6)
+
+
+def test_a_moving_start_and_end_are_kept():
+    start, end = MotionState([4.0, 0.0, 0.0], [0.5, 0.3, 0.0]), MotionState([-4.5, 1.5, 0.0])
+    tr = optimize(W, LIM, start_state=start, end_state={"v": end.v.tolist()})
+    assert np.allclose(tr.velocity([0.0])[0], start.v) and np.allclose(tr.acceleration([0.0])[0], start.a)
+    assert np.allclose(tr.velocity([tr.duration])[0], end.v, atol=1e-6)
+    assert np.allclose(tr.acceleration([tr.duration])[0], 0.0, atol=1e-6)
+    assert _dense_ok(tr, LIM)[0]
+
+
+def test_a_start_state_that_breaks_a_bound_raises_naming_it():
+    with pytest.raises(InfeasibleError) as e:
+        optimize(W, LIM, start_state={"v": [9.0, 0.0, 0.0]})
+    assert "speed" in e.value.failed
+
+
+@pytest.mark.parametrize("state, field", [({"v": [1, 2]}, "start_state"), ({"w": [0, 0, 0]}, "start_state"),
+                                          ("fast", "start_state")])
+def test_a_malformed_state_is_an_input_error_naming_the_field(state, field):
+    with pytest.raises(InputError) as e:
+        optimize(W, LIM, start_state=state)
+    assert str(e.value).startswith(field)
+
+
+def test_the_nlp_refuses_a_moving_state():
+    with pytest.raises(InputError, match="method"):
+        optimize(W, LIM, start_state={"v": [1.0, 0, 0]}, method="nlp")
+
+
+def test_rest_is_the_default_and_gives_the_same_trajectory():
+    a, b = optimize(W, LIM), optimize(W, LIM, start_state=REST, end_state={"v": [0, 0, 0]})
+    assert np.array_equal(a.coeffs, b.coeffs) and np.array_equal(a.durations, b.durations)
+
+
+def test_the_path_allocation_from_a_cruising_state_is_the_cruise():
+    # at v_max on both ends of a straight line there is nothing to accelerate: L / v_max
+    w = np.array([[0, 0, 0], [10, 0, 0], [50, 0, 0.0]])
+    T = allocate_times(w, 5.0, 2.5, strategy="path", v_start=5.0, v_end=5.0)
+    assert T == pytest.approx([2.0, 8.0], rel=1e-9)
+    # from rest it is the old allocation, untouched
+    assert np.array_equal(allocate_times(w, 5.0, 2.5, strategy="path"),
+                          allocate_times(w, 5.0, 2.5, strategy="path", v_start=0.0, v_end=0.0))
