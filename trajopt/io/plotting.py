@@ -186,7 +186,7 @@ def world_figures(world, out_dir) -> list:
     return written
 
 
-def plot_profiles(samples, limits, exempt=(), stops=(), title=None):
+def plot_profiles(samples, limits, exempt=(), stops=(), title=None, pendulum=None):
     """Time profiles of what the payload feels, each with its bound: speed, lateral
     acceleration, heading rate, climb angle and payload swing angle atan(v omega / g).
 
@@ -194,7 +194,9 @@ def plot_profiles(samples, limits, exempt=(), stops=(), title=None):
     ``constraints.Limits``; exempt: (t0, t1) windows where the climb angle is not judged (the
     ascent column, shaded); stops: times of the delivery stops (dotted lines). Heading rate,
     climb angle and swing are drawn where the report judges them (at the judging speed and
-    above: directions are meaningless at rest).
+    above: directions are meaningless at rest). pendulum: a
+    :class:`~trajopt.payload.PendulumResult`, whose simulated swing is drawn beside the
+    quasi-static one.
     """
     from matplotlib.figure import Figure
 
@@ -221,6 +223,11 @@ def plot_profiles(samples, limits, exempt=(), stops=(), title=None):
             ax.axvspan(a0, a1, color="tab:purple", alpha=0.15, lw=0)
         for ts in stops:
             ax.axvline(ts, color="k", lw=0.5, ls=":")
+        if pendulum is not None and label.startswith("swing"):
+            ax.plot(pendulum.t, np.degrees(pendulum.swing), lw=0.5, color="tab:orange",
+                    label=f"simulated pendulum, l = {pendulum.cable_length:g} m")
+            ax.lines[0].set_label("quasi-static atan(v omega / g)")
+            ax.legend(fontsize=7, loc="upper right")
         ax.set_ylabel(label, fontsize=8)
         ax.tick_params(labelsize=7)
     axes[-1].set_xlabel("time (s)")
@@ -228,7 +235,7 @@ def plot_profiles(samples, limits, exempt=(), stops=(), title=None):
     return fig
 
 
-def mission_figures(m, world, out_dir, dt: float = 0.05) -> list:
+def mission_figures(m, world, out_dir, dt: float = 0.05, pendulum=None) -> list:
     """The delivery mission's figures into out_dir: ``overview_3d.png`` (the whole mission
     over the buildings), ``top.png``, ``indoor.png`` (warehouse close-up, out and back),
     ``exit_3d.png`` (exit bay and ascent column) and ``profiles.png``; returns the paths."""
@@ -243,7 +250,7 @@ def mission_figures(m, world, out_dir, dt: float = 0.05) -> list:
         ("indoor.png", plot_world_top(world, path=p, bounds=zoom, title="warehouse: out and back (top view)")),
         ("exit_3d.png", plot_world_3d(world, path=p, bounds=zoom, zlim=(0.0, 40.0), z_scale=1.0,
                                       title="exit bay and ascent column")),
-        ("profiles.png", plot_profiles(m.trajectory.sample(dt), m.limits, m.columns, sorted(stops))),
+        ("profiles.png", plot_profiles(m.trajectory.sample(dt), m.limits, m.columns, sorted(stops), pendulum=pendulum)),
     ]
     written = []
     for name, fig in figs:

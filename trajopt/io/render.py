@@ -20,6 +20,7 @@ from .. import worlds
 from ..metrics import STOP_RADIUS_M
 from ..mission import PAPER_HYBRID, add_reference
 from . import plotting
+from ..payload import pendulum_summary, simulate_pendulum
 from .files import write_all
 from .output import csv_text, document_text, output_document
 from .task import is_delivery, read_task, solve
@@ -76,12 +77,15 @@ def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) 
     # the three are the same plan, so any one's output is the output)
     sol = min((solve(t_in) for _ in range(WARM_RUNS)), key=lambda x: x.planning_time_s)
     add_reference(sol.mission)  # toppra's bound on the same curves: the yardstick, not part of the plan
+    pendulum = simulate_pendulum(sol.mission.trajectory)  # the slung load, after planning (not timed)
     command_s, command = _cold_command(task) if cold else (float("nan"), "")
     doc = output_document(sol, t_in.get("waypoints", []), dt)
     doc["mission"]["planning_time_cold_s"] = cold_s
+    m = sol.mission
+    doc["mission"]["pendulum"] = pendulum_summary(pendulum, {n: m.arrivals[n] for n in m.route if n in m.arrivals})
     files = {out / "trajectory.json": document_text(doc).encode(), out / "trajectory.csv": csv_text(sol.trajectory, dt).encode()}
     write_all({str(k): v for k, v in files.items()})
-    written = list(files) + plotting.mission_figures(sol.mission, sol.world, out, dt)
+    written = list(files) + plotting.mission_figures(sol.mission, sol.world, out, dt, pendulum=pendulum)
     text, short = summary_markdown(doc, task, out, cold_s, command_s, command)
     (out / "summary.md").write_text(text)
     return written + [out / "summary.md"], short
@@ -146,6 +150,33 @@ def _payload_rows(doc) -> list:
         f"| sideways drift in the ascent and descent columns (per axis) | {mi['column_drift_m']:.2g} m | "
         + ("0.5 (vertical columns: at rest at both ends, straight up and down) |" if mi["options"]["vertical_columns"]
            else f"{mi['options']['boundary_margin']:g} (the column's box) |"),
+    ] + _pendulum_rows(mi.get("pendulum"))
+
+
+PENDULUM_NOTE = [
+    "The quasi-static swing atan(v omega / g) is the angle a load would settle at in a steady turn (what the",
+    "paper reports, and what the lateral-acceleration bound caps at atan(2.5 / 9.81) = 14.3 deg). The",
+    "simulated load (`trajopt.payload`, a spherical pendulum integrated by solve_ivp) swings further: the",
+    "acceleration changes within a fraction of the pendulum's 2 s period (10 m/s^3 reaches 2.5 m/s^2 in",
+    "0.25 s), so a step of tilt phi leaves it swinging between 0 and 2 phi, and with no damping what each",
+    "manoeuvre leaves adds to what the last one left. Bounding the real swing needs the pendulum in the",
+    "planning (input shaping, or the load's state in the optimisation), which trajopt does not do yet.",
+    "",
+]
+
+
+def _pendulum_rows(pe) -> list:
+    """The simulated slung load beside the quasi-static swing (markdown rows), if simulated."""
+    if not pe:
+        return []
+    res = [f"{n} {max(v):.1f}" for n, v in pe["residual_swing_deg"].items() if v]
+    larger = "simulated" if pe["worst_swing_deg"] > pe["quasi_static_worst_deg"] else "quasi-static"
+    return [
+        f"| payload swing, simulated spherical pendulum (cable {pe['cable_length_m']:g} m, damping "
+        f"{pe['damping_per_s']:g} 1/s) | {pe['worst_swing_deg']:.1f} deg at t = {pe['worst_at_t']:.1f} s | "
+        f"quasi-static worst {pe['quasi_static_worst_deg']:.1f} deg on the same samples ({larger} is larger) |",
+        f"| residual swing at each delivery point (largest over {pe['residual_window_s']:g} s from arrival) | "
+        f"{', '.join(res)} deg | (the load keeps swinging where it is to be released) |",
     ]
 
 
@@ -207,6 +238,7 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
         "",
         *_payload_rows(doc),
         "",
+        *(PENDULUM_NOTE if mi.get("pendulum") else []),
         "## Every bound on dense samples",
         "",
         "| bound | worst | limit | ok |",
