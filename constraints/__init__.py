@@ -7,7 +7,8 @@ import logging
 
 from .bounds import (
     Acceleration, Altitude, AscentAcceleration, AscentSpeed, ClimbAngle, Clearance, CorridorContainment, Curvature,
-    HeadingRate, Jerk, LateralAcceleration, Range, Speed, check, from_limits, time_dependent,
+    HeadingRate, Jerk, LateralAcceleration, MovingClearance, MovingObstacle, Range, Speed, check, from_limits,
+    time_dependent,
 )
 from .errors import InfeasibleError, InputError, InputTypeError, NoPathError, TrajoptError, UnreachablePointError
 from .faces import CasadiFace, Checked, Piece, QPFace, ToppraFace
@@ -22,5 +23,5 @@ __all__ = [
     "Jerk", "LateralAcceleration", "HeadingRate", "Curvature", "ClimbAngle", "Altitude", "AscentSpeed",
     "AscentAcceleration", "CorridorContainment", "Clearance", "Range", "Kinematics", "JUDGING_SPEED", "Piece",
     "Checked", "ToppraFace", "QPFace", "CasadiFace", "TrajoptError", "InputError", "InputTypeError", "InfeasibleError",
-    "NoPathError", "UnreachablePointError",
+    "NoPathError", "UnreachablePointError", "MovingObstacle", "MovingClearance",
 ]

@@ -29,6 +29,7 @@ from .bound import Bound, Windowed
 from .column import AscentAcceleration, AscentSpeed
 from .faces import Piece
 from .kinematics import JUDGING_SPEED
+from .moving import MovingClearance, MovingObstacle
 from .motion import Acceleration, ClimbAngle, Curvature, HeadingRate, Jerk, LateralAcceleration, Speed
 from .report import Report
 from .space import Altitude, Clearance, CorridorContainment, Range
@@ -36,15 +37,18 @@ from .space import Altitude, Clearance, CorridorContainment, Range
 __all__ = [
     "Bound", "Windowed", "Piece", "Speed", "Acceleration", "Jerk", "LateralAcceleration", "HeadingRate", "Curvature",
     "ClimbAngle", "Altitude", "AscentSpeed", "AscentAcceleration", "CorridorContainment", "Clearance", "Range",
-    "from_limits", "check", "time_dependent",
+    "MovingObstacle", "MovingClearance", "from_limits", "check", "time_dependent",
 ]
 
 
-def from_limits(limits, boxes=None, corridor=None, knots=None, climb_exempt=(), v_min=JUDGING_SPEED, bands=None) -> list:
+def from_limits(limits, boxes=None, corridor=None, knots=None, climb_exempt=(), v_min=JUDGING_SPEED, bands=None,
+                moving=(), time_offset: float = 0.0) -> list:
     """The constraint objects a trajectory flown under ``limits`` must meet; obstacle boxes
     add the clearance check, a corridor (with its segment knots) the containment check,
     climb-exempt windows (an ascent column) the vertical speed and acceleration checks there,
-    bands (N, 2) with knots an altitude band per segment."""
+    bands (N, 2) with knots an altitude band per segment, moving obstacles
+    (:class:`MovingObstacle`) the clearance from each at every sample's time (plus
+    time_offset s)."""
     cons = [
         Speed(limits.v_max), Acceleration(limits.a_max), Jerk(limits.jerk_max),
         LateralAcceleration(limits.a_lat_max), HeadingRate(limits.yaw_rate_max, v_min), Curvature(limits.kappa_max, v_min),
@@ -60,6 +64,8 @@ def from_limits(limits, boxes=None, corridor=None, knots=None, climb_exempt=(), 
         cons.append(CorridorContainment(corridor, knots))
     if boxes is not None and len(boxes):
         cons.append(Clearance(boxes, limits.body_radius + limits.safety_distance))
+    if len(moving):
+        cons.append(MovingClearance(moving, limits.body_radius + limits.safety_distance, time_offset))
     return cons
 
 

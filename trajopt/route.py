@@ -104,19 +104,22 @@ def plan_route(world, points, limits: Limits | None = None, planner: dict | None
     return traj
 
 
-def fly_route(world, grid, route: Route, limits: Limits, dt_check: float = 0.02):
+def fly_route(world, grid, route: Route, limits: Limits, dt_check: float = 0.02, start_state=None):
     """The searched ``route`` flown: a corridor on ``grid`` (the world's grid inflated for the
     vehicle) around its path, the corridor QP with the visited points as fixed knots, the
     retiming and the report (clearance to the world's real boxes). ``limits`` as flown (their
     band the corridor's). Returns the :class:`Trajectory`, its ``route`` the route; raises
-    :class:`InfeasibleError` (its ``trajectory`` carrying the route) when a bound cannot hold."""
+    :class:`InfeasibleError` (its ``trajectory`` carrying the route) when a bound cannot hold.
+    start_state: the :class:`~trajopt.state.MotionState` at the route's first point (a
+    replan from a moving state; rest by default)."""
     band = None if grid.is_2d else limits.z_band
     corridor = build_corridor(grid, route.path, band)
     # the corridor keeps every input point (it only inserts midpoints): find the visited ones
     visit_c = [int(np.flatnonzero(np.all(np.abs(corridor.waypoints - route.path[k]) < 1e-9, axis=1))[0])
                for k in route.path_index]
     try:
-        traj = optimize(None, limits, corridor=corridor, obstacles=world.boxes, visit=visit_c, dt_check=dt_check)
+        traj = optimize(None, limits, corridor=corridor, obstacles=world.boxes, visit=visit_c, dt_check=dt_check,
+                        start_state=start_state)
     except InfeasibleError as e:
         if e.trajectory is not None:
             e.trajectory.route = route

@@ -158,6 +158,28 @@ class Trajectory:
         changes.setdefault("timings", dict(self.timings))
         return replace(self, durations=np.asarray(durations, float), **changes)
 
+    def until(self, t: float) -> "Trajectory":
+        """The part of this trajectory over [0, t] s (0 < t <= duration): the segment t falls
+        in is cut there (its normalised coefficients rescaled, c_k r^k with r the kept
+        fraction), the same polynomial."""
+        t = float(t)
+        if not (0.0 < t <= self.duration + 1e-12):
+            raise InputError("t", f"expected a time in (0, {self.duration:g}] s, got {t!r}")
+        i = int(np.clip(np.searchsorted(self._knots, t, side="left") - 1, 0, self.n_segments - 1))
+        r = (t - self._knots[i]) / self.durations[i]
+        coeffs = self.coeffs[:i + 1].copy()
+        coeffs[i] *= r ** np.arange(self.degree + 1)
+        durations = np.concatenate([self.durations[:i], [t - self._knots[i]]])
+        return Trajectory(coeffs, durations, method=self.method)
+
+    @staticmethod
+    def joined(parts) -> "Trajectory":
+        """One trajectory flying the parts one after another (each starting where the last
+        ends; coefficients are per segment in normalised time, so joining is stacking)."""
+        parts = list(parts)
+        return Trajectory(np.concatenate([p.coeffs for p in parts]), np.concatenate([p.durations for p in parts]),
+                          method=Method.JOINED)
+
     # ------------------------------------------------------------------ shape
     @property
     def degree(self) -> int:
