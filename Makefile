@@ -16,6 +16,7 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(VENV)/bin/trajopt render worlds --out results/worlds
 	$(VENV)/bin/trajopt render delivery --task examples/delivery.json --out results/delivery
+	$(VENV)/bin/trajopt robustness --out results/robustness
 
 test: $(STAMP)
 	$(PY) -m pytest -q --nbmake tests notebooks

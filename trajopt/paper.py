@@ -11,7 +11,7 @@ its Tables 5 and 6 added (L 7018.77 = 135.48 + 6883.29 for A*; nodes 12 584 = 64
 
 from __future__ import annotations
 
-__all__ = ["TABLE5", "TABLE6", "TABLE7", "TABLE8", "TABLE9", "TABLES", "PLANNER_ORDER", "PAPER_NAMES"]
+__all__ = ["TABLE5", "TABLE6", "TABLE7", "TABLE8", "TABLE9", "TABLES", "PLANNER_ORDER", "PAPER_NAMES", "SECTION_5_4"]
 
 #: the nine planners in the paper's row order, and what it calls them
 PLANNER_ORDER = ("astar", "ga", "rrt_star", "pso", "apf", "hybrid", "aco", "theta_star", "informed_rrt_star")
@@ -84,3 +84,28 @@ TABLE9 = {
 }
 
 TABLES = {5: TABLE5, 6: TABLE6, 7: TABLE7, 8: TABLE8, 9: TABLE9}
+
+
+#: section 5.4 (robustness, S (102, 102, 3) -> D1 (43.5, 849.5, 30) in the city), as its text
+#: gives them; "basic"/"baseline" are its comparison methods. Its own figures break its own
+#: limits: a swing of 24.2 deg where atan(0.25) allows 14.0, a curvature of 0.5454 1/m against
+#: 0.5, and a lateral load of 0.767 g against its 0.3 g threshold.
+SECTION_5_4 = {
+    "dynamic_obstacle": {
+        "intruder": {"radius_m": 20.0, "speed_m_s": 10.0, "z_m": 55.0, "from": (10, 480, 55), "to": (180, 480, 55)},
+        "basic_apf": {"L_m": 1112.1, "swing_max_deg": 46.1},
+        "hybrid": {"L_m": 765.8, "planning_s": 0.13, "swing_max_deg": 24.2, "swing_mean_deg": 8.04,
+                   "min_distance_m": 186.9},
+    },
+    "noisy_points": {
+        "clean_L_m": 767.9, "sample_spacing_m": 5.0, "sigma_m": 8.0, "points": 150,
+        "baseline": {"L_m": 2824.2, "kappa_max": 1.6362, "heading_rate_mean_deg_s": 72.0, "heading_rate_max_deg_s": 263.8},
+        "hybrid": {"L_m": 839.4, "kappa_max": 0.5454, "heading_rate_mean_deg_s": 21.2, "heading_rate_max_deg_s": 252.9,
+                   "control_interval_m": 25.0},
+    },
+    "wind_gust": {
+        "A_m": 40.0, "centre": 0.40, "width": 0.10, "L_m": 750.0, "sensor_sigma_m": 2.5, "threshold_g": 0.3,
+        "basic_apf": {"deviation_max_m": 45.3, "a_lat_max_g": 121.231, "a_lat_rms_g": 11.352},
+        "hybrid": {"deviation_max_m": 40.0, "a_lat_max_g": 0.767, "a_lat_rms_g": 0.128, "control_interval_m": 30.0},
+    },
+}

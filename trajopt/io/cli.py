@@ -17,7 +17,7 @@ import warnings
 
 from constraints import InputError
 
-from . import evaluate_cmd, render
+from . import evaluate_cmd, render, robustness_cmd
 from .exits import EXIT_CODES, EXIT_INFEASIBLE, EXIT_INPUT, EXIT_INTERNAL, EXIT_OK, exit_code  # noqa: F401  (re-exported)
 from .exits import Parser as _Parser, parse as _parse
 from .files import check_targets, write_all
@@ -146,7 +146,7 @@ def solve_main(argv=None) -> int:
 
 def main(argv=None) -> int:
     """The ``trajopt`` console script: ``trajopt solve ...``, ``trajopt render ...``, ``trajopt
-    evaluate ...``; the exit
+    evaluate ...``, ``trajopt robustness ...``; the exit
     status (never ``sys.exit``)."""
     ap = _Parser(prog="trajopt", description="Payload-aware trajectory planning for cargo drones.")
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -160,6 +160,9 @@ def main(argv=None) -> int:
     ep = sub.add_parser("evaluate", help="rerun the paper's evaluation (Tables 5-9)", description=evaluate_cmd.__doc__)
     evaluate_cmd.add_arguments(ep)
     ep.set_defaults(run=evaluate_cmd.run)
+    bp = sub.add_parser("robustness", help="the robustness scenarios of section 5.4", description=robustness_cmd.__doc__)
+    robustness_cmd.add_arguments(bp)
+    bp.set_defaults(run=robustness_cmd.run)
     args, code = _parse(ap, argv)
     return code if args is None else args.run(args)
 

@@ -258,3 +258,71 @@ def mission_figures(m, world, out_dir, dt: float = 0.05, pendulum=None) -> list:
         fig.savefig(out / name)
         written.append(out / name)
     return written
+
+
+def robustness_figure(scenario, pendulum=None):
+    """A section 5.4 scenario like the paper's Figures 25-27: the top view (the clean leg, what
+    disturbed it, what was flown), the scenario's own profile (distance to the intruder,
+    curvature, or lateral load) and the payload swing over time, quasi-static and, with
+    ``pendulum`` (a :class:`~trajopt.payload.PendulumResult`), simulated."""
+    from matplotlib.figure import Figure
+
+    s, name = scenario.series, scenario.name
+    fig = Figure(figsize=(12, 7), dpi=110)
+    grid = fig.add_gridspec(3, 2, width_ratios=[1.0, 1.3])
+    top = fig.add_subplot(grid[:, 0])
+    lo = np.min(np.vstack([s.get("clean", s.get("first")), s.get("flown", s.get("recovery"))]), axis=0)[:2] - 120.0
+    hi = np.max(np.vstack([s.get("clean", s.get("first")), s.get("flown", s.get("recovery"))]), axis=0)[:2] + 120.0
+    plot_world_top(scenario.world, ax=top, bounds=(tuple(lo), tuple(hi)), title=name.replace("_", " "))
+    upper = fig.add_subplot(grid[0, 1])
+    middle = fig.add_subplot(grid[1, 1], sharex=upper)
+    lower = fig.add_subplot(grid[2, 1], sharex=upper)
+    tr = scenario.trajectory
+    smp = tr.sample(0.05)
+    middle.plot(smp["t"], smp["p"][:, 2], color="tab:red", lw=1.0, label="flown")
+    middle.set_ylabel("altitude (m)", fontsize=8)
+    k = Kinematics(smp["v"], smp["a"])
+    if name == "dynamic_obstacle":
+        top.plot(s["first"][:, 0], s["first"][:, 1], color="0.4", lw=1.0, ls="--", label="first plan")
+        top.plot(s["flown"][:, 0], s["flown"][:, 1], color="tab:red", lw=1.4, label="flown (replanned)")
+        top.plot(s["intruder"][:, 0], s["intruder"][:, 1], color="tab:purple", lw=1.0, label="intruder's centre")
+        middle.plot(s["first_t"], s["first"][:, 2], color="0.4", lw=0.8, ls="--",
+                    label="first plan")
+        middle.axhspan(s["intruder"][0, 2] - s["intruder_radius"], s["intruder"][0, 2] + s["intruder_radius"],
+                       color="tab:purple", alpha=0.12, lw=0, label="the intruder's altitudes")
+        d = np.linalg.norm(s["flown"] - s["intruder"], axis=1) - s["intruder_radius"]
+        upper.plot(s["t"], d, color="tab:purple", lw=0.8)
+        upper.set_ylabel("to the intruder's surface (m)", fontsize=8)
+        upper.set_yscale("symlog", linthresh=10.0)
+        for ts in s["splices"]:
+            for ax in (upper, middle, lower):
+                ax.axvline(ts, color="k", lw=0.6, ls=":")
+    elif name == "noisy_points":
+        top.plot(s["clean"][:, 0], s["clean"][:, 1], color="0.4", lw=1.0, ls="--", label="clean leg")
+        top.plot(s["noisy"][:, 0], s["noisy"][:, 1], ".", color="tab:gray", ms=2.5, label="noisy fixes")
+        top.plot(s["flown"][:, 0], s["flown"][:, 1], color="tab:red", lw=1.4, label="flown")
+        upper.plot(smp["t"], np.where(k.judged(), k.curvature, np.nan), color="tab:blue", lw=0.8)
+        upper.axhline(scenario.limits.kappa_max, color="tab:red", lw=0.8, ls="--")
+        upper.set_ylabel("curvature (1/m)", fontsize=8)
+    else:
+        top.plot(s["clean"][:, 0], s["clean"][:, 1], color="0.4", lw=1.0, ls="--", label="clean leg")
+        top.plot(s["pushed"][:, 0], s["pushed"][:, 1], color="tab:cyan", lw=1.2, label="pushed by the gust")
+        top.plot(s["recovery"][:, 0], s["recovery"][:, 1], color="tab:red", lw=1.4, label="recovery (replanned)")
+        top.plot(*s["measured"][:2], "x", color="k", ms=6, label="measured position")
+        upper.plot(s["t"], s["a_lat_g"], color="tab:blue", lw=0.8)
+        upper.axhline(scenario.limits.a_lat_max / 9.80665, color="tab:red", lw=0.8, ls="--")
+        upper.set_ylabel("lateral load (g)", fontsize=8)
+    top.legend(fontsize=7, loc="lower right")
+    swing = np.degrees(np.where(k.judged_horizontally(), k.swing_angle(), 0.0))
+    lower.plot(smp["t"], swing, color="tab:blue", lw=0.8, label="quasi-static atan(v omega / g)")
+    if pendulum is not None:
+        lower.plot(pendulum.t, np.degrees(pendulum.swing), color="tab:orange", lw=0.5,
+                   label=f"simulated pendulum, l = {pendulum.cable_length:g} m")
+    lower.set_ylabel("swing (deg)", fontsize=8)
+    lower.set_xlabel("time (s)" + (" from the gust's peak" if name == "wind_gust" else ""))
+    lower.legend(fontsize=7, loc="upper right")
+    middle.legend(fontsize=7, loc="lower right")
+    for ax in (upper, middle, lower):
+        ax.tick_params(labelsize=7)
+    fig.tight_layout()
+    return fig
