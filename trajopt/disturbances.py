@@ -16,6 +16,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.interpolate import make_lsq_spline
 
 from constraints import Kinematics, Limits, MovingObstacle, check, from_limits
 from constraints.kinematics import G
@@ -143,7 +144,9 @@ def _menger_curvature(p: np.ndarray) -> np.ndarray:
     curvature of a polyline's interpolation at its vertices, in the limit)."""
     a, b, c = p[:-2], p[1:-1], p[2:]
     ab, bc, ca = (np.linalg.norm(x, axis=1) for x in (b - a, c - b, a - c))
-    area2 = np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    u, w = b - a, c - a  # twice the triangle's area, |u x w|, by Lagrange's identity
+    area2 = np.sqrt(np.maximum(np.einsum("ij,ij->i", u, u) * np.einsum("ij,ij->i", w, w)
+                               - np.einsum("ij,ij->i", u, w) ** 2, 0.0))
     return 2.0 * area2 / np.maximum(ab * bc * ca, 1e-12)
 
 
@@ -204,8 +207,6 @@ def noisy_points(world=None, limits=None, seed: int = 0, spacing_m: float = 5.0,
     knot every control_interval_m of arc (the paper's control point interval), sampled there,
     clipped into the clean path's corridor, and flown through by the corridor QP and the
     retiming (the smoothed points are the trajectory's knots)."""
-    from scipy.interpolate import make_lsq_spline
-
     world, limits = _world_and_limits(world, limits)
     t0 = time.perf_counter()
     clean = clean_leg(world, limits)

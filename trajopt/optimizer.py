@@ -212,7 +212,7 @@ def raise_if_failed(traj: Trajectory, context: str = ""):
 
 
 #: the allocations tried, in order, for a flight from (or to) a moving state (see ``optimize``)
-MOVING_ALLOCATION_SCALES = (1.0, 1.3, 0.8, 1.7, 0.6)
+MOVING_ALLOCATION_SCALES = (1.3, 0.8, 1.7)
 
 
 def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str = "auto", obstacles=None,
@@ -274,9 +274,17 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
         fixed = None if g.boxes is None else [0, len(g.w) - 1, *visit]
         tries = []
         # from a moving state the retiming keeps the min snap's own timing at that end, so the
-        # allocation decides whether the first second can hold the bounds: a few are tried
-        for scale in (MOVING_ALLOCATION_SCALES if any(moving) else (1.0,)):
-            curve = shape_curve(g, durations * scale, limits, method, visit, dt_check, boundary)
+        # allocation decides whether the first second can hold the bounds: the time each
+        # segment took in the last try's retiming is the next try's allocation (the base
+        # timing then matches the profile the time map wants), then a few scalings
+        allocations = [durations] if not any(moving) else [durations, None, None,
+                                                           *(durations * f for f in MOVING_ALLOCATION_SCALES)]
+        for alloc in allocations:
+            if alloc is None:
+                last = tries[-1]
+                km = np.asarray(last.knot_map)
+                alloc = np.maximum(np.diff(last.knots[km]), 1e-3)
+            curve = shape_curve(g, alloc, limits, method, visit, dt_check, boundary)
             held = curve.method in (Method.QP, Method.NLP)  # a curve the band and climb bound hold on
             tries.append(retime(curve, limits, corridor=g.boxes, boxes=obstacles, z_band=limits.z_band if held else None,
                                 tan_gamma=_tan_gamma(limits) if held else None, climb_exempt=g.climb_exempt,

@@ -24,7 +24,7 @@ from enum import Enum
 
 import numpy as np
 
-from constraints import InfeasibleError, InputError, Limits, MovingClearance, NoPathError, check, from_limits
+from constraints import InfeasibleError, InputError, Limits, NoPathError, check, from_limits
 from search import OccupancyGrid
 
 from .route import fly_route, limits_in, search_path

@@ -80,14 +80,17 @@ def _points(world, points) -> np.ndarray:
     return pts
 
 
-def plan_route(world, points, limits: Limits | None = None, planner: dict | None = None, dt_check: float = 0.02):
+def plan_route(world, points, limits: Limits | None = None, planner: dict | None = None, dt_check: float = 0.02,
+               start_state=None):
     """The trajectory that visits ``points`` (M, 3) m in order in ``world`` (a
     :class:`trajopt.worlds.World` with one domain), under ``limits``; its ``route`` is the
     :class:`Route`.
 
     planner: ``{"algorithm": name, **options}`` for :func:`search.plan` (default the hybrid;
     the limits are passed to planners that take them). Without a band in the limits, the
-    world's band applies (:func:`limits_in`). Raises ``NoPathError`` (search) or
+    world's band applies (:func:`limits_in`). start_state: the
+    :class:`~trajopt.state.MotionState` at the first point (a flight already under way; rest by
+    default). Raises ``NoPathError`` (search) or
     :class:`InfeasibleError` when the task cannot be done, :class:`InputError` for bad input.
     """
     t0 = time.perf_counter()
@@ -99,7 +102,7 @@ def plan_route(world, points, limits: Limits | None = None, planner: dict | None
     pts = _points(world, points)
     grid = world.grid.inflate(limits.inflation_radius)
     route = search_path(grid, pts, limits, planner)
-    traj = fly_route(world, grid, route, limits, dt_check)
+    traj = fly_route(world, grid, route, limits, dt_check, start_state=start_state)
     route.planning_time_s = time.perf_counter() - t0
     return traj
 

@@ -79,3 +79,28 @@ def test_the_path_allocation_from_a_cruising_state_is_the_cruise():
     # from rest it is the old allocation, untouched
     assert np.array_equal(allocate_times(w, 5.0, 2.5, strategy="path"),
                           allocate_times(w, 5.0, 2.5, strategy="path", v_start=0.0, v_end=0.0))
+
+
+def test_a_route_in_the_warehouse_can_start_under_way(warehouse_world):
+    # from six points along a first flight: each replan starts in the state the first flight is
+    # in there and holds every bound, or raises; most succeed (measured 4 of 6 here, 23 of 28 on
+    # random 3-D flights: the base timing near a moving start is the min snap's own, see
+    # docs/trajectories.md)
+    from trajopt import plan_route
+
+    lim = Limits(h_min=0.5, h_max=4.5)
+    first = plan_route(warehouse_world, [[5, 5, 1], [50, 50, 1.5]], lim)
+    done = 0
+    for frac in (0.2, 0.3, 0.4, 0.5, 0.6, 0.7):
+        t = frac * first.duration
+        p, state = first.position([t])[0], MotionState.of(first, t)
+        try:
+            again = plan_route(warehouse_world, [p, [95, 95, 1]], lim, start_state=state)
+        except InfeasibleError as e:
+            assert e.failed
+            continue
+        done += 1
+        assert again.report.ok and _dense_ok(again, lim)[0]
+        for d in range(3):
+            assert np.allclose(again.evaluate([0.0], d)[0], first.evaluate([t], d)[0], atol=1e-6), d
+    assert done >= 4

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from constraints import Kinematics
+from constraints.kinematics import G
 
 __all__ = ["plot_world_3d", "plot_world_top", "world_figures", "plot_profiles", "mission_figures"]
 
@@ -310,7 +311,7 @@ def robustness_figure(scenario, pendulum=None):
         top.plot(s["recovery"][:, 0], s["recovery"][:, 1], color="tab:red", lw=1.4, label="recovery (replanned)")
         top.plot(*s["measured"][:2], "x", color="k", ms=6, label="measured position")
         upper.plot(s["t"], s["a_lat_g"], color="tab:blue", lw=0.8)
-        upper.axhline(scenario.limits.a_lat_max / 9.80665, color="tab:red", lw=0.8, ls="--")
+        upper.axhline(scenario.limits.a_lat_max / G, color="tab:red", lw=0.8, ls="--")
         upper.set_ylabel("lateral load (g)", fontsize=8)
     top.legend(fontsize=7, loc="lower right")
     swing = np.degrees(np.where(k.judged_horizontally(), k.swing_angle(), 0.0))

@@ -8,19 +8,21 @@ trajopt.robustness`` takes the same arguments."""
 
 from __future__ import annotations
 
+import argparse
+import io
 import json
 import math
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 from constraints import InfeasibleError, InputError, NoPathError
 
 from .. import worlds
 from ..disturbances import SCENARIOS, START
 from ..payload import simulate_pendulum
+from . import plotting
 from .exits import EXIT_INFEASIBLE, EXIT_INPUT, Parser, parse
 from .files import write_all
 from .output import document_text, output_document
@@ -36,8 +38,6 @@ def _names(text: str):
     names = tuple(x.strip() for x in text.split(",") if x.strip())
     unknown = [n for n in names if n not in SCENARIOS]
     if unknown:
-        import argparse
-
         raise argparse.ArgumentTypeError(f"unknown scenario {unknown[0]!r} (valid: {', '.join(SCENARIOS)})")
     return names
 
@@ -79,11 +79,8 @@ def run(args) -> int:
         for fname, data in sc.files.items():
             files[out / name / fname] = (json.dumps(data, separators=(",", ":")) + "\n").encode()
         if args.figures:
-            from .plotting import robustness_figure
-            import io
-
             buf = io.BytesIO()
-            robustness_figure(sc, pendulum).savefig(buf, format="png")
+            plotting.robustness_figure(sc, pendulum).savefig(buf, format="png")
             files[out / name / "figure.png"] = buf.getvalue()
         results[name] = (sc, pendulum)
         print(f"{name}: {sc.trajectory.duration:.1f} s, {sc.trajectory.length():.1f} m, "

@@ -250,11 +250,13 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     G_cap = G_cap * margin**2
     boxes = None if corridor is None else np.asarray(corridor, float)
     best = None
+    if any(moving):  # no uniform stretch follows: the rounds alone must meet every bound
+        rounds = max(rounds, MOVING_ROUNDS)
     for k in range(rounds + 1):
         G = _passes(G_cap, tau, sp, c, a_t * margin, _END_G, _END_G)
         Gs = _smooth(G, tau, sp, smooth_s, limits.v_max**2 / (2.0 * limits.a_max))
         if any(moving):
-            Gs = _hold_ends(Gs, x, sp, moving)
+            Gs = _hold_ends(Gs, x, sp, moving, limits)
         built = _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving)
         if built is None:
             return best
@@ -263,7 +265,7 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
         s = out.sample_with_knots(dt_check)
         need = stretch_need(s, limits, times)
         worst = float(need.max())
-        if best is None or out.duration * max(worst, 1.0) < best.trajectory.duration * max(best.worst_need, 1.0):
+        if best is None or _better(out.duration, worst, best, any(moving)):
             unsmoothed = float(2.0 * np.sum(np.diff(tau) / (np.sqrt(G[1:]) + np.sqrt(G[:-1]))))
             best = TimeMapResult(out, k, worst, time.perf_counter() - t_start, unsmoothed)
         log.debug("time map round %d: %.1f s, worst need %.3f", k, out.duration, worst)
@@ -276,21 +278,50 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     return best
 
 
+#: rebuild rounds from a moving end, where no uniform stretch follows to take up what is left
+MOVING_ROUNDS = 12
+
+
+def _better(duration, worst, best, moving) -> bool:
+    """Whether a round beats the best so far: the shortest after the caller's uniform stretch;
+    from a moving end (no stretch), one that needs none first, then the shortest."""
+    if moving:
+        return (worst > 1.0, duration if worst <= 1.0 else worst) < (best.worst_need > 1.0, best.trajectory.duration
+                                                                       if best.worst_need <= 1.0 else best.worst_need)
+    return duration * max(worst, 1.0) < best.trajectory.duration * max(best.worst_need, 1.0)
+
+
 def _hold_m(speed: float) -> float:
     """Metres over which a moving end keeps the base's timing: half a second at its speed, at
     least half a metre."""
     return max(0.5, 0.5 * speed)
 
 
-def _hold_ends(Gs, x, sp, moving):
-    """Gs with G = 1 (the base's own timing) within :func:`_hold_m` of each moving end,
-    blended (smoothstep, flat at both ends of the blend) into Gs over as much again."""
+def _blend_s(dv: float, limits) -> float:
+    """Seconds a smoothstep needs to change the speed by dv (m/s) with at most half the jerk
+    and half the acceleration bounds (a smoothstep of duration T: peak acceleration 1.5 dv / T,
+    peak jerk 6 dv / T^2); at least half a second."""
+    dv = abs(dv)
+    return max(0.5, math.sqrt(12.0 * dv / limits.jerk_max), 3.0 * dv / limits.a_max)
+
+
+def _hold_ends(Gs, x, sp, moving, limits):
+    """Gs with G = 1 (the base's own timing) within :func:`_hold_m` of each moving end, blended
+    (smoothstep, flat at both ends of the blend) into Gs over the time :func:`_blend_s` gives
+    for the speed change the blend makes (a fixed length made a jerk peak where the profile
+    wants another speed than the base's)."""
     out = Gs.copy()
     for moves, d, k in ((moving[0], x, 0), (moving[1], x[-1] - x, -1)):
         if not moves:
             continue
-        h = _hold_m(float(sp[k]))
-        b = np.clip((d - h) / h, 0.0, 1.0)
+        v0 = float(sp[k])
+        h = _hold_m(v0)
+        length = h
+        for _ in range(3):  # the speed change over the blend sets the blend's length
+            ahead = (d >= h) & (d <= h + length)
+            v1 = float(np.min(np.sqrt(Gs[ahead]) * sp[ahead])) if ahead.any() else v0
+            length = max(h, _blend_s(v0 - v1, limits) * 0.5 * (v0 + v1))
+        b = np.clip((d - h) / length, 0.0, 1.0)
         b = b * b * (3.0 - 2.0 * b)
         out = b * out + (1.0 - b)
     return out
