@@ -14,6 +14,7 @@ from .errors import InfeasibleError, InputError, InputTypeError, NoPathError, Tr
 from .faces import CasadiFace, Checked, Piece, QPFace, ToppraFace
 from .kinematics import JUDGING_SPEED, Kinematics
 from .limits import Limits
+from .obstacles import Obstacles, Prism
 from .report import Check, Report
 
 logging.getLogger(__name__).addHandler(logging.NullHandler())
@@ -23,5 +24,5 @@ __all__ = [
     "Jerk", "LateralAcceleration", "HeadingRate", "Curvature", "ClimbAngle", "Altitude", "AscentSpeed",
     "AscentAcceleration", "CorridorContainment", "Clearance", "Range", "Kinematics", "JUDGING_SPEED", "Piece",
     "Checked", "ToppraFace", "QPFace", "CasadiFace", "TrajoptError", "InputError", "InputTypeError", "InfeasibleError",
-    "NoPathError", "UnreachablePointError", "MovingObstacle", "MovingClearance",
+    "NoPathError", "UnreachablePointError", "MovingObstacle", "MovingClearance", "Obstacles", "Prism",
 ]

@@ -9,9 +9,10 @@ import numpy as np
 
 from .bound import Bound, norm, qp_rows_of, worst
 from .errors import InputError
+from .obstacles import Obstacles
 from .report import Check
 
-__all__ = ["Altitude", "CorridorContainment", "Clearance", "Range", "nearest_box_distance"]
+__all__ = ["Altitude", "CorridorContainment", "Clearance", "Range"]
 
 
 class Altitude:
@@ -90,40 +91,19 @@ class CorridorContainment(Bound):
 
 
 class Clearance(Bound):
-    """The distance from every sample to every obstacle box >= radius (m): the vehicle's
-    bounding sphere plus the safety distance."""
+    """The distance from every sample to every real obstacle >= radius (m): the vehicle's
+    bounding sphere plus the safety distance. obstacles: boxes (K, 6) or an
+    :class:`~constraints.obstacles.Obstacles` (boxes and prisms)."""
 
     name, unit, upper = "clearance", "m", False
 
-    def __init__(self, boxes, radius):
-        self.boxes = np.asarray(boxes, float).reshape(-1, 6)
+    def __init__(self, obstacles, radius):
+        self.obstacles = Obstacles.coerce(obstacles)
+        self.boxes = self.obstacles.boxes
         self.limit = float(radius)
 
     def values(self, s):
-        return nearest_box_distance(s["p"], self.boxes), s["t"]
-
-
-def nearest_box_distance(points, boxes, chunk: int = 256) -> np.ndarray:
-    """(M,) m: the Euclidean distance from each point (M, 3) to its nearest box (K, 6) (0
-    inside one; inf without boxes). Exact, with culling: points are taken chunk by chunk, and
-    every point of a chunk is within the chunk's diameter of its first point, so a box farther
-    from the chunk's bounding box than that point's nearest box plus the diameter is nobody's
-    nearest."""
-    p = np.asarray(points, float).reshape(-1, 3)
-    boxes = np.asarray(boxes, float).reshape(-1, 6)
-    best = np.full(len(p), math.inf)
-    if len(boxes) == 0:
-        return best
-    lo_b, hi_b = boxes[:, :3], boxes[:, 3:]
-    for k in range(0, len(p), chunk):
-        q = p[k:k + chunk]
-        lo, hi = q.min(axis=0), q.max(axis=0)
-        reach = norm(np.maximum(np.maximum(lo_b - q[0], q[0] - hi_b), 0.0)).min() + float(np.linalg.norm(hi - lo))
-        gap = norm(np.maximum(np.maximum(lo_b - hi, lo - hi_b), 0.0))
-        near = boxes[gap <= reach + 1e-9]
-        d = np.maximum(np.maximum(near[None, :, :3] - q[:, None], q[:, None] - near[None, :, 3:]), 0.0)
-        best[k:k + chunk] = np.linalg.norm(d, axis=2).min(axis=1)
-    return best
+        return self.obstacles.distance(s["p"]), s["t"]
 
 
 class Range(Bound):

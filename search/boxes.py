@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from constraints.errors import InputError
-from constraints.space import nearest_box_distance
+from constraints.obstacles import nearest_box_distance
 
 __all__ = ["as_boxes", "point_box_distance", "box_gap", "boxes_overlap_interior"]
 

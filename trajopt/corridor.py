@@ -15,9 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from constraints.errors import InputError
+from constraints.errors import InfeasibleError, InputError
+from search import plan
 
-__all__ = ["Corridor", "build_corridor"]
+__all__ = ["Corridor", "build_corridor", "repair_path"]
 
 
 @dataclass(frozen=True)
@@ -145,3 +146,84 @@ def hull_inside(traj, boxes, z_band=None, tol: float = 1e-9) -> bool:
         if (cps[:, :, 2] < z_band[0] - tol).any() or (cps[:, :, 2] > z_band[1] + tol).any():
             return False
     return True
+
+
+def _nearest_free_point(grid, p):
+    """The point of a free cell nearest p (cells searched in growing shells; the point kept
+    inside its cell, not on a face), or None."""
+    c = grid.world_to_cell(p)
+    occ = grid.occupied
+    r = grid.resolution
+    # the point's own layer first: a move up or down would make its segments climb
+    for k in [(kk, 0) for kk in range(1, 6)] + [(kk, kk) for kk in range(1, 6)]:
+        k, kz = k
+        lo = np.maximum(c - [k, k, kz], 0)
+        hi = np.minimum(c + [k + 1, k + 1, kz + 1], occ.shape)
+        sub = np.argwhere(~occ[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]]) + lo
+        if len(sub):
+            cell_lo = grid.origin + sub * r
+            q = np.clip(p, cell_lo + 1e-3 * r, cell_lo + r - 1e-3 * r)
+            return q[int(np.argmin(np.linalg.norm(q - p, axis=1)))]
+    return None
+
+
+def _segment_clearance(obstacles, a, b, step: float) -> tuple[float, np.ndarray]:
+    """(the least distance m from the segment a-b to the obstacles, where), on samples at most
+    ``step`` m apart."""
+    n = max(2, int(np.ceil(np.linalg.norm(b - a) / step)) + 1)
+    q = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+    d = obstacles.distance(q)
+    i = int(np.argmin(d))
+    return float(d[i]), q[i]
+
+
+def _detour(grid, a, b, gamma_max):
+    """A free path a -> b on the grid: on the layer at their height when both are at one (a
+    detour at cell-centre heights would climb), else in 3-D; simplified by the RDP."""
+    from search.rdp import simplify  # numba: compiled on first use
+
+    if not grid.is_2d and abs(a[2] - b[2]) < 0.01 * grid.resolution:
+        z = 0.5 * (a[2] + b[2])
+        flat = grid.layer(z)
+        p = plan(flat, a, b, "astar").path
+        p = np.column_stack([p[:, :2], np.linspace(a[2], b[2], len(p))])
+        return simplify(flat, p, 1.0, None)
+    return simplify(grid, plan(grid, a, b, "astar").path, 1.0, gamma_max)
+
+
+def repair_path(grid, path, obstacles, clearance: float, gamma_max: float | None = None) -> np.ndarray:
+    """A path (M, 3) m from another planner made fit for :func:`build_corridor` on ``grid`` (the
+    world's grid inflated by ``clearance``): a point in an inflated cell moves to the nearest
+    free cell's nearest point, and a segment without line of sight on the grid is replaced by a search
+    between its ends (A* on the grid, simplified by the collision-aware RDP), when the point or
+    segment keeps ``clearance`` m from the real obstacles (``constraints.Obstacles``: what the
+    other planner judged at its own resolution); when it does not, InfeasibleError names the
+    point or segment and its clearance. Grids mark a cell blocked when the obstacle only clips
+    its corner, so a path checked against the real geometry can still cross blocked cells."""
+    path = np.asarray(path, float).reshape(-1, 3)
+    step = 0.25 * grid.resolution
+    pts = []
+    for i, p in enumerate(path):
+        if grid.contains(p) and grid.is_free(p):
+            pts.append(p)
+            continue
+        d = float(obstacles.distance(p[None])[0])
+        moved = _nearest_free_point(grid, p) if grid.contains(p) else None
+        if d < clearance - 1e-9 or moved is None:
+            raise InfeasibleError(f"clearance: path[{i}] {p.round(3).tolist()} is {d:.2f} m from the nearest obstacle, "
+                                  f"under the clearance {clearance:.2f} m (bounding sphere + safety distance)",
+                                  failed=["clearance"])
+        pts.append(moved)
+    out = [pts[0]]
+    for i, (a, b) in enumerate(zip(pts[:-1], pts[1:])):
+        if grid.line_of_sight(a, b):
+            out.append(b)
+            continue
+        d, where = _segment_clearance(obstacles, path[i], path[i + 1], step)
+        if d < clearance - 1e-9:
+            raise InfeasibleError(f"clearance: segment path[{i}] -> path[{i + 1}] comes {d:.2f} m from an obstacle at "
+                                  f"{where.round(2).tolist()}, under the clearance {clearance:.2f} m",
+                                  failed=["clearance"])
+        out.extend(_detour(grid, a, b, gamma_max)[1:])
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(np.array(out), axis=0), axis=1) > 1e-9])
+    return np.array(out)[keep]

@@ -21,7 +21,7 @@ from constraints import (
     ClimbAngle, Curvature, InfeasibleError, InputError, InputTypeError, Kinematics, Limits, check, from_limits,
 )
 
-from .corridor import Corridor
+from .corridor import Corridor, build_corridor, repair_path
 from .optim.minsnap import allocate_times, closed_form
 from .optim.qp import qp
 from .optim.nlp import nlp
@@ -29,6 +29,7 @@ from .timing.retime import retime
 from .timing.toppra_reference import reference_duration
 from .state import MotionState
 from .trajectory import Method, Trajectory
+from .worlds import limits_in
 
 __all__ = ["optimize", "METHODS"]
 
@@ -211,13 +212,29 @@ def raise_if_failed(traj: Trajectory, context: str = ""):
     raise InfeasibleError(f"{context}bounds that do not hold: {detail}", failed=failed, trajectory=traj)
 
 
+def _world_corridor(world, waypoints, limits: Limits, obstacles):
+    """(limits in the world's band, the repaired path's corridor, the world's obstacles)."""
+    try:
+        w = np.asarray(waypoints, float)
+    except (TypeError, ValueError):
+        raise InputError("waypoints", "expected a list of [x, y, z] points (numbers)") from None
+    if w.ndim != 2 or w.shape[1] != 3 or len(w) < 2:
+        raise InputError("waypoints", f"expected (M >= 2, 3) points, got shape {w.shape}")
+    limits = limits_in(world, limits)
+    grid = world.grid.inflate(limits.inflation_radius)
+    real = world.obstacles if obstacles is None else obstacles
+    path = repair_path(grid, w, real, limits.inflation_radius, None if grid.is_2d else limits.gamma_max)
+    return limits, build_corridor(grid, path, limits.z_band), real
+
+
 #: the allocations tried, in order, for a flight from (or to) a moving state (see ``optimize``)
 MOVING_ALLOCATION_SCALES = (1.3, 0.8, 1.7)
 
 
 def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str = "auto", obstacles=None,
              climb_exempt=(), visit=(), dt_check: float = 0.02, timed: bool = True, max_piece_s: float = 8.0,
-             allocation: str = "path", keep=(), reference: bool = False, start_state=None, end_state=None):
+             allocation: str = "path", keep=(), reference: bool = False, start_state=None, end_state=None,
+             world=None):
     """A minimum-snap trajectory through (or, with a corridor, along) the waypoints (M, 3) m,
     retimed under ``limits`` and checked on samples every dt_check s.
 
@@ -244,6 +261,11 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
     vehicle is in, and the result starts exactly in it (continuous up to jerk with the
     trajectory it replaces); the retiming then keeps that end's timing (no uniform stretch, no
     re-solve), so a bound the state itself breaks, or one it leaves no room to meet, raises.
+    world: a one-domain :class:`~trajopt.worlds.World` the path (from any planner) is flown in:
+    the corridor is built from its grid inflated for the vehicle (:func:`trajopt.corridor.repair_path`
+    first mends points and segments that a planner judged free at its own resolution but that
+    touch inflated cells, when they keep the clearance to the real obstacles), the world's band
+    applies where the limits give none, and the clearance is checked against its obstacles.
     reference: also run toppra along the final curve and record its time-optimal duration in
     ``reference_duration_s`` (off by default: it is a yardstick, not part of the plan; the
     retiming runs it on its own only where a re-solve needs its timing).
@@ -260,6 +282,10 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
         raise InputError("method", f"unknown {method!r} (valid: {', '.join(METHODS)})")
     if allocation not in ("path", "segment"):
         raise InputError("allocation", f"unknown {allocation!r} (valid: path, segment)")
+    if world is not None:
+        if corridor is not None:
+            raise InputError("corridor", "give a world or a corridor, not both (with a world the corridor is built)")
+        limits, corridor, obstacles = _world_corridor(world, waypoints, limits, obstacles)
     start, end = MotionState.coerce(start_state, "start_state"), MotionState.coerce(end_state, "end_state")
     g = read_geometry(waypoints, corridor, climb_exempt, visit)
     check_reachable(g, limits)

@@ -145,7 +145,7 @@ def receding_horizon(traj: Trajectory, world, goal, limits: Limits, obstacles, p
                 current = Trajectory.joined([current.until(event.t_splice), new])
         t += period_s
     flown = current
-    cons = from_limits(limits, boxes=world.boxes, knots=flown.knots, moving=obstacles)
+    cons = from_limits(limits, boxes=world.obstacles, knots=flown.knots, moving=obstacles)
     flown.report = check(flown.sample_with_knots(dt_check), cons)
     status = ReplanStatus.SUCCESS if flown.report.ok else ReplanStatus.VIOLATED
     return ReplanResult(flown, traj, events, list(obstacles), status)

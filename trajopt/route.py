@@ -21,6 +21,7 @@ from search.rdp import simplify
 
 from .corridor import build_corridor
 from .optimizer import optimize
+from .worlds import limits_in
 
 __all__ = ["plan_route", "search_path", "route_of", "fly_route", "limits_in", "Route", "LegSearch", "PLANNER_DEFAULTS"]
 
@@ -53,14 +54,6 @@ class Route:
     visit: list = field(default_factory=list)
     search_s: float = 0.0
     planning_time_s: float = 0.0
-
-
-def limits_in(world, limits: Limits) -> Limits:
-    """The limits flown in a one-domain world: the world's altitude band (the warehouse's
-    0.5-4.5 m, the city's 10-95 m) where the limits give none."""
-    if limits.z_band is None and world.band is not None:
-        return limits.with_band(world.band)
-    return limits
 
 
 def _points(world, points) -> np.ndarray:
@@ -121,7 +114,7 @@ def fly_route(world, grid, route: Route, limits: Limits, dt_check: float = 0.02,
     visit_c = [int(np.flatnonzero(np.all(np.abs(corridor.waypoints - route.path[k]) < 1e-9, axis=1))[0])
                for k in route.path_index]
     try:
-        traj = optimize(None, limits, corridor=corridor, obstacles=world.boxes, visit=visit_c, dt_check=dt_check,
+        traj = optimize(None, limits, corridor=corridor, obstacles=world.obstacles, visit=visit_c, dt_check=dt_check,
                         start_state=start_state)
     except InfeasibleError as e:
         if e.trajectory is not None:

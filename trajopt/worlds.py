@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from constraints import InputError
+from constraints import InputError, Obstacles
 from search import OccupancyGrid
 from search.boxes import as_boxes
 
@@ -131,13 +131,17 @@ class Boundary:
 
 @dataclass(frozen=True)
 class World:
-    """Domains, the boundaries between them, and the mission's named points (metres)."""
+    """Domains, the boundaries between them, the mission's named points (metres), and the
+    obstacles that are not boxes (``prisms``: buildings with polygon footprints, rasterised
+    into the grids; the clearance is measured to the polygons)."""
 
     name: str
     domains: tuple[Domain, ...]
     boundaries: tuple[Boundary, ...] = ()
     points: dict = field(default_factory=dict)
     seed: int | None = None
+    prisms: tuple = ()
+    source: str | None = None  # the map file a world was read from
 
     def domain(self, name: str) -> Domain:
         for d in self.domains:
@@ -171,6 +175,11 @@ class World:
         return rows[np.sort(keep)]
 
     @property
+    def obstacles(self) -> Obstacles:
+        """The real obstacles, boxes and prisms, that the clearance is measured to."""
+        return Obstacles(self.boxes, self.prisms)
+
+    @property
     def deliveries(self) -> np.ndarray:
         """Delivery points D1..Dn (n, 3) in visiting order (empty if the world has none)."""
         keys = sorted((k for k in self.points if k.startswith("D") and k[1:].isdigit()), key=lambda k: int(k[1:]))
@@ -192,6 +201,7 @@ class World:
                 for d in self.domains
             ],
             "points": {k: np.asarray(v).tolist() for k, v in self.points.items()},
+            **({"polygons": [pr.to_dict() for pr in self.prisms]} if self.prisms else {}),
         }
 
 
@@ -316,6 +326,14 @@ def delivery(seed: int = 0, n_buildings: int = CITY_BUILDINGS) -> World:
 
 
 SCENARIOS = {"warehouse": warehouse, "city": city, "delivery": delivery}
+
+
+def limits_in(world, limits):
+    """The limits flown in a one-domain world: the world's altitude band (the warehouse's
+    0.5-4.5 m, the city's 10-95 m) where the limits give none."""
+    if limits.z_band is None and world.band is not None:
+        return limits.with_band(world.band)
+    return limits
 
 
 # ---------------------------------------------------------------------------- task files

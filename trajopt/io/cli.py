@@ -17,7 +17,8 @@ import warnings
 
 from constraints import InputError
 
-from . import evaluate_cmd, render, robustness_cmd
+from . import evaluate_cmd, exports, render, robustness_cmd
+from .exports import parse_origin
 from .exits import EXIT_CODES, EXIT_INFEASIBLE, EXIT_INPUT, EXIT_INTERNAL, EXIT_OK, exit_code  # noqa: F401  (re-exported)
 from .exits import Parser as _Parser, parse as _parse
 from .files import check_targets, write_all
@@ -87,6 +88,16 @@ def add_solve_arguments(ap: argparse.ArgumentParser):
     ap.add_argument("--csv", help="samples as CSV: t,x,y,z,vx,vy,vz,ax,ay,az")
     ap.add_argument("--plot", help="a top-view figure (PNG)")
     ap.add_argument("--dt", type=float, default=0.05, help="sample spacing in seconds (default 0.05)")
+    ap.add_argument("--origin", help="where the world's (0, 0, 0) is on the globe: LAT,LON,ALT (degrees, degrees, "
+                                     "metres above mean sea level); needed by --qgc and --wpl, and for lon/lat in "
+                                     "--geojson")
+    ap.add_argument("--qgc", help="a QGroundControl .plan mission: the planned path's waypoints (takeoff and land "
+                                  "for the delivery mission), altitudes relative to home = the origin")
+    ap.add_argument("--wpl", help="the same mission as a QGC WPL 110 waypoint file (MAVLink, ArduPilot)")
+    ap.add_argument("--px4", help="setpoints every --dt s for a PX4 offboard node (CSV: timestamp in microseconds, "
+                                  "x,y,z,vx,vy,vz,ax,ay,az in local NED, yaw along the velocity)")
+    ap.add_argument("--geojson", help="the flown track (LineString) and the waypoints or delivery points (Points): "
+                                      "[lon, lat, alt] with --origin, else local metres")
 
 
 def run_solve(args) -> int:
@@ -95,7 +106,12 @@ def run_solve(args) -> int:
     try:
         if not (math.isfinite(args.dt) and args.dt > 0):
             raise InputError("--dt", f"expected a number of seconds > 0, got {args.dt:g}")
-        check_targets({"-o": args.output, "--csv": args.csv, "--plot": args.plot})
+        exports = {"--qgc": args.qgc, "--wpl": args.wpl, "--px4": args.px4, "--geojson": args.geojson}
+        check_targets({"-o": args.output, "--csv": args.csv, "--plot": args.plot, **exports})
+        origin = parse_origin(args.origin) if args.origin is not None else None
+        for flag in ("--qgc", "--wpl"):
+            if exports[flag] and origin is None:
+                raise InputError(flag, "needs --origin LAT,LON,ALT (the world is local ENU metres)")
         task = read_task(args.task)
         sol = solve(task)
         try:
@@ -110,6 +126,7 @@ def run_solve(args) -> int:
             outputs[args.csv] = csv_text(sol.trajectory, args.dt).encode()
         if args.plot:
             outputs[args.plot] = figure_png(sol.trajectory, sol.world, args.dt)
+        outputs.update(_exports(args, sol, task, origin))
         write_all(outputs)
         if not args.output:
             sys.stdout.write(text + "\n")
@@ -129,6 +146,24 @@ def run_solve(args) -> int:
         else:
             print(f"internal error: {type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}", file=sys.stderr)
         return code
+
+
+def _exports(args, sol, task, origin) -> dict:
+    """The flight-stack files asked for: path -> bytes."""
+    out = {}
+    delivery = sol.mission is not None
+    points = sol.path
+    if args.qgc:
+        out[args.qgc] = exports.dumps(exports.qgc_plan(points, origin, sol.limits.v_max, delivery)).encode()
+    if args.wpl:
+        out[args.wpl] = exports.wpl_text(points, origin, delivery).encode()
+    if args.px4:
+        out[args.px4] = exports.px4_csv(sol.trajectory, args.dt).encode()
+    if args.geojson:
+        named = (dict(sol.mission.points) if delivery
+                 else {f"waypoints[{i}]": p for i, p in enumerate(task.get("waypoints", []))})
+        out[args.geojson] = exports.dumps(exports.geojson_track(sol.trajectory, args.dt, named, origin)).encode()
+    return out
 
 
 def _solve_parser(prog: str) -> _Parser:

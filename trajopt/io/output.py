@@ -40,6 +40,7 @@ def output_document(sol: Solution, waypoints, dt: float) -> dict:
         doc["mission"] = summary(sol.mission, dt)
     if world is not None:
         doc["world"] = {"name": world.name, "boxes": np.asarray(world.boxes, float).tolist(),
+                        **({"polygons": [pr.to_dict() for pr in world.prisms]} if world.prisms else {}),
                         "domains": [{"name": d.name, "size": d.grid.size.tolist(), "resolution": d.grid.resolution,
                                      "origin": d.grid.origin.tolist()} for d in world.domains]}
     return doc

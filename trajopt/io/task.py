@@ -23,6 +23,7 @@ from ..mission import MissionOptions, MissionResult, plan_mission
 from ..optimizer import optimize
 from ..route import limits_in, plan_route
 from ..trajectory import Trajectory
+from ..maps import MAP_KEYS, world_from_map
 from ..worlds import World, world_from_spec
 
 __all__ = ["read_task", "parse_task", "solve", "Solution", "TASK_FIELDS"]
@@ -57,7 +58,23 @@ def read_task(path: str) -> dict:
         raise InputError(path, f"not valid JSON (line {e.lineno}, column {e.colno}: {e.msg})") from None
     if not isinstance(task, (dict, list)):
         raise InputError(path, "expected a JSON object with at least \"waypoints\", or a list of [x, y, z] points")
-    return parse_task(task)
+    task = parse_task(task)
+    world = task.get("world") if isinstance(task, dict) else None
+    if is_map(world):  # a map's relative path is the task file's folder's
+        for key in MAP_KEYS:
+            if isinstance(world.get(key), str) and not Path(world[key]).is_absolute():
+                world[key] = str(Path(path).resolve().parent / world[key])
+    return task
+
+
+def is_map(world) -> bool:
+    """Whether a task's ``world`` is a map file (Moving AI, ROS map_server, GeoJSON)."""
+    return isinstance(world, dict) and any(k in world for k in MAP_KEYS)
+
+
+def world_of(spec) -> World:
+    """The world of a task's ``world`` value: a map file or a built-in/custom world."""
+    return world_from_map(spec) if is_map(spec) else world_from_spec(spec)
 
 
 def _finite(v) -> bool:
@@ -112,7 +129,7 @@ def solve(task: dict) -> Solution:
     if is_delivery(task.get("world")):
         return _solve_mission(task)
     t0 = time.perf_counter()
-    world = world_from_spec(task["world"]) if "world" in task else None
+    world = world_of(task["world"]) if "world" in task else None
     limits = Limits.from_dict(task.get("limits"))
     if world is not None:
         limits = limits_in(world, limits)

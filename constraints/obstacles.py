@@ -1,0 +1,143 @@
+"""The real obstacles and the exact distance to them: boxes (:func:`nearest_box_distance`),
+vertical prisms over polygon footprints (buildings from a GeoJSON map), and the obstacle set the
+clearance is measured to.
+
+A :class:`Prism` is a simple polygon (its outer ring, (V, 2) m, in the horizontal plane) from
+z_low to z_high. The distance from a point to it is exact: horizontally 0 inside the footprint,
+else the distance to the nearest edge; vertically the gap to [z_low, z_high]; combined as
+sqrt(dh^2 + dz^2). :class:`Obstacles` joins boxes and prisms; the clearance bound takes it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = ["Prism", "Obstacles", "nearest_box_distance"]
+
+
+@dataclass(frozen=True)
+class Prism:
+    """ring (V, 2) m: the footprint's outer boundary (closed or not; holes are not modelled:
+    a courtyard counts as built); z_low, z_high m; name for messages."""
+
+    ring: np.ndarray
+    z_low: float
+    z_high: float
+    name: str = ""
+
+    def __post_init__(self):
+        ring = np.asarray(self.ring, float)
+        if ring.ndim != 2 or ring.shape[1] != 2 or not np.isfinite(ring).all():
+            raise InputError("ring", f"expected (V, 2) finite vertices, got shape {ring.shape}")
+        if len(ring) > 1 and np.allclose(ring[0], ring[-1]):
+            ring = ring[:-1]
+        if len(ring) < 3:
+            raise InputError("ring", f"a footprint needs at least 3 vertices, got {len(ring)}")
+        if not (math.isfinite(self.z_low) and math.isfinite(self.z_high) and self.z_high > self.z_low):
+            raise InputError("height", f"expected z_low < z_high, got {self.z_low!r}, {self.z_high!r}")
+        object.__setattr__(self, "ring", ring)
+        object.__setattr__(self, "z_low", float(self.z_low))
+        object.__setattr__(self, "z_high", float(self.z_high))
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """(6,) the bounding box (xmin, ymin, zmin, xmax, ymax, zmax)."""
+        lo, hi = self.ring.min(axis=0), self.ring.max(axis=0)
+        return np.array([lo[0], lo[1], self.z_low, hi[0], hi[1], self.z_high])
+
+    def contains_xy(self, xy) -> np.ndarray:
+        """(M,) bool: inside the footprint (even-odd rule; on an edge counts either way)."""
+        xy = np.asarray(xy, float).reshape(-1, 2)
+        a, b = self.ring, np.roll(self.ring, -1, axis=0)
+        x, y = xy[:, 0:1], xy[:, 1:2]
+        crosses = ((a[:, 1] > y) != (b[:, 1] > y))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x_at = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
+        return (crosses & (x < x_at)).sum(axis=1) % 2 == 1
+
+    def distance(self, points) -> np.ndarray:
+        """(M,) m from each point (M, 3) to the prism (0 inside)."""
+        p = np.asarray(points, float).reshape(-1, 3)
+        a, b = self.ring, np.roll(self.ring, -1, axis=0)
+        d = b - a
+        rel = p[:, None, :2] - a[None]
+        f = np.clip(np.einsum("mvk,vk->mv", rel, d) / np.maximum(np.einsum("vk,vk->v", d, d), 1e-300), 0.0, 1.0)
+        edge = np.linalg.norm(rel - f[:, :, None] * d[None], axis=2).min(axis=1)
+        dh = np.where(self.contains_xy(p[:, :2]), 0.0, edge)
+        dz = np.maximum(np.maximum(self.z_low - p[:, 2], p[:, 2] - self.z_high), 0.0)
+        return np.hypot(dh, dz)
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "footprint": self.ring.tolist(), "z_low": self.z_low, "z_high": self.z_high}
+
+
+@dataclass(frozen=True)
+class Obstacles:
+    """The real obstacles a clearance is measured to: boxes (K, 6) m and prisms."""
+
+    boxes: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    prisms: tuple = ()
+
+    def __post_init__(self):
+        object.__setattr__(self, "boxes", np.asarray(self.boxes, float).reshape(-1, 6))
+        object.__setattr__(self, "prisms", tuple(self.prisms))
+
+    @classmethod
+    def coerce(cls, value) -> "Obstacles | None":
+        """Obstacles from None, an Obstacles, or boxes (K, 6)."""
+        if value is None or isinstance(value, Obstacles):
+            return value
+        return cls(np.asarray(value, float).reshape(-1, 6))
+
+    def __len__(self) -> int:
+        return len(self.boxes) + len(self.prisms)
+
+    def distance(self, points, chunk: int = 256) -> np.ndarray:
+        """(M,) m from each point to the nearest obstacle (inf without any). Prisms are culled
+        by their bounding boxes: a prism farther from a chunk's bounding box than the chunk's
+        worst current distance cannot be any of its points' nearest."""
+        p = np.asarray(points, float).reshape(-1, 3)
+        best = nearest_box_distance(p, self.boxes) if len(self.boxes) else np.full(len(p), math.inf)
+        if not self.prisms:
+            return best
+        bounds = np.array([pr.bounds for pr in self.prisms])
+        for k in range(0, len(p), chunk):
+            q = p[k:k + chunk]
+            lo, hi = q.min(axis=0), q.max(axis=0)
+            gap = np.linalg.norm(np.maximum(np.maximum(bounds[:, :3] - hi, lo - bounds[:, 3:]), 0.0), axis=1)
+            cur = best[k:k + chunk]
+            for j in np.argsort(gap):
+                if gap[j] > cur.max():
+                    break
+                cur = np.minimum(cur, self.prisms[j].distance(q))
+            best[k:k + chunk] = cur
+        return best
+
+
+def nearest_box_distance(points, boxes, chunk: int = 256) -> np.ndarray:
+    """(M,) m: the Euclidean distance from each point (M, 3) to its nearest box (K, 6) (0
+    inside one; inf without boxes). Exact, with culling: points are taken chunk by chunk, and
+    every point of a chunk is within the chunk's diameter of its first point, so a box farther
+    from the chunk's bounding box than that point's nearest box plus the diameter is nobody's
+    nearest."""
+    p = np.asarray(points, float).reshape(-1, 3)
+    boxes = np.asarray(boxes, float).reshape(-1, 6)
+    best = np.full(len(p), math.inf)
+    if len(boxes) == 0:
+        return best
+    lo_b, hi_b = boxes[:, :3], boxes[:, 3:]
+    for k in range(0, len(p), chunk):
+        q = p[k:k + chunk]
+        lo, hi = q.min(axis=0), q.max(axis=0)
+        reach = np.linalg.norm(np.maximum(np.maximum(lo_b - q[0], q[0] - hi_b), 0.0), axis=1).min() \
+            + float(np.linalg.norm(hi - lo))
+        gap = np.linalg.norm(np.maximum(np.maximum(lo_b - hi, lo - hi_b), 0.0), axis=1)
+        near = boxes[gap <= reach + 1e-9]
+        d = np.maximum(np.maximum(near[None, :, :3] - q[:, None], q[:, None] - near[None, :, 3:]), 0.0)
+        best[k:k + chunk] = np.linalg.norm(d, axis=2).min(axis=1)
+    return best

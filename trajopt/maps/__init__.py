@@ -1,0 +1,56 @@
+"""Real maps in: Moving AI grid and voxel maps (:mod:`.movingai`), ROS map_server maps
+(:mod:`.ros`), GeoJSON building footprints (:mod:`.geojson`), each read into a
+:class:`~trajopt.worlds.World`, and :func:`world_from_map` for a task file's ``world``:
+``{"movingai": PATH, "resolution": R, "height": H}``, ``{"ros_map": PATH, "height": H}``,
+``{"geojson": PATH, "resolution": R, "origin": [lat, lon, alt], "height_property": NAME}``.
+A relative path is taken from the task file's folder (``base``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from constraints import InputError
+
+from .geojson import enu_transformer, read_geojson
+from .movingai import Query, read_movingai, read_scenarios
+from .raster import cell_boxes
+from .ros import read_ros_map
+
+__all__ = ["world_from_map", "MAP_KEYS", "read_movingai", "read_scenarios", "Query", "read_ros_map", "read_geojson",
+           "enu_transformer", "cell_boxes"]
+
+#: map kind -> (reader, the options it takes besides the path)
+MAP_KEYS = {
+    "movingai": (read_movingai, {"resolution", "height"}),
+    "ros_map": (read_ros_map, {"height"}),
+    "geojson": (read_geojson, {"resolution", "origin", "height_property", "ceiling"}),
+}
+
+
+def world_from_map(spec: dict, name: str = "world", base=None):
+    """The world of a map spec (one of :data:`MAP_KEYS` with its options); InputError naming
+    the field (``world.resolution``) or the file."""
+    kinds = [k for k in MAP_KEYS if k in spec]
+    if len(kinds) != 1:
+        raise InputError(name, f"give one map kind of {', '.join(MAP_KEYS)}, got {kinds or 'none'}")
+    kind = kinds[0]
+    reader, options = MAP_KEYS[kind]
+    unknown = sorted(set(spec) - options - {kind})
+    if unknown:
+        raise InputError((name, unknown[0]), f"not an option of a {kind} map (options: {', '.join(sorted(options))})")
+    path = spec[kind]
+    if not isinstance(path, str) or not path:
+        raise InputError((name, kind), f"expected the map file's path, got {path!r}")
+    p = Path(path)
+    if not p.is_absolute() and base is not None:
+        p = Path(base) / p
+    kw = {k: spec[k] for k in options if k in spec}
+    for key in ("resolution", "height", "ceiling"):
+        if key in kw and (isinstance(kw[key], bool) or not isinstance(kw[key], (int, float)) or not kw[key] > 0):
+            raise InputError((name, key), f"expected a number > 0 (m), got {kw[key]!r}")
+    if "origin" in kw:
+        o = kw["origin"]
+        if not (isinstance(o, list) and len(o) == 3 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                           for v in o)) or not (-90 <= o[0] <= 90 and -180 <= o[1] <= 180):
+            raise InputError((name, "origin"), f"expected [lat, lon, alt] (degrees, degrees, m), got {o!r}")
+    return reader(p, **kw)
