@@ -29,11 +29,22 @@ class MovingObstacle:
     name: str = "intruder"
 
     def __post_init__(self):
-        t = np.asarray(self.t, float).reshape(-1)
-        p = np.asarray(self.p, float)
-        if not (isinstance(self.radius, (int, float)) and math.isfinite(self.radius) and self.radius > 0):
-            raise InputError("radius", f"expected a number > 0, got {self.radius!r}")
-        if p.shape != (len(t), 3) or len(t) == 0 or not (np.isfinite(t).all() and np.isfinite(p).all()):
+        if isinstance(self.radius, bool) or not (isinstance(self.radius, (int, float)) and math.isfinite(self.radius)
+                                                 and self.radius > 0):
+            raise InputError("radius", f"expected a number > 0 (m), got {self.radius!r}")
+        if not isinstance(self.name, str):
+            raise InputError("name", f"expected a string, got {self.name!r}")
+        try:
+            t = np.asarray(self.t, float).reshape(-1)
+        except (TypeError, ValueError):
+            raise InputError("t", f"expected times in seconds, got {self.t!r}") from None
+        try:
+            p = np.asarray(self.p, float)
+        except (TypeError, ValueError):
+            raise InputError("p", f"expected centres [x, y, z] (m), got {self.p!r}") from None
+        if len(t) == 0 or not np.isfinite(t).all():
+            raise InputError("t", "expected one or more finite times (s)")
+        if p.shape != (len(t), 3) or not np.isfinite(p).all():
             raise InputError("p", f"expected finite centres (K, 3) for {len(t)} times, got shape {p.shape}")
         if (np.diff(t) <= 0).any():
             raise InputError("t", "the track's times must increase")

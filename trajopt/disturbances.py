@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import make_lsq_spline
 
-from constraints import Kinematics, Limits, MovingObstacle, check, from_limits
+from constraints import InfeasibleError, Kinematics, Limits, MovingObstacle, NoPathError, check, from_limits
 from constraints.kinematics import G
 
 from . import worlds
@@ -78,46 +78,68 @@ def _swing(traj, dt=0.05) -> tuple[float, float]:
 
 
 def crossing_intruder(traj: Trajectory) -> MovingObstacle:
-    """Section 5.4.1's intruder (radius 20 m, 10 m/s, 55 m up, along y = 480 m towards +x, to
-    x = 180 m), timed so that it is where ``traj`` crosses y = 480 m when traj gets there: on
-    its line from the start of the flight (a sensor sees it coming), then stopping at its end."""
+    """Section 5.4.1's intruder: radius 20 m, 10 m/s, 55 m up, from (10, 480) to (180, 480),
+    leaving (10, 480) at the time that puts it where ``traj`` crosses y = 480 m when traj gets
+    there (before that it waits at its start, after that at its end)."""
     spec = SECTION_5_4["dynamic_obstacle"]["intruder"]
     s = traj.sample(0.02)
     i = int(np.argmin(np.abs(s["p"][:, 1] - spec["from"][1])))
     t_cross, x_cross = float(s["t"][i]), float(s["p"][i, 0])
-    v = spec["speed_m_s"]
-    x0 = x_cross - v * t_cross
-    end = np.array(spec["to"], float)
-    return MovingObstacle(spec["radius_m"], [0.0, (end[0] - x0) / v],
-                          np.array([[x0, end[1], end[2]], end]), "intruder")
+    start = np.array(spec["from"], float)
+    t_start = t_cross - (x_cross - start[0]) / spec["speed_m_s"]
+    return MovingObstacle.crossing(start, spec["to"], spec["speed_m_s"], spec["radius_m"], t_start, "intruder")
+
+
+#: the intruder shifted in time (s) for more replans to time
+TIMING_SHIFTS_S = (-2.0, -1.0, 1.0, 2.0)
 
 
 def dynamic_obstacle(world=None, limits=None, period_s: float = 1.0, latency_s: float = 0.2,
                      horizon_s: float = 30.0) -> Scenario:
-    """5.4.1: the leg flown while the intruder crosses it, replanning every period_s."""
+    """5.4.1: the leg flown while the intruder crosses it, replanning every period_s with the
+    intruder's announced track as its prediction (its flight plan, as ADS-B or a UTM service
+    shares it); the same flight with only a sensor's constant-velocity prediction is run too and
+    reported (``sensor_only``): the intruder waits at (10, 480) until it darts across, and when
+    it starts the vehicle is too close to get out of its way under the bounds."""
     world, limits = _world_and_limits(world, limits)
     t0 = time.perf_counter()
     first = clean_leg(world, limits)
     intruder = crossing_intruder(first)
-    res = receding_horizon(first, world, world.points[GOAL_NAME], limits, [intruder], period_s, latency_s, horizon_s)
+    goal = world.points[GOAL_NAME]
+    res = receding_horizon(first, world, goal, limits, [intruder], period_s, latency_s, horizon_s, prediction="track")
+    planning_s = time.perf_counter() - t0
+    # the replanning time over more replans: the same intruder a second or two earlier or later
+    timings = list(res.planning_times)
+    for shift in TIMING_SHIFTS_S:
+        shifted = MovingObstacle(intruder.radius, intruder.t + shift, intruder.p, intruder.name)
+        other = receding_horizon(first, world, goal, limits, [shifted], period_s, latency_s, horizon_s, prediction="track")
+        timings += list(other.planning_times)
+    sensor = receding_horizon(first, world, goal, limits, [intruder], period_s, latency_s, horizon_s,
+                              prediction="constant_velocity")
     flown = res.trajectory
     # without replanning: the first plan against the intruder's true motion
     unplanned = check(first.sample_with_knots(0.02), from_limits(limits, moving=[intruder]))["moving_clearance"]
     s = flown.sample(0.05)
     centre = np.linalg.norm(s["p"] - intruder.position(s["t"]), axis=1)
-    times = res.planning_times
+    times = np.array(timings)
     kept = [e for e in res.events if e.accepted]
     swing_max, swing_mean = _swing(flown)
     ours = {
         "L_m": float(flown.length()), "duration_s": flown.duration, "first_plan_duration_s": first.duration,
-        "replans": len(res.events), "replans_kept": len(kept),
+        "replans": len(res.events), "replans_kept": len(kept), "timed_replans": len(times),
         "replan_s_median": float(np.median(times)) if len(times) else None,
         "replan_s_worst": float(times.max()) if len(times) else None,
         "min_distance_to_centre_m": float(centre.min()),
         "min_clearance_to_surface_m": flown.report["moving_clearance"].worst,
         "without_replanning_clearance_m": unplanned.worst,
         "swing_max_deg": swing_max, "swing_mean_deg": swing_mean,
-        "events": [e.to_dict() for e in res.events], "status": res.status.value,
+        "events": [e.to_dict() for e in res.events], "status": res.status.value, "prediction": "track",
+        "intruder_start_s": float(intruder.t[0]),
+        "sensor_only": {"status": sensor.status.value, "replans": len(sensor.events),
+                        "replans_kept": sum(e.accepted for e in sensor.events),
+                        "clearance_m": sensor.trajectory.report["moving_clearance"].worst,
+                        "first_seen_s": next((e.t for e in sensor.events), None),
+                        "replan_s_worst": float(sensor.planning_times.max()) if len(sensor.events) else None},
     }
     sample_t = np.arange(0.0, flown.duration + 0.5, 0.5)
     files = {"obstacles.json": {"obstacles": [{"name": intruder.name, "radius": intruder.radius,
@@ -126,7 +148,7 @@ def dynamic_obstacle(world=None, limits=None, period_s: float = 1.0, latency_s: 
     series = {"first": f_s["p"], "first_t": f_s["t"], "flown": s["p"], "t": s["t"], "intruder": intruder.position(s["t"]),
               "intruder_radius": intruder.radius, "splices": [e.t_splice for e in kept]}
     path = first.route.path
-    return Scenario("dynamic_obstacle", flown, world, limits, path, time.perf_counter() - t0, ours,
+    return Scenario("dynamic_obstacle", flown, world, limits, path, planning_s, ours,
                     SECTION_5_4["dynamic_obstacle"], series, files)
 
 
@@ -162,22 +184,33 @@ def _in_corridor(points, corridor: Corridor, gamma_max: float):
     def steep(a, b):
         return abs(b[2] - a[2]) > tan_g * np.linalg.norm(b[:2] - a[:2]) * 0.999
 
+    def drop_back_to_reach(target):  # earlier given points that cannot reach target go
+        while (steep(w[-1], target) or np.linalg.norm(target - w[-1]) < 1.0) and len(visit) > 1 \
+                and visit[-1] == len(w) - 1:
+            w.pop(), boxes.pop(), visit.pop()
+
     w, boxes, visit = [np.asarray(points[0], float)], [], [0]
     k = 0
     nb = len(corridor.boxes)
-    for q in points[1:]:
+    last = len(points) - 1
+    for n, q in enumerate(points[1:], start=1):
         inside = [j for j in range(k, nb) if corridor.contains(j, q)[0]]
-        j = inside[0] if inside else max(k, _nearest_segment(corridor.waypoints, q))
+        j = nb - 1 if n == last else (inside[0] if inside else max(k, _nearest_segment(corridor.waypoints, q)))
         while k < j:  # through the corridor's own knot between box k and box k + 1
             knot = corridor.waypoints[k + 1]
-            while steep(w[-1], knot) and len(visit) > 1 and visit[-1] == len(w) - 1:
-                w.pop(), boxes.pop(), visit.pop()  # the point before it cannot reach the knot
+            drop_back_to_reach(knot)
             w.append(knot)
             boxes.append(corridor.boxes[k])
             k += 1
         b = corridor.boxes[k]
         q = np.clip(q, b[:3], b[3:])
-        if np.linalg.norm(q - w[-1]) < 1.0 or steep(w[-1], q):
+        if n == last:  # the goal is always kept: the points before it give way
+            drop_back_to_reach(q)
+            if np.linalg.norm(q - w[-1]) < 1e-9:  # the goal is the corridor's last knot itself
+                if visit[-1] != len(w) - 1:
+                    visit.append(len(w) - 1)
+                continue
+        elif np.linalg.norm(q - w[-1]) < 1.0 or steep(w[-1], q):
             continue
         w.append(q)
         boxes.append(b)
@@ -236,6 +269,10 @@ def noisy_points(world=None, limits=None, seed: int = 0, spacing_m: float = 5.0,
                     series)
 
 
+#: when the recovery is planned, s after the gust's peak: the first try, then a second and two later
+GUST_RETRY_S = (0.0, 1.0, 2.0)
+
+
 def wind_gust(world=None, limits=None, seed: int = 0, amplitude_m: float = 40.0, centre: float = 0.40,
               width: float = 0.10, sensor_sigma_m: float = 2.5, rejoin: float = 0.60) -> Scenario:
     """5.4.3: a crosswind pushes the vehicle off the clean leg, sideways in the horizontal
@@ -256,27 +293,36 @@ def wind_gust(world=None, limits=None, seed: int = 0, amplitude_m: float = 40.0,
     normal = np.column_stack([-vh[:, 1], vh[:, 0], np.zeros(len(t))])  # to the left of the track
     delta = amplitude_m * np.exp(-((arc - s_c) ** 2) / (2.0 * sigma**2))
     pushed = p + delta[:, None] * normal
-    k = int(np.searchsorted(arc, s_c))
+    k0 = int(np.searchsorted(arc, s_c))
     vel = np.gradient(pushed, t, axis=0)
     acc = np.gradient(vel, t, axis=0)
     rng = np.random.default_rng(seed)
-    measured = pushed[k] + rng.normal(0.0, sensor_sigma_m, 3)
-    state = MotionState(vel[k], acc[k])
     back = p[int(np.searchsorted(arc, rejoin * L))]
     grid = world.grid.inflate(limits.inflation_radius)
     tr0 = time.perf_counter()
-    route = search_path(grid, [measured, back, world.points[GOAL_NAME]], limits)
-    recovery = fly_route(world, grid, route, limits, start_state=state)
+    # a replan that cannot hold the bounds from that state is tried again from where the gust
+    # has carried the vehicle a second later, with a new fix (each from a moving state)
+    for attempt, delay in enumerate(GUST_RETRY_S):
+        k = int(np.searchsorted(t, t[k0] + delay))
+        measured = pushed[k] + rng.normal(0.0, sensor_sigma_m, 3)
+        try:
+            route = search_path(grid, [measured, back, world.points[GOAL_NAME]], limits)
+            recovery = fly_route(world, grid, route, limits, start_state=MotionState(vel[k], acc[k]))
+            break
+        except (InfeasibleError, NoPathError):
+            if attempt == len(GUST_RETRY_S) - 1:
+                raise
     replan_s = time.perf_counter() - tr0
     r = recovery.sample(0.02)
     a_lat = Kinematics(r["v"], r["a"]).lateral_acceleration / G
     rec_p = recovery.sample(0.05)["p"]
-    ours = {"L_m": float(recovery.length()), "duration_s": recovery.duration, "t_gust_peak_s": float(t[k]),
+    ours = {"L_m": float(recovery.length()), "duration_s": recovery.duration, "t_gust_peak_s": float(t[k0]),
+            "t_replan_s": float(t[k]), "replan_attempts": attempt + 1,
             "deviation_max_m": float(np.linalg.norm(measured - p[k])), "push_max_m": float(delta.max()),
             "a_lat_max_g": float(a_lat.max()), "a_lat_rms_g": float(np.sqrt(np.mean(a_lat**2))),
             "threshold_g": limits.a_lat_max / G, "replan_s": replan_s, "seed": seed}
     series = {"clean": p[::10], "pushed": pushed[: k + 1: 10], "recovery": rec_p, "measured": measured,
-              "a_lat_g": a_lat, "t": r["t"], "t_peak": float(t[k])}
+              "a_lat_g": a_lat, "t": r["t"], "t_peak": float(t[k0])}
     return Scenario("wind_gust", recovery, world, limits, route.path, time.perf_counter() - t0, ours,
                     SECTION_5_4["wind_gust"], series)
 

@@ -30,6 +30,8 @@ __all__ = ["PendulumResult", "simulate_pendulum", "residual_swing", "pendulum_su
 
 #: the default cable length, m
 CABLE_LENGTH_M = 1.0
+#: the widest sample spacing (s) the load's drive is interpolated from
+MAX_DT_S = 0.1
 #: seconds after a stop over which the residual swing is taken (the time a release takes)
 RESIDUAL_WINDOW_S = 5.0
 
@@ -77,6 +79,12 @@ def simulate_pendulum(traj, cable_length: float = CABLE_LENGTH_M, damping: float
     length = _number(cable_length, "cable_length")
     c = _number(damping, "damping", strict=False)
     dt = _number(dt, "dt")
+    g = _number(g, "g")
+    if dt > MAX_DT_S:
+        raise InputError("dt", f"= {dt:g} s: at most {MAX_DT_S:g} s (the acceleration is interpolated between samples)",
+                         sep=" ")
+    if not hasattr(traj, "sample") or not hasattr(traj, "duration"):
+        raise InputError("traj", f"expected a trajopt.Trajectory, got {type(traj).__name__}")
     s = traj.sample(dt)
     t, acc = s["t"], s["a"]
     kernel = _rhs_kernel()

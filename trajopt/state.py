@@ -18,7 +18,10 @@ __all__ = ["MotionState", "REST"]
 
 
 def _vector(value, name) -> np.ndarray:
-    v = np.zeros(3) if value is None else np.asarray(value, float)
+    try:
+        v = np.zeros(3) if value is None else np.asarray(value, float)
+    except (TypeError, ValueError):
+        raise InputError(name, f"expected a finite [x, y, z], got {value!r}") from None
     if v.shape != (3,) or not np.isfinite(v).all():
         raise InputError(name, f"expected a finite [x, y, z], got {np.asarray(value).tolist()!r}")
     return v

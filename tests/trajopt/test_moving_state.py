@@ -54,7 +54,7 @@ def test_a_start_state_that_breaks_a_bound_raises_naming_it():
 
 
 @pytest.mark.parametrize("state, field", [({"v": [1, 2]}, "start_state"), ({"w": [0, 0, 0]}, "start_state"),
-                                          ("fast", "start_state")])
+                                          ("fast", "start_state"), ({"v": "abc"}, "start_state")])
 def test_a_malformed_state_is_an_input_error_naming_the_field(state, field):
     with pytest.raises(InputError) as e:
         optimize(W, LIM, start_state=state)

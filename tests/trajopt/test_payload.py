@@ -36,6 +36,18 @@ def test_an_acceleration_step_swings_the_load_between_0_and_twice_its_tilt(a, le
     assert np.abs(r.q[:, 1]).max() < 1e-9
 
 
+def test_the_load_lags_behind_the_acceleration_and_feels_a_vertical_one():
+    # accelerating along +x the load swings back (-x); accelerating up as well makes gravity
+    # stronger in the vehicle's frame, so the same horizontal step tilts it less: 2 atan(a / (g + a_z))
+    c = np.zeros((1, 3, 8))
+    T = 20.0
+    c[0, 0, 2] = 1.0 * T * T / 2.0
+    c[0, 2, 2] = 3.0 * T * T / 2.0
+    r = simulate_pendulum(Trajectory(c, [T]), dt=0.002)
+    assert r.q[:, 0].max() <= 1e-9 and r.q[:, 0].min() < -0.1
+    assert r.worst_swing == pytest.approx(2.0 * math.atan(1.0 / (G + 3.0)), rel=0.01)
+
+
 def test_a_hovering_vehicle_leaves_the_load_at_rest_and_the_quasi_static_figure_is_zero():
     c = np.zeros((1, 3, 8))
     c[0, :, 0] = [3.0, 4.0, 10.0]
@@ -61,7 +73,8 @@ def test_the_summary_names_each_stop():
 
 
 @pytest.mark.parametrize("kw, field", [({"cable_length": 0.0}, "cable_length"), ({"damping": -1.0}, "damping"),
-                                       ({"dt": float("nan")}, "dt"), ({"cable_length": "1"}, "cable_length")])
+                                       ({"dt": float("nan")}, "dt"), ({"cable_length": "1"}, "cable_length"),
+                                       ({"g": float("nan")}, "g"), ({"g": -9.8}, "g"), ({"dt": 5.0}, "dt")])
 def test_bad_parameters_name_the_field(kw, field):
     with pytest.raises(InputError) as e:
         simulate_pendulum(_constant_acceleration(0.5, 5.0), **kw)

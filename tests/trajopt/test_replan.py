@@ -1,6 +1,8 @@
 """Moving obstacles, receding-horizon replanning and the section 5.4 scenarios: clearance to the
 intruder's true motion at every sample, splices continuous in p, v and a, every bound held."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -24,6 +26,9 @@ def test_a_moving_obstacle_interpolates_its_track_and_waits_at_its_ends():
 
 
 @pytest.mark.parametrize("kw, field", [({"radius": 0.0, "t": [0], "p": [[0, 0, 0]]}, "radius"),
+                                       ({"radius": True, "t": [0], "p": [[0, 0, 0]]}, "radius"),
+                                       ({"radius": 1.0, "t": ["a"], "p": [[0, 0, 0]]}, "t"),
+                                       ({"radius": 1.0, "t": [float("nan")], "p": [[0, 0, 0]]}, "t"),
                                        ({"radius": 1.0, "t": [0, 1], "p": [[0, 0, 0]]}, "p"),
                                        ({"radius": 1.0, "t": [1, 0], "p": [[0, 0, 0], [1, 0, 0]]}, "t")])
 def test_a_malformed_obstacle_names_the_field(kw, field):
@@ -113,11 +118,18 @@ def test_each_splice_is_continuous_in_position_velocity_and_acceleration(intrude
         assert e["planning_time_s"] > 0
 
 
-def test_noisy_fixes_give_a_trajectory_in_the_clean_corridor_under_every_bound(city_world, city_limits):
-    sc = noisy_points(city_world, city_limits, seed=3)
+def test_with_only_a_sensor_the_darting_intruder_is_reported_not_hidden(intruder_run):
+    so = intruder_run.ours["sensor_only"]
+    assert so["status"] == "violated" and so["clearance_m"] < 0 and so["replans_kept"] == 0
+
+
+@pytest.mark.parametrize("seed", [3, 4, 5, 11])
+def test_noisy_fixes_give_a_trajectory_in_the_clean_corridor_under_every_bound(city_world, city_limits, seed):
+    sc = noisy_points(city_world, city_limits, seed=seed)
     tr = sc.trajectory
     assert tr.report.ok, tr.report
     assert tr.report["curvature"].worst <= city_limits.kappa_max
+    assert np.allclose(tr.position([tr.duration])[0], city_world.points["D1"], atol=1e-6)  # it gets there
     # inside the clean path's corridor at every dense sample (the union of its boxes)
     clean = clean_leg(city_world, city_limits)
     cor = build_corridor(city_world.grid.inflate(city_limits.inflation_radius), clean.route.path, city_limits.z_band)
@@ -128,10 +140,46 @@ def test_noisy_fixes_give_a_trajectory_in_the_clean_corridor_under_every_bound(c
     assert inside.all()
 
 
-def test_the_gust_recovery_starts_in_the_displaced_moving_state_and_holds_every_bound(city_world, city_limits):
-    sc = wind_gust(city_world, city_limits, seed=1)
+@pytest.mark.parametrize("seed", [1, 6, 8])
+def test_the_gust_recovery_starts_in_the_displaced_moving_state_and_holds_every_bound(city_world, city_limits, seed):
+    sc = wind_gust(city_world, city_limits, seed=seed)
     tr = sc.trajectory
     assert tr.report.ok, tr.report
     assert np.allclose(tr.position([0.0])[0], sc.series["measured"], atol=1e-6)
     assert np.linalg.norm(tr.velocity([0.0])[0]) > 1.0  # moving, not from rest
     assert sc.ours["a_lat_max_g"] <= city_limits.a_lat_max / 9.80665 + 1e-9
+    assert np.allclose(tr.position([tr.duration])[0], city_world.points["D1"], atol=1e-6)
+
+
+@pytest.mark.parametrize("kw, field", [({"goal": [0, 0]}, "goal"), ({"goal": "D1"}, "goal"), ({"obstacles": [3]}, "obstacles"),
+                                       ({"period_s": True}, "period_s"), ({"dt_check": 0.0}, "dt_check"),
+                                       ({"prediction": "psychic"}, "prediction")])
+def test_receding_horizon_names_a_bad_argument(city_world, kw, field):
+    from trajopt.replan import receding_horizon
+
+    tr = optimize(np.array([[100, 100, 25.0], [100, 300, 25.0]]), Limits(h_min=10, h_max=95))
+    args = dict(traj=tr, world=city_world, goal=[100, 300, 25.0], limits=None,
+                obstacles=[MovingObstacle(5.0, [0.0], [[0, 0, 50]])])
+    args.update(kw)
+    with pytest.raises(InputError) as e:
+        receding_horizon(**args)
+    assert str(e.value).startswith(field)
+
+
+@pytest.mark.parametrize("args", [["--scenarios", ","], ["--scenarios", "storm"], ["--seed", "-1"], ["--seed", "2.5"]])
+def test_the_robustness_command_refuses_bad_arguments_and_writes_nothing(tmp_path, capsys, args):
+    from trajopt.robustness import main
+
+    code = main(["--out", str(tmp_path / "rob"), *args])
+    assert code == 2 and not (tmp_path / "rob").exists()
+    assert capsys.readouterr().err.strip()
+
+
+def test_the_robustness_command_without_figures_names_none(tmp_path, capsys):
+    from trajopt.robustness import main
+
+    assert main(["--out", str(tmp_path / "rob"), "--scenarios", "wind_gust", "--no-figures"]) == 0
+    text = (tmp_path / "rob" / "summary.md").read_text()
+    assert "figure.png" not in text and (tmp_path / "rob" / "wind_gust" / "trajectory.json").exists()
+    doc = json.loads((tmp_path / "rob" / "wind_gust" / "trajectory.json").read_text())
+    assert {"samples", "constraints", "limits"} <= set(doc) and doc["constraints"]["speed"]["ok"]

@@ -36,17 +36,29 @@ COMMAND = "trajopt robustness --out {out}"
 
 def _names(text: str):
     names = tuple(x.strip() for x in text.split(",") if x.strip())
+    if not names:
+        raise argparse.ArgumentTypeError(f"expected one or more of {', '.join(SCENARIOS)}, got {text!r}")
     unknown = [n for n in names if n not in SCENARIOS]
     if unknown:
         raise argparse.ArgumentTypeError(f"unknown scenario {unknown[0]!r} (valid: {', '.join(SCENARIOS)})")
     return names
 
 
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
+    return value
+
+
 def add_arguments(ap):
     ap.add_argument("--out", default=str(DEFAULT_OUT), help=f"output directory (default {DEFAULT_OUT})")
     ap.add_argument("--scenarios", type=_names, default=tuple(SCENARIOS),
                     help=f"which to run, comma-separated (default all: {', '.join(SCENARIOS)})")
-    ap.add_argument("--seed", type=int, default=0, help="the noise's seed (noisy_points, wind_gust; default 0)")
+    ap.add_argument("--seed", type=_seed, default=0, help="the noise's seed (noisy_points, wind_gust; default 0)")
     ap.add_argument("--no-figures", dest="figures", action="store_false", help="skip the figures")
 
 
@@ -86,7 +98,7 @@ def run(args) -> int:
         print(f"{name}: {sc.trajectory.duration:.1f} s, {sc.trajectory.length():.1f} m, "
               f"{sum(c.ok for c in sc.trajectory.report.values())}/{len(sc.trajectory.report)} bounds hold "
               f"({time.perf_counter() - t0:.1f} s)")
-    files[out / "summary.md"] = summary_text(results, out, args.seed).encode()
+    files[out / "summary.md"] = summary_text(results, out, args.seed, args.figures).encode()
     for path in files:
         path.parent.mkdir(parents=True, exist_ok=True)
     write_all({str(k): v for k, v in files.items()})
@@ -98,7 +110,7 @@ def _f(x, fmt=".1f"):
     return "" if x is None else format(x, fmt)
 
 
-def summary_text(results, out, seed) -> str:
+def summary_text(results, out, seed, figures: bool = True) -> str:
     """summary.md: the paper's figures of section 5.4 beside ours."""
     lines = ["# Robustness (paper section 5.4)", "",
              f"Made by `{COMMAND.format(out=out)}` (also `make run`), seed {seed}. The leg: our take-off point "
@@ -111,10 +123,11 @@ def summary_text(results, out, seed) -> str:
         held = "every bound holds" if rep.ok else f"FAILS: {', '.join(rep.failed())}"
         lines += [f"## {name.replace('_', ' ')}", "", f"{sc.trajectory.duration:.1f} s, {held}. "
                   f"Swing: quasi-static worst {math.degrees(pend.worst_quasi_static):.1f} deg, simulated pendulum "
-                  f"worst {math.degrees(pend.worst_swing):.1f} deg. Files: `{name}/trajectory.json`, `{name}/figure.png`"
+                  f"worst {math.degrees(pend.worst_swing):.1f} deg. Files: `{name}/trajectory.json`"
+                  + (f", `{name}/figure.png`" if figures else "")
                   + (", `dynamic_obstacle/obstacles.json`" if name == "dynamic_obstacle" else "") + ".", ""]
         lines += _rows(name, o, p, sc)
-        lines += ["", f"![{name}]({name}/figure.png)", ""]
+        lines += ["", f"![{name}]({name}/figure.png)", ""] if figures else [""]
     return "\n".join(lines) + "\n"
 
 
@@ -122,21 +135,30 @@ def _rows(name, o, p, sc) -> list:
     head = ["| figure | ours | paper (hybrid) | paper (baseline) |", "|---|---|---|---|"]
     if name == "dynamic_obstacle":
         b, h = p["basic_apf"], p["hybrid"]
+        so = o["sensor_only"]
         return head + [
             f"| path length (m) | {o['L_m']:.1f} | {h['L_m']} | {b['L_m']} (basic APF) |",
             f"| planning time per replan (s) | median {_f(o['replan_s_median'], '.3f')}, worst "
-            f"{_f(o['replan_s_worst'], '.3f')} over {o['replans']} replans ({o['replans_kept']} kept) | {h['planning_s']} | |",
+            f"{_f(o['replan_s_worst'], '.3f')} over {o['timed_replans']} replans (this flight's {o['replans']} and the "
+            f"intruder 1-2 s earlier and later) | {h['planning_s']} | |",
             f"| closest approach to the intruder (m) | {o['min_distance_to_centre_m']:.1f} to its centre, "
             f"{o['min_clearance_to_surface_m']:.1f} to its surface | {h['min_distance_m']} | |",
             f"| the first plan, not replanned: clearance to its surface (m) | {o['without_replanning_clearance_m']:.1f} "
             "(a collision) | | |",
+            f"| with only a sensor's constant-velocity prediction | {so['status']}: {so['replans']} replans from "
+            f"{_f(so['first_seen_s'])} s, none kept; clearance {so['clearance_m']:.1f} m | | |",
             f"| swing, worst / mean (deg) | {o['swing_max_deg']:.1f} / {o['swing_mean_deg']:.2f} | "
             f"{h['swing_max_deg']} / {h['swing_mean_deg']} | {b['swing_max_deg']} (basic APF) |",
-            "", "The intruder (radius 20 m, 10 m/s, 55 m up, along y = 480 m towards +x to x = 180 m) is timed so that "
-            "the first plan meets it where that plan crosses y = 480 m; it is on its line from the start of the "
-            "flight, so the sensor (every 1 s, predicting constant velocity 30 s ahead, 0.2 s latency) sees the "
-            "conflict coming. The paper's minimum distance of 186.9 m says its vehicle and its intruder never came "
-            "near each other; ours are timed to meet, and the replan keeps the clearance.",
+            "", f"The intruder (radius 20 m, 10 m/s, 55 m up) leaves (10, 480) at {o['intruder_start_s']:.1f} s, the "
+            "time that puts it where the first plan crosses y = 480 m when the first plan gets there, and stops at "
+            "(180, 480); before it leaves, it waits at its start. The replanner (every 1 s, 30 s ahead, 0.2 s "
+            "latency) knows its announced track (as ADS-B or a UTM service shares a flight plan) and goes over it "
+            "half a minute ahead. With only a sensor that extrapolates what it sees, the intruder is a hovering drone "
+            "54 m away until it darts off: the vehicle, then 23 m (under 5 s) from the crossing at 4.8 m/s, has "
+            "1.9 m to spare outside the 21.1 m the intruder's sphere and our clearance need, and braking alone takes "
+            "7 m (a turn back, a 9.4 m radius): no manoeuvre under the bounds gets out of its way, and the report "
+            "says so (the collision is reported, not hidden). The paper's minimum distance of 186.9 m says its "
+            "vehicle and intruder never came near each other.",
         ]
     if name == "noisy_points":
         b, h = p["baseline"], p["hybrid"]

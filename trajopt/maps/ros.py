@@ -15,6 +15,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from constraints import InputError
 
@@ -45,7 +46,6 @@ def read_ros_map(yaml_path, height: float | None = None, name: str | None = None
     """The :class:`~trajopt.worlds.World` of a map_server YAML and its image (extruded to
     ``height`` m when given); InputError naming the file and the problem otherwise."""
     import imageio.v3 as iio  # heavy: imported when a map is read
-    import yaml
 
     path = Path(yaml_path)
     try:
