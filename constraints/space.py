@@ -3,7 +3,6 @@ clearance from obstacles and the range (Eq. 11)."""
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
