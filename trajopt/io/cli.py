@@ -37,6 +37,11 @@ space), or an object in which only "waypoints" is required:
              "warehouse" | "city" | {"scenario": "city", "seed": 3, "n_buildings": 100}
              | {"size": [100, 100, 5], "resolution": 1.0, "origin": [0, 0, 0],
                 "boxes": [[xmin, ymin, zmin, xmax, ymax, zmax], ...]}
+             | {"movingai": "maze.map", "resolution": 1.0, "height": 5.0}   (.map or .3dmap)
+             | {"ros_map": "map.yaml", "height": 5.0}       (unknown cells are occupied)
+             | {"geojson": "buildings.geojson", "resolution": 5.0, "origin": [lat, lon, alt],
+                "height_property": "height"}    (origin: the coordinates are lon/lat)
+                                                    a map's relative path is from the task's folder
     "limits": {"v_max": 5.0, "a_max": 2.5, "jerk_max": 10.0, "a_lat_max": 2.5,
                "yaw_rate_max_deg": 30, "gamma_max_deg": 30, "h_min": 10, "h_max": 95,
                "r_min": 2.0, "range_max": 15000, "safety_distance": 0.5,
@@ -74,6 +79,10 @@ samples (t, p, v, a every dt seconds, first at 0, last at the end), constraints 
 limit and ok for each bound), metrics (L, N, T, S, 1-S, C, A), dt, the limits used, the segments
 (durations and coefficients) and, with a world, its real obstacle boxes. Without -o it goes
 to standard output.
+
+Flight-stack files: --qgc (QGroundControl .plan), --wpl (QGC WPL 110), --px4 (setpoints, NED
+CSV), --geojson (the track); --origin LAT,LON,ALT places the world's local ENU origin on the globe
+(needed by --qgc and --wpl); conventions in docs/maps.md.
 
 Exit status: 0 success; 2 the input is wrong (the message names the field); 3 the task is
 well formed but cannot be done (a point in an obstacle, no path, or bounds that cannot all
