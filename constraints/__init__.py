@@ -10,6 +10,7 @@ from .bounds import (
     HeadingRate, Jerk, LateralAcceleration, MovingClearance, MovingObstacle, Range, Speed, check, from_limits,
     time_dependent,
 )
+from .budget import TimeLimitError, check_time, time_limit
 from .errors import InfeasibleError, InputError, InputTypeError, NoPathError, TrajoptError, UnreachablePointError
 from .faces import CasadiFace, Checked, Piece, QPFace, ToppraFace
 from .kinematics import JUDGING_SPEED, Kinematics
@@ -25,4 +26,5 @@ __all__ = [
     "AscentAcceleration", "CorridorContainment", "Clearance", "Range", "Kinematics", "JUDGING_SPEED", "Piece",
     "Checked", "ToppraFace", "QPFace", "CasadiFace", "TrajoptError", "InputError", "InputTypeError", "InfeasibleError",
     "NoPathError", "UnreachablePointError", "MovingObstacle", "MovingClearance", "Obstacles", "Prism",
+    "TimeLimitError", "time_limit", "check_time",
 ]

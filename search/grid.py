@@ -14,6 +14,7 @@ from __future__ import annotations
 import logging
 import numpy as np
 
+from constraints.budget import check_memory
 from constraints.errors import InputError
 
 from .boxes import as_boxes
@@ -28,6 +29,9 @@ _SNAP = 1e-9  # cell units: box faces this close to a cell face are taken to lie
 #: the most cells a grid built from boxes may have (1 byte each; inflation and the planners
 #: keep a few more arrays of the same size)
 MAX_CELLS = 2**31
+#: what planning on a grid holds per cell (the grid, its inflated copy, the padded copy and the
+#: searches' g, parent and state arrays): the memory cap is checked against this
+BYTES_PER_CELL = 16
 
 
 def _snap_tol(abs_coord, resolution: float):
@@ -83,6 +87,7 @@ class OccupancyGrid:
             raise InputError("occupied", f"expected shape (nx, ny, nz) or (nx, ny), got {occupied.shape}")
         if min(occupied.shape) == 0:
             raise InputError("occupied", f"every dimension must be >= 1, got shape {occupied.shape}")
+        check_memory(float(occupied.size) * BYTES_PER_CELL, f"a grid of {occupied.size:.3g} cells", "occupied")
         occ = np.array(occupied, dtype=np.bool_, order="C", copy=True)
         occ.flags.writeable = False
         self._occ = occ
@@ -124,6 +129,8 @@ class OccupancyGrid:
             raise InputError("resolution", f"{r:g} m over a world of {size_arr.tolist()} m makes {cells:.3g} cells, more "
                                            f"than {MAX_CELLS:.3g} (a bool each, and planners copy the grid); use a "
                                            "coarser resolution")
+        check_memory(cells * BYTES_PER_CELL, f"a grid of {cells:.3g} cells ({r:g} m over {size_arr.tolist()} m)",
+                     "resolution")
         two_d = shape[2] == 1  # one layer: a 2-D map, box z ignored (as everywhere for nz == 1)
         b = as_boxes(boxes)
         lo, hi = o, o + size_arr

@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from constraints import (
-    ClimbAngle, Curvature, InfeasibleError, InputError, InputTypeError, Kinematics, Limits, check, from_limits,
+    ClimbAngle, Curvature, InfeasibleError, InputError, InputTypeError, Kinematics, Limits, check, check_time,
+    from_limits, time_limit,
 )
 
 from .corridor import Corridor, build_corridor, repair_path
@@ -234,7 +235,7 @@ MOVING_ALLOCATION_SCALES = (1.3, 0.8, 1.7)
 def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str = "auto", obstacles=None,
              climb_exempt=(), visit=(), dt_check: float = 0.02, timed: bool = True, max_piece_s: float = 8.0,
              allocation: str = "path", keep=(), reference: bool = False, start_state=None, end_state=None,
-             world=None):
+             world=None, time_limit_s: float | None = None):
     """A minimum-snap trajectory through (or, with a corridor, along) the waypoints (M, 3) m,
     retimed under ``limits`` and checked on samples every dt_check s.
 
@@ -266,6 +267,8 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
     first mends points and segments that a planner judged free at its own resolution but that
     touch inflated cells, when they keep the clearance to the real obstacles), the world's band
     applies where the limits give none, and the clearance is checked against its obstacles.
+    time_limit_s: stop cleanly (``constraints.TimeLimitError`` naming the stage) once it has
+    taken that long.
     reference: also run toppra along the final curve and record its time-optimal duration in
     ``reference_duration_s`` (off by default: it is a yardstick, not part of the plan; the
     retiming runs it on its own only where a re-solve needs its timing).
@@ -274,6 +277,13 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
     each waypoint), ``corridor``, ``timings`` and ``reference_duration_s``. Raises
     :class:`InfeasibleError` naming the bounds that fail, :class:`InputError` for bad input.
     """
+    with time_limit(time_limit_s):
+        return _optimize(waypoints, limits, corridor, method, obstacles, climb_exempt, visit, dt_check, timed,
+                         max_piece_s, allocation, keep, reference, start_state, end_state, world)
+
+
+def _optimize(waypoints, limits, corridor, method, obstacles, climb_exempt, visit, dt_check, timed, max_piece_s,
+              allocation, keep, reference, start_state, end_state, world):
     t0 = time.perf_counter()
     limits = Limits() if limits is None else limits
     if not isinstance(limits, Limits):
@@ -310,7 +320,9 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
                 last = tries[-1]
                 km = np.asarray(last.knot_map)
                 alloc = np.maximum(np.diff(last.knots[km]), 1e-3)
+            check_time("min snap")
             curve = shape_curve(g, alloc, limits, method, visit, dt_check, boundary)
+            check_time("retiming")
             held = curve.method in (Method.QP, Method.NLP)  # a curve the band and climb bound hold on
             tries.append(retime(curve, limits, corridor=g.boxes, boxes=obstacles, z_band=limits.z_band if held else None,
                                 tan_gamma=_tan_gamma(limits) if held else None, climb_exempt=g.climb_exempt,

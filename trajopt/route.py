@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from constraints import InfeasibleError, InputError, Limits, NoPathError, UnreachablePointError
+from constraints import InfeasibleError, InputError, Limits, NoPathError, UnreachablePointError, check_time, time_limit
 from constraints.errors import field_name
 from search import plan, planner_options
 from search.rdp import simplify
@@ -74,7 +74,7 @@ def _points(world, points) -> np.ndarray:
 
 
 def plan_route(world, points, limits: Limits | None = None, planner: dict | None = None, dt_check: float = 0.02,
-               start_state=None):
+               start_state=None, time_limit_s: float | None = None):
     """The trajectory that visits ``points`` (M, 3) m in order in ``world`` (a
     :class:`trajopt.worlds.World` with one domain), under ``limits``; its ``route`` is the
     :class:`Route`.
@@ -83,9 +83,15 @@ def plan_route(world, points, limits: Limits | None = None, planner: dict | None
     the limits are passed to planners that take them). Without a band in the limits, the
     world's band applies (:func:`limits_in`). start_state: the
     :class:`~trajopt.state.MotionState` at the first point (a flight already under way; rest by
-    default). Raises ``NoPathError`` (search) or
+    default). time_limit_s: stop cleanly (``constraints.TimeLimitError``, naming the stage)
+    once planning has taken that long. Raises ``NoPathError`` (search) or
     :class:`InfeasibleError` when the task cannot be done, :class:`InputError` for bad input.
     """
+    with time_limit(time_limit_s):
+        return _plan_route(world, points, limits, planner, dt_check, start_state)
+
+
+def _plan_route(world, points, limits, planner, dt_check, start_state):
     t0 = time.perf_counter()
     limits = Limits() if limits is None else limits
     if len(world.domains) != 1:
@@ -109,6 +115,7 @@ def fly_route(world, grid, route: Route, limits: Limits, dt_check: float = 0.02,
     start_state: the :class:`~trajopt.state.MotionState` at the route's first point (a
     replan from a moving state; rest by default)."""
     band = None if grid.is_2d else limits.z_band
+    check_time("corridor")
     corridor = build_corridor(grid, route.path, band)
     # the corridor keeps every input point (it only inserts midpoints): find the visited ones
     visit_c = [int(np.flatnonzero(np.all(np.abs(corridor.waypoints - route.path[k]) < 1e-9, axis=1))[0])
@@ -150,6 +157,7 @@ def search_path(grid, points, limits: Limits, planner: dict | None = None, names
     label = (lambda k: ("waypoints", k)) if names is None else (lambda k: (names[k],))
     results = []
     for i, (a, b) in enumerate(zip(pts[:-1], pts[1:])):
+        check_time(f"search {field_name(label(i))} -> {field_name(label(i + 1))}")
         try:
             res = plan(grid, a, b, algorithm, **opts)
         except NoPathError as e:

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from constraints import InputError, Obstacles
+from constraints.budget import CAPS
 from search import OccupancyGrid
 from search.boxes import as_boxes
 
@@ -258,6 +259,9 @@ def city_boxes(seed: int = 0, n_buildings: int = CITY_BUILDINGS) -> np.ndarray:
     """
     if isinstance(n_buildings, bool) or not isinstance(n_buildings, (int, np.integer)) or n_buildings < 0:
         raise InputError("n_buildings", f"expected a whole number >= 0, got {n_buildings!r}")
+    if n_buildings > CAPS["n_buildings"]:
+        raise InputError("n_buildings", f"= {n_buildings}: at most {CAPS['n_buildings']} (a 2 km city holds a few "
+                                        "hundred buildings 15 m apart)", sep=" ")
     rng = np.random.default_rng(seed)
     W, D, _ = CITY_SIZE
     protected = [TRANSITION_POINT[:2], TAKEOFF_POINT[:2]] + [p[:2] for p in DELIVERY_POINTS]

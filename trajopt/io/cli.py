@@ -11,11 +11,17 @@ a point in an obstacle, or bounds that cannot all hold); 1 anything else.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import signal
 import sys
+import threading
+import traceback
 import warnings
+from pathlib import Path
 
-from constraints import InputError
+from constraints import InputError, TimeLimitError
+from constraints.budget import current_stage
 
 from . import evaluate_cmd, exports, render, robustness_cmd
 from .exports import parse_origin
@@ -23,7 +29,8 @@ from .exits import EXIT_CODES, EXIT_INFEASIBLE, EXIT_INPUT, EXIT_INTERNAL, EXIT_
 from .exits import Parser as _Parser, parse as _parse
 from .files import check_targets, write_all
 from .output import csv_text, document_text, figure_png, output_document
-from .task import read_task, solve
+from .batch import run_batch
+from .task import read_task, sample_estimate, solve
 
 __all__ = ["main", "solve_main", "exit_code", "EXIT_OK", "EXIT_INTERNAL", "EXIT_INPUT", "EXIT_INFEASIBLE"]
 
@@ -92,11 +99,19 @@ A failed run writes no file.
 
 
 def add_solve_arguments(ap: argparse.ArgumentParser):
-    ap.add_argument("task", help="the task file (JSON, see below)")
+    ap.add_argument("task", nargs="?", help="the task file (JSON, see below); not with --batch")
+    ap.add_argument("--batch", metavar="DIR_OR_GLOB", help="plan every task file of a folder (its *.json) or a glob "
+                                                           "into --out: OUTDIR/<name>.json each, OUTDIR/batch.jsonl a "
+                                                           "line per task; a rerun skips the tasks already done")
+    ap.add_argument("--out", metavar="OUTDIR", help="the folder of a --batch")
+    ap.add_argument("--workers", type=int, default=1, help="processes for a --batch (default 1)")
     ap.add_argument("-o", "--output", help="the trajectory JSON (default: standard output)")
     ap.add_argument("--csv", help="samples as CSV: t,x,y,z,vx,vy,vz,ax,ay,az")
     ap.add_argument("--plot", help="a top-view figure (PNG)")
     ap.add_argument("--dt", type=float, default=0.05, help="sample spacing in seconds (default 0.05)")
+    ap.add_argument("--time-limit", type=float, default=None, metavar="SECONDS",
+                    help="stop planning after SECONDS (also the task's \"time_limit_s\"; the shorter holds): exit 3, "
+                         "a line naming the stage, no file")
     ap.add_argument("--origin", help="where the world's (0, 0, 0) is on the globe: LAT,LON,ALT (degrees, degrees, "
                                      "metres above mean sea level); needed by --qgc and --wpl, and for lon/lat in "
                                      "--geojson")
@@ -112,9 +127,20 @@ def add_solve_arguments(ap: argparse.ArgumentParser):
 def run_solve(args) -> int:
     """Solve the task of args and write its outputs (all or none); the exit status."""
     warnings.simplefilter("ignore")  # numerical warnings would add lines; errors say what went wrong
+    with interrupts():
+        return _run_solve(args)
+
+
+def _run_solve(args) -> int:
     try:
         if not (math.isfinite(args.dt) and args.dt > 0):
             raise InputError("--dt", f"expected a number of seconds > 0, got {args.dt:g}")
+        if args.time_limit is not None and not (math.isfinite(args.time_limit) and args.time_limit > 0):
+            raise InputError("--time-limit", f"expected a number of seconds > 0, got {args.time_limit:g}")
+        if args.batch is not None:
+            return _run_batch(args)
+        if args.task is None:
+            raise InputError("task", "required (a task file), or --batch DIR_OR_GLOB --out OUTDIR")
         exports = {"--qgc": args.qgc, "--wpl": args.wpl, "--px4": args.px4, "--geojson": args.geojson}
         check_targets({"-o": args.output, "--csv": args.csv, "--plot": args.plot, **exports})
         origin = parse_origin(args.origin) if args.origin is not None else None
@@ -122,7 +148,10 @@ def run_solve(args) -> int:
             if exports[flag] and origin is None:
                 raise InputError(flag, "needs --origin LAT,LON,ALT (the world is local ENU metres)")
         task = read_task(args.task)
-        sol = solve(task)
+        sample_estimate(task, args.dt)
+        limit = min([v for v in (task.get("time_limit_s"), args.time_limit) if v is not None], default=None)
+        with alarm(limit):
+            sol = solve(task, limit)
         try:
             doc = output_document(sol, task.get("waypoints", []), args.dt)
         except InputError as e:  # too many samples at this dt
@@ -153,8 +182,62 @@ def run_solve(args) -> int:
         elif code == EXIT_INFEASIBLE:
             print(f"cannot be done: {e}", file=sys.stderr)
         else:
-            print(f"internal error: {type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}", file=sys.stderr)
+            where = traceback.extract_tb(e.__traceback__)[-1] if e.__traceback__ else None
+            at = f" at {Path(where.filename).name}:{where.lineno}" if where else ""
+            print(f"internal error (a bug in trajopt; please report it with the task file): {type(e).__name__}{at}: "
+                  f"{str(e).splitlines()[0] if str(e) else ''}", file=sys.stderr)
         return code
+
+
+@contextlib.contextmanager
+def interrupts():
+    """SIGTERM as Ctrl-C while the block runs: the outputs are written all or none, so either
+    leaves no partial file."""
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+@contextlib.contextmanager
+def alarm(limit_s):
+    """A timer that interrupts planning limit_s seconds from now (the stages' own checks stop
+    it between steps; this stops a long step), raising TimeLimitError naming the stage."""
+    if limit_s is None or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def ring(signum, frame):
+        raise TimeLimitError(limit_s, current_stage())
+
+    old = signal.signal(signal.SIGALRM, ring)
+    signal.setitimer(signal.ITIMER_REAL, float(limit_s) + 0.05)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, old)
+
+
+def _run_batch(args) -> int:
+    if args.task is not None:
+        raise InputError("--batch", f"takes the tasks from DIR_OR_GLOB; drop the task file {args.task!r}")
+    if not args.out:
+        raise InputError("--out", "required with --batch (the folder of the results)")
+    given = [f for f, v in (("-o", args.output), ("--csv", args.csv), ("--plot", args.plot), ("--qgc", args.qgc),
+                            ("--wpl", args.wpl), ("--px4", args.px4), ("--geojson", args.geojson)) if v]
+    if given:
+        raise InputError(given[0], "not with --batch (a batch writes OUTDIR/<name>.json per task)")
+    if args.workers < 1:
+        raise InputError("--workers", f"expected a whole number >= 1, got {args.workers}")
+    return run_batch(args.batch, args.out, args.dt, args.time_limit, args.workers)
 
 
 def _exports(args, sol, task, origin) -> dict:

@@ -17,18 +17,19 @@ from pathlib import Path
 
 import numpy as np
 
-from constraints import InputError, Limits
+from constraints import InputError, Limits, time_limit
+from constraints.budget import CAPS
 
 from ..mission import MissionOptions, MissionResult, plan_mission
 from ..optimizer import optimize
 from ..route import limits_in, plan_route
-from ..trajectory import Trajectory
+from ..trajectory import MAX_SAMPLES, Trajectory
 from ..maps import MAP_KEYS, world_from_map
 from ..worlds import World, world_from_spec
 
 __all__ = ["read_task", "parse_task", "solve", "Solution", "TASK_FIELDS"]
 
-TASK_FIELDS = ("waypoints", "world", "limits", "planner", "mission")
+TASK_FIELDS = ("waypoints", "world", "limits", "planner", "mission", "time_limit_s")
 
 
 @dataclass
@@ -46,16 +47,43 @@ class Solution:
     mission: MissionResult | None = None
 
 
+def _depth(value, limit: int) -> int:
+    """The nesting depth of parsed JSON, counted until it passes ``limit``."""
+    stack, deepest = [(value, 1)], 0
+    while stack:
+        v, d = stack.pop()
+        if isinstance(v, (list, dict)):
+            deepest = max(deepest, d)
+            if deepest > limit:
+                return deepest
+            stack.extend((x, d + 1) for x in (v.values() if isinstance(v, dict) else v))
+    return deepest
+
+
 def read_task(path: str) -> dict:
-    """The task in a file, checked (:func:`parse_task`); InputError naming the file."""
+    """The task in a file, checked (:func:`parse_task`); InputError naming the file (a file
+    over the size cap, not UTF-8 text, not JSON, or nested deeper than any real task)."""
+    p = Path(path)
     try:
-        text = Path(path).read_text()
+        size = p.stat().st_size
+        if size > CAPS["task_file_bytes"]:
+            raise InputError(path, f"{size / 2**20:.0f} MB: a task file may have at most "
+                                   f"{CAPS['task_file_bytes'] // 2**20} MB")
+        raw = p.read_bytes()
     except OSError as e:
         raise InputError(path, f"cannot read ({e.strerror})") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise InputError(path, f"not UTF-8 text (byte {e.start})") from None
     try:
         task = json.loads(text)
     except json.JSONDecodeError as e:
         raise InputError(path, f"not valid JSON (line {e.lineno}, column {e.colno}: {e.msg})") from None
+    except RecursionError:
+        raise InputError(path, f"JSON nested deeper than {CAPS['json_depth']} levels") from None
+    if _depth(task, CAPS["json_depth"]) > CAPS["json_depth"]:
+        raise InputError(path, f"JSON nested deeper than {CAPS['json_depth']} levels (a task nests 4 deep)")
     if not isinstance(task, (dict, list)):
         raise InputError(path, "expected a JSON object with at least \"waypoints\", or a list of [x, y, z] points")
     task = parse_task(task)
@@ -101,6 +129,10 @@ def parse_task(task) -> dict:
     mission = is_delivery(task.get("world"))
     if "mission" in task and not mission:
         raise InputError("mission", 'only used with the "delivery" world')
+    if "time_limit_s" in task:
+        v = task["time_limit_s"]
+        if isinstance(v, bool) or not _finite(v) or v <= 0:
+            raise InputError("time_limit_s", f"expected a number of seconds > 0, got {json.dumps(v)[:40]}")
     if "planner" in task and not isinstance(task["planner"], dict):
         raise InputError("planner", "expected an object such as {\"algorithm\": \"hybrid\", \"lam\": 1.0}")
     if mission and "waypoints" in task and isinstance(task.get("mission"), dict) and "route" in task["mission"]:
@@ -110,6 +142,8 @@ def parse_task(task) -> dict:
             return task
         raise InputError("waypoints", "required (a list of at least two points [x, y, z])")
     wp = task["waypoints"]
+    if isinstance(wp, list) and len(wp) > CAPS["waypoints"]:
+        raise InputError("waypoints", f"{len(wp)} points: at most {CAPS['waypoints']}")
     if not isinstance(wp, list) or len(wp) < (1 if mission else 2):
         raise InputError("waypoints", "expected a list of at least " + ("one delivery point" if mission else "two points")
                          + " [x, y, z]")
@@ -122,10 +156,34 @@ def parse_task(task) -> dict:
     return task
 
 
-def solve(task: dict) -> Solution:
+def solve(task: dict, time_limit_s: float | None = None) -> Solution:
     """Carry out a parsed task: the delivery mission, a route through a world, or the
-    waypoints joined in free space. Raises InputError, InfeasibleError (NoPathError,
-    UnreachablePointError among them)."""
+    waypoints joined in free space, within the task's ``time_limit_s`` and this one (the
+    shorter holds). Raises InputError, InfeasibleError (NoPathError, UnreachablePointError and
+    TimeLimitError among them)."""
+    limits_s = [v for v in (task.get("time_limit_s"), time_limit_s) if v is not None]
+    with time_limit(min(limits_s) if limits_s else None):
+        return _solve(task)
+
+
+def sample_estimate(task: dict, dt: float) -> None:
+    """InputError before any work when the waypoints' straight-line length alone, flown at
+    v_max, would make more samples than a trajectory may have (at dt, and at the 0.02 s of the
+    checks)."""
+    wp = task.get("waypoints")
+    if not wp or is_delivery(task.get("world")):
+        return
+    limits = Limits.from_dict(task.get("limits"))
+    length = float(np.linalg.norm(np.diff(np.asarray(wp, float), axis=0), axis=1).sum())
+    least_s = length / limits.v_max
+    step = min(dt, 0.02)
+    n = least_s / step
+    if n > MAX_SAMPLES:
+        raise InputError("waypoints", f"{length:.4g} m of path takes at least {least_s:.4g} s at v_max "
+                                      f"{limits.v_max:g} m/s: {n:.3g} samples every {step:g} s, more than {MAX_SAMPLES}")
+
+
+def _solve(task: dict) -> Solution:
     if is_delivery(task.get("world")):
         return _solve_mission(task)
     t0 = time.perf_counter()

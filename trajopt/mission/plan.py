@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from constraints import (
-    InfeasibleError, InputError, Kinematics, Limits, NoPathError, UnreachablePointError, check, from_limits,
+    InfeasibleError, InputError, Kinematics, Limits, NoPathError, UnreachablePointError, check, check_time, from_limits,
+    time_limit,
 )
 
 from ..corridor import Corridor, build_corridor
@@ -55,7 +56,7 @@ class _Mission:
 
 def plan_mission(world, limits: Limits | None = None, options: MissionOptions | None = None,
                  planner: dict | None = None, deliveries=None, dt_check: float = 0.02,
-                 method: str = "qp") -> MissionResult:
+                 method: str = "qp", time_limit_s: float | None = None) -> MissionResult:
     """Plan the delivery mission in a two-domain world (the built-in ``delivery``).
 
     limits: the vehicle's bounds (their altitude band is replaced by the two domains' bands of
@@ -66,9 +67,16 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
     NLP hit IPOPT's 2 s cap in every trial, and the QP's curve holds the curvature bound on the
     mission's flights by itself (no walking pace in mid-air in the example; the test holds it
     under 2 s).
+    time_limit_s: stop cleanly (``constraints.TimeLimitError``, naming the stage) once planning
+    has taken that long.
     Raises ``search.NoPathError`` or :class:`InfeasibleError` when the mission cannot be flown,
     :class:`InputError` for bad input.
     """
+    with time_limit(time_limit_s):
+        return _plan_mission(world, limits, options, planner, deliveries, dt_check, method)
+
+
+def _plan_mission(world, limits, options, planner, deliveries, dt_check, method) -> MissionResult:
     t0 = time.perf_counter()
     m = validate(world, Limits() if limits is None else limits, MissionOptions() if options is None else options,
                  deliveries)
@@ -259,6 +267,7 @@ def fly(m: _Mission, pieces: list, dt_check: float, method: str) -> _Flown:
             free.add(len(w) - 1)
     w, boxes = np.array(w), np.array(boxes)
     name = f"{pieces[0][1].start} -> {pieces[-1][1].end}"
+    check_time(f"flight {name}")
     try:
         traj = optimize(None, m.wide, corridor=Corridor(w, boxes), obstacles=m.obstacles, climb_exempt=exempt,
                         visit=[k for k in visit if k not in free], keep=sorted(free), dt_check=dt_check,
@@ -325,6 +334,7 @@ def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0:
     joined = _join(trajs)
     cons = from_limits(m.wide, boxes=m.obstacles, corridor=np.array(seg_boxes), knots=joined.knots,
                        climb_exempt=columns, bands=np.array(seg_bands))
+    check_time("mission check")
     tc = time.perf_counter()
     joined.report = check(joined.sample_with_knots(dt_check), cons)
     joined.corridor = np.array(seg_boxes)

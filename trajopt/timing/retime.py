@@ -28,6 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from constraints import check_time
+
 from ..corridor import hull_inside
 from ..optim.minsnap import closed_form
 from ..trajectory import Method, Retiming, Trajectory
@@ -96,6 +98,7 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
             optimum = ok[0].trajectory.info["time_map"]["unsmoothed_s"]
         return min(c.trajectory.duration for c in ok) <= factor * optimum
 
+    check_time("retiming (re-solve)")
     if any(moving):  # the re-solves start and end at rest; the input curve, unstretched, is the fallback
         candidates.append(fit(traj, corridor, climb_exempt, np.arange(traj.n_segments + 1), Retiming.UNIFORM))
     elif not settled(near_optimal):

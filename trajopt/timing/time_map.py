@@ -42,7 +42,7 @@ import numpy as np
 from scipy.interpolate import make_interp_spline
 from scipy.ndimage import minimum_filter1d, uniform_filter1d
 
-from constraints import Kinematics
+from constraints import Kinematics, check_time
 from constraints.kinematics import corner_pace
 
 from ..corridor import hull_inside
@@ -253,6 +253,7 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     if any(moving):  # no uniform stretch follows: the rounds alone must meet every bound
         rounds = max(rounds, MOVING_ROUNDS)
     for k in range(rounds + 1):
+        check_time("retiming (time map)")
         G = _passes(G_cap, tau, sp, c, a_t * margin, _END_G, _END_G)
         Gs = _smooth(G, tau, sp, smooth_s, limits.v_max**2 / (2.0 * limits.a_max))
         if any(moving):

@@ -1,0 +1,109 @@
+"""Budgets: the caps every input is held to, a memory cap checked before anything big is
+allocated, and a time limit that stops planning cleanly between stages.
+
+* **Memory**: :func:`check_memory` refuses (``InputError`` naming the field and the size) an
+  allocation that would exceed the cap, :data:`DEFAULT_MEMORY_CAP` (4 GiB) unless
+  ``TRAJOPT_MEMORY_CAP_GIB`` or :func:`set_memory_cap` says otherwise.
+* **Time**: inside ``with time_limit(seconds):`` every :func:`check_time` (the stages call it
+  between their steps) raises :class:`TimeLimitError` once the limit has passed, naming the
+  stage; the command line also arms a timer that interrupts a long stage (``alarm_time_limit``).
+  :func:`current_stage` names the stage that was running.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import contextvars
+import math
+import os
+import time
+
+from .errors import InfeasibleError, InputError
+
+__all__ = ["TimeLimitError", "time_limit", "check_time", "current_stage", "check_memory", "memory_cap",
+           "set_memory_cap", "DEFAULT_MEMORY_CAP", "GIB", "CAPS"]
+
+GIB = 2**30
+DEFAULT_MEMORY_CAP = 4 * GIB
+
+#: every documented cap on the input (docs/budgets.md lists them with their reasons)
+CAPS = {
+    "task_file_bytes": 64 * 2**20,  # a task file larger than this is not read
+    "json_depth": 32,  # nesting of a task's JSON (a real task nests 4 deep)
+    "waypoints": 10_000,  # points of a task
+    "n_buildings": 5_000,  # buildings of a generated city
+}
+
+_cap = [None]
+_deadline: contextvars.ContextVar = contextvars.ContextVar("trajopt_deadline", default=None)
+_stage: contextvars.ContextVar = contextvars.ContextVar("trajopt_stage", default="planning")
+
+
+class TimeLimitError(InfeasibleError):
+    """The time limit was reached; ``stage`` names where, ``limit_s`` the limit."""
+
+    def __init__(self, limit_s: float, stage: str):
+        super().__init__(f"time limit {limit_s:g} s reached in {stage}", failed=["time_limit"])
+        self.limit_s, self.stage = float(limit_s), stage
+
+
+def memory_cap() -> int:
+    """The memory cap in bytes."""
+    if _cap[0] is not None:
+        return _cap[0]
+    env = os.environ.get("TRAJOPT_MEMORY_CAP_GIB")
+    if env:
+        try:
+            value = float(env)
+        except ValueError:
+            value = -1.0
+        if not (math.isfinite(value) and value > 0):
+            raise InputError("TRAJOPT_MEMORY_CAP_GIB", f"expected a number of GiB > 0, got {env!r}")
+        return int(value * GIB)
+    return DEFAULT_MEMORY_CAP
+
+
+def set_memory_cap(nbytes: int | None):
+    """Set the memory cap (bytes; None: back to the default or the environment's)."""
+    if nbytes is not None and not (isinstance(nbytes, int) and nbytes > 0):
+        raise InputError("memory_cap", f"expected a number of bytes > 0, got {nbytes!r}")
+    _cap[0] = nbytes
+
+
+def check_memory(nbytes: float, what: str, field="world"):
+    """InputError naming ``field`` when ``what`` would need more than the memory cap."""
+    cap = memory_cap()
+    if nbytes > cap:
+        raise InputError(field, f"{what} would need {nbytes / GIB:.3g} GiB, more than the memory cap of "
+                                f"{cap / GIB:.3g} GiB (TRAJOPT_MEMORY_CAP_GIB)")
+
+
+@contextlib.contextmanager
+def time_limit(seconds: float | None):
+    """Within the block, :func:`check_time` raises once ``seconds`` have passed (None: no
+    limit; an outer, earlier limit stays in force)."""
+    if seconds is None:
+        yield
+        return
+    if isinstance(seconds, bool) or not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds > 0):
+        raise InputError("time_limit_s", f"expected a number of seconds > 0, got {seconds!r}")
+    end = time.monotonic() + float(seconds)
+    outer = _deadline.get()
+    token = _deadline.set((end, float(seconds)) if outer is None or end < outer[0] else outer)
+    try:
+        yield
+    finally:
+        _deadline.reset(token)
+
+
+def check_time(stage: str):
+    """Record the stage; raise :class:`TimeLimitError` when the time limit has passed."""
+    _stage.set(stage)
+    limit = _deadline.get()
+    if limit is not None and time.monotonic() > limit[0]:
+        raise TimeLimitError(limit[1], stage)
+
+
+def current_stage() -> str:
+    """The stage the last :func:`check_time` named."""
+    return _stage.get()
