@@ -176,11 +176,11 @@ def sample_estimate(task: dict, dt: float) -> None:
     limits = Limits.from_dict(task.get("limits"))
     length = float(np.linalg.norm(np.diff(np.asarray(wp, float), axis=0), axis=1).sum())
     least_s = length / limits.v_max
-    step = min(dt, 0.02)
-    n = least_s / step
-    if n > MAX_SAMPLES:
-        raise InputError("waypoints", f"{length:.4g} m of path takes at least {least_s:.4g} s at v_max "
-                                      f"{limits.v_max:g} m/s: {n:.3g} samples every {step:g} s, more than {MAX_SAMPLES}")
+    for step, field in ((0.02, "waypoints"), (dt, "--dt")):  # the checks' samples, then the output's
+        n = least_s / step
+        if n > MAX_SAMPLES:
+            raise InputError(field, f"{length:.4g} m of path takes at least {least_s:.4g} s at v_max {limits.v_max:g} "
+                                    f"m/s: {n:.3g} samples every {step:g} s, more than {MAX_SAMPLES}")
 
 
 def _solve(task: dict) -> Solution:
