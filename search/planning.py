@@ -28,7 +28,10 @@ log = logging.getLogger(__name__)
 
 def _query_cell(grid: OccupancyGrid, point, name: str) -> tuple[np.ndarray, np.ndarray]:
     """The query point as the grid reads it (3,) (z on the layer of a 2-D map) and its cell."""
-    p = np.asarray(point, dtype=float).reshape(-1)
+    try:
+        p = np.asarray(point, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(name, f"expected a finite point (x, y, z), got {point!r}") from None
     if p.shape not in ((2,), (3,)) or not np.isfinite(p).all():
         raise InputError(name, f"expected a finite point (x, y, z), got {np.asarray(point).tolist()!r}")
     cell = grid.world_to_cell(p, name=name)

@@ -57,9 +57,15 @@ class Route:
 
 
 def _points(world, points) -> np.ndarray:
-    pts = np.asarray(points, float)
+    try:
+        pts = np.asarray(points, float)
+    except (TypeError, ValueError):
+        raise InputError("waypoints", f"expected at least two points [x, y, z] of numbers, got {str(points)[:60]}") from None
     if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 2:
         raise InputError("waypoints", f"expected at least two points [x, y, z], got shape {pts.shape}")
+    bad = np.flatnonzero(~np.isfinite(pts).all(axis=1))
+    if len(bad):
+        raise InputError(("waypoints", int(bad[0])), f"{pts[bad[0]].tolist()}: coordinates must be finite", sep=" ")
     if world.grid.is_2d:
         off = np.flatnonzero(np.abs(pts[:, 2] - pts[0, 2]) > 1e-9)
         if len(off):

@@ -61,6 +61,7 @@ space), or an object in which only "waypoints" is required:
     "planner": {"algorithm": "hybrid", "lam": 1.0, "seed": 0}
                                                     optional, with a world; any option of
                                                     search.plan for that algorithm
+    "time_limit_s": 10.0                            optional; planning stops after it (exit 3)
   }
 
 The delivery mission: "world": "delivery" (or {"scenario": "delivery", "seed": 0}) plans
@@ -86,6 +87,10 @@ samples (t, p, v, a every dt seconds, first at 0, last at the end), constraints 
 limit and ok for each bound), metrics (L, N, T, S, 1-S, C, A), dt, the limits used, the segments
 (durations and coefficients) and, with a world, its real obstacle boxes. Without -o it goes
 to standard output.
+
+Many tasks: --batch DIR_OR_GLOB --out OUTDIR plans every task file into OUTDIR/<name>.json, one
+line per task in OUTDIR/batch.jsonl; a rerun skips what is done. --time-limit SECONDS stops a
+plan that takes longer (exit 3, no file). Caps on every input: docs/budgets.md.
 
 Flight-stack files: --qgc (QGroundControl .plan), --wpl (QGC WPL 110), --px4 (setpoints, NED
 CSV), --geojson (the track); --origin LAT,LON,ALT places the world's local ENU origin on the globe

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 
@@ -23,7 +22,7 @@ from search import OccupancyGrid
 
 from ..worlds import Domain, World
 from .raster import MAX_MAP_CELLS
-from .source import read_text
+from .source import as_path, read_text
 
 __all__ = ["read_geojson", "enu_transformer"]
 
@@ -66,7 +65,7 @@ def read_geojson(path, resolution: float = 5.0, origin=None, height_property: st
     plus the margin). origin [lat, lon, alt]: the coordinates are lon/lat, projected to ENU."""
     import shapely  # heavy: imported when a GeoJSON map is read
 
-    path = Path(path)
+    path = as_path(path)
     try:
         doc = json.loads(read_text(path))
     except json.JSONDecodeError as e:

@@ -19,7 +19,7 @@ import numpy as np
 from constraints import InputError
 
 from .raster import MAX_MAP_CELLS, world_from_cells
-from .source import read_text
+from .source import as_path, read_text
 
 __all__ = ["read_movingai", "read_scenarios", "Query", "PASSABLE"]
 
@@ -98,7 +98,7 @@ def _voxel_cells(path: Path, text: str) -> np.ndarray:
 def read_movingai(path, resolution: float = 1.0, height: float | None = None, name: str | None = None):
     """The :class:`~trajopt.worlds.World` of a ``.map`` (2-D, extruded to ``height`` m when
     given, else one layer) or ``.3dmap`` (voxels) file; InputError naming the file otherwise."""
-    path = Path(path)
+    path = as_path(path)
     text = read_text(path)
     if path.suffix == ".3dmap" or text.startswith("voxel"):
         occ, height = _voxel_cells(path, text), None
@@ -110,7 +110,7 @@ def read_movingai(path, resolution: float = 1.0, height: float | None = None, na
 def read_scenarios(path) -> list[Query]:
     """The queries of a ``.scen`` (2-D: bucket, map, width, height, sx, sy, gx, gy, optimal) or
     ``.3dscen`` (sx sy sz gx gy gz optimal ratio) file."""
-    path = Path(path)
+    path = as_path(path)
     out = []
     for n, line in enumerate(read_text(path).splitlines()):
         f = line.split()

@@ -20,7 +20,7 @@ import yaml
 from constraints import InputError
 
 from .raster import MAX_MAP_CELLS, world_from_cells
-from .source import check_file, read_text
+from .source import as_path, check_file, read_text
 
 __all__ = ["read_ros_map", "occupancy"]
 
@@ -47,7 +47,7 @@ def read_ros_map(yaml_path, height: float | None = None, name: str | None = None
     ``height`` m when given); InputError naming the file and the problem otherwise."""
     import imageio.v3 as iio  # heavy: imported when a map is read
 
-    path = Path(yaml_path)
+    path = as_path(yaml_path)
     try:
         meta = yaml.safe_load(read_text(path))
     except yaml.YAMLError as e:

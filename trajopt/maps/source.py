@@ -6,13 +6,21 @@ from pathlib import Path
 
 from constraints import InputError
 
-__all__ = ["read_text", "MAX_FILE_BYTES"]
+__all__ = ["read_text", "check_file", "as_path", "MAX_FILE_BYTES"]
 
 #: the largest map file read (bytes): a bigger one is refused, not read
 MAX_FILE_BYTES = 512 * 2**20
 
 
-def _check(path: Path) -> Path:
+def as_path(path) -> Path:
+    """A map file's path, or InputError naming ``path``."""
+    if not isinstance(path, (str, Path)) or not str(path):
+        raise InputError("path", f"expected a map file's path, got {path!r}")
+    return Path(path)
+
+
+def _check(path) -> Path:
+    path = as_path(path)
     if not path.is_file():
         raise InputError(str(path), "no such file" if not path.exists() else "not a file")
     size = path.stat().st_size
@@ -23,7 +31,7 @@ def _check(path: Path) -> Path:
 
 def read_text(path) -> str:
     """The text of a map file."""
-    path = _check(Path(path))
+    path = _check(path)
     try:
         return path.read_text(encoding="utf-8", errors="strict")
     except UnicodeDecodeError as e:
@@ -34,4 +42,4 @@ def read_text(path) -> str:
 
 def check_file(path) -> Path:
     """path, checked to be a readable file of at most MAX_FILE_BYTES."""
-    return _check(Path(path))
+    return _check(path)

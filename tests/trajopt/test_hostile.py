@@ -1,0 +1,255 @@
+"""Hostile input, budgets and batches: every input gets exit 0, 2 or 3 with one line and no
+traceback; a time limit and a memory cap stop work cleanly; batches lose nothing."""
+
+import contextlib
+import io
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from constraints import InputError, Limits
+from trajopt.solve import main as solve_main
+
+ROOT = Path(__file__).resolve().parents[2]
+PY = sys.executable
+
+
+def _run(task_bytes: bytes, *args):
+    """(exit status, standard error lines, the output file's document or None)."""
+    with tempfile.TemporaryDirectory() as d:
+        task, out = Path(d) / "task.json", Path(d) / "out.json"
+        task.write_bytes(task_bytes)
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            code = solve_main([str(task), "-o", str(out), *args])
+        doc = json.loads(out.read_text()) if out.exists() else None
+        return code, err.getvalue().strip().splitlines(), doc
+
+
+def _recheck(doc):
+    """An exit-0 output re-checked with numpy alone: positions integrate the velocities,
+    velocities the accelerations, the speed and acceleration bounds hold, the clearance to the
+    output's obstacle boxes."""
+    s = doc["samples"]
+    t, p, v, a = (np.array(s[k], float) for k in ("t", "p", "v", "a"))
+    dt = np.diff(t)[:, None]
+    assert np.abs(np.diff(p, axis=0) - 0.5 * (v[1:] + v[:-1]) * dt).max() < 1e-2
+    assert np.abs(np.diff(v, axis=0) - 0.5 * (a[1:] + a[:-1]) * dt).max() < 5e-2
+    lim = doc["limits"]
+    speed = np.linalg.norm(v, axis=1)
+    moving = speed > 1e-6
+    tangential = np.abs(np.einsum("ij,ij->i", a[moving], v[moving]) / speed[moving])
+    lateral = np.linalg.norm(np.cross(v[moving], a[moving]), axis=1) / speed[moving]
+    # the bounds of the report: speed, acceleration along the path, lateral acceleration (on
+    # these 0.05 s samples, which fall between the report's own; 1e-3 for the peaks between)
+    assert speed.max() <= lim["v_max"] * (1 + 1e-3)
+    assert tangential.max() <= lim["a_max"] * (1 + 1e-3)
+    assert lateral.max() <= lim["a_lat_max"] * (1 + 1e-3)
+    boxes = np.array(doc.get("world", {}).get("boxes", []), float).reshape(-1, 6)
+    if len(boxes):
+        d = np.maximum(np.maximum(boxes[None, :, :3] - p[:, None], p[:, None] - boxes[None, :, 3:]), 0.0)
+        assert np.linalg.norm(d, axis=2).min() >= 0.5  # the bounding sphere at least
+
+
+points = st.lists(st.tuples(st.floats(0, 60), st.floats(0, 60), st.floats(1, 10)), min_size=2, max_size=4)
+json_values = st.recursive(st.none() | st.booleans() | st.integers(-10**30, 10**30) | st.floats(allow_nan=False)
+                           | st.text(max_size=8),
+                           lambda c: st.lists(c, max_size=4) | st.dictionaries(st.text(max_size=8), c, max_size=4),
+                           max_leaves=12)
+FIELDS = ["waypoints", "world", "limits", "planner", "mission", "time_limit_s", "junk"]
+
+
+@st.composite
+def tasks(draw):
+    kind = draw(st.sampled_from(["valid", "mutated", "json", "bytes"]))
+    if kind == "bytes":
+        return draw(st.binary(max_size=64))
+    if kind == "json":
+        return json.dumps(draw(json_values)).encode()
+    pts = [list(q) for q in draw(points)]
+    task = {"waypoints": pts, "limits": {"h_min": 0.5, "h_max": 20.0}}
+    if kind == "mutated":
+        task[draw(st.sampled_from(FIELDS))] = draw(json_values)
+    return json.dumps(task).encode()
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(tasks())
+def test_every_task_gets_0_2_or_3_one_line_no_traceback(task):
+    code, err, doc = _run(task)
+    assert code in (0, 2, 3), err
+    assert len(err) == 1 and "Traceback" not in err[0], err
+    if code:
+        assert doc is None
+    else:
+        _recheck(doc)
+
+
+def test_not_text_deep_json_and_a_huge_city_are_input_errors():
+    for blob, words in ((b"\xff\xfe\x00\x01", "UTF-8"), (b"[" * 10000 + b"]" * 10000, "nested"),
+                        (json.dumps({"waypoints": [[100, 100, 30], [900, 900, 30]],
+                                     "world": {"scenario": "city", "n_buildings": 3_000_000_000}}).encode(), "n_buildings")):
+        t0 = time.perf_counter()
+        code, err, doc = _run(blob)
+        assert code == 2 and len(err) == 1 and words in err[0] and doc is None
+        assert time.perf_counter() - t0 < 2.0
+
+
+def test_too_many_waypoints_or_samples_are_refused_before_any_work():
+    many = json.dumps({"waypoints": [[i, 0, 1] for i in range(20_001)]}).encode()
+    code, err, _ = _run(many)
+    assert code == 2 and "at most 10000" in err[0]
+    far = json.dumps({"waypoints": [[0, 0, 1], [3e7, 0, 1]]}).encode()  # 6e6 s at 5 m/s
+    t0 = time.perf_counter()
+    code, err, _ = _run(far)
+    assert code == 2 and "samples" in err[0] and time.perf_counter() - t0 < 2.0
+
+
+def test_the_time_limit_stops_within_a_second_with_exit_3_and_no_file():
+    task = json.dumps({"world": "delivery"}).encode()
+    t0 = time.perf_counter()
+    code, err, doc = _run(task, "--time-limit", "0.5")
+    elapsed = time.perf_counter() - t0
+    assert code == 3 and len(err) == 1 and "time limit 0.5 s reached in" in err[0] and doc is None
+    assert elapsed < 0.5 + 1.0 + 0.5  # the limit, the second allowed, reading the task
+    code, err, doc = _run(json.dumps({"world": "delivery", "time_limit_s": 0.3}).encode())
+    assert code == 3 and "time limit 0.3 s" in err[0]
+
+
+def test_a_grid_over_the_memory_cap_is_refused_without_allocating_it(tmp_path):
+    # 1.6e9 cells: 25.6 GB to plan on, over the 1 GiB cap; under an address-space limit of 3 GB
+    # the process would die allocating even the grid's 1.6 GB of bools
+    task = tmp_path / "big.json"
+    task.write_text(json.dumps({"waypoints": [[1, 1, 1], [300, 300, 5]],
+                                "world": {"size": [400, 400, 10], "resolution": 0.1}}))
+    code = ("import resource, sys; resource.setrlimit(resource.RLIMIT_AS, (3 * 2**30, 3 * 2**30)); "
+            "from trajopt.solve import main; sys.exit(main(sys.argv[1:]))")
+    env = dict(os.environ, TRAJOPT_MEMORY_CAP_GIB="1")
+    t0 = time.perf_counter()
+    r = subprocess.run([PY, "-c", code, str(task), "-o", str(tmp_path / "o.json")], capture_output=True, text=True,
+                       env=env, timeout=120, cwd=ROOT)
+    assert r.returncode == 2, r.stderr
+    assert "memory cap of 1 GiB" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "o.json").exists()
+    assert time.perf_counter() - t0 < 30
+
+
+def test_an_internal_error_says_it_is_a_bug(monkeypatch, capsys, tmp_path):
+    from trajopt.io import cli
+
+    monkeypatch.setattr(cli, "solve", lambda *a: 1 / 0)
+    (tmp_path / "t.json").write_text(json.dumps({"waypoints": [[0, 0, 1], [5, 0, 1]]}))
+    assert cli.main(["solve", str(tmp_path / "t.json")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "a bug in trajopt" in err[0] and "ZeroDivisionError" in err[0]
+
+
+@pytest.mark.parametrize("call", [
+    lambda: __import__("trajopt").optimize(np.array([[0, 0, 1], [np.nan, 1, 1]]), Limits()),
+    lambda: __import__("trajopt").optimize(np.array([[0, 0, 1], [np.inf, 1, 1]]), Limits()),
+    lambda: __import__("trajopt").optimize(np.zeros((3, 2)), Limits()),
+    lambda: __import__("trajopt").optimize("abc", Limits()),
+    lambda: __import__("trajopt").optimize([[0, 0, 1], [5, 0, 1]], Limits(), time_limit_s=-1),
+])
+def test_library_calls_reject_bad_arrays_naming_the_argument(call):
+    with pytest.raises(InputError) as e:
+        call()
+    assert str(e.value).split(":")[0].split("[")[0] in ("waypoints", "time_limit_s")
+
+
+# ------------------------------------------------------------------------- batches
+def _good(i):
+    return {"waypoints": [[0, 0, 2], [10 + i, 0, 2], [10 + i, 8, 3]], "limits": {"h_min": 0.5, "h_max": 20}}
+
+
+def _write_batch(d: Path, n_good=40, n_bad=5, n_impossible=5, prefix="t"):
+    d.mkdir(parents=True, exist_ok=True)
+    for i in range(n_good):
+        (d / f"{prefix}good{i:02d}.json").write_text(json.dumps(_good(i)))
+    for i in range(n_bad):
+        (d / f"{prefix}bad{i}.json").write_text(['{"waypoints": [[0, 0]]}', "not json", '{"world": 3}', "[]",
+                                                 '{"waypoints": [[0,0,1],[1,1,1]], "junk": 1}'][i])
+    for i in range(n_impossible):  # a waypoint inside a box
+        (d / f"{prefix}impossible{i}.json").write_text(json.dumps({
+            "waypoints": [[1, 1, 1], [5 + i, 5, 1]], "world": {"size": [20, 20, 5], "boxes": [[4, 4, 0, 8, 8, 5]]}}))
+
+
+def _log(out: Path) -> list:
+    return [json.loads(line) for line in (out / "batch.jsonl").read_text().splitlines()]
+
+
+def test_a_batch_of_50_with_5_bad_and_5_impossible_gives_40_results_and_50_lines(tmp_path, capsys):
+    _write_batch(tmp_path / "tasks")
+    out = tmp_path / "out"
+    code = solve_main(["--batch", str(tmp_path / "tasks"), "--out", str(out)])
+    assert code == 2  # the worst: bad input
+    rows = _log(out)
+    assert len(rows) == 50 and len({r["name"] for r in rows}) == 50
+    assert sorted(r["exit"] for r in rows) == [0] * 40 + [2] * 5 + [3] * 5
+    assert len(list(out.glob("*good*.json"))) == 40 and not list(out.glob("*bad*.json"))
+    assert not list(out.glob(".trajopt-*"))
+    again = solve_main(["--batch", str(tmp_path / "tasks"), "--out", str(out)])
+    assert again == 2 and "40 already done (skipped)" in capsys.readouterr().err
+    assert len(_log(out)) == 60  # only the 10 without a result ran again
+
+
+def test_a_batch_killed_half_way_and_rerun_runs_no_task_twice(tmp_path):
+    _write_batch(tmp_path / "tasks", n_good=30, n_bad=0, n_impossible=0)
+    out = tmp_path / "out"
+    cmd = [PY, "-m", "trajopt.solve", "--batch", str(tmp_path / "tasks"), "--out", str(out)]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if (out / "batch.jsonl").exists() and len((out / "batch.jsonl").read_text().splitlines()) >= 5:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=60)
+    first = _log(out)  # every line whole
+    assert 5 <= len(first) < 30 and not list(out.glob(".trajopt-*"))
+    r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and f"{len(first)} already done (skipped)" in r.stderr
+    rows = _log(out)
+    assert sorted(r_["name"] for r_ in rows) == sorted(f"tgood{i:02d}" for i in range(30))  # each once
+    assert len(list(out.glob("tgood*.json"))) == 30
+
+
+def test_two_processes_writing_into_one_folder_both_succeed(tmp_path):
+    _write_batch(tmp_path / "a", n_good=12, n_bad=0, n_impossible=0, prefix="a")
+    _write_batch(tmp_path / "b", n_good=12, n_bad=0, n_impossible=0, prefix="b")
+    out = tmp_path / "out"
+    procs = [subprocess.Popen([PY, "-m", "trajopt.solve", "--batch", str(tmp_path / k), "--out", str(out)], cwd=ROOT,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) for k in ("a", "b")]
+    assert [p.wait(timeout=300) for p in procs] == [0, 0]
+    rows = _log(out)
+    assert len(rows) == 24 and all(r["exit"] == 0 for r in rows)
+    assert len(list(out.glob("*.json"))) == 24 + 0 and not list(out.glob(".trajopt-*"))
+    for f in out.glob("*good*.json"):
+        assert json.loads(f.read_text())["status"] == "success"
+    assert math.isfinite(sum(r["planning_time_s"] for r in rows))
+
+
+@pytest.mark.parametrize("call, field", [
+    (lambda w: __import__("trajopt").plan_route(w, [[5, 5, 1], [np.nan, 5, 1]], Limits()), "waypoints[1]"),
+    (lambda w: __import__("trajopt").plan_route(w, "abc", Limits()), "waypoints"),
+    (lambda w: __import__("trajopt").plan_route(w, [[5, 5, 1], [6, 5]], Limits()), "waypoints"),
+    (lambda w: __import__("search").plan(w.grid, "x", [5, 5, 1], "astar"), "start"),
+    (lambda w: __import__("search").plan(w.grid, [5, 5, 1], [np.inf, 5, 1], "astar"), "goal"),
+    (lambda w: __import__("trajopt.maps", fromlist=["read_movingai"]).read_movingai(123), "path"),
+    (lambda w: __import__("trajopt.maps", fromlist=["read_geojson"]).read_geojson(None), "path"),
+])
+def test_routes_plans_and_readers_name_a_bad_argument(warehouse_world, call, field):
+    with pytest.raises(InputError) as e:
+        call(warehouse_world)
+    assert str(e.value).startswith(field)
