@@ -19,7 +19,7 @@ PACKAGES = ("constraints", "search", "trajopt")
 #: submodules heavy on their own, beyond their package (scipy.stats alone adds 0.3 s to an import)
 HEAVY_SUBMODULES = {"scipy.stats"}
 HEAVY = {"numba", "scipy", "toppra", "casadi", "cvxpy", "qpsolvers", "clarabel", "osqp", "matplotlib", "mpl_toolkits",
-         "ompl", "dask", "distributed", "tqdm", "shapely", "pyproj", "imageio"} | HEAVY_SUBMODULES
+         "ompl", "dask", "distributed", "tqdm", "shapely", "pyproj", "imageio", "plotly"} | HEAVY_SUBMODULES
 
 
 def _modules() -> dict[str, Path]:

@@ -23,7 +23,7 @@ from pathlib import Path
 from constraints import InputError, TimeLimitError
 from constraints.budget import current_stage
 
-from . import evaluate_cmd, exports, render, robustness_cmd
+from . import evaluate_cmd, exports, html, render, robustness_cmd
 from .exports import parse_origin
 from .exits import EXIT_CODES, EXIT_INFEASIBLE, EXIT_INPUT, EXIT_INTERNAL, EXIT_OK, exit_code  # noqa: F401  (re-exported)
 from .exits import Parser as _Parser, parse as _parse
@@ -113,6 +113,9 @@ def add_solve_arguments(ap: argparse.ArgumentParser):
     ap.add_argument("-o", "--output", help="the trajectory JSON (default: standard output)")
     ap.add_argument("--csv", help="samples as CSV: t,x,y,z,vx,vy,vz,ax,ay,az")
     ap.add_argument("--plot", help="a top-view figure (PNG)")
+    ap.add_argument("--html", help="an interactive 3-D page (self-contained HTML, opens offline): the obstacles, the "
+                                   "trajectory coloured by speed, lateral acceleration, swing, heading rate or climb, "
+                                   "the time profiles and the report")
     ap.add_argument("--dt", type=float, default=0.05, help="sample spacing in seconds (default 0.05)")
     ap.add_argument("--time-limit", type=float, default=None, metavar="SECONDS",
                     help="stop planning after SECONDS (also the task's \"time_limit_s\"; the shorter holds): exit 3, "
@@ -146,7 +149,8 @@ def _run_solve(args) -> int:
             return _run_batch(args)
         if args.task is None:
             raise InputError("task", "required (a task file), or --batch DIR_OR_GLOB --out OUTDIR")
-        exports = {"--qgc": args.qgc, "--wpl": args.wpl, "--px4": args.px4, "--geojson": args.geojson}
+        exports = {"--qgc": args.qgc, "--wpl": args.wpl, "--px4": args.px4, "--geojson": args.geojson,
+                   "--html": args.html}
         check_targets({"-o": args.output, "--csv": args.csv, "--plot": args.plot, **exports})
         origin = parse_origin(args.origin) if args.origin is not None else None
         for flag in ("--qgc", "--wpl"):
@@ -236,7 +240,8 @@ def _run_batch(args) -> int:
         raise InputError("--batch", f"takes the tasks from DIR_OR_GLOB; drop the task file {args.task!r}")
     if not args.out:
         raise InputError("--out", "required with --batch (the folder of the results)")
-    given = [f for f, v in (("-o", args.output), ("--csv", args.csv), ("--plot", args.plot), ("--qgc", args.qgc),
+    given = [f for f, v in (("-o", args.output), ("--csv", args.csv), ("--plot", args.plot), ("--html", args.html),
+                            ("--qgc", args.qgc),
                             ("--wpl", args.wpl), ("--px4", args.px4), ("--geojson", args.geojson)) if v]
     if given:
         raise InputError(given[0], "not with --batch (a batch writes OUTDIR/<name>.json per task)")
@@ -256,6 +261,13 @@ def _exports(args, sol, task, origin) -> dict:
         out[args.wpl] = exports.wpl_text(points, origin, delivery).encode()
     if args.px4:
         out[args.px4] = exports.px4_csv(sol.trajectory, args.dt).encode()
+    if args.html:
+        m = sol.mission
+        named = dict(m.points) if delivery else {}
+        out[args.html] = html.trajectory_page(sol.trajectory, sol.world, sol.limits, named,
+                                              None if delivery else task.get("waypoints"),
+                                              m.columns if delivery else (), args.dt, f"trajopt: {Path(args.task).name}"
+                                              ).encode()
     if args.geojson:
         named = (dict(sol.mission.points) if delivery
                  else {f"waypoints[{i}]": p for i, p in enumerate(task.get("waypoints", []))})

@@ -19,7 +19,8 @@ from constraints.kinematics import JUDGING_SPEED
 from .. import worlds
 from ..metrics import STOP_RADIUS_M
 from ..mission import PAPER_HYBRID, add_reference
-from . import plotting
+from . import html, plotting
+from .browser import screenshot
 from ..payload import pendulum_summary, simulate_pendulum
 from .files import write_all
 from .output import csv_text, document_text, output_document
@@ -85,7 +86,14 @@ def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) 
     doc["mission"]["pendulum"] = pendulum_summary(pendulum, {n: m.arrivals[n] for n in m.route if n in m.arrivals})
     files = {out / "trajectory.json": document_text(doc).encode(), out / "trajectory.csv": csv_text(sol.trajectory, dt).encode()}
     write_all({str(k): v for k, v in files.items()})
-    written = list(files) + plotting.mission_figures(sol.mission, sol.world, out, dt, pendulum=pendulum)
+    m = sol.mission
+    page = out / "mission.html"
+    write_all({str(page): html.trajectory_page(m.trajectory, sol.world, m.limits, m.points, columns=m.columns, dt=dt,
+                                               title="trajopt: the delivery mission").encode()})
+    written = list(files) + [page] + plotting.mission_figures(sol.mission, sol.world, out, dt, pendulum=pendulum)
+    shot = screenshot(page, out / "mission_page.png")
+    if shot is not None:
+        written.append(shot)
     text, short = summary_markdown(doc, task, out, cold_s, command_s, command)
     (out / "summary.md").write_text(text)
     return written + [out / "summary.md"], short
@@ -189,7 +197,8 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
         "",
         f"Made by `{DELIVERY_COMMAND.format(task=task, out=out)}` (part of `make run`) from `{task}`.",
         "Files: `trajectory.json` and `trajectory.csv` (the formats of docs/design.md; not committed, `make run`",
-        "writes them), `overview_3d.png`, `top.png`, `indoor.png`, `exit_3d.png`, `profiles.png`.",
+        "writes them), `overview_3d.png`, `top.png`, `indoor.png`, `exit_3d.png`, `profiles.png`, and the interactive",
+        "page [`mission.html`](mission.html) (turn, zoom, hover; `mission_page.png` is it in headless Chromium).",
         "",
         f"Flight: {doc['duration_s']:.1f} s, {doc['length_m']:.1f} m flown (range {c['range']['limit']:.0f} m), "
         f"{len(mi['flights'])} rest-to-rest flight" + ("s (" if len(mi["flights"]) > 1 else " (")
