@@ -55,7 +55,7 @@ class Limits:
         positive = ("v_max", "a_max", "jerk_max", "a_lat_max", "yaw_rate_max_deg", "r_min", "range_max",
                     "ascent_speed_max", "ascent_accel_max")
         for name in positive:
-            _check_number(self, name, lo=0.0, lo_open=True)
+            _check_number(self, name, lo=0.0, lo_open=True, hi=LIMIT_CAPS.get(name))
         _check_number(self, "gamma_max_deg", lo=0.0, lo_open=True, hi=90.0)
         _check_number(self, "safety_distance", lo=0.0)
         if (self.h_min is None) != (self.h_max is None):
@@ -134,6 +134,12 @@ class Limits:
         d = asdict(self)
         d["uav_size"] = list(self.uav_size)
         return d
+
+
+#: the largest value each bound may take: far beyond any multirotor (a bound of 10^9 m/s once
+#: sized the retiming's filters by v_max^2 / a_max and ran out of memory)
+LIMIT_CAPS = {"v_max": 200.0, "a_max": 100.0, "jerk_max": 10_000.0, "a_lat_max": 100.0, "yaw_rate_max_deg": 3600.0,
+              "ascent_speed_max": 200.0, "ascent_accel_max": 100.0, "range_max": 1e7, "r_min": 1e4}
 
 
 def _check_number(obj, name: str, lo: float | None = None, hi: float | None = None, lo_open: bool = False):

@@ -106,6 +106,12 @@ def test_not_text_deep_json_and_a_huge_city_are_input_errors():
         assert time.perf_counter() - t0 < 2.0
 
 
+def test_limits_beyond_any_vehicle_are_input_errors():
+    for key, value in (("v_max", 1e9), ("a_max", 1e6), ("jerk_max", 1e12)):
+        code, err, doc = _run(json.dumps({"waypoints": [[0, 0, 1], [10, 0, 1]], "limits": {key: value}}).encode())
+        assert code == 2 and f"limits.{key}" in err[0] and doc is None
+
+
 def test_too_many_waypoints_or_samples_are_refused_before_any_work():
     many = json.dumps({"waypoints": [[i, 0, 1] for i in range(20_001)]}).encode()
     code, err, _ = _run(many)

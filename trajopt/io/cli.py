@@ -186,7 +186,10 @@ def _run_solve(args) -> int:
         return EXIT_INTERNAL
     except Exception as e:  # never a traceback on the command line
         code = exit_code(e)
-        if code == EXIT_INPUT:
+        if isinstance(e, MemoryError):
+            print("error: the task needs more memory than this machine gives it (lower the resolution, the "
+                  "number of points, or the limits that make a long flight)", file=sys.stderr)
+        elif code == EXIT_INPUT:
             print(f"error: {e}", file=sys.stderr)
         elif code == EXIT_INFEASIBLE:
             print(f"cannot be done: {e}", file=sys.stderr)

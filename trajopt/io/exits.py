@@ -11,8 +11,9 @@ __all__ = ["EXIT_OK", "EXIT_INTERNAL", "EXIT_INPUT", "EXIT_INFEASIBLE", "EXIT_CO
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
 
-#: error class -> exit status, the first match wins (an UnreachablePointError is infeasible)
-EXIT_CODES = ((InfeasibleError, EXIT_INFEASIBLE), (InputError, EXIT_INPUT))
+#: error class -> exit status, the first match wins (an UnreachablePointError is infeasible; a
+#: task that runs out of memory asked for too much: an input error, its message says so)
+EXIT_CODES = ((InfeasibleError, EXIT_INFEASIBLE), (InputError, EXIT_INPUT), (MemoryError, EXIT_INPUT))
 
 
 def exit_code(exc: BaseException) -> int:
