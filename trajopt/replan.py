@@ -216,12 +216,6 @@ def _detour(world, grid, current, t, t_s, p_s, state, goal, limits, predict, cle
     return new, f"new path, {new.duration:.1f} s, {route.path.shape[0]} waypoints"
 
 
-def _hover(p, seconds) -> Trajectory:
-    coeffs = np.zeros((1, 3, 8))
-    coeffs[0, :, 0] = p
-    return Trajectory(coeffs, [seconds], waypoints=np.array([p, p]))
-
-
 def _yield(world, grid, current, t, t_s, p_s, state, goal, limits, predict, clearance, margin_m, horizon_s, planner,
            dt_check, hover_step: float = 0.5, hover_max: float = 120.0):
     """Brake along the current path to a stop (at most half the acceleration bound, with room
@@ -248,6 +242,6 @@ def _yield(world, grid, current, t, t_s, p_s, state, goal, limits, predict, clea
     else:
         raise InfeasibleError(f"yield: the obstacle does not clear the path within {hover_max:g} s",
                               failed=["moving_clearance"])
-    parts = [stop] + ([_hover(p_stop, float(hover))] if hover > 0 else []) + [rest]
+    parts = [stop] + ([Trajectory.hover(p_stop, float(hover))] if hover > 0 else []) + [rest]
     new = Trajectory.joined(parts)
     return new, f"stop at {np.round(p_stop, 1).tolist()} after {stop.duration:.1f} s, hover {hover:.1f} s, fly on"

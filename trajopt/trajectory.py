@@ -175,10 +175,21 @@ class Trajectory:
     @staticmethod
     def joined(parts) -> "Trajectory":
         """One trajectory flying the parts one after another (each starting where the last
-        ends; coefficients are per segment in normalised time, so joining is stacking)."""
+        ends; coefficients are per segment in normalised time, so joining is stacking); its
+        waypoints are every part's knots."""
         parts = list(parts)
+        w = [parts[0].position([0.0])[0]]
+        for p in parts:
+            w.extend(p.position(p.knots[1:]))
         return Trajectory(np.concatenate([p.coeffs for p in parts]), np.concatenate([p.durations for p in parts]),
-                          method=Method.JOINED)
+                          waypoints=np.array(w), method=Method.JOINED)
+
+    @staticmethod
+    def hover(p, seconds: float) -> "Trajectory":
+        """At rest at p (3,) m for ``seconds``."""
+        coeffs = np.zeros((1, 3, 8))
+        coeffs[0, :, 0] = p
+        return Trajectory(coeffs, [seconds], waypoints=np.array([p, p]), method=Method.HOVER)
 
     # ------------------------------------------------------------------ shape
     @property

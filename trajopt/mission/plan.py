@@ -20,7 +20,7 @@ from constraints import (
 from ..corridor import Corridor, build_corridor
 from ..optimizer import optimize
 from ..route import search_path
-from ..trajectory import Method, Trajectory
+from ..trajectory import Trajectory
 from .boundary import boundary_box
 from .options import MissionOptions
 from .result import BandWindow, Flight, Junction, Leg, LegKind, MissionResult
@@ -284,23 +284,6 @@ def fly(m: _Mission, pieces: list, dt_check: float, method: str) -> _Flown:
     return _Flown(name, traj, band_rows, kinds, exempt, visit, pieces)
 
 
-def _hover(p, seconds) -> Trajectory:
-    coeffs = np.zeros((1, 3, 8))
-    coeffs[0, :, 0] = p
-    return Trajectory(coeffs, [seconds], waypoints=np.array([p, p]), method=Method.HOVER)
-
-
-def _join(trajs) -> Trajectory:
-    """One trajectory from consecutive ones that meet at rest (coefficients are per segment in
-    normalised time, so joining is stacking)."""
-    coeffs = np.concatenate([t.coeffs for t in trajs])
-    durations = np.concatenate([t.durations for t in trajs])
-    w = [trajs[0].position([0.0])[0]]
-    for t in trajs:
-        w.extend(t.position(t.knots[1:]))
-    return Trajectory(coeffs, durations, waypoints=np.array(w), method=Method.JOINED)
-
-
 def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0: float, hover_after: list) -> MissionResult:
     """The flights (and hovers, after the flights that end at a delivery point: hover_after
     (F,) bool) stacked into one trajectory, the arrivals, junctions, columns and bands in the
@@ -325,13 +308,13 @@ def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0:
         flight_rows.append(Flight(fl.name, float(t_offset), float(t_offset + traj.duration)))
         t_offset += traj.duration
         if hover_after[f] and m.options.hover_s > 0:
-            trajs.append(_hover(traj.position([traj.duration])[0], m.options.hover_s))
+            trajs.append(Trajectory.hover(traj.position([traj.duration])[0], m.options.hover_s))
             p = trajs[-1].waypoints[0]
             seg_bands.append(m.options.outdoor_band)
             seg_boxes.append(np.concatenate([p, p]))
             t_offset += m.options.hover_s
     arrivals.setdefault("start", []).insert(0, 0.0)
-    joined = _join(trajs)
+    joined = Trajectory.joined(trajs)
     cons = from_limits(m.wide, boxes=m.obstacles, corridor=np.array(seg_boxes), knots=joined.knots,
                        climb_exempt=columns, bands=np.array(seg_bands))
     check_time("mission check")
