@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from constraints import InputError, Limits
@@ -86,6 +86,7 @@ def tasks(draw):
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(tasks())
+@example(b'{"waypoints": [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]], "world": {"\\u001e": null}}')  # a field named with a separator
 def test_every_task_gets_0_2_or_3_one_line_no_traceback(task):
     code, err, doc = _run(task)
     assert code in (0, 2, 3), err

@@ -190,15 +190,22 @@ def _run_solve(args) -> int:
             print("error: the task needs more memory than this machine gives it (lower the resolution, the "
                   "number of points, or the limits that make a long flight)", file=sys.stderr)
         elif code == EXIT_INPUT:
-            print(f"error: {e}", file=sys.stderr)
+            print(f"error: {one_line(str(e))}", file=sys.stderr)
         elif code == EXIT_INFEASIBLE:
-            print(f"cannot be done: {e}", file=sys.stderr)
+            print(f"cannot be done: {one_line(str(e))}", file=sys.stderr)
         else:
             where = traceback.extract_tb(e.__traceback__)[-1] if e.__traceback__ else None
             at = f" at {Path(where.filename).name}:{where.lineno}" if where else ""
             print(f"internal error (a bug in trajopt; please report it with the task file): {type(e).__name__}{at}: "
-                  f"{str(e).splitlines()[0] if str(e) else ''}", file=sys.stderr)
+                  f"{one_line(str(e))}", file=sys.stderr)
         return code
+
+
+def one_line(text: str) -> str:
+    """text as one printable line: every character that is not printable (a newline, or one of
+    the separators str.splitlines also breaks at) written as its escape, as a task's field names
+    can hold any character."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 @contextlib.contextmanager
