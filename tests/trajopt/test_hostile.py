@@ -84,7 +84,7 @@ def tasks(draw):
     return json.dumps(task).encode()
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(tasks())
 @example(b'{"waypoints": [[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]], "world": {"\\u001e": null}}')  # a field named with a separator
 def test_every_task_gets_0_2_or_3_one_line_no_traceback(task):
