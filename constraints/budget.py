@@ -25,6 +25,10 @@ __all__ = ["TimeLimitError", "time_limit", "check_time", "current_stage", "check
 
 GIB = 2**30
 DEFAULT_MEMORY_CAP = 4 * GIB
+#: the longest time limit (s): a week (a larger one overflows the timer and limits nothing)
+MAX_TIME_LIMIT_S = 7 * 24 * 3600.0
+#: the largest memory cap (GiB) the environment may set
+MAX_MEMORY_CAP_GIB = 2.0**20
 
 #: every documented cap on the input (docs/budgets.md lists them with their reasons)
 CAPS = {
@@ -57,8 +61,9 @@ def memory_cap() -> int:
             value = float(env)
         except ValueError:
             value = -1.0
-        if not (math.isfinite(value) and value > 0):
-            raise InputError("TRAJOPT_MEMORY_CAP_GIB", f"expected a number of GiB > 0, got {env!r}")
+        if not (math.isfinite(value) and 0 < value <= MAX_MEMORY_CAP_GIB):
+            raise InputError("TRAJOPT_MEMORY_CAP_GIB", f"expected a number of GiB in (0, {MAX_MEMORY_CAP_GIB:g}], "
+                                                       f"got {env!r}")
         return int(value * GIB)
     return DEFAULT_MEMORY_CAP
 
@@ -85,8 +90,9 @@ def time_limit(seconds: float | None):
     if seconds is None:
         yield
         return
-    if isinstance(seconds, bool) or not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds > 0):
-        raise InputError("time_limit_s", f"expected a number of seconds > 0, got {seconds!r}")
+    if isinstance(seconds, bool) or not (isinstance(seconds, (int, float)) and math.isfinite(seconds)
+                                         and 0 < seconds <= MAX_TIME_LIMIT_S):
+        raise InputError("time_limit_s", f"expected a number of seconds in (0, {MAX_TIME_LIMIT_S:g}], got {seconds!r}")
     end = time.monotonic() + float(seconds)
     outer = _deadline.get()
     token = _deadline.set((end, float(seconds)) if outer is None or end < outer[0] else outer)

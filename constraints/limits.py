@@ -57,7 +57,7 @@ class Limits:
         for name in positive:
             _check_number(self, name, lo=0.0, lo_open=True, hi=LIMIT_CAPS.get(name))
         _check_number(self, "gamma_max_deg", lo=0.0, lo_open=True, hi=90.0)
-        _check_number(self, "safety_distance", lo=0.0)
+        _check_number(self, "safety_distance", lo=0.0, hi=LIMIT_CAPS["safety_distance"])
         if (self.h_min is None) != (self.h_max is None):
             given, missing = ("h_min", "h_max") if self.h_max is None else ("h_max", "h_min")
             raise InputError(missing, f"an altitude band needs both ends: {given} is given, {missing} is not")
@@ -139,7 +139,8 @@ class Limits:
 #: the largest value each bound may take: far beyond any multirotor (a bound of 10^9 m/s once
 #: sized the retiming's filters by v_max^2 / a_max and ran out of memory)
 LIMIT_CAPS = {"v_max": 200.0, "a_max": 100.0, "jerk_max": 10_000.0, "a_lat_max": 100.0, "yaw_rate_max_deg": 3600.0,
-              "ascent_speed_max": 200.0, "ascent_accel_max": 100.0, "range_max": 1e7, "r_min": 1e4}
+              "ascent_speed_max": 200.0, "ascent_accel_max": 100.0, "range_max": 1e7, "r_min": 1e4,
+              "safety_distance": 1e3}
 
 
 def _check_number(obj, name: str, lo: float | None = None, hi: float | None = None, lo_open: bool = False):

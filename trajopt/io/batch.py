@@ -100,6 +100,7 @@ def run_batch(pattern: str, out_dir: str, dt: float = 0.05, time_limit_s=None, w
     skipped = len(files) - len(todo)
     counts = {EXIT_OK: 0, EXIT_INPUT: 0, EXIT_INFEASIBLE: 0, EXIT_INTERNAL: 0}
     jobs = [(str(f), str(out / f"{f.stem}.json"), dt, time_limit_s) for f in todo]
+    workers = min(workers, len(jobs), os.cpu_count() or 1)  # more processes than tasks or cores help nothing
     if workers > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(max_workers=workers) as pool:
             futures = [pool.submit(solve_one, *job) for job in jobs]

@@ -21,7 +21,7 @@ import warnings
 from pathlib import Path
 
 from constraints import InputError, TimeLimitError
-from constraints.budget import current_stage
+from constraints.budget import MAX_TIME_LIMIT_S, current_stage
 
 from . import evaluate_cmd, exports, html, render, robustness_cmd
 from .exports import parse_origin
@@ -143,15 +143,16 @@ def _run_solve(args) -> int:
     try:
         if not (math.isfinite(args.dt) and args.dt > 0):
             raise InputError("--dt", f"expected a number of seconds > 0, got {args.dt:g}")
-        if args.time_limit is not None and not (math.isfinite(args.time_limit) and args.time_limit > 0):
-            raise InputError("--time-limit", f"expected a number of seconds > 0, got {args.time_limit:g}")
+        if args.time_limit is not None and not (math.isfinite(args.time_limit) and 0 < args.time_limit <= MAX_TIME_LIMIT_S):
+            raise InputError("--time-limit", f"expected a number of seconds in (0, {MAX_TIME_LIMIT_S:g}], got "
+                                             f"{args.time_limit:g}")
         if args.batch is not None:
             return _run_batch(args)
         if args.task is None:
             raise InputError("task", "required (a task file), or --batch DIR_OR_GLOB --out OUTDIR")
         exports = {"--qgc": args.qgc, "--wpl": args.wpl, "--px4": args.px4, "--geojson": args.geojson,
                    "--html": args.html}
-        check_targets({"-o": args.output, "--csv": args.csv, "--plot": args.plot, **exports})
+        check_targets({"-o": args.output, "--csv": args.csv, "--plot": args.plot, **exports}, inputs=[args.task])
         origin = parse_origin(args.origin) if args.origin is not None else None
         for flag in ("--qgc", "--wpl"):
             if exports[flag] and origin is None:
@@ -185,6 +186,8 @@ def _run_solve(args) -> int:
         print("interrupted", file=sys.stderr)
         return EXIT_INTERNAL
     except Exception as e:  # never a traceback on the command line
+        if isinstance(e, SystemError) and isinstance(e.__context__, TimeLimitError):
+            e = e.__context__  # the timer fired inside a compiled kernel, which reports it so
         code = exit_code(e)
         if isinstance(e, MemoryError):
             print("error: the task needs more memory than this machine gives it (lower the resolution, the "

@@ -11,10 +11,10 @@ from constraints import InputError
 __all__ = ["check_targets", "write_all"]
 
 
-def check_targets(targets: dict):
-    """Fail before any work is written: every output must be a file in an existing folder,
-    and no two outputs the same file."""
-    seen = {}
+def check_targets(targets: dict, inputs=()):
+    """Fail before any work is written: every output must be a regular file (or a new name) in
+    an existing folder, no two outputs the same file, and none of them an input."""
+    seen = {Path(p).resolve(): "the task file" for p in inputs if p}
     for option, path in targets.items():
         if path is None:
             continue
@@ -26,8 +26,12 @@ def check_targets(targets: dict):
         if path is None:
             continue
         p = Path(path)
+        if p.is_symlink():
+            raise InputError(option, f"{path} is a symbolic link: give the file itself (it is replaced, not written through)")
         if p.is_dir():
             raise InputError(option, f"{path} is a directory, expected a file name")
+        if p.exists() and not p.is_file():
+            raise InputError(option, f"{path} is not a regular file (a device or a pipe): outputs replace their file")
         if not p.resolve().parent.is_dir():
             raise InputError(option, f"the folder of {path} does not exist")
         if not os.access(p.resolve().parent, os.W_OK):

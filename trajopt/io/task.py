@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from constraints import InputError, Limits, time_limit
-from constraints.budget import CAPS
+from constraints.budget import CAPS, MAX_TIME_LIMIT_S
 
 from ..mission import MissionOptions, MissionResult, plan_mission
 from ..optimizer import optimize
@@ -64,6 +64,8 @@ def read_task(path: str) -> dict:
     """The task in a file, checked (:func:`parse_task`); InputError naming the file (a file
     over the size cap, not UTF-8 text, not JSON, or nested deeper than any real task)."""
     p = Path(path)
+    if p.exists() and not p.is_file():
+        raise InputError(path, "not a regular file (a directory, a device or a pipe)")
     try:
         size = p.stat().st_size
         if size > CAPS["task_file_bytes"]:
@@ -82,6 +84,8 @@ def read_task(path: str) -> dict:
         raise InputError(path, f"not valid JSON (line {e.lineno}, column {e.colno}: {e.msg})") from None
     except RecursionError:
         raise InputError(path, f"JSON nested deeper than {CAPS['json_depth']} levels") from None
+    except ValueError as e:  # an integer of thousands of digits, which Python refuses to convert
+        raise InputError(path, f"not a task: {str(e).splitlines()[0][:80]}") from None
     if _depth(task, CAPS["json_depth"]) > CAPS["json_depth"]:
         raise InputError(path, f"JSON nested deeper than {CAPS['json_depth']} levels (a task nests 4 deep)")
     if not isinstance(task, (dict, list)):
@@ -131,8 +135,9 @@ def parse_task(task) -> dict:
         raise InputError("mission", 'only used with the "delivery" world')
     if "time_limit_s" in task:
         v = task["time_limit_s"]
-        if isinstance(v, bool) or not _finite(v) or v <= 0:
-            raise InputError("time_limit_s", f"expected a number of seconds > 0, got {json.dumps(v)[:40]}")
+        if isinstance(v, bool) or not _finite(v) or not 0 < v <= MAX_TIME_LIMIT_S:
+            raise InputError("time_limit_s", f"expected a number of seconds in (0, {MAX_TIME_LIMIT_S:g}], got "
+                                             f"{json.dumps(v)[:40]}")
     if "planner" in task and not isinstance(task["planner"], dict):
         raise InputError("planner", "expected an object such as {\"algorithm\": \"hybrid\", \"lam\": 1.0}")
     if mission and "waypoints" in task and isinstance(task.get("mission"), dict) and "route" in task["mission"]:
