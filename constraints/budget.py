@@ -21,7 +21,7 @@ import time
 from .errors import InfeasibleError, InputError
 
 __all__ = ["TimeLimitError", "time_limit", "check_time", "current_stage", "check_memory", "memory_cap",
-           "set_memory_cap", "DEFAULT_MEMORY_CAP", "GIB", "CAPS"]
+           "set_memory_cap", "DEFAULT_MEMORY_CAP", "GIB", "CAPS", "time_left", "check_count"]
 
 GIB = 2**30
 DEFAULT_MEMORY_CAP = 4 * GIB
@@ -35,7 +35,11 @@ CAPS = {
     "task_file_bytes": 64 * 2**20,  # a task file larger than this is not read
     "json_depth": 32,  # nesting of a task's JSON (a real task nests 4 deep)
     "waypoints": 10_000,  # points of a task
-    "n_buildings": 5_000,  # buildings of a generated city
+    "n_buildings": 400,  # buildings of a generated city (about 330-360 fit in the 2 km city)
+    "iterations": 1_000_000,  # iterations or generations of a planner (GA, PSO, ACO, OMPL, APF's max_iter)
+    "population": 10_000,  # individuals, particles or ants of a planner
+    "via_points": 1_000,  # via points of a GA or PSO path
+    "evaluations": 10_000_000,  # population x generations (GA, PSO) or ants x iterations (ACO)
 }
 
 _cap = [None]
@@ -86,7 +90,8 @@ def check_memory(nbytes: float, what: str, field="world"):
 @contextlib.contextmanager
 def time_limit(seconds: float | None):
     """Within the block, :func:`check_time` raises once ``seconds`` have passed (None: no
-    limit; an outer, earlier limit stays in force)."""
+    limit; an outer, earlier limit stays in force); a block that ends after its limit raises
+    :class:`TimeLimitError` too (no late result)."""
     if seconds is None:
         yield
         return
@@ -98,16 +103,36 @@ def time_limit(seconds: float | None):
     token = _deadline.set((end, float(seconds)) if outer is None or end < outer[0] else outer)
     try:
         yield
+        # a result after the limit is late: refused like any other overrun (a service asked for
+        # an answer by then), whatever stage the last check saw
+        if time.monotonic() > end:
+            raise TimeLimitError(float(seconds), _stage.get())
     finally:
         _deadline.reset(token)
 
 
-def check_time(stage: str):
-    """Record the stage; raise :class:`TimeLimitError` when the time limit has passed."""
+def check_time(stage: str | None = None):
+    """Record the stage (None: keep the current one, for a check inside a stage's loop); raise
+    :class:`TimeLimitError` when the time limit has passed."""
+    if stage is None:
+        stage = _stage.get()
     _stage.set(stage)
     limit = _deadline.get()
     if limit is not None and time.monotonic() > limit[0]:
         raise TimeLimitError(limit[1], stage)
+
+
+def time_left() -> float | None:
+    """Seconds until the time limit (None: no limit; 0 once it has passed), for a solver or a
+    planner with a time budget of its own (OMPL's, Clarabel's) that should stop by then."""
+    limit = _deadline.get()
+    return None if limit is None else max(0.0, limit[0] - time.monotonic())
+
+
+def check_count(name: str, value: int, cap: str):
+    """InputError naming ``name`` when a count is above ``CAPS[cap]``."""
+    if value > CAPS[cap]:
+        raise InputError(name, f"{value:.4g}: at most {CAPS[cap]:,} ({cap} cap; docs/budgets.md)")
 
 
 def current_stage() -> str:

@@ -16,98 +16,93 @@ import math
 import numpy as np
 from numba import njit
 
+from constraints.budget import check_memory, check_time
+
 from .moves import move_free
 
 __all__ = ["aco_cells"]
 
 
 @njit(cache=True)
-def _aco(occ, allowed_z, s, t, off, cost, guards, gstart, ants, iterations, alpha, beta, rho, q, elite, max_steps, seed):
+def _seed(seed):
+    np.random.seed(seed)
+
+
+@njit(cache=True)
+def _aco_iteration(occ, allowed_z, s, t, off, cost, guards, gstart, ants, alpha, beta, rho, q, elite, max_steps,
+                   tau, stamp, walk_cells, walk_moves, walk_len, walk_n, reached, best, best_moves, weights, counters,
+                   best_len):
+    """One iteration of the colony (the state lives in the arrays; counters = [best_n, steps,
+    walk id], best_len (1,)), so that the caller can check the time between iterations."""
     nx, ny, nz = occ.shape
     K = off.shape[0]
-    n_cells = nx * ny * nz
-    np.random.seed(seed)
-    tau = np.ones((n_cells, K))
-    stamp = np.zeros(n_cells, np.int64)  # the walk that last visited each cell
-    walk_cells = np.empty((ants, max_steps + 1), np.int64)
-    walk_moves = np.empty((ants, max_steps), np.int64)
-    walk_len = np.zeros(ants)
-    walk_n = np.zeros(ants, np.int64)
-    reached = np.zeros(ants, np.bool_)
-    best = np.empty(max_steps + 1, np.int64)
-    best_moves = np.empty(max_steps, np.int64)
-    best_n = 0
-    best_len = np.inf
-    steps = 0
-    weights = np.empty(K)
-    sid = 0
+    best_n, steps, sid = counters[0], counters[1], counters[2]
     goal_c = (t[0] * ny + t[1]) * nz + t[2]
-    for _ in range(iterations):
-        for a in range(ants):
-            sid += 1
-            i, j, k = s[0], s[1], s[2]
+    for a in range(ants):
+        sid += 1
+        i, j, k = s[0], s[1], s[2]
+        c = (i * ny + j) * nz + k
+        stamp[c] = sid
+        walk_cells[a, 0] = c
+        n, length, ok = 0, 0.0, False
+        while n < max_steps:
+            total = 0.0
+            for m in range(K):
+                weights[m] = 0.0
+                i2, j2, k2 = i + off[m, 0], j + off[m, 1], k + off[m, 2]
+                if i2 < 0 or j2 < 0 or k2 < 0 or i2 >= nx or j2 >= ny or k2 >= nz or not allowed_z[k2]:
+                    continue
+                c2 = (i2 * ny + j2) * nz + k2
+                if stamp[c2] == sid or not move_free(occ, i, j, k, m, guards, gstart):
+                    continue
+                d = math.sqrt((i2 - t[0]) ** 2 + (j2 - t[1]) ** 2 + (k2 - t[2]) ** 2)
+                w = tau[c, m] ** alpha * (1.0 / (d + 1.0)) ** beta
+                weights[m] = w
+                total += w
+            if total <= 0.0:  # a dead end: step back (its cells stay visited, so it is not re-entered)
+                if n == 0:
+                    break  # back at the start with nowhere to go: this ant fails
+                n -= 1
+                length -= cost[walk_moves[a, n]]
+                c = walk_cells[a, n]
+                k = c % nz
+                j = (c // nz) % ny
+                i = c // (nz * ny)
+                steps += 1
+                continue
+            r = np.random.random() * total
+            m = 0
+            acc = weights[0]
+            while acc < r and m < K - 1:
+                m += 1
+                acc += weights[m]
+            while weights[m] == 0.0:  # rounding at the top end: the last move with weight
+                m -= 1
+            walk_moves[a, n] = m
+            i, j, k = i + off[m, 0], j + off[m, 1], k + off[m, 2]
             c = (i * ny + j) * nz + k
             stamp[c] = sid
-            walk_cells[a, 0] = c
-            n, length, ok = 0, 0.0, False
-            while n < max_steps:
-                total = 0.0
-                for m in range(K):
-                    weights[m] = 0.0
-                    i2, j2, k2 = i + off[m, 0], j + off[m, 1], k + off[m, 2]
-                    if i2 < 0 or j2 < 0 or k2 < 0 or i2 >= nx or j2 >= ny or k2 >= nz or not allowed_z[k2]:
-                        continue
-                    c2 = (i2 * ny + j2) * nz + k2
-                    if stamp[c2] == sid or not move_free(occ, i, j, k, m, guards, gstart):
-                        continue
-                    d = math.sqrt((i2 - t[0]) ** 2 + (j2 - t[1]) ** 2 + (k2 - t[2]) ** 2)
-                    w = tau[c, m] ** alpha * (1.0 / (d + 1.0)) ** beta
-                    weights[m] = w
-                    total += w
-                if total <= 0.0:  # a dead end: step back (its cells stay visited, so it is not re-entered)
-                    if n == 0:
-                        break  # back at the start with nowhere to go: this ant fails
-                    n -= 1
-                    length -= cost[walk_moves[a, n]]
-                    c = walk_cells[a, n]
-                    k = c % nz
-                    j = (c // nz) % ny
-                    i = c // (nz * ny)
-                    steps += 1
-                    continue
-                r = np.random.random() * total
-                m = 0
-                acc = weights[0]
-                while acc < r and m < K - 1:
-                    m += 1
-                    acc += weights[m]
-                while weights[m] == 0.0:  # rounding at the top end: the last move with weight
-                    m -= 1
-                walk_moves[a, n] = m
-                i, j, k = i + off[m, 0], j + off[m, 1], k + off[m, 2]
-                c = (i * ny + j) * nz + k
-                stamp[c] = sid
-                n += 1
-                walk_cells[a, n] = c
-                length += cost[m]
-                steps += 1
-                if c == goal_c:
-                    ok = True
-                    break
-            reached[a], walk_n[a], walk_len[a] = ok, n, length
-            if ok and length < best_len:
-                best_len, best_n = length, n
-                best[:n + 1] = walk_cells[a, :n + 1]
-                best_moves[:n] = walk_moves[a, :n]
-        tau *= 1.0 - rho
-        for a in range(ants):
-            if reached[a]:
-                for e in range(walk_n[a]):
-                    tau[walk_cells[a, e], walk_moves[a, e]] += q / walk_len[a]
-        if best_len < np.inf:  # the elitist ant (Dorigo's elitist Ant System): the best walk so far, again
-            for e in range(best_n):
-                tau[best[e], best_moves[e]] += elite * q / best_len
-    return best[:best_n + 1], best_len, steps
+            n += 1
+            walk_cells[a, n] = c
+            length += cost[m]
+            steps += 1
+            if c == goal_c:
+                ok = True
+                break
+        reached[a], walk_n[a], walk_len[a] = ok, n, length
+        if ok and length < best_len[0]:
+            best_len[0], best_n = length, n
+            best[:n + 1] = walk_cells[a, :n + 1]
+            best_moves[:n] = walk_moves[a, :n]
+    tau *= 1.0 - rho
+    for a in range(ants):
+        if reached[a]:
+            for e in range(walk_n[a]):
+                tau[walk_cells[a, e], walk_moves[a, e]] += q / walk_len[a]
+    if best_len[0] < np.inf:  # the elitist ant (Dorigo's elitist Ant System): the best walk so far, again
+        for e in range(best_n):
+            tau[best[e], best_moves[e]] += elite * q / best_len[0]
+    counters[0], counters[1], counters[2] = best_n, steps, sid
 
 
 def aco_cells(occ, start_cell, goal_cell, moves, allowed_z, *, ants, iterations, alpha, beta, rho, q, elite, max_steps,
@@ -117,10 +112,25 @@ def aco_cells(occ, start_cell, goal_cell, moves, allowed_z, *, ants, iterations,
     occ = np.ascontiguousarray(occ)
     nz = occ.shape[2]
     allowed = np.ones(nz, np.bool_) if allowed_z is None else np.ascontiguousarray(allowed_z, np.bool_)
-    flat, length, steps = _aco(occ, allowed, np.asarray(start_cell, np.int64), np.asarray(goal_cell, np.int64),
-                               moves.offsets, moves.cost, moves.guards, moves.guard_start, int(ants), int(iterations),
-                               float(alpha), float(beta), float(rho), float(q), float(elite), int(max_steps),
-                               int(seed))
+    n_cells, K, ants, max_steps = occ.size, len(moves.offsets), int(ants), int(max_steps)
+    check_memory(8.0 * n_cells * (K + 1) + 16.0 * ants * (max_steps + 1), "the colony's pheromone and walks",
+                 "planner")
+    tau = np.ones((n_cells, K))
+    stamp = np.zeros(n_cells, np.int64)  # the walk that last visited each cell
+    walk_cells = np.empty((ants, max_steps + 1), np.int64)
+    walk_moves = np.empty((ants, max_steps), np.int64)
+    walk_len, walk_n, reached = np.zeros(ants), np.zeros(ants, np.int64), np.zeros(ants, np.bool_)
+    best, best_moves = np.empty(max_steps + 1, np.int64), np.empty(max_steps, np.int64)
+    weights, counters, best_len = np.empty(K), np.zeros(3, np.int64), np.full(1, np.inf)
+    s, t = np.asarray(start_cell, np.int64), np.asarray(goal_cell, np.int64)
+    _seed(int(seed))  # numba's own generator: the iterations continue one stream
+    for _ in range(int(iterations)):
+        check_time()  # a time limit (or a signal) is honoured between iterations
+        _aco_iteration(occ, allowed, s, t, moves.offsets, moves.cost, moves.guards, moves.guard_start, ants,
+                       float(alpha), float(beta), float(rho), float(q), float(elite), max_steps, tau, stamp,
+                       walk_cells, walk_moves, walk_len, walk_n, reached, best, best_moves, weights, counters,
+                       best_len)
+    flat, length, steps = best[:counters[0] + 1], best_len[0], counters[1]
     if not np.isfinite(length):
         return np.empty((0, 3), np.int64), float("inf"), int(steps)
     ny, nz = occ.shape[1], occ.shape[2]

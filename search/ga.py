@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from constraints.budget import check_time
+
 from .via_points import clip_into, initial_population, path_costs
 
 __all__ = ["ga_path"]
@@ -22,6 +24,7 @@ def ga_path(occ, start, goal, lo, hi, two_d, *, population, generations, via_poi
     evaluations = population
     sigma = mutation_scale * (hi - lo)
     for _ in range(generations):
+        check_time()  # a time limit (or a signal) is honoured between generations
         order = np.argsort(costs, kind="stable")
         children = [pop[order[:elite]]]
         n = population - elite

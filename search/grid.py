@@ -30,8 +30,10 @@ _SNAP = 1e-9  # cell units: box faces this close to a cell face are taken to lie
 #: keep a few more arrays of the same size)
 MAX_CELLS = 2**31
 #: what planning on a grid holds per cell (the grid, its inflated copy, the padded copy and the
-#: searches' g, parent and state arrays): the memory cap is checked against this
-BYTES_PER_CELL = 16
+#: searches' g, parent and closed arrays; measured 12-21 B on 0.8M-cell 3-D grids with A*,
+#: Theta* and JPS): the memory cap is checked against this. Improved A*'s states (a cell per
+#: incoming move, 20 B each) are checked on their own when it starts
+BYTES_PER_CELL = 24
 
 
 def _snap_tol(abs_coord, resolution: float):

@@ -34,6 +34,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from constraints.budget import check_memory
+
 from .astar import SQRT2, _octile
 from .heap import TIE, heap_grow, heap_pop, heap_push
 from .moves import steps_free
@@ -239,6 +241,9 @@ def state_bytes(n_cells: int, n_moves: int, exact: bool) -> int:
     return states * 20 + 12 * n_cells
 
 
+#: bytes per search state: int32 mark, float64 g, int64 parent
+STATE_BYTES = 20
+
 #: per-state arrays up to this size are kept between calls (per thread): faulting fresh pages
 #: in cost more than the search itself on the city (3 ms of a 4 ms query)
 POOL_BYTES = 256 * 2**20
@@ -249,7 +254,7 @@ def _state_arrays(n_states: int):
     """(mark int32, base, g float64, parent int64) for n_states states. A state is seen when
     mark == base and closed when mark == base + 1; anything below base is unseen, so reused
     arrays need no clearing, only a new base."""
-    if n_states * 20 > POOL_BYTES:
+    if n_states * STATE_BYTES > POOL_BYTES:
         return np.zeros(n_states, np.int32), 2, np.empty(n_states), np.empty(n_states, np.int64)
     pool = getattr(_pool, "arrays", None)
     if pool is None or pool[0].size < n_states or pool[1] > 2**30:
@@ -274,6 +279,9 @@ def turn_astar_cells(occ, start_cell, goal_cell, moves, turn, allowed_z=None, h_
     K = len(moves)
     S = K + 1 if exact else 1
     allowed = np.ones(occ.shape[2], np.bool_) if allowed_z is None else np.ascontiguousarray(allowed_z, np.bool_)
+    # a state per cell and incoming move: 20 B each (mark, g, parent), 10 B per cell besides
+    check_memory(n_cells * (S * STATE_BYTES + 10.0), f"improved A*'s {n_cells * S:.3g} search states ({n_cells:.3g} "
+                                                     f"cells x {S} incoming moves)", "world")
     mark, base, g_arr, par = _state_arrays(n_cells * S)
     dir_of = np.empty(n_cells if not exact else 1, np.int16)
     vmask = np.zeros(n_cells if K < 64 else 1, np.uint64)  # per cell: legal unit moves, bit K = computed

@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from constraints import Limits
+from constraints.budget import CAPS, MAX_TIME_LIMIT_S, check_count
 from constraints.errors import InputError, InputTypeError, NoPathError, UnreachablePointError
 
 from .registry import register
@@ -283,7 +284,7 @@ def _run_field(query: Query, enhanced: bool, limits, **params) -> Found:
     if "step" in params and params["step"] > 0.8:
         raise InputError("step", f"expected at most 0.8 cells (the field's steps stay inside a cell's reach), got {params['step']!r}")
     params["patience"] = number("patience", params["patience"], 1, integer=True)
-    params["max_iter"] = number("max_iter", params["max_iter"], 1, 10**8, integer=True, none_ok=True)
+    params["max_iter"] = number("max_iter", params["max_iter"], 1, CAPS["iterations"], integer=True, none_ok=True)
     for name in ("memory_weight", "turn_weight"):
         if name in params:
             params[name] = number(name, params[name], 0.0)
@@ -417,8 +418,8 @@ SAMPLING_OPTIONS = dict(time_limit_s=1.0, iterations=None, seed=0, limits=None, 
 def _run_sampling(query: Query, planner_name, time_limit_s, iterations, seed, limits, planner_params) -> Found:
     """An OMPL planner on the query (see :mod:`search.sampling`)."""
     grid = query.grid
-    time_limit_s = number("time_limit_s", time_limit_s, 0.0, above=True)
-    iterations = number("iterations", iterations, 1, integer=True, none_ok=True)
+    time_limit_s = number("time_limit_s", time_limit_s, 0.0, MAX_TIME_LIMIT_S, above=True)
+    iterations = number("iterations", iterations, 1, CAPS["iterations"], integer=True, none_ok=True)
     seed = number("seed", seed, 0, integer=True)
     if planner_params is not None and not isinstance(planner_params, dict):
         raise InputTypeError("planner_params", f"expected an object of parameter -> value, got {planner_params!r}")
@@ -484,7 +485,7 @@ def _via_problem(query: Query, limits, via_points, collision, lam, seed):
         start[2] = goal[2] = 0.5
     common = dict(collision=number("collision", collision, 0.0, above=True), lam=number("lam", lam, 0.0),
                   z_lo=float(z_lo), z_hi=float(z_hi), tan_g=float(tan_g), seed=number("seed", seed, 0, integer=True))
-    return np.ascontiguousarray(grid.occupied), start, goal, lo, hi, number("via_points", via_points, 1, integer=True), common
+    return np.ascontiguousarray(grid.occupied), start, goal, lo, hi, number("via_points", via_points, 1, CAPS["via_points"], integer=True), common
 
 
 def _shortened(query: Query, path, shortcut, limits):
@@ -526,11 +527,12 @@ def _plan_ga(query: Query, limits, via_points, collision, lam, shortcut, seed, p
     from .ga import ga_path  # numba fitness: compiled on first use
 
     occ, s, t, lo, hi, k, common = _via_problem(query, limits, via_points, collision, lam, seed)
-    population = number("population", population, 4, integer=True)
+    population = number("population", population, 4, CAPS["population"], integer=True)
     elite = number("elite", elite, 0, population - 1, integer=True)
+    generations = number("generations", generations, 0, CAPS["iterations"], integer=True)
+    check_count("generations", population * (generations + 1), "evaluations")
     via, _, feasible, evals = ga_path(
-        occ, s, t, lo, hi, query.grid.is_2d, population=population,
-        generations=number("generations", generations, 0, integer=True), via_points=k,
+        occ, s, t, lo, hi, query.grid.is_2d, population=population, generations=generations, via_points=k,
         tournament=number("tournament", tournament, 1, integer=True),
         crossover_rate=number("crossover_rate", crossover_rate, 0.0, 1.0),
         mutation_rate=number("mutation_rate", mutation_rate, 0.0, 1.0),
@@ -551,9 +553,11 @@ def _plan_pso(query: Query, limits, via_points, collision, lam, shortcut, seed, 
     from .pso import pso_path  # numba fitness: compiled on first use
 
     occ, s, t, lo, hi, k, common = _via_problem(query, limits, via_points, collision, lam, seed)
+    particles = number("particles", particles, 2, CAPS["population"], integer=True)
+    iterations = number("iterations", iterations, 0, CAPS["iterations"], integer=True)
+    check_count("iterations", particles * (iterations + 1), "evaluations")
     via, _, feasible, evals = pso_path(
-        occ, s, t, lo, hi, query.grid.is_2d, particles=number("particles", particles, 2, integer=True),
-        iterations=number("iterations", iterations, 0, integer=True), via_points=k,
+        occ, s, t, lo, hi, query.grid.is_2d, particles=particles, iterations=iterations, via_points=k,
         inertia=number("inertia", inertia, 0.0), inertia_end=number("inertia_end", inertia_end, 0.0), cognitive=number("cognitive", cognitive, 0.0),
         social=number("social", social, 0.0), max_velocity=number("max_velocity", max_velocity, 0.0, above=True),
         neighbours=number("neighbours", neighbours, 0, integer=True), **common)
@@ -583,12 +587,17 @@ def _plan_aco(query: Query, ants, iterations, alpha, beta, rho, q, elite, max_st
     lim = read_limits(limits)
     allowed, gamma = (None, None) if grid.is_2d else (altitude_mask(query, lim), float(lim.gamma_max))
     moves = move_set(grid.is_2d, flag("corner_cutting", corner_cutting), None, gamma)
+    ants = number("ants", ants, 1, CAPS["population"], integer=True)
+    iterations = number("iterations", iterations, 1, CAPS["iterations"], integer=True)
+    check_count("iterations", ants * iterations, "evaluations")
+    if max_steps is not None:  # a walk never enters a cell twice: more steps than cells add nothing
+        max_steps = number("max_steps", max_steps, 1, grid.occupied.size, integer=True)
     cells, _, steps = aco_cells(
-        grid.occupied, query.start_cell, query.goal_cell, moves, allowed, ants=number("ants", ants, 1, integer=True),
-        iterations=number("iterations", iterations, 1, integer=True), alpha=number("alpha", alpha, 0.0),
+        grid.occupied, query.start_cell, query.goal_cell, moves, allowed, ants=ants, iterations=iterations,
+        alpha=number("alpha", alpha, 0.0),
         beta=number("beta", beta, 0.0), rho=number("rho", rho, 0.0, 1.0), q=number("q", q, 0.0, above=True),
         elite=number("elite", elite, 0.0),
-        max_steps=10 * max(grid.shape) if max_steps is None else number("max_steps", max_steps, 1, integer=True),
+        max_steps=10 * max(grid.shape) if max_steps is None else max_steps,
         seed=number("seed", seed, 0, integer=True))
     if len(cells) == 0:
         raise NoPathError(f"aco: no ant reached goal {query.goal.tolist()} from start {query.start.tolist()} in "

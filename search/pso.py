@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from constraints.budget import check_time
+
 from .via_points import clip_into, initial_population, path_costs
 
 __all__ = ["pso_path"]
@@ -41,6 +43,7 @@ def pso_path(occ, start, goal, lo, hi, two_d, *, particles, iterations, via_poin
     n = min(neighbours, (particles - 1) // 2)
     ring = None if n <= 0 else (np.arange(particles)[:, None] + np.arange(-n, n + 1)[None, :]) % particles
     for it in range(iterations):
+        check_time()  # a time limit (or a signal) is honoured between generations
         w = inertia + (inertia_end - inertia) * it / max(1, iterations - 1)  # linearly decreasing inertia
         lead = _leaders(best_cost, best_feas, ring)
         r1, r2 = rng.random(x.shape), rng.random(x.shape)

@@ -34,6 +34,7 @@ import time
 
 import numpy as np
 
+from constraints.budget import check_time, time_left
 from constraints.errors import InputError, InputTypeError, NoPathError
 
 __all__ = ["ompl_planners", "sampling_path", "planner_setters"]
@@ -79,6 +80,18 @@ def _snake(name: str) -> str:
     return re.sub(r"(?<!^)(?=[A-Z])", "_", name).lower()
 
 
+#: parameters that are fractions (a probability), wherever OMPL has them
+FRACTIONS = {"goal_bias", "prune_threshold", "informed_sampling", "sample_rejection"}
+
+
+def setter_type(planner_cls, setter: str) -> str:
+    """The type a setter takes, from the binding's signature (``setRange(self, distance:
+    float)``): "float", "int", "bool" or another type's name ("" when it does not say)."""
+    doc = (getattr(getattr(planner_cls, setter), "__doc__", None) or "").splitlines()
+    m = re.match(r"\w+\(self, \w+: ([\w.:]+)\)", doc[0]) if doc else None
+    return m.group(1) if m else ""
+
+
 def planner_setters(planner_cls) -> dict[str, str]:
     """A planner's parameters: snake_case name -> its OMPL setter (``range`` -> ``setRange``)."""
     skip = {"setProblemDefinition", "setName", "setup"}
@@ -99,10 +112,26 @@ def sampling_path(grid, start, goal, planner_name: str, time_limit_s: float, ite
         raise InputError("planner", f"unknown OMPL planner {planner_name!r} (valid: {', '.join(ompl_planners())})")
     cls = getattr(og, planner_name)
     setters = planner_setters(cls)
-    for key in params or {}:
+    for key, value in (params or {}).items():
         if key not in setters:
             raise InputTypeError(("planner_params", key), f"not a parameter of {planner_name} "
                                                           f"(its parameters: {', '.join(sorted(setters))})")
+        kind = setter_type(cls, setters[key])
+        if kind == "bool":
+            if not isinstance(value, (bool, np.bool_)):
+                raise InputTypeError(("planner_params", key), f"expected true or false, got {value!r}")
+            continue
+        if kind not in ("int", "float"):
+            raise InputTypeError(("planner_params", key), f"{cls.__name__}.{setters[key]} cannot be set from a task "
+                                                          f"(it takes {('a ' + kind) if kind else 'no value'})")
+        integer = kind == "int"
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer) if integer else
+                                                                  (int, float, np.integer, np.floating)) \
+                or not math.isfinite(value) or value < 0:
+            raise InputTypeError(("planner_params", key), f"expected {'an integer' if integer else 'a number'} >= 0, "
+                                                          f"got {value!r}")
+        if key in FRACTIONS and not 0.0 <= value <= 1.0:
+            raise InputTypeError(("planner_params", key), f"expected a fraction in [0, 1], got {value!r}")
     occ = np.ascontiguousarray(grid.occupied)
     dims = 2 if grid.is_2d else 3
     lo = np.zeros(3)
@@ -118,6 +147,7 @@ def sampling_path(grid, start, goal, planner_name: str, time_limit_s: float, ite
                      seed)
     finally:
         gc.collect()  # OMPL objects of this run (the validator holds the space information) go now
+    check_time()  # stopped by the caller's time limit: that, not "no path"
     if out is None:
         how = f"{iterations} iterations" if iterations is not None else f"{time_limit_s:g} s"
         raise NoPathError(f"{planner_name}: no path from start {np.round(start, 6).tolist()} to goal "
@@ -185,11 +215,16 @@ def _solve(ob, og, ou, cls, params, occ, dims, lo, hi, s_u, g_u, layer, tan_g, t
     planner = cls(si)
     setters = planner_setters(cls)
     for key, value in params.items():
-        getattr(planner, setters[key])(value)
+        try:
+            getattr(planner, setters[key])(value)
+        except (TypeError, ValueError, RuntimeError) as e:  # the binding's own check of the value's type
+            raise InputTypeError(("planner_params", key), f"{value!r} is not accepted by {cls.__name__}."
+                                                          f"{setters[key]} ({str(e).splitlines()[0][:80]})") from None
     planner.setProblemDefinition(pdef)
     planner.setup()
     count = [0]
-    t_end = time.perf_counter() + float(time_limit_s)
+    left = time_left()  # the caller's time limit, when it ends before this planner's own
+    t_end = time.perf_counter() + float(time_limit_s if left is None else min(time_limit_s, left))
 
     def stop():
         count[0] += 1

@@ -74,11 +74,17 @@ def build_corridor(grid, path, z_band=None, max_growth: float = 10.0) -> Corrido
 
     z_band: (h_min, h_max) metres, the altitude band the boxes are clipped to (None: the grid);
     max_growth: how far (metres) a box may grow beyond its segment on each side. Raises
-    ValueError naming the segment when a segment is not in free space.
+    InputError naming the segment when a segment is not in free space, or the point when a
+    path on a 2-D map (one layer) changes altitude.
     """
     path = np.asarray(path, float)
     if path.ndim != 2 or path.shape[1] != 3 or len(path) < 2:
         raise InputError("path", f"expected (M >= 2, 3) points, got shape {path.shape}")
+    if grid.is_2d:  # one layer: the flight keeps one altitude (the boxes are flat at it)
+        off = np.flatnonzero(np.abs(path[:, 2] - path[0, 2]) > 1e-9)
+        if len(off):
+            raise InputError(("path", int(off[0])), f"a 2-D map has one altitude; z = {path[off[0], 2]:g} differs "
+                                                    f"from the first point's {path[0, 2]:g}")
     occ = grid.occupied
     res = grid.resolution
     max_cells = max(0, int(np.floor(max_growth / res)))

@@ -29,7 +29,7 @@ from .optim.nlp import nlp
 from .timing.retime import retime
 from .timing.toppra_reference import reference_duration
 from .state import MotionState
-from .trajectory import Method, Trajectory
+from .trajectory import MAX_SAMPLES, Method, Trajectory
 from .worlds import limits_in
 
 __all__ = ["optimize", "METHODS"]
@@ -93,9 +93,33 @@ def _tan_gamma(limits: Limits) -> float | None:
     return math.tan(limits.gamma_max) if limits.gamma_max < math.pi / 2 - 1e-9 else None
 
 
-def check_reachable(g: _Geometry, limits: Limits):
-    """Raise :class:`InfeasibleError` when a waypoint is outside the altitude band or a chord
-    (not exempt) climbs steeper than the bound: no trajectory through both ends keeps it."""
+def check_least_duration(points, limits: Limits, dt: float, field="waypoints"):
+    """InputError before any work when the straight lines between the points (M, 3) m, flown
+    at v_max (a lower bound on any flight through them), take more samples every ``dt`` s
+    than a trajectory may have (MAX_SAMPLES). ``field`` is the field the message names."""
+    length = float(np.linalg.norm(np.diff(np.asarray(points, float), axis=0), axis=1).sum())
+    least_s = length / limits.v_max
+    if least_s / dt > MAX_SAMPLES:
+        raise InputError(field, f"{length:.4g} m of path takes at least {least_s:.4g} s at v_max {limits.v_max:g} m/s: "
+                                f"{least_s / dt:.3g} samples every {dt:g} s, more than {MAX_SAMPLES}")
+
+
+def check_range(points, limits: Limits):
+    """Raise :class:`InfeasibleError` before any work when the straight lines between the
+    points (M, 3) m, the shortest way through them, are already longer than the range (Eq. 11)."""
+    length = float(np.linalg.norm(np.diff(np.asarray(points, float), axis=0), axis=1).sum())
+    if length > limits.range_max:
+        raise InfeasibleError(f"range: the waypoints are {length:.6g} m apart in straight lines, more than the range "
+                              f"{limits.range_max:g} m (Eq. 11)", failed=["range"])
+
+
+def check_reachable(g: _Geometry, limits: Limits, dt_check: float = 0.02):
+    """Raise :class:`InfeasibleError` when a waypoint is outside the altitude band, a chord
+    (not exempt) climbs steeper than the bound (no trajectory through both ends keeps it), or
+    the chords are longer than the range; InputError when they would take more samples every
+    dt_check s than a trajectory may have (:func:`check_least_duration`)."""
+    check_range(g.w, limits)
+    check_least_duration(g.w, limits, dt_check)
     w, band = g.w, limits.z_band
     if band is not None:
         outside = np.flatnonzero((w[:, 2] < band[0] - 1e-9) | (w[:, 2] > band[1] + 1e-9))
@@ -177,6 +201,7 @@ def shape_curve(g: _Geometry, durations, limits: Limits, method: str, visit, dt_
         return closed_form(w, durations, **boundary)
     band, tan_g = limits.z_band, _tan_gamma(limits)
     fixed = True if boxes is None else {int(i) for i in visit if 0 < int(i) < len(w) - 1}
+    check_time("corridor QP")
     traj, res = qp(w, durations, boxes=boxes, z_band=band, tan_gamma=tan_g, climb_exempt=exempt, pass_waypoints=fixed,
                    **boundary)
     if traj is None:
@@ -192,6 +217,7 @@ def shape_curve(g: _Geometry, durations, limits: Limits, method: str, visit, dt_
     if method == "nlp" and boundary:
         raise InputError("method", "the NLP flies from rest to rest; use method 'qp' from a moving state")
     if method == "nlp" or (method == "auto" and not boundary and _bends_too_hard(traj, limits, exempt, dt_check)):
+        check_time("NLP (curvature and climb)")
         better, nres = nlp(w, durations, limits, boxes=boxes, z_band=band, x0=res.x, climb_exempt=exempt,
                            pass_waypoints=fixed)
         if better is not None:
@@ -298,7 +324,7 @@ def _optimize(waypoints, limits, corridor, method, obstacles, climb_exempt, visi
         limits, corridor, obstacles = _world_corridor(world, waypoints, limits, obstacles)
     start, end = MotionState.coerce(start_state, "start_state"), MotionState.coerce(end_state, "end_state")
     g = read_geometry(waypoints, corridor, climb_exempt, visit)
-    check_reachable(g, limits)
+    check_reachable(g, limits, dt_check)
     moving = (not start.at_rest, not end.at_rest)
     boundary = {} if not any(moving) else dict(v0=start.v, a0=start.a, j0=start.j, vT=end.v, aT=end.a, jT=end.j)
     durations = allocate_times(g.w, limits.v_max, limits.a_max, strategy=allocation,

@@ -20,7 +20,7 @@ from search import plan, planner_options
 from search.rdp import simplify
 
 from .corridor import build_corridor
-from .optimizer import optimize
+from .optimizer import check_range, optimize
 from .worlds import limits_in
 
 __all__ = ["plan_route", "search_path", "route_of", "fly_route", "limits_in", "Route", "LegSearch", "PLANNER_DEFAULTS"]
@@ -105,6 +105,7 @@ def _plan_route(world, points, limits, planner, dt_check, start_state):
                                   "(warehouse, city or a custom world)")
     limits = limits_in(world, limits)
     pts = _points(world, points)
+    check_range(pts, limits)
     grid = world.grid.inflate(limits.inflation_radius)
     route = search_path(grid, pts, limits, planner)
     traj = fly_route(world, grid, route, limits, dt_check, start_state=start_state)
@@ -189,4 +190,7 @@ def route_of(grid, results, gamma_max: float | None = None, t0: float | None = N
         path.extend(leg[1:])
         index.append(len(path) - 1)
     search_s = sum(leg.time_s for leg in legs) if t0 is None else time.perf_counter() - t0
-    return Route(np.array(path), index, legs, search_s=search_s)
+    path = np.array(path)
+    if grid.is_2d:  # the search runs on cell centres; a 2-D map's flight keeps the points' one altitude
+        path[:, 2] = path[0, 2]
+    return Route(path, index, legs, search_s=search_s)

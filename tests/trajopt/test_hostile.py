@@ -260,3 +260,145 @@ def test_routes_plans_and_readers_name_a_bad_argument(warehouse_world, call, fie
     with pytest.raises(InputError) as e:
         call(warehouse_world)
     assert str(e.value).startswith(field)
+
+
+# ------------------------------------------------------------------ found by the hostile review
+def _task(**task) -> bytes:
+    return json.dumps(task).encode()
+
+
+@pytest.mark.parametrize("z", [0.0, 0.7, 1.0])
+def test_a_2d_world_flies_at_the_waypoints_altitude_wherever_it_is_in_the_layer(z):
+    world = {"size": [40, 40, 1], "resolution": 1, "boxes": [[10, 0, 0, 12, 30, 1]]}
+    code, err, doc = _run(_task(world=world, waypoints=[[2, 2, z], [30, 5, z], [5, 35, z]]))
+    assert code == 0, err
+    assert np.allclose(np.array(doc["samples"]["p"])[:, 2], z)
+
+
+def test_a_path_that_changes_altitude_on_a_2d_map_is_an_input_error_naming_the_point():
+    from search.grid import OccupancyGrid
+    from trajopt.corridor import build_corridor
+
+    grid = OccupancyGrid(np.zeros((20, 20), bool), 1.0)
+    with pytest.raises(InputError) as e:
+        build_corridor(grid, [[1, 1, 0.5], [5, 5, 0.5], [9, 9, 0.8]])
+    assert str(e.value).startswith("path[2]")
+
+
+@pytest.mark.parametrize("params, words", [
+    ({"range": "abc"}, "planner.planner_params.range: expected a number"),
+    ({"range": [1]}, "planner.planner_params.range: expected a number"),
+    ({"range": -3}, "planner.planner_params.range: expected a number >= 0"),
+    ({"goal_bias": 5}, "planner.planner_params.goal_bias: expected a fraction"),
+    ({"goal_bias": True}, "planner.planner_params.goal_bias: expected a number"),
+    ({"tree_pruning": 1}, "planner.planner_params.tree_pruning: expected true or false"),
+])
+def test_ompl_planner_params_are_checked_against_the_setters_types(params, words):
+    task = _task(world="warehouse", waypoints=[[5, 5, 1], [50, 50, 1.5]],
+                 planner={"algorithm": "rrt_star", "planner_params": params})
+    code, err, doc = _run(task)
+    assert code == 2 and err[0].startswith("error: " + words), err
+
+
+@pytest.mark.parametrize("planner, field", [
+    ({"algorithm": "ga", "generations": 10**8}, "planner.generations"),
+    ({"algorithm": "ga", "population": 10**5}, "planner.population"),
+    ({"algorithm": "ga", "population": 5000, "generations": 5000}, "planner.generations"),
+    ({"algorithm": "pso", "iterations": 10**8}, "planner.iterations"),
+    ({"algorithm": "aco", "iterations": 10**8}, "planner.iterations"),
+    ({"algorithm": "aco", "ants": 1000, "iterations": 100_000}, "planner.iterations"),
+    ({"algorithm": "aco", "max_steps": 10**9}, "planner.max_steps"),
+    ({"algorithm": "rrt_star", "iterations": 10**8}, "planner.iterations"),
+    ({"algorithm": "rrt_star", "time_limit_s": 1e12}, "planner.time_limit_s"),
+    ({"algorithm": "enhanced_apf", "max_iter": 10**8}, "planner.max_iter"),
+])
+def test_planner_work_beyond_the_caps_is_refused_at_once(planner, field):
+    t0 = time.perf_counter()
+    code, err, _ = _run(_task(world="warehouse", waypoints=[[5, 5, 1], [50, 50, 1.5]], planner=planner))
+    assert code == 2 and err[0].startswith(f"error: {field}"), err
+    assert time.perf_counter() - t0 < 2.0
+
+
+@pytest.mark.parametrize("planner", [{"algorithm": "aco", "ants": 10, "iterations": 1_000_000},
+                                     {"algorithm": "ga", "population": 1000, "generations": 9000}])
+def test_a_long_metaheuristic_stops_at_the_time_limit(planner):
+    t0 = time.perf_counter()
+    code, err, doc = _run(_task(world="warehouse", waypoints=[[5, 5, 1], [95, 95, 1]], planner=planner),
+                          "--time-limit", "1")
+    assert code == 3 and "time limit 1 s reached in search" in err[0] and doc is None, err
+    assert time.perf_counter() - t0 < 1.0 + 1.0 + 0.5
+
+
+def _city_route(n, seed=2, lo=600.0, hi=1000.0):
+    """n free points at 30 m in the city, seeded."""
+    from trajopt.worlds import world_from_spec
+
+    grid = world_from_spec("city").grid.inflate(2.0)
+    rng, pts = np.random.default_rng(seed), []
+    while len(pts) < n:
+        p = np.array([rng.uniform(lo, hi), rng.uniform(lo, hi), 30.0])
+        if not grid.occupied[tuple(grid.world_to_cell(p))]:
+            pts.append(p.round(1).tolist())
+    return pts
+
+
+def test_the_time_limit_holds_inside_one_long_solver_call():
+    # 14 city points: the corridor QP and the NLP take seconds each in one call of C code; the
+    # solvers get the time left as their own limit
+    task = _task(world="city", waypoints=_city_route(14))
+    for limit in (1.0, 2.0):
+        t0 = time.perf_counter()
+        code, err, doc = _run(task, "--time-limit", str(limit))
+        assert code == 3 and len(err) == 1 and f"time limit {limit:g} s reached in" in err[0] and doc is None, err
+        assert time.perf_counter() - t0 < limit + 1.0 + 0.5
+
+
+def test_waypoints_farther_apart_than_the_range_are_refused_before_any_search():
+    t0 = time.perf_counter()
+    code, err, _ = _run(_task(world="city", waypoints=_city_route(40, lo=50, hi=1950)))
+    assert code == 3 and "range: the waypoints are" in err[0] and "15000 m" in err[0], err
+    assert time.perf_counter() - t0 < 2.0
+
+
+def test_limits_that_make_the_flight_endless_are_refused_without_the_memory_for_it(tmp_path):
+    # a_lat_max 1e-12 m/s^2: the fastest timing of the curve takes 1e7 s; the smoothing's arrays
+    # for it once took 24 GB. Under a 3 GB address space the refusal must come first
+    task = tmp_path / "t.json"
+    task.write_text(json.dumps({"waypoints": [[0, 0, 1], [20, 0, 1], [20, 20, 1]], "limits": {"a_lat_max": 1e-12}}))
+    code = ("import resource, sys; resource.setrlimit(resource.RLIMIT_AS, (3 * 2**30, 3 * 2**30)); "
+            "from trajopt.solve import main; sys.exit(main(sys.argv[1:]))")
+    r = subprocess.run([PY, "-c", code, str(task), "-o", str(tmp_path / "o.json")], capture_output=True, text=True,
+                       timeout=120, cwd=ROOT)
+    assert r.returncode == 3 and "the fastest timing of the curve under the limits takes" in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "o.json").exists()
+
+
+def test_a_mission_too_slow_to_sample_is_refused_before_any_search():
+    t0 = time.perf_counter()
+    code, err, _ = _run(_task(world="delivery", limits={"v_max": 0.001}))
+    assert code == 2 and err[0].startswith("error: limits.v_max:") and "samples" in err[0], err
+    assert time.perf_counter() - t0 < 2.0
+
+
+def test_improved_astar_checks_its_search_states_against_the_memory_cap():
+    # 3.2 M cells: 77 MB of grid (under 1 GiB) but 2.6 GB of states (41 incoming moves a cell)
+    from constraints.budget import GIB, set_memory_cap
+    from search import plan
+    from search.grid import OccupancyGrid
+
+    grid = OccupancyGrid(np.zeros((400, 400, 20), bool), 1.0)
+    set_memory_cap(GIB)
+    try:
+        with pytest.raises(InputError) as e:
+            plan(grid, [1.5, 1.5, 2.5], [398.5, 398.5, 15.5], "improved_astar")
+    finally:
+        set_memory_cap(None)
+    assert "improved A*'s" in str(e.value) and "memory cap of 1 GiB" in str(e.value)
+
+
+@pytest.mark.parametrize("n, words", [(401, "at most 400"), (390, "the 2000 m city is full")])
+def test_a_city_with_more_buildings_than_fit_is_refused_within_two_seconds(n, words):
+    t0 = time.perf_counter()
+    code, err, _ = _run(_task(world={"scenario": "city", "n_buildings": n}, waypoints=[[100, 100, 30], [900, 900, 30]]))
+    assert code == 2 and "n_buildings" in err[0] and words in err[0], err
+    assert time.perf_counter() - t0 < 2.0

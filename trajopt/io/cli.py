@@ -228,6 +228,10 @@ def interrupts():
         signal.signal(signal.SIGTERM, old)
 
 
+#: how long after the time limit the timer interrupts a step that did not stop by itself (s)
+ALARM_GRACE_S = 0.5
+
+
 @contextlib.contextmanager
 def alarm(limit_s):
     """A timer that interrupts planning limit_s seconds from now (the stages' own checks stop
@@ -240,7 +244,9 @@ def alarm(limit_s):
         raise TimeLimitError(limit_s, current_stage())
 
     old = signal.signal(signal.SIGALRM, ring)
-    signal.setitimer(signal.ITIMER_REAL, float(limit_s) + 0.05)
+    # a backstop: the stages' checks and the solvers' own limits (set from the same deadline)
+    # stop first, cleanly; the timer only ends a step that ignores both
+    signal.setitimer(signal.ITIMER_REAL, float(limit_s) + ALARM_GRACE_S)
     try:
         yield
     finally:

@@ -21,9 +21,9 @@ from constraints import InputError, Limits, time_limit
 from constraints.budget import CAPS, MAX_TIME_LIMIT_S
 
 from ..mission import MissionOptions, MissionResult, plan_mission
-from ..optimizer import optimize
+from ..optimizer import check_least_duration, optimize
 from ..route import limits_in, plan_route
-from ..trajectory import MAX_SAMPLES, Trajectory
+from ..trajectory import Trajectory
 from ..maps import MAP_KEYS, world_from_map
 from ..worlds import World, world_from_spec
 
@@ -179,13 +179,8 @@ def sample_estimate(task: dict, dt: float) -> None:
     if not wp or is_delivery(task.get("world")):
         return
     limits = Limits.from_dict(task.get("limits"))
-    length = float(np.linalg.norm(np.diff(np.asarray(wp, float), axis=0), axis=1).sum())
-    least_s = length / limits.v_max
     for step, field in ((0.02, "waypoints"), (dt, "--dt")):  # the checks' samples, then the output's
-        n = least_s / step
-        if n > MAX_SAMPLES:
-            raise InputError(field, f"{length:.4g} m of path takes at least {least_s:.4g} s at v_max {limits.v_max:g} "
-                                    f"m/s: {n:.3g} samples every {step:g} s, more than {MAX_SAMPLES}")
+        check_least_duration(wp, limits, step, field)
 
 
 def _solve(task: dict) -> Solution:

@@ -18,7 +18,7 @@ from constraints import (
 )
 
 from ..corridor import Corridor, build_corridor
-from ..optimizer import optimize
+from ..optimizer import check_least_duration, check_range, optimize
 from ..route import search_path
 from ..trajectory import Trajectory
 from .boundary import boundary_box
@@ -79,7 +79,7 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
 def _plan_mission(world, limits, options, planner, deliveries, dt_check, method) -> MissionResult:
     t0 = time.perf_counter()
     m = validate(world, Limits() if limits is None else limits, MissionOptions() if options is None else options,
-                 deliveries)
+                 deliveries, dt_check)
     indoor_out, outdoor, indoor_back = search_legs(m, planner)
     exit_out, ascent, descent, exit_in = boundary_pieces(m)
     chain = indoor_out + [exit_out, ascent] + outdoor + [descent, exit_in] + indoor_back
@@ -95,7 +95,7 @@ def _plan_mission(world, limits, options, planner, deliveries, dt_check, method)
     return join_and_check(m, flights, flown, dt_check, t0, hover_after)
 
 
-def validate(world, limits: Limits, options: MissionOptions, deliveries) -> _Mission:
+def validate(world, limits: Limits, options: MissionOptions, deliveries, dt_check: float = 0.02) -> _Mission:
     """The world, the route and the points checked before any search: InputError for what is
     malformed, InfeasibleError for a point outside its band or an exit steeper than the bound."""
     if deliveries is not None:
@@ -124,6 +124,10 @@ def validate(world, limits: Limits, options: MissionOptions, deliveries) -> _Mis
             name = f"{route_names[here[-1]]!r} is " if deliveries is None else ""
             raise InputError(here, f"{name}the same point as {what} ({np.asarray(b).tolist()}); each delivery point "
                                    "must differ from the point before it and from the take-off point")
+    # the whole mission in straight lines: a lower bound on its length and (at v_max) its time
+    tour = np.vstack([start, indoor_goal, transition, takeoff, *route, takeoff, transition, indoor_goal, start])
+    check_range(tour, limits)
+    check_least_duration(tour, limits, dt_check, ("limits", "v_max"))
     exit_climb = math.degrees(Kinematics((transition - indoor_goal)[None]).climb_angle[0])
     if exit_climb > limits.gamma_max_deg + 1e-9:
         raise InfeasibleError(f"climb_angle: the exit from the indoor goal {indoor_goal.tolist()} to the transition point "

@@ -15,6 +15,8 @@ the climb bound is dropped, since the exact one replaces it. casadi is imported 
 
 from __future__ import annotations
 
+import contextlib
+import io
 import logging
 import math
 import time
@@ -24,6 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from constraints import ClimbAngle, Curvature, LateralAcceleration, check
+from constraints.budget import check_time, time_left
 from constraints.kinematics import slow_speed
 
 from ..trajectory import Method, falling_factorial
@@ -79,6 +82,7 @@ def nlp(waypoints, durations, limits, boxes=None, z_band=None, x0=None, climb_ex
     x, res, n = x0, None, int(n_points)
     spent = 0.0
     for _ in range(max(0, int(refine)) + 1):
+        check_time()
         tr, res = _solve(waypoints, durations, limits, boxes, z_band, x, climb_exempt, pass_waypoints, n, margin, max_iter,
                          time_limit_s)
         spent += res.time_s
@@ -145,9 +149,18 @@ def _solve(waypoints, durations, limits, boxes, z_band, x0, climb_exempt, pass_w
             "ipopt.constr_viol_tol": 1e-6, "ipopt.sb": "yes", "ipopt.mu_strategy": "adaptive",
             "ipopt.warm_start_init_point": "yes", "ipopt.nlp_scaling_method": "gradient-based",
             "ipopt.max_cpu_time": float(time_limit_s)}
+    left = time_left()
+    if left is not None:  # IPOPT stops at the caller's time limit too (checked between its iterations)
+        opts["ipopt.max_wall_time"] = max(1e-3, min(float(time_limit_s), left))
     solver = ca.nlpsol("trajopt_nlp", "ipopt", {"x": x, "f": f, "g": g}, opts)
+    check_time()
     start = np.zeros(nx) if x0 is None else np.asarray(x0, float)
-    sol = solver(x0=start, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
+    chatter = io.StringIO()  # CasADi writes its warnings (an interrupt seen inside IPOPT) to sys.stderr
+    with contextlib.redirect_stderr(chatter):
+        sol = solver(x0=start, lbg=np.concatenate(lbg), ubg=np.concatenate(ubg))
+    if chatter.getvalue():
+        log.info("nlp: %s", chatter.getvalue().strip())
+    check_time()  # IPOPT stopped by the time limit: that, not "not solved"
     stats = solver.stats()
     elapsed = time.perf_counter() - t0
     status = stats.get("return_status", "unknown")

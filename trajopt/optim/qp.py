@@ -16,6 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from constraints import Altitude, ClimbAngle, CorridorContainment, InputTypeError, Piece, QPFace
+from constraints.budget import check_memory, check_time, time_left
 
 from ..trajectory import Method, Trajectory, bernstein_matrix, falling_factorial
 from .minsnap import DEGREE, NC, boundary_state, snap_gram
@@ -199,20 +200,40 @@ def qp(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exem
     not solve it) and a :class:`~trajopt.optim.result.SolverResult`. solver: a qpsolvers backend name (default
     :data:`DEFAULT_SOLVER` when installed, else the first available); solver_options: passed
     to that backend (for instance a time or iteration limit), over :data:`FAST_OPTIONS`."""
+    check_memory(QP_BYTES_PER_PIECE * len(durations), f"the corridor QP of {len(durations)} pieces", "waypoints")
     P, q, A, b, G, h = qp_matrices(waypoints, durations, boxes, z_band, tan_gamma, climb_exempt, **boundary)
     name = solver or default_solver()
     given = dict(solver_options or {})
     fast = {**FAST_OPTIONS.get(name, {}), **given}
     t0 = time.perf_counter()
-    x, status, detail = _solve(P, q, A, b, G, h, name, fast)
+    x, status, detail = _solve(P, q, A, b, G, h, name, _within_time_limit(name, fast))
+    check_time()  # a solver stopped by the time limit: that, not "not solved"
     if x is None and fast != given:
         # the measured fast settings did not solve it: again with the backend's defaults
         log.info("qp: %s with %s: %s (%s); again without them", name, fast, status.value, detail)
-        x, status, detail = _solve(P, q, A, b, G, h, name, given)
+        x, status, detail = _solve(P, q, A, b, G, h, name, _within_time_limit(name, given))
+        check_time()
     res = SolverResult(status, name, time.perf_counter() - t0, x, detail)
     if x is None:
         return None, res
     return to_trajectory(x, durations, waypoints, Method.QP, name), res
+
+
+#: peak memory of a corridor QP per piece (bytes): the matrices and Clarabel's factorisation,
+#: measured at 120 kB a piece on 500-8000 pieces (it grows linearly: the KKT system is banded)
+QP_BYTES_PER_PIECE = 128_000
+
+#: each backend's own wall-time limit (s), set from the caller's time limit (constraints.time_limit)
+TIME_LIMIT_OPTION = {"clarabel": "time_limit", "osqp": "time_limit", "highs": "time_limit", "scs": "time_limit_secs"}
+
+
+def _within_time_limit(name: str, options: dict) -> dict:
+    """options with the backend's time limit no later than the caller's (a long solve in C
+    cannot be interrupted between the stages' checks)."""
+    left, key = time_left(), TIME_LIMIT_OPTION.get(name)
+    if left is None or key is None:
+        return options
+    return {**options, key: max(1e-3, min(float(options.get(key, math.inf)), left))}
 
 
 def _solve(P, q, A, b, G, h, name, options):

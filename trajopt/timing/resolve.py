@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 
+from constraints.budget import check_time
+
 from ..optim.minsnap import closed_form
 from ..optim.qp import qp
 from .stretch import segment_need
@@ -128,6 +130,7 @@ def resolve(waypoints, durations, corridor, z_band, tan_gamma, climb_exempt, pas
     continuity is imposed, else the corridor QP; (trajectory or None, what solved it)."""
     if corridor is None and z_band is None and tan_gamma is None:
         return closed_form(waypoints, durations), "closed_form"
+    check_time("retiming (re-solve QP)")
     out, res = qp(waypoints, durations, boxes=corridor, z_band=z_band, tan_gamma=tan_gamma, climb_exempt=climb_exempt,
                   pass_waypoints=pass_waypoints)
     return out, f"qp ({res})"

@@ -28,11 +28,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from constraints import check_time
+from constraints import InfeasibleError, check_time
 
 from ..corridor import hull_inside
 from ..optim.minsnap import closed_form
-from ..trajectory import Method, Retiming, Trajectory
+from ..trajectory import MAX_SAMPLES, Method, Retiming, Trajectory
 from .resolve import local_fit, resolve, subdivide
 from .stretch import fit_time
 from .time_map import time_map
@@ -110,6 +110,12 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
             candidates += _resolved_qp(traj, ref, piece_s, min_spacing, length, corridor, climb_exempt, fixed, keep,
                                        z_band, tan_gamma, fit, notes)
         candidates.append(fit(traj, corridor, climb_exempt, np.arange(traj.n_segments + 1), Retiming.UNIFORM))
+    candidates = [c for c in candidates if c is not None]
+    if not candidates:
+        raise InfeasibleError(f"retiming: no timing of the curve can be checked (every candidate would fly longer "
+                              f"than {MAX_SAMPLES} samples of {dt_check:g} s: {', '.join(fit.dropped)})",
+                              failed=["retiming"])
+    notes += [f"{name}: dropped, too long to check" for name in fit.dropped]
     return _finish(traj, candidates, ref, notes, t_start)
 
 
@@ -129,9 +135,14 @@ class _Fitter:
 
     def __init__(self, limits, obstacles, dt_check, stretch: bool = True):
         self.limits, self.obstacles, self.dt_check, self.stretch = limits, obstacles, dt_check, stretch
+        self.dropped: list[str] = []  # candidates whose stretch made them too long to check
 
     def __call__(self, tr, corridor, exempt, knot_map, retiming) -> Candidate:
-        out, rep, alpha = fit_time(tr, self.limits, self.obstacles, corridor, exempt, self.dt_check, self.stretch)
+        fitted = fit_time(tr, self.limits, self.obstacles, corridor, exempt, self.dt_check, self.stretch)
+        if fitted is None:
+            self.dropped.append(retiming.value)
+            return None
+        out, rep, alpha = fitted
         out.corridor, out.climb_exempt, out.knot_map = corridor, tuple(exempt), np.asarray(knot_map)
         return Candidate(out, rep, retiming, alpha)
 
@@ -144,6 +155,8 @@ def _time_mapped(traj, limits, corridor, climb_exempt, z_band, dt_check, fit, no
         return None
     out = tm.trajectory
     c = fit(out, out.corridor, out.climb_exempt, out.knot_map, Retiming.TIME_MAP)
+    if c is None:
+        return None
     c.trajectory.timings["time_map"] = tm.time_s
     c.trajectory.info["time_map"] = tm.summary()
     return c
@@ -156,7 +169,7 @@ def _resolved_closed_form(traj, ref, piece_s, spacing, corridor, climb_exempt, f
                                                       keep)
     cf, _, _ = local_fit(fit.limits, durations, exempt, lambda T: (closed_form(w, T), "closed_form"), fit.dt_check)
     if cf is not None and hull_inside(cf, boxes, z_band):
-        return [fit(cf, boxes, exempt, knot_map, Retiming.RESOLVED_CLOSED_FORM)]
+        return [c for c in [fit(cf, boxes, exempt, knot_map, Retiming.RESOLVED_CLOSED_FORM)] if c]
     notes.append(f"{len(durations)} pieces, closed form: leaves its boxes")
     return []
 
@@ -177,7 +190,7 @@ def _resolved_qp(traj, ref, piece_s, min_spacing, length, corridor, climb_exempt
         notes.append(f"{len(durations)} pieces, {'pinned' if pinned else 'free'}: {how}, {rounds} local rounds")
         if out is not None:
             retiming = Retiming.RESOLVED_QP if out.method == Method.QP else Retiming.RESOLVED_CLOSED_FORM
-            return [fit(out, boxes, exempt, knot_map, retiming)]
+            return [c for c in [fit(out, boxes, exempt, knot_map, retiming)] if c]
     return []
 
 

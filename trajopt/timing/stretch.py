@@ -16,7 +16,7 @@ from constraints import (
 )
 from constraints.kinematics import slow_speed
 
-from ..trajectory import Trajectory
+from ..trajectory import MAX_SAMPLES, Trajectory
 
 __all__ = ["stretch_need", "stretch_bounds", "required_stretch", "segment_need", "report_of", "fit_time"]
 
@@ -77,7 +77,8 @@ def report_of(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: f
 
 def fit_time(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: float, stretch: bool = True):
     """traj stretched (or shrunk) uniformly just enough for its samples, a little more while a
-    bound a stretch can help still fails (the samples moved): (trajectory, report, alpha).
+    bound a stretch can help still fails (the samples moved): (trajectory, report, alpha);
+    None when the stretch would make a flight too long to check (more than MAX_SAMPLES samples).
     stretch=False: traj as it is (alpha 1), checked; a flight from a moving state keeps its
     timing at that end."""
     if not stretch:
@@ -88,6 +89,8 @@ def fit_time(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: fl
     for attempt in range(6):
         if attempt:
             alpha *= 1.05
+        if traj.duration * alpha / dt_check > MAX_SAMPLES:  # slower than any flight that can be checked
+            return None
         out = traj.retimed(traj.durations * alpha)
         rep, cons = report_of(out, limits, obstacles, corridor, exempt, dt_check)
         helped = set(time_dependent(cons)) | {"curvature", "climb_angle"}

@@ -42,11 +42,11 @@ import numpy as np
 from scipy.interpolate import make_interp_spline
 from scipy.ndimage import minimum_filter1d, uniform_filter1d
 
-from constraints import Kinematics, check_time
+from constraints import InfeasibleError, Kinematics, check_time
 from constraints.kinematics import corner_pace
 
 from ..corridor import hull_inside
-from ..trajectory import Method, Trajectory, falling_factorial
+from ..trajectory import MAX_SAMPLES, Method, Trajectory, falling_factorial
 from .stretch import stretch_need
 
 __all__ = ["time_map", "TimeMapResult"]
@@ -255,6 +255,7 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     for k in range(rounds + 1):
         check_time("retiming (time map)")
         G = _passes(G_cap, tau, sp, c, a_t * margin, _END_G, _END_G)
+        _check_duration(G, tau, dt_check, limits)
         Gs = _smooth(G, tau, sp, smooth_s, limits.v_max**2 / (2.0 * limits.a_max))
         if any(moving):
             Gs = _hold_ends(Gs, x, sp, moving, limits)
@@ -277,6 +278,19 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
         need_grid = np.interp(tau, tau_s, need)
         G_cap = np.where(need_grid > 1.0, np.minimum(G_cap, Gs / np.maximum(need_grid, 1.0) ** 2 * margin**2), G_cap)
     return best
+
+
+def _check_duration(G, tau, dt_check, limits):
+    """InfeasibleError when the fastest timing of the curve (the passes' profile G, before any
+    smoothing: a lower bound) is longer than a flight that can be checked, before the
+    smoothing's arrays (one sample per 0.01 s of it) are made."""
+    fastest = float(2.0 * np.sum(np.diff(tau) / (np.sqrt(G[1:]) + np.sqrt(G[:-1]))))
+    if not fastest / min(dt_check, 0.01) <= MAX_SAMPLES:
+        raise InfeasibleError(
+            f"retiming: the fastest timing of the curve under the limits takes {fastest:.4g} s, longer than can be "
+            f"checked ({MAX_SAMPLES} samples every {dt_check:g} s); a limit is far too small (v_max {limits.v_max:g} "
+            f"m/s, a_max {limits.a_max:g}, a_lat_max {limits.a_lat_max:g} m/s^2, yaw_rate_max {limits.yaw_rate_max_deg:g} "
+            f"deg/s)", failed=["retiming"])
 
 
 #: rebuild rounds from a moving end, where no uniform stretch follows to take up what is left
