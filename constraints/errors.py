@@ -22,7 +22,7 @@ from __future__ import annotations
 
 __all__ = [
     "TrajoptError", "InputError", "InputTypeError", "InfeasibleError", "NoPathError", "UnreachablePointError",
-    "field_name", "known_fields",
+    "field_name", "known_fields", "check_numbers",
 ]
 
 
@@ -48,6 +48,19 @@ def known_fields(data, cls, name: str, what: str = "field", expected: str = "an 
     if unknown:
         raise InputError((name, unknown[0]), f"unknown {what} (known: {', '.join(sorted(known))})")
     return dict(data)
+
+
+def check_numbers(value, name):
+    """InputTypeError under ``name`` when a (nested) list of numbers holds something else: a
+    string, true/false or null, which numpy would turn into a number ("1" -> 1.0, true -> 1.0)
+    or an error of its own. Arrays and plain numbers pass; their own checks follow."""
+    stack = [(value, ())]
+    while stack:
+        v, at = stack.pop()
+        if isinstance(v, (list, tuple)):
+            stack.extend((x, at + (i,)) for i, x in enumerate(v))
+        elif isinstance(v, (str, bool, type(None), dict)):
+            raise InputTypeError((*_path(name), *at), f"expected a number, got {v!r}"[:120])
 
 
 def _path(field) -> tuple:

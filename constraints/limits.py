@@ -24,6 +24,7 @@ import numbers
 from dataclasses import asdict, dataclass, field, replace
 
 from .errors import InputError, known_fields
+from .kinematics import JUDGING_SPEED
 
 __all__ = ["Limits"]
 
@@ -66,6 +67,7 @@ class Limits:
             _check_number(self, "h_max")
             if not self.h_min < self.h_max:
                 raise InputError("h_min", f"({self.h_min:g}) must be below h_max ({self.h_max:g})", sep=" ")
+        self._check_judged()
         size = self.uav_size
         try:
             size = tuple(float(v) for v in size)
@@ -74,6 +76,23 @@ class Limits:
         if len(size) != 3 or not all(math.isfinite(v) and v > 0 for v in size):
             raise InputError("uav_size", f"expected 3 numbers > 0, got {self.uav_size!r}")
         object.__setattr__(self, "uav_size", size)
+
+    def _check_judged(self):
+        """The heading-rate and lateral-acceleration bounds must hold at the judging speed on the
+        tightest curve the curvature bound allows (omega = v kappa, a_lat = v^2 kappa): below
+        the judging speed nothing is judged, so a smaller bound would be met only by flying
+        its corners at a pace where it is not looked at, its letter without its intent."""
+        k = 1.0 / self.r_min
+        yaw_floor, lat_floor = math.degrees(JUDGING_SPEED * k), JUDGING_SPEED**2 * k
+        if self.yaw_rate_max_deg < yaw_floor:
+            raise InputError("yaw_rate_max_deg", f"{self.yaw_rate_max_deg:g} deg/s is below {yaw_floor:.3g} deg/s, the "
+                                                 f"heading rate at the judging speed {JUDGING_SPEED:g} m/s on the tightest "
+                                                 f"curve r_min {self.r_min:g} m allows (raise r_min for a slower turn)",
+                             sep=" ")
+        if self.a_lat_max < lat_floor:
+            raise InputError("a_lat_max", f"{self.a_lat_max:g} m/s^2 is below {lat_floor:.3g} m/s^2, the lateral "
+                                          f"acceleration at the judging speed {JUDGING_SPEED:g} m/s on the tightest curve "
+                                          f"r_min {self.r_min:g} m allows (raise r_min for a gentler turn)", sep=" ")
 
     @property
     def z_band(self) -> tuple[float, float] | None:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from constraints.errors import InputError
+from constraints.errors import InputError, check_numbers
 from constraints.obstacles import nearest_box_distance
 
 __all__ = ["as_boxes", "point_box_distance", "box_gap", "boxes_overlap_interior"]
@@ -22,6 +22,7 @@ def as_boxes(boxes, name: str = "boxes") -> np.ndarray:
     """
     if boxes is None:
         return np.zeros((0, 6))
+    check_numbers(boxes, name)
     try:
         arr = np.asarray(boxes, dtype=float)
     except (TypeError, ValueError) as exc:

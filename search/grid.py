@@ -15,7 +15,7 @@ import logging
 import numpy as np
 
 from constraints.budget import check_memory
-from constraints.errors import InputError
+from constraints.errors import InputError, check_numbers
 
 from .boxes import as_boxes
 
@@ -42,6 +42,7 @@ def _snap_tol(abs_coord, resolution: float):
 
 
 def _vec3(value, name: str, *, allow2: bool = False, positive: bool = False) -> np.ndarray:
+    check_numbers(value, name)
     try:
         arr = np.asarray(value, dtype=float).reshape(-1)
     except (TypeError, ValueError):
@@ -59,6 +60,7 @@ def _vec3(value, name: str, *, allow2: bool = False, positive: bool = False) -> 
 
 
 def _resolution(value) -> float:
+    check_numbers(value, "resolution")
     try:
         r = float(value)
     except (TypeError, ValueError):

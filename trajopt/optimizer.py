@@ -94,14 +94,17 @@ def _tan_gamma(limits: Limits) -> float | None:
 
 
 def check_least_duration(points, limits: Limits, dt: float, field="waypoints"):
-    """InputError before any work when the straight lines between the points (M, 3) m, flown
-    at v_max (a lower bound on any flight through them), take more samples every ``dt`` s
-    than a trajectory may have (MAX_SAMPLES). ``field`` is the field the message names."""
+    """InputError before any work when the straight lines between the points (M, 3) m take
+    more samples every ``dt`` s than a trajectory may have (MAX_SAMPLES), flown as fast as the
+    limits allow from rest to rest: at least length / v_max, and 2 sqrt(length / a_max) (the
+    acceleration along the path is bounded by a_max), a lower bound on any flight through them.
+    ``field`` is the field the message names."""
     length = float(np.linalg.norm(np.diff(np.asarray(points, float), axis=0), axis=1).sum())
-    least_s = length / limits.v_max
+    least_s = max(length / limits.v_max, 2.0 * math.sqrt(length / limits.a_max))
     if least_s / dt > MAX_SAMPLES:
-        raise InputError(field, f"{length:.4g} m of path takes at least {least_s:.4g} s at v_max {limits.v_max:g} m/s: "
-                                f"{least_s / dt:.3g} samples every {dt:g} s, more than {MAX_SAMPLES}")
+        raise InputError(field, f"{length:.4g} m of path takes at least {least_s:.4g} s at v_max {limits.v_max:g} m/s "
+                                f"and a_max {limits.a_max:g} m/s^2: {least_s / dt:.3g} samples every {dt:g} s, more "
+                                f"than {MAX_SAMPLES}")
 
 
 def check_range(points, limits: Limits):

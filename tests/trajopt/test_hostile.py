@@ -361,16 +361,29 @@ def test_waypoints_farther_apart_than_the_range_are_refused_before_any_search():
 
 
 def test_limits_that_make_the_flight_endless_are_refused_without_the_memory_for_it(tmp_path):
-    # a_lat_max 1e-12 m/s^2: the fastest timing of the curve takes 1e7 s; the smoothing's arrays
-    # for it once took 24 GB. Under a 3 GB address space the refusal must come first
+    # jerk_max 1e-15 m/s^3: the fastest timing of the curve takes 1e6 s (a_lat_max 1e-12 once made
+    # the smoothing's arrays for such a timing take 24 GB). Under a 3 GB address space the
+    # refusal must come first
     task = tmp_path / "t.json"
-    task.write_text(json.dumps({"waypoints": [[0, 0, 1], [20, 0, 1], [20, 20, 1]], "limits": {"a_lat_max": 1e-12}}))
+    task.write_text(json.dumps({"waypoints": [[0, 0, 1], [20, 0, 1], [20, 20, 1]], "limits": {"jerk_max": 1e-15}}))
     code = ("import resource, sys; resource.setrlimit(resource.RLIMIT_AS, (3 * 2**30, 3 * 2**30)); "
             "from trajopt.solve import main; sys.exit(main(sys.argv[1:]))")
     r = subprocess.run([PY, "-c", code, str(task), "-o", str(tmp_path / "o.json")], capture_output=True, text=True,
                        timeout=120, cwd=ROOT)
     assert r.returncode == 3 and "the fastest timing of the curve under the limits takes" in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "o.json").exists()
+
+
+@pytest.mark.parametrize("limits, words", [
+    ({"a_lat_max": 1e-12}, "limits.a_lat_max 1e-12 m/s^2 is below 0.125 m/s^2"),
+    ({"yaw_rate_max_deg": 1e-9}, "limits.yaw_rate_max_deg 1e-09 deg/s is below 14.3 deg/s"),
+    ({"a_max": 1e-9}, "waypoints: 40 m of path takes at least 4e+05 s"),
+])
+def test_bounds_met_only_below_the_judging_speed_or_flights_too_slow_to_sample_are_input_errors(limits, words):
+    # a heading-rate bound of 1e-9 deg/s was once met by flying the corners at 0.42 m/s, where
+    # it is not judged: its letter, not its intent
+    code, err, _ = _run(_task(waypoints=[[0, 0, 1], [20, 0, 1], [20, 20, 1]], limits=limits))
+    assert code == 2 and err[0].startswith("error: " + words), err
 
 
 def test_a_mission_too_slow_to_sample_is_refused_before_any_search():
@@ -402,3 +415,52 @@ def test_a_city_with_more_buildings_than_fit_is_refused_within_two_seconds(n, wo
     code, err, _ = _run(_task(world={"scenario": "city", "n_buildings": n}, waypoints=[[100, 100, 30], [900, 900, 30]]))
     assert code == 2 and "n_buildings" in err[0] and words in err[0], err
     assert time.perf_counter() - t0 < 2.0
+
+
+def test_a_batch_replans_a_task_changed_since_its_result_and_logs_entries_that_are_not_tasks(tmp_path, capsys):
+    tasks, out = tmp_path / "tasks", tmp_path / "out"
+    _write_batch(tasks, n_good=3, n_bad=0, n_impossible=0)
+    (tasks / "folder.json").mkdir()  # a folder named like a task
+    (tasks / "dangling.json").symlink_to(tmp_path / "nowhere.json")
+    assert solve_main(["--batch", str(tasks), "--out", str(out)]) == 2
+    rows = {r["name"]: r for r in _log(out)}
+    assert rows["folder"]["exit"] == 2 and "not a regular file" in rows["folder"]["message"]
+    assert rows["dangling"]["exit"] == 2 and "cannot read" in rows["dangling"]["message"]
+    first = json.loads((out / "tgood01.json").read_text())
+    (tasks / "tgood01.json").write_text(json.dumps(_good(20)))  # changed after its result
+    capsys.readouterr()
+    assert solve_main(["--batch", str(tasks), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "2 already done (skipped), 1 changed since their result (planned again)" in err
+    again = json.loads((out / "tgood01.json").read_text())
+    assert again["waypoints"] == _good(20)["waypoints"] != first["waypoints"]
+    assert [r["name"] for r in _log(out)[5:]] == sorted(["dangling", "folder", "tgood01"])
+
+
+def test_a_batch_runs_on_a_dask_cluster_and_this_process_writes_the_results(tmp_path):
+    from dask.distributed import LocalCluster
+
+    tasks, out = tmp_path / "tasks", tmp_path / "out"
+    _write_batch(tasks, n_good=4, n_bad=1, n_impossible=1)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        code = solve_main(["--batch", str(tasks), "--out", str(out), "--scheduler", cluster.scheduler_address])
+    assert code == 2
+    rows = _log(out)
+    assert sorted(r["exit"] for r in rows) == [0, 0, 0, 0, 2, 3]
+    for r in rows:
+        assert (r["output"] is not None) == (r["exit"] == 0)
+    assert len(list(out.glob("tgood*.json"))) == 4 and not list(out.glob(".trajopt-*"))
+    assert solve_main(["--scheduler", "tcp://x:1", str(tasks / "tgood00.json")]) == 2
+
+
+@pytest.mark.parametrize("task, field", [
+    ({"world": {"size": [20, 20, 5], "resolution": "1"}, "waypoints": [[1, 1, 1], [10, 10, 2]]}, "world.resolution"),
+    ({"world": {"size": [20, 20, 5], "resolution": True}, "waypoints": [[1, 1, 1], [10, 10, 2]]}, "world.resolution"),
+    ({"world": {"size": ["20", 20, 5]}, "waypoints": [[1, 1, 1], [10, 10, 2]]}, "world.size[0]"),
+    ({"world": {"size": [20, 20, 5], "boxes": [[1, 1, 0, "2", 2, 2]]}, "waypoints": [[5, 5, 1], [10, 10, 2]]},
+     "world.boxes[0][3]"),
+    ({"world": "delivery", "mission": {"indoor_band": ["1", 4]}}, "mission.indoor_band[0]"),
+])
+def test_strings_and_booleans_are_not_taken_for_numbers(task, field):
+    code, err, _ = _run(_task(**task))
+    assert code == 2 and err[0].startswith(f"error: {field}: expected a number"), err

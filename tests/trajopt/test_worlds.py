@@ -168,7 +168,7 @@ def test_world_from_spec_scenarios():
         ({"size": [10, 10, 2], "boxes": [[1, 1, 0, 20, 2, 1]]}, r"world.boxes\[0\] = .* lies outside the world"),
         ({"size": [10, 10, 2], "boxes": [[3, 1, 0, 2, 2, 1]]}, r"world.boxes\[0\] = .*xmin 3 exceeds xmax 2"),
         ({"size": [10, 10, 2], "resolution": -1}, r"world.resolution: expected a number > 0"),
-        ({"size": [10, "x", 2]}, r"world.size: expected 3 numbers"),
+        ({"size": [10, "x", 2]}, r"world.size\[1\]: expected a number, got 'x'"),
         ("harbour", r"world.scenario: unknown scenario 'harbour' \(known: warehouse, city, delivery\)"),
         ({"scenario": "city", "seed": -2}, r"world.seed: expected a whole number >= 0"),
         ({"scenario": "warehouse", "seed": 1}, r"world.seed: not an option of scenario 'warehouse'"),

@@ -109,7 +109,10 @@ def add_solve_arguments(ap: argparse.ArgumentParser):
                                                            "into --out: OUTDIR/<name>.json each, OUTDIR/batch.jsonl a "
                                                            "line per task; a rerun skips the tasks already done")
     ap.add_argument("--out", metavar="OUTDIR", help="the folder of a --batch")
-    ap.add_argument("--workers", type=int, default=1, help="processes for a --batch (default 1)")
+    ap.add_argument("--workers", type=int, default=1, help="processes for a --batch (default 1; with --scheduler, "
+                                                           "ignored: the cluster's workers)")
+    ap.add_argument("--scheduler", metavar="ADDRESS", help="run a --batch's tasks on the Dask cluster at ADDRESS "
+                                                           "(tcp://host:8786), as the evaluation does")
     ap.add_argument("-o", "--output", help="the trajectory JSON (default: standard output)")
     ap.add_argument("--csv", help="samples as CSV: t,x,y,z,vx,vy,vz,ax,ay,az")
     ap.add_argument("--plot", help="a top-view figure (PNG)")
@@ -148,6 +151,8 @@ def _run_solve(args) -> int:
                                              f"{args.time_limit:g}")
         if args.batch is not None:
             return _run_batch(args)
+        if args.scheduler is not None:
+            raise InputError("--scheduler", "only with --batch (a single task runs here)")
         if args.task is None:
             raise InputError("task", "required (a task file), or --batch DIR_OR_GLOB --out OUTDIR")
         exports = {"--qgc": args.qgc, "--wpl": args.wpl, "--px4": args.px4, "--geojson": args.geojson,
@@ -266,7 +271,7 @@ def _run_batch(args) -> int:
         raise InputError(given[0], "not with --batch (a batch writes OUTDIR/<name>.json per task)")
     if args.workers < 1:
         raise InputError("--workers", f"expected a whole number >= 1, got {args.workers}")
-    return run_batch(args.batch, args.out, args.dt, args.time_limit, args.workers)
+    return run_batch(args.batch, args.out, args.dt, args.time_limit, args.workers, args.scheduler)
 
 
 def _exports(args, sol, task, origin) -> dict:

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import yaml
+
 from constraints import InputError
 
 from .geojson import enu_transformer, read_geojson
@@ -16,7 +18,7 @@ from .movingai import Query, read_movingai, read_scenarios
 from .raster import cell_boxes
 from .ros import read_ros_map
 
-__all__ = ["world_from_map", "MAP_KEYS", "read_movingai", "read_scenarios", "Query", "read_ros_map", "read_geojson",
+__all__ = ["world_from_map", "map_files", "MAP_KEYS", "read_movingai", "read_scenarios", "Query", "read_ros_map", "read_geojson",
            "enu_transformer", "cell_boxes"]
 
 #: map kind -> (reader, the options it takes besides the path)
@@ -54,3 +56,18 @@ def world_from_map(spec: dict, name: str = "world", base=None):
                                                            for v in o)) or not (-90 <= o[0] <= 90 and -180 <= o[1] <= 180):
             raise InputError((name, "origin"), f"expected [lat, lon, alt] (degrees, degrees, m), got {o!r}")
     return reader(p, **kw)
+
+
+def map_files(spec: dict) -> list[str]:
+    """The files a map spec reads (its map file; a ROS map's YAML also names its image),
+    for a fingerprint of what a result was made from; files that cannot be read are left to
+    the reader's errors."""
+    files = [spec[k] for k in MAP_KEYS if isinstance(spec.get(k), str)]
+    if isinstance(spec.get("ros_map"), str):
+        try:
+            meta = yaml.safe_load(Path(spec["ros_map"]).read_text())
+            image = Path(str(meta["image"]))
+            files.append(str(image if image.is_absolute() else Path(spec["ros_map"]).parent / image))
+        except (OSError, ValueError, TypeError, KeyError, yaml.YAMLError):
+            pass
+    return files

@@ -6,7 +6,7 @@ import math
 from dataclasses import asdict, dataclass
 
 from constraints import InputError
-from constraints.errors import known_fields
+from constraints.errors import check_numbers, known_fields
 
 from ..worlds import CITY_BAND, WAREHOUSE_BAND
 
@@ -59,6 +59,7 @@ class MissionOptions:
             raise InputError(("mission", "hover_s"), "a hover needs stop_at_deliveries true")
         for name in ("indoor_band", "outdoor_band"):
             band = getattr(self, name)
+            check_numbers(band, ("mission", name))
             try:
                 lo, hi = (float(x) for x in band)
             except (TypeError, ValueError):

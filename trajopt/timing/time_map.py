@@ -289,8 +289,8 @@ def _check_duration(G, tau, dt_check, limits):
         raise InfeasibleError(
             f"retiming: the fastest timing of the curve under the limits takes {fastest:.4g} s, longer than can be "
             f"checked ({MAX_SAMPLES} samples every {dt_check:g} s); a limit is far too small (v_max {limits.v_max:g} "
-            f"m/s, a_max {limits.a_max:g}, a_lat_max {limits.a_lat_max:g} m/s^2, yaw_rate_max {limits.yaw_rate_max_deg:g} "
-            f"deg/s)", failed=["retiming"])
+            f"m/s, a_max {limits.a_max:g} and a_lat_max {limits.a_lat_max:g} m/s^2, jerk_max {limits.jerk_max:g} m/s^3, "
+            f"yaw_rate_max {limits.yaw_rate_max_deg:g} deg/s)", failed=["retiming"])
 
 
 #: rebuild rounds from a moving end, where no uniform stretch follows to take up what is left
