@@ -16,8 +16,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("constraints", "search", "trajopt")
 #: libraries worth keeping out of ``import search`` / ``import trajopt`` (import time, memory)
-#: submodules heavy on their own, beyond their package (scipy.stats alone adds 0.3 s to an import)
-HEAVY_SUBMODULES = {"scipy.stats"}
+#: submodules heavy on their own, beyond their package (scipy.stats alone adds 0.3 s to an import,
+#: scipy.interpolate 0.13 s with the scipy.optimize it loads)
+HEAVY_SUBMODULES = {"scipy.stats", "scipy.interpolate"}
 HEAVY = {"numba", "scipy", "toppra", "casadi", "cvxpy", "qpsolvers", "clarabel", "osqp", "matplotlib", "mpl_toolkits",
          "ompl", "dask", "distributed", "tqdm", "shapely", "pyproj", "imageio", "plotly"} | HEAVY_SUBMODULES
 

@@ -16,7 +16,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import make_lsq_spline
 
 from constraints import InfeasibleError, Kinematics, Limits, MovingObstacle, NoPathError, check, from_limits
 from constraints.kinematics import G
@@ -240,6 +239,8 @@ def noisy_points(world=None, limits=None, seed: int = 0, spacing_m: float = 5.0,
     knot every control_interval_m of arc (the paper's control point interval), sampled there,
     clipped into the clean path's corridor, and flown through by the corridor QP and the
     retiming (the smoothed points are the trajectory's knots)."""
+    from scipy.interpolate import make_lsq_spline  # heavy (0.13 s): only this scenario needs it
+
     world, limits = _world_and_limits(world, limits)
     t0 = time.perf_counter()
     clean = clean_leg(world, limits)

@@ -142,7 +142,7 @@ class Trajectory:
     route: object = None
 
     def __post_init__(self):
-        self.coeffs = np.asarray(self.coeffs, float)
+        self.coeffs = np.ascontiguousarray(self.coeffs, float)  # the evaluation kernel reads it in place
         self.durations = np.asarray(self.durations, float).reshape(-1)
         if self.coeffs.ndim != 3 or self.coeffs.shape[1] != 3 or self.coeffs.shape[0] != len(self.durations):
             raise InputError("coeffs", f"expected (n_seg, 3, n + 1) for {len(self.durations)} segments, got {self.coeffs.shape}")
@@ -299,11 +299,11 @@ class Trajectory:
     def length(self, n: int = 64) -> float:
         """Arc length, m (Gauss-Legendre quadrature of the speed, n points per segment)."""
         x, w = np.polynomial.legendre.leggauss(n)
-        total = 0.0
-        for i in range(self.n_segments):
-            t = self._knots[i] + 0.5 * (x + 1.0) * self.durations[i]
-            total += 0.5 * self.durations[i] * float(w @ np.linalg.norm(self.evaluate(t, 1), axis=1))
-        return total
+        seg = np.repeat(np.arange(self.n_segments), n)
+        s = np.tile(0.5 * (x + 1.0), self.n_segments)  # interior points: each in its own segment
+        v = _horner_kernel()(self.coeffs, self.durations, seg, s, np.array([1], np.int64))[0]
+        speed = np.linalg.norm(v, axis=1).reshape(self.n_segments, n)
+        return float(np.sum(0.5 * self.durations * (speed @ w)))
 
     def __repr__(self) -> str:
         return f"Trajectory({self.n_segments} segments, degree {self.degree}, {self.duration:.2f} s)"

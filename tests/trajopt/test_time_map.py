@@ -80,3 +80,19 @@ def test_corridor_hull_is_checked():
     tiny = boxes.copy()
     tiny[:, 3:] = tiny[:, :3] + 1e-3  # no curve fits: nothing is returned
     assert time_map(base, LIM, corridor=tiny) is None
+
+
+@pytest.mark.parametrize("n", [4, 5, 50, 5000])
+def test_the_not_a_knot_spline_is_scipys_interpolant(n):
+    from scipy.interpolate import make_interp_spline
+
+    from trajopt.timing.time_map import _not_a_knot_spline
+
+    rng = np.random.default_rng(n)
+    x = np.cumsum(rng.uniform(0.01, 0.03, n))
+    y = np.sin(3 * x) + rng.normal(0, 0.01, n)
+    t = np.concatenate([x, rng.uniform(x[0], x[-1], 500)])
+    ref = make_interp_spline(x, y, k=3)
+    for ours, theirs, scale in zip(_not_a_knot_spline(x, y)(t), (ref(t), ref.derivative(1)(t), ref.derivative(2)(t)),
+                                   (1.0, 1e2, 1e4)):
+        assert np.abs(ours - theirs).max() <= 1e-12 * scale

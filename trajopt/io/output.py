@@ -6,6 +6,7 @@ import io
 import json
 
 import numpy as np
+import orjson
 
 from ..metrics import path_metrics
 from ..mission import summary
@@ -48,10 +49,18 @@ def output_document(sol: Solution, waypoints, dt: float) -> dict:
 
 def document_text(doc: dict) -> str:
     """The output document as JSON text: one top-level field per line (readable at a glance),
-    each value compact. Python's C encoder writes compact JSON; with ``indent`` it falls back to
-    the pure-Python one, twice as slow on the mission's 31 000 samples (0.67 s against 0.33 s)."""
-    fields = [f"{json.dumps(k)}: {json.dumps(v, separators=(',', ':'))}" for k, v in doc.items()]
+    each value compact. orjson writes it: 0.027 s for the mission's 31 000 samples, against
+    0.23 s with the standard library's C encoder (and 0.67 s with ``indent``); the same values
+    (each float its shortest round-trip form)."""
+    fields = [f"{json.dumps(k)}: {_compact(v)}" for k, v in doc.items()]
     return "{\n" + ",\n".join(fields) + "\n}\n"
+
+
+def _compact(value) -> str:
+    try:
+        return orjson.dumps(value).decode()
+    except TypeError:  # what orjson does not take (an integer beyond 64 bits): the standard encoder
+        return json.dumps(value, separators=(",", ":"))
 
 
 def csv_text(traj, dt: float) -> str:

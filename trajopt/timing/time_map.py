@@ -39,7 +39,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import make_interp_spline
+from scipy.linalg import solve_banded
 from scipy.ndimage import minimum_filter1d, uniform_filter1d
 
 from constraints import InfeasibleError, Kinematics, check_time
@@ -342,14 +342,51 @@ def _hold_ends(Gs, x, sp, moving, limits):
     return out
 
 
+def _not_a_knot_spline(x, y):
+    """The not-a-knot cubic interpolant of y (n,) at increasing x (n,), as a function of points
+    -> (value, first, second derivative): the interpolant scipy's ``make_interp_spline(x, y,
+    k=3)`` gives (within rounding), without importing scipy.interpolate (0.13 s of the cold
+    command). The slopes m solve the tridiagonal system of C2 continuity, its first and last
+    rows the not-a-knot conditions (a continuous third derivative at x[1] and x[-2])."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    n = len(x)
+    dx = np.diff(x)
+    slope = np.diff(y) / dx
+    if n < 4:  # the polynomial through them (a line or a parabola) is their not-a-knot spline
+        poly = np.polynomial.Polynomial.fit(x, y, n - 1)
+        return lambda t: (poly(t), poly.deriv(1)(t), poly.deriv(2)(t))
+    A = np.zeros((3, n))  # banded: upper, diagonal, lower
+    b = np.empty(n)
+    A[0, 2:] = dx[:-1]
+    A[1, 1:-1] = 2.0 * (dx[:-1] + dx[1:])
+    A[2, :-2] = dx[1:]
+    b[1:-1] = 3.0 * (dx[1:] * slope[:-1] + dx[:-1] * slope[1:])
+    d0, d1 = x[2] - x[0], x[-1] - x[-3]
+    A[1, 0], A[0, 1] = dx[1], d0
+    b[0] = ((dx[0] + 2.0 * d0) * dx[1] * slope[0] + dx[0] ** 2 * slope[1]) / d0
+    A[1, -1], A[2, -2] = dx[-2], d1
+    b[-1] = (dx[-1] ** 2 * slope[-2] + (2.0 * d1 + dx[-1]) * dx[-2] * slope[-1]) / d1
+    m = solve_banded((1, 1), A, b, overwrite_ab=True, overwrite_b=True, check_finite=False)
+    c2 = (3.0 * slope - 2.0 * m[:-1] - m[1:]) / dx
+    c3 = (m[:-1] + m[1:] - 2.0 * slope) / dx**2
+
+    def evaluate(t):
+        t = np.asarray(t, float)
+        i = np.clip(np.searchsorted(x, t, side="right") - 1, 0, n - 2)
+        h = t - x[i]
+        value = y[i] + h * (m[i] + h * (c2[i] + h * c3[i]))
+        return value, m[i] + h * (2.0 * c2[i] + 3.0 * h * c3[i]), 2.0 * c2[i] + 6.0 * h * c3[i]
+
+    return evaluate
+
+
 def _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving=(False, False)):
     """Degree-7 Hermite pieces along p(tau(t)) with dtau/dt = sqrt(Gs): (trajectory with its
     pieces' boxes, exempt pieces and knot map, new time at each grid tau), or None when a hull
     leaves its box by more than tol even at a quarter of piece_s."""
     F = np.sqrt(np.maximum(Gs, 1e-18))
     t_of = np.concatenate([[0.0], np.cumsum(2.0 * np.diff(tau) / (F[1:] + F[:-1]))])
-    spline = make_interp_spline(tau, F, k=3)
-    dF, ddF = spline.derivative(1), spline.derivative(2)
+    spline = _not_a_knot_spline(tau, F)
     for attempt in range(3):
         h = piece_s / 2**attempt
         knots_tau, parent = [0.0], []
@@ -362,7 +399,7 @@ def _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving=(False, Fa
         kt[-1] = traj.duration
         parent = np.array(parent)
         t_k = np.interp(kt, tau, t_of)
-        Fk, F1, F2 = spline(kt), dF(kt), ddF(kt)
+        Fk, F1, F2 = spline(kt)
         for moves, k in zip(moving, (0, -1)):  # the held timing, exactly: the end state is the base's
             if moves:
                 Fk[k], F1[k], F2[k] = 1.0, 0.0, 0.0
