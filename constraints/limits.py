@@ -73,8 +73,8 @@ class Limits:
             size = tuple(float(v) for v in size)
         except (TypeError, ValueError):
             raise InputError("uav_size", f"expected 3 numbers > 0, got {self.uav_size!r}") from None
-        if len(size) != 3 or not all(math.isfinite(v) and v > 0 for v in size):
-            raise InputError("uav_size", f"expected 3 numbers > 0, got {self.uav_size!r}")
+        if len(size) != 3 or not all(math.isfinite(v) and 0 < v <= LIMIT_CAPS["uav_size"] for v in size):
+            raise InputError("uav_size", f"expected 3 numbers in (0, {LIMIT_CAPS['uav_size']:g}] m, got {self.uav_size!r}")
         object.__setattr__(self, "uav_size", size)
 
     def _check_judged(self):
@@ -159,7 +159,7 @@ class Limits:
 #: sized the retiming's filters by v_max^2 / a_max and ran out of memory)
 LIMIT_CAPS = {"v_max": 200.0, "a_max": 100.0, "jerk_max": 10_000.0, "a_lat_max": 100.0, "yaw_rate_max_deg": 3600.0,
               "ascent_speed_max": 200.0, "ascent_accel_max": 100.0, "range_max": 1e7, "r_min": 1e4,
-              "safety_distance": 1e3}
+              "safety_distance": 1e3, "uav_size": 100.0}
 
 
 def _check_number(obj, name: str, lo: float | None = None, hi: float | None = None, lo_open: bool = False):

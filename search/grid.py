@@ -14,7 +14,7 @@ from __future__ import annotations
 import logging
 import numpy as np
 
-from constraints.budget import check_memory
+from constraints.budget import check_memory, check_time
 from constraints.errors import InputError, check_numbers
 
 from .boxes import as_boxes
@@ -29,6 +29,8 @@ _SNAP = 1e-9  # cell units: box faces this close to a cell face are taken to lie
 #: the most cells a grid built from boxes may have (1 byte each; inflation and the planners
 #: keep a few more arrays of the same size)
 MAX_CELLS = 2**31
+#: the largest side of a world built from boxes (m): ten thousand kilometres
+MAX_EXTENT_M = 1e7
 #: what planning on a grid holds per cell (the grid, its inflated copy, the padded copy and the
 #: searches' g, parent and closed arrays; measured 12-21 B on 0.8M-cell 3-D grids with A*,
 #: Theta* and JPS): the memory cap is checked against this. Improved A*'s states (a cell per
@@ -117,9 +119,13 @@ class OccupancyGrid:
         """
         r = _resolution(resolution)
         size_arr = _vec3(size, "size", allow2=True, positive=True)
+        if (size_arr[np.isfinite(size_arr)] > MAX_EXTENT_M).any():
+            raise InputError("size", f"expected at most {MAX_EXTENT_M:g} m a side, got {size_arr.tolist()}")
         if np.isnan(size_arr[2]):
             size_arr[2] = r
         o = _vec3(origin, "origin")
+        if (np.abs(o) >= 1e9).any():  # as the waypoints' coordinates
+            raise InputError("origin", f"expected coordinates below 1e9 m, got {o.tolist()}")
         n_float = size_arr / r
         n = np.rint(n_float)
         bad = np.abs(n_float - n) > 1e-6 * np.maximum(1.0, n)
@@ -139,44 +145,47 @@ class OccupancyGrid:
         b = as_boxes(boxes)
         lo, hi = o, o + size_arr
         tol = 1e-9 * max(1.0, float(np.abs(hi).max()))
-        for i, row in enumerate(b):
-            blo, bhi = row[:3].copy(), row[3:].copy()
-            if two_d:  # a 2-D map ignores z
-                blo[2], bhi[2] = lo[2], hi[2]
-            if (blo < lo - tol).any() or (bhi > hi + tol).any():
-                raise InputError(
-                    ("boxes", i), f"= {row.tolist()} lies outside the world "
-                    f"[{lo[0]:g}, {hi[0]:g}] x [{lo[1]:g}, {hi[1]:g}] x [{lo[2]:g}, {hi[2]:g}]", sep=" "
-                )
+        blo, bhi = b[:, :3].copy(), b[:, 3:].copy()
+        if two_d:  # a 2-D map ignores z
+            blo[:, 2], bhi[:, 2] = lo[2], hi[2]
+        outside = np.flatnonzero((blo < lo - tol).any(axis=1) | (bhi > hi + tol).any(axis=1))
+        if len(outside):
+            i = int(outside[0])
+            raise InputError(
+                ("boxes", i), f"= {b[i].tolist()} lies outside the world "
+                f"[{lo[0]:g}, {hi[0]:g}] x [{lo[1]:g}, {hi[1]:g}] x [{lo[2]:g}, {hi[2]:g}]", sep=" "
+            )
         occ = np.zeros(shape, dtype=np.bool_)
-        for row in b:
-            sl = cls._box_slices(row, o, r, shape, two_d)
-            if sl is not None:
-                occ[sl] = True
+        for _, sl in cls._box_slices_all(b, o, r, shape, two_d):
+            occ[sl] = True
         grid = cls(occ, r, o)
         grid._boxes = b.copy()
         grid._boxes.flags.writeable = False
         return grid
 
     @staticmethod
-    def _box_slices(row, origin, r, shape, two_d, pad: float = 0.0):
-        """Slices of the cells whose open interior overlaps the box grown by ``pad`` metres."""
-        lo = (row[:3] - pad - origin) / r
-        hi = (row[3:] + pad - origin) / r
-        tol = _snap_tol(np.maximum(np.abs(row[:3]), np.abs(origin)) + pad, r)
-        # Cells i with i < hi and i + 1 > lo: i in [floor(lo), ceil(hi) - 1] (faces snapped).
+    def _box_slices_all(boxes, origin, r, shape, two_d, pad: float = 0.0):
+        """The slices of the cells whose open interior overlaps each box of boxes (K, 6) grown
+        by ``pad`` metres, for the boxes that cover a cell: a list of (index into boxes, slices).
+        Cells i with i < hi and i + 1 > lo, i in [floor(lo), ceil(hi) - 1], faces snapped; a flat
+        box inside a cell covers it, one lying on a face covers none. Computed for all boxes at
+        once (a raster map's hundred thousand boxes took 16 us each one by one)."""
+        boxes = np.asarray(boxes, float).reshape(-1, 6)
+        lo = (boxes[:, :3] - pad - origin) / r
+        hi = (boxes[:, 3:] + pad - origin) / r
+        tol = _snap_tol(np.maximum(np.abs(boxes[:, :3]), np.abs(origin)) + pad, r)
         lo_s = np.where(np.abs(lo - np.rint(lo)) < tol, np.rint(lo), lo)
         hi_s = np.where(np.abs(hi - np.rint(hi)) < tol, np.rint(hi), hi)
-        i0 = np.floor(lo_s).astype(int)
-        i1 = np.ceil(hi_s).astype(int) - 1
-        # A flat box inside a cell gets i0 == i1; one lying on a face gets i1 < i0 (no cell).
+        i0 = np.floor(lo_s).astype(np.int64)
+        i1 = np.ceil(hi_s).astype(np.int64) - 1
         if two_d:
-            i0[2], i1[2] = 0, 0
+            i0[:, 2], i1[:, 2] = 0, 0
         i0 = np.maximum(i0, 0)
         i1 = np.minimum(i1, np.asarray(shape) - 1)
-        if (i1 < i0).any():
-            return None
-        return tuple(slice(a, c + 1) for a, c in zip(i0, i1))
+        keep = np.flatnonzero((i1 >= i0).all(axis=1))
+        a, c = i0[keep].tolist(), (i1[keep] + 1).tolist()
+        return [(int(k), (slice(x0, x1), slice(y0, y1), slice(z0, z1)))
+                for k, (x0, y0, z0), (x1, y1, z1) in zip(keep.tolist(), a, c)]
 
     # ------------------------------------------------------------------ properties
     @property
@@ -480,10 +489,10 @@ class OccupancyGrid:
         radius = self._inflation + radius
         occ = np.zeros(self.shape, dtype=np.bool_)
         r, o, shape = self._res, self._origin, self.shape
-        for row in self._boxes:
-            sl = self._box_slices(row, o, r, shape, self.is_2d, pad=radius)
-            if sl is None:
-                continue
+        for n, (k, sl) in enumerate(self._box_slices_all(self._boxes, o, r, shape, self.is_2d, pad=radius)):
+            if n % 4096 == 0:
+                check_time()  # a map of a hundred thousand boxes takes seconds here
+            row = self._boxes[k]
             idx = [np.arange(s.start, s.stop) for s in sl]
             gaps = []
             for ax in range(3):

@@ -23,20 +23,29 @@ log = logging.getLogger(__name__)
 DEFAULT_LIMITS = Limits()
 
 
+#: the largest value of any numeric planner option without a cap of its own: a float at most
+#: 1e9 (influence 1e300 overflowed the field's filters), an integer at most 2^53 (beyond 2^63 the
+#: compiled kernels and OMPL's seed refuse it)
+NUMBER_CAP, INTEGER_CAP = 1e9, 2**53
+
+
 def number(name, v, lo=None, hi=None, integer=False, above=False, none_ok=False):
-    """v as a float (int when integer), or a ValueError naming the option and the value."""
+    """v as a float (int when integer), or a ValueError naming the option and the value; at
+    most ``hi`` (default :data:`NUMBER_CAP`, :data:`INTEGER_CAP` for integers)."""
     if v is None and none_ok:
         return None
+    if hi is None:
+        hi = INTEGER_CAP if integer else NUMBER_CAP
     kinds = (int, np.integer) if integer else (int, float, np.integer, np.floating)
     what = "an integer" if integer else "a finite number"
     if lo is not None:
         what += f" {'>' if above else '>='} {lo:g}"
     if hi is not None:
-        what += f" <= {hi:g}"
-    if isinstance(v, (bool, np.bool_)) or not isinstance(v, kinds) or not math.isfinite(float(v)):
-        raise InputError(name, f"expected {what}, got {v!r}")
+        what += f" and at most {hi}" if integer else f" and at most {hi:g}"
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, kinds) or not (integer or math.isfinite(float(v))):
+        raise InputError(name, f"expected {what}, got {v!r}"[:200])
     if lo is not None and (v < lo or (above and v == lo)) or hi is not None and v > hi:
-        raise InputError(name, f"expected {what}, got {v!r}")
+        raise InputError(name, f"expected {what}, got {v!r}"[:200])
     return int(v) if integer else float(v)
 
 

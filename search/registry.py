@@ -45,6 +45,6 @@ def planner_options(name: str) -> dict:
 def get_planner(name: str) -> _Planner:
     """The registered planner ``name``; an :class:`~constraints.errors.InputError` on
     ``algorithm`` listing the valid names when there is none."""
-    if name not in _PLANNERS:
+    if not isinstance(name, str) or name not in _PLANNERS:
         raise InputError("algorithm", f"unknown {name!r} (valid: {', '.join(algorithms())})")
     return _PLANNERS[name]

@@ -50,6 +50,24 @@ class _Geometry:
     index: np.ndarray
 
 
+#: consecutive waypoints closer than this (m) but not the same point are an input error: a
+#: segment of a micrometre makes the min snap ill-conditioned (a 10 m route once flew out to
+#: x = 944 m through one 1e-6 m long; 1e-3 m still planned well); the same point (within
+#: 1e-9 m) is one visit
+MIN_WAYPOINT_SPACING = 0.01
+
+
+def check_spacing(w, field="waypoints"):
+    """InputError naming the point when two consecutive points of w (M, 3) m are closer than
+    :data:`MIN_WAYPOINT_SPACING` without being the same point (within 1e-9 m)."""
+    d = np.linalg.norm(np.diff(w, axis=0), axis=1)
+    close = np.flatnonzero((d > 1e-9) & (d < MIN_WAYPOINT_SPACING))
+    if len(close):
+        i = int(close[0]) + 1
+        raise InputError((field, i), f"{d[i - 1]:.3g} m from the point before it: consecutive points must be the same "
+                                     f"point or at least {MIN_WAYPOINT_SPACING:g} m apart")
+
+
 def _clean_waypoints(waypoints) -> np.ndarray:
     try:
         w = np.asarray(waypoints, dtype=float)
@@ -60,6 +78,7 @@ def _clean_waypoints(waypoints) -> np.ndarray:
     if not np.isfinite(w).all():
         bad = int(np.flatnonzero(~np.isfinite(w).all(axis=1))[0])
         raise InputError(("waypoints", bad), f"coordinates must be finite, got {w[bad].tolist()}")
+    check_spacing(w)
     keep = np.concatenate([[True], np.linalg.norm(np.diff(w, axis=0), axis=1) > 1e-9])
     w = w[keep]
     if len(w) < 2:
@@ -93,14 +112,20 @@ def _tan_gamma(limits: Limits) -> float | None:
     return math.tan(limits.gamma_max) if limits.gamma_max < math.pi / 2 - 1e-9 else None
 
 
-def check_least_duration(points, limits: Limits, dt: float, field="waypoints"):
+def check_least_duration(points, limits: Limits, dt: float, field="waypoints", hover_s: float = 0.0,
+                         hover_field=None):
     """InputError before any work when the straight lines between the points (M, 3) m take
     more samples every ``dt`` s than a trajectory may have (MAX_SAMPLES), flown as fast as the
     limits allow from rest to rest: at least length / v_max, and 2 sqrt(length / a_max) (the
     acceleration along the path is bounded by a_max), a lower bound on any flight through them.
-    ``field`` is the field the message names."""
+    ``field`` is the field the message names; hover_s: seconds of hovering besides (named
+    ``hover_field`` when they are the most of it)."""
     length = float(np.linalg.norm(np.diff(np.asarray(points, float), axis=0), axis=1).sum())
-    least_s = max(length / limits.v_max, 2.0 * math.sqrt(length / limits.a_max))
+    flight_s = max(length / limits.v_max, 2.0 * math.sqrt(length / limits.a_max))
+    least_s = flight_s + hover_s
+    if least_s / dt > MAX_SAMPLES and hover_s > flight_s:
+        raise InputError(hover_field, f"{hover_s:.4g} s of hovering and at least {flight_s:.4g} s of flight: "
+                                      f"{least_s / dt:.3g} samples every {dt:g} s, more than {MAX_SAMPLES}")
     if least_s / dt > MAX_SAMPLES:
         raise InputError(field, f"{length:.4g} m of path takes at least {least_s:.4g} s at v_max {limits.v_max:g} m/s "
                                 f"and a_max {limits.a_max:g} m/s^2: {least_s / dt:.3g} samples every {dt:g} s, more "

@@ -384,7 +384,7 @@ def world_from_spec(spec, name: str = "world") -> World:
 
 
 def _scenario(scenario, options: dict, name: str) -> World:
-    if scenario not in SCENARIOS:
+    if not isinstance(scenario, str) or scenario not in SCENARIOS:
         raise InputError((name, "scenario"), f"unknown scenario {scenario!r} (known: {', '.join(SCENARIOS)})")
     allowed = {"warehouse": set(), "city": {"seed", "n_buildings"}, "delivery": {"seed", "n_buildings"}}[scenario]
     unknown = sorted(set(options) - allowed)

@@ -36,7 +36,7 @@ def test_round_trip_through_a_dict():
         ({"safety_distance": -0.1}, r"limits.safety_distance: must be >= 0"),
         ({"h_min": 5, "h_max": 4}, r"limits.h_min \(5\) must be below h_max \(4\)"),
         ({"h_min": 5}, r"limits.h_max: an altitude band needs both ends: h_min is given, h_max is not"),
-        ({"uav_size": [1, 1]}, r"limits.uav_size: expected 3 numbers > 0"),
+        ({"uav_size": [1, 1]}, r"limits.uav_size: expected 3 numbers in \(0, 100\] m"),
         ({"v_max": True}, r"limits.v_max: expected a number, got True"),
         ([1, 2], r"limits: expected an object"),
     ],

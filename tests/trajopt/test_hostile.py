@@ -464,3 +464,121 @@ def test_a_batch_runs_on_a_dask_cluster_and_this_process_writes_the_results(tmp_
 def test_strings_and_booleans_are_not_taken_for_numbers(task, field):
     code, err, _ = _run(_task(**task))
     assert code == 2 and err[0].startswith(f"error: {field}: expected a number"), err
+
+
+# ------------------------------------------------------------------ the second hostile review
+def test_waypoints_a_micrometre_apart_are_an_input_error_not_a_wild_flight():
+    # a 10 m route through a 1e-6 m first segment once flew out to x = 944 m with every bound "held"
+    code, err, doc = _run(_task(waypoints=[[0, 0, 1], [1e-6, 0, 1], [10, 0, 1]]))
+    assert code == 2 and err[0].startswith("error: waypoints[1]: 1e-06 m from the point before it"), err
+    with pytest.raises(InputError, match=r"waypoints\[1\]"):
+        __import__("trajopt").optimize([[0, 0, 1], [0.005, 0, 1], [10, 0, 1]], Limits())
+    code, err, doc = _run(_task(waypoints=[[0, 0, 1], [0, 0, 1], [10, 0, 1]]))  # the same point: one visit
+    assert code == 0 and doc["samples"]["p"][-1][0] == pytest.approx(10.0)
+
+
+def test_map_files_are_refused_before_their_parsing_or_decoding_passes_the_memory_cap(tmp_path):
+    import imageio.v3 as iio
+
+    from constraints.budget import set_memory_cap
+    from trajopt.maps import read_movingai, read_ros_map
+
+    vox = tmp_path / "v.3dmap"
+    vox.write_text("voxel 64 64 64\n" + "".join(f"{i % 64} {i // 64 % 64} {i // 4096}\n" for i in range(200_000)))
+    iio.imwrite(tmp_path / "m.png", np.full((3000, 3000, 3), 254, np.uint8))  # all free: a small PNG
+    (tmp_path / "m.yaml").write_text("image: m.png\nresolution: 1.0\norigin: [0, 0, 0]\n")
+    set_memory_cap(8 * 2**20)
+    try:
+        with pytest.raises(InputError, match="reading v.3dmap would need"):
+            read_movingai(vox)
+        with pytest.raises(InputError, match="decoding the 3000 x 3000 map image would need"):
+            read_ros_map(tmp_path / "m.yaml")
+    finally:
+        set_memory_cap(None)
+    assert read_movingai(vox).grid.occupied.sum() == 200_000
+
+
+def _checkerboard(path: Path, n: int):
+    rows = ["".join("@" if (i + j) % 2 else "." for i in range(n)) for j in range(n)]
+    path.write_text(f"type octile\nheight {n}\nwidth {n}\nmap\n" + "\n".join(rows) + "\n")
+
+
+def test_a_batch_task_stuck_in_reading_its_map_stops_at_the_time_limit(tmp_path):
+    tasks, out = tmp_path / "tasks", tmp_path / "out"
+    tasks.mkdir()
+    _checkerboard(tasks / "checker.map", 512)  # 131 000 boxes: seconds of reading and inflating
+    (tasks / "checker.json").write_text(json.dumps({"waypoints": [[0.5, 1.5, 0.5], [2.5, 1.5, 0.5]],
+                                                    "world": {"movingai": "checker.map"}}))
+    warm = tmp_path / "warm"  # the same stages on a small map first: compiling a kernel is not the task's time
+    warm.mkdir()
+    _checkerboard(warm / "checker.map", 16)
+    (warm / "checker.json").write_text((tasks / "checker.json").read_text())
+    solve_main(["--batch", str(warm), "--out", str(tmp_path / "warm_out")])
+    t0 = time.perf_counter()
+    assert solve_main(["--batch", str(tasks), "--out", str(out), "--time-limit", "1"]) == 3
+    assert time.perf_counter() - t0 < 1.0 + 1.0 + 0.5
+    (row,) = _log(out)
+    assert row["exit"] == 3 and "time limit 1 s reached in" in row["message"]
+
+
+def test_a_batch_never_replaces_its_task_files(tmp_path):
+    tasks = tmp_path / "tasks"
+    _write_batch(tasks, n_good=2, n_bad=0, n_impossible=0)
+    before = {f.name: f.read_text() for f in tasks.iterdir()}
+    capture = io.StringIO()
+    with contextlib.redirect_stderr(capture):
+        code = solve_main(["--batch", str(tasks), "--out", str(tasks)])
+    assert code == 2 and "--out" in capture.getvalue() and "would replace" in capture.getvalue()
+    assert {f.name: f.read_text() for f in tasks.iterdir()} == before
+
+
+def test_an_output_never_replaces_a_map_file_the_task_reads(tmp_path):
+    _checkerboard(tmp_path / "small.map", 8)
+    text = (tmp_path / "small.map").read_text()
+    task = tmp_path / "t.json"
+    task.write_text(json.dumps({"waypoints": [[0.5, 0.5, 0.5], [6.5, 0.5, 0.5]], "world": {"movingai": "small.map"}}))
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        code = solve_main([str(task), "-o", str(tmp_path / "small.map")])
+    assert code == 2 and "is a map file the task reads" in err.getvalue()
+    assert (tmp_path / "small.map").read_text() == text
+
+
+LONG = "a" * 300
+
+
+@pytest.mark.parametrize("task, words", [
+    ({"world": "warehouse", "waypoints": [[5, 5, 1], [50, 50, 1.5]], "planner": {"algorithm": ["hybrid"]}},
+     "planner.algorithm: unknown"),
+    ({"world": {"scenario": ["city"]}, "waypoints": [[100, 100, 30], [900, 900, 30]]}, "world.scenario: unknown"),
+    ({"world": "warehouse", "waypoints": [[5, 5, 1], [50, 50, 1.5]], "planner": {"seed": 10**20}}, "planner.seed"),
+    ({"world": "warehouse", "waypoints": [[5, 5, 1], [50, 50, 1.5]], "planner": {"influence": 1e300}},
+     "planner.influence"),
+    ({"world": "warehouse", "waypoints": [[5, 5, 1], [50, 50, 1.5]],
+      "planner": {"algorithm": "improved_astar", "step_divisor": 10**20}}, "planner.step_divisor"),
+    ({"world": "warehouse", "waypoints": [[5, 5, 1], [50, 50, 1.5]], "limits": {"uav_size": [1e300, 1, 1]}},
+     "limits.uav_size"),
+    ({"world": "delivery", "mission": {"hover_s": 1e300}}, "mission.hover_s"),
+    ({"world": "delivery", "mission": {"hover_s": 80_000}}, "mission.hover_s: 4.8e+05 s of hovering"),
+    ({"world": {"size": [1e300, 1e300, 1e300], "resolution": 1e300}, "waypoints": [[1, 1, 1], [9, 9, 1]]},
+     "world.size: expected at most"),
+    ({"world": {"movingai": f"{LONG}.map"}, "waypoints": [[0, 0, 1], [10, 0, 1]]}, "cannot use a file"),
+])
+def test_bad_values_the_second_review_found_are_input_errors(task, words):
+    code, err, _ = _run(json.dumps(task).encode())
+    assert code == 2 and err[0].startswith("error: " + words), err
+
+
+def test_a_lone_surrogate_and_a_file_name_too_long_are_input_errors(tmp_path):
+    code, err, _ = _run(b'{"waypoints": [[0, 0, 1], [10, 0, 1]], "world": {"movingai": "\\ud800.map"}}')
+    assert code == 2 and err[0].startswith("error: world.movingai: holds a lone surrogate"), err
+    (tmp_path / "t.json").write_text(json.dumps({"waypoints": [[0, 0, 1], [10, 0, 1]]}))
+    for argv in ([str(tmp_path / f"{LONG}.json")], [str(tmp_path / "t.json"), "-o", str(tmp_path / f"{LONG}.json")],
+                 ["--batch", str(tmp_path / LONG), "--out", str(tmp_path / "out")]):
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err):
+            assert solve_main(argv) == 2
+        assert err.getvalue().startswith("error: cannot use a file: [Errno 36] File name too long")
+    code, err, _ = _run(_task(waypoints=[[0, 0, 1], [10, 0, 1]]), "--qgc", str(tmp_path / "q.plan"),
+                        "--origin", "45,10,1e308")
+    assert code == 2 and "--origin" in err[0]

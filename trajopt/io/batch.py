@@ -28,13 +28,14 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-from constraints import InputError
+from constraints import InputError, TimeLimitError
 
 from ..evaluation.execute import cluster_client
 from ..maps import map_files
 from .exits import EXIT_INFEASIBLE, EXIT_INPUT, EXIT_INTERNAL, EXIT_OK, exit_code
 from .files import write_all
 from .output import document_text, output_document
+from .signals import alarm
 from .task import is_map, read_task, sample_estimate, solve
 
 __all__ = ["task_files", "run_batch", "fingerprint", "solve_one", "EXECUTORS", "LOG_NAME"]
@@ -103,7 +104,9 @@ def solve_one(task_path: str, dt: float, time_limit_s, print_: str | None) -> tu
     try:
         task = read_task(task_path)
         sample_estimate(task, dt)
-        sol = solve(task, time_limit_s)
+        limit = min([v for v in (task.get("time_limit_s"), time_limit_s) if v is not None], default=None)
+        with alarm(limit):  # the backstop of the command line, in this worker's main thread
+            sol = solve(task, limit)
         doc = output_document(sol, task.get("waypoints", []), dt)
         doc["batch"] = {"task": str(task_path), "fingerprint": print_}
         return ({"name": name, "exit": EXIT_OK, "message": "", "planning_time_s": sol.planning_time_s},
@@ -115,6 +118,8 @@ def solve_one(task_path: str, dt: float, time_limit_s, print_: str | None) -> tu
 
 
 def _failed(name: str, e: BaseException, spent: float) -> dict:
+    if isinstance(e, SystemError) and isinstance(e.__context__, TimeLimitError):
+        e = e.__context__  # the timer fired inside a compiled kernel, which reports it so
     code = exit_code(e)
     msg = str(e).splitlines()[0] if str(e) else type(e).__name__
     if code == EXIT_INTERNAL:
@@ -154,6 +159,24 @@ def _run_dask(jobs, workers, scheduler):
 EXECUTORS = {"local": _run_local, "processes": _run_processes, "dask": _run_dask}
 
 
+def _check_no_input_replaced(files, out: Path):
+    """InputError before any work when a result (OUTDIR/<name>.json) or the log would replace
+    a task file or a map file a task reads (--out the tasks' own folder, say)."""
+    targets = {(out / f"{f.stem}.json").resolve(): f"the result of {f.name}" for f in files}
+    targets[(out / LOG_NAME).resolve()] = "the log"
+    for f in files:
+        inputs = [f]
+        try:
+            world = read_task(str(f)).get("world")
+            inputs += [Path(m) for m in map_files(world)] if is_map(world) else []
+        except (InputError, AttributeError):
+            pass  # a bad task: its own line says why
+        for path in inputs:
+            what = targets.get(path.resolve())
+            if what is not None:
+                raise InputError("--out", f"{out}: {what} would replace {path} (a task or map file); give another folder")
+
+
 def _append(log: Path, row: dict):
     line = (json.dumps(row, separators=(",", ":")) + "\n").encode()
     fd = os.open(log, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
@@ -175,6 +198,7 @@ def run_batch(pattern: str, out_dir: str, dt: float = 0.05, time_limit_s=None, w
         raise InputError("--out", f"{out} is a file, expected a folder")
     out.mkdir(parents=True, exist_ok=True)
     log = out / LOG_NAME
+    _check_no_input_replaced(files, out)
     prints = {f: fingerprint(f, dt) for f in files}
     state = {f: _done(out / f"{f.stem}.json", prints[f]) for f in files}
     todo = [f for f in files if state[f] != "done"]

@@ -11,26 +11,25 @@ a point in an obstacle, or bounds that cannot all hold); 1 anything else.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import math
-import signal
 import sys
-import threading
 import traceback
 import warnings
 from pathlib import Path
 
 from constraints import InputError, TimeLimitError
-from constraints.budget import MAX_TIME_LIMIT_S, current_stage
+from constraints.budget import MAX_TIME_LIMIT_S
 
 from . import evaluate_cmd, exports, html, render, robustness_cmd
+from ..maps import map_files
 from .exports import parse_origin
 from .exits import EXIT_CODES, EXIT_INFEASIBLE, EXIT_INPUT, EXIT_INTERNAL, EXIT_OK, exit_code  # noqa: F401  (re-exported)
 from .exits import Parser as _Parser, parse as _parse
 from .files import check_targets, write_all
+from .signals import alarm, interrupts
 from .output import csv_text, document_text, figure_png, output_document
 from .batch import run_batch
-from .task import read_task, sample_estimate, solve
+from .task import is_map, read_task, sample_estimate, solve
 
 __all__ = ["main", "solve_main", "exit_code", "EXIT_OK", "EXIT_INTERNAL", "EXIT_INPUT", "EXIT_INFEASIBLE"]
 
@@ -163,6 +162,10 @@ def _run_solve(args) -> int:
             if exports[flag] and origin is None:
                 raise InputError(flag, "needs --origin LAT,LON,ALT (the world is local ENU metres)")
         task = read_task(args.task)
+        world = task.get("world") if isinstance(task, dict) else None
+        if is_map(world):  # no output may replace a map file the task reads
+            check_targets({"-o": args.output, "--csv": args.csv, "--plot": args.plot, **exports},
+                          inputs=[args.task, *((m, "a map file the task reads") for m in map_files(world))])
         sample_estimate(task, args.dt)
         limit = min([v for v in (task.get("time_limit_s"), args.time_limit) if v is not None], default=None)
         with alarm(limit):
@@ -198,7 +201,8 @@ def _run_solve(args) -> int:
             print("error: the task needs more memory than this machine gives it (lower the resolution, the "
                   "number of points, or the limits that make a long flight)", file=sys.stderr)
         elif code == EXIT_INPUT:
-            print(f"error: {one_line(str(e))}", file=sys.stderr)
+            what = "cannot use a file: " if isinstance(e, OSError) else ""
+            print(f"error: {what}{one_line(str(e))}", file=sys.stderr)
         elif code == EXIT_INFEASIBLE:
             print(f"cannot be done: {one_line(str(e))}", file=sys.stderr)
         else:
@@ -216,47 +220,6 @@ def one_line(text: str) -> str:
     return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
-@contextlib.contextmanager
-def interrupts():
-    """SIGTERM as Ctrl-C while the block runs: the outputs are written all or none, so either
-    leaves no partial file."""
-    def stop(signum, frame):
-        raise KeyboardInterrupt
-
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    old = signal.signal(signal.SIGTERM, stop)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, old)
-
-
-#: how long after the time limit the timer interrupts a step that did not stop by itself (s)
-ALARM_GRACE_S = 0.5
-
-
-@contextlib.contextmanager
-def alarm(limit_s):
-    """A timer that interrupts planning limit_s seconds from now (the stages' own checks stop
-    it between steps; this stops a long step), raising TimeLimitError naming the stage."""
-    if limit_s is None or threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def ring(signum, frame):
-        raise TimeLimitError(limit_s, current_stage())
-
-    old = signal.signal(signal.SIGALRM, ring)
-    # a backstop: the stages' checks and the solvers' own limits (set from the same deadline)
-    # stop first, cleanly; the timer only ends a step that ignores both
-    signal.setitimer(signal.ITIMER_REAL, float(limit_s) + ALARM_GRACE_S)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0.0)
-        signal.signal(signal.SIGALRM, old)
 
 
 def _run_batch(args) -> int:

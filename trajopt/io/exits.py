@@ -4,6 +4,7 @@ answers a bad argument with one line and exit 2 (shared by every subcommand)."""
 from __future__ import annotations
 
 import argparse
+import errno
 
 from constraints import InfeasibleError, InputError
 
@@ -16,11 +17,19 @@ EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_INFEASIBLE = 0, 1, 2, 3
 EXIT_CODES = ((InfeasibleError, EXIT_INFEASIBLE), (InputError, EXIT_INPUT), (MemoryError, EXIT_INPUT))
 
 
+#: what the system says of a path that cannot be used (too long, missing, not allowed, a file
+#: where a folder should be, a full disk): the input's or the machine's problem, not a bug
+FILE_ERRNOS = {errno.ENAMETOOLONG, errno.ENOENT, errno.EACCES, errno.EPERM, errno.ENOTDIR, errno.EISDIR, errno.ELOOP,
+               errno.EROFS, errno.ENOSPC, errno.EDQUOT, errno.EEXIST, errno.EINVAL, errno.EXDEV}
+
+
 def exit_code(exc: BaseException) -> int:
-    """The exit status of an error, by its class."""
+    """The exit status of an error, by its class (an OSError about a path: bad input)."""
     for cls, code in EXIT_CODES:
         if isinstance(exc, cls):
             return code
+    if isinstance(exc, OSError) and exc.errno in FILE_ERRNOS:
+        return EXIT_INPUT
     return EXIT_INTERNAL
 
 

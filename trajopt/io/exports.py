@@ -43,8 +43,9 @@ def parse_origin(text, name: str = "--origin") -> tuple[float, float, float]:
         lat, lon, alt = (float(v) for v in str(text).split(","))
     except ValueError:
         raise InputError(name, f"expected LAT,LON,ALT (degrees, degrees, metres), got {text!r}") from None
-    if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0 and math.isfinite(alt)):
-        raise InputError(name, f"latitude in [-90, 90], longitude in [-180, 180], a finite altitude; got {text!r}")
+    if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0 and abs(alt) <= 1e5):
+        raise InputError(name, f"latitude in [-90, 90], longitude in [-180, 180], an altitude in [-1e5, 1e5] m; got "
+                               f"{text!r}"[:200])
     return lat, lon, alt
 
 

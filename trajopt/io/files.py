@@ -13,12 +13,17 @@ __all__ = ["check_targets", "write_all"]
 
 def check_targets(targets: dict, inputs=()):
     """Fail before any work is written: every output must be a regular file (or a new name) in
-    an existing folder, no two outputs the same file, and none of them an input."""
-    seen = {Path(p).resolve(): "the task file" for p in inputs if p}
+    an existing folder, no two outputs the same file, and none of them an input. inputs: the
+    task file's path, or (path, what it is) pairs (a map file the task reads)."""
+    pairs = [(p, "the task file") if not isinstance(p, tuple) else p for p in inputs if p]
+    read = {Path(p).resolve(): what for p, what in pairs}
+    seen = {}
     for option, path in targets.items():
         if path is None:
             continue
         key = Path(path).resolve()
+        if key in read:
+            raise InputError(option, f"{path} is {read[key]}: an output never replaces an input")
         if key in seen:
             raise InputError(option, f"{path} is also the file of {seen[key]}")
         seen[key] = option

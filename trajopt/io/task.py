@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from constraints import InputError, Limits, time_limit
+from constraints import InputError, Limits, check_time, time_limit
 from constraints.budget import CAPS, MAX_TIME_LIMIT_S
 
 from ..mission import MissionOptions, MissionResult, plan_mission
@@ -60,6 +60,25 @@ def _depth(value, limit: int) -> int:
     return deepest
 
 
+def _not_unicode(value):
+    """The field path of the first string that is not Unicode text (JSON allows an escaped lone
+    surrogate, which no file name or output can hold): the value's field, or the object that
+    holds such a field name; else None."""
+    stack = [(value, ())]
+    while stack:
+        v, at = stack.pop()
+        items = v.items() if isinstance(v, dict) else enumerate(v) if isinstance(v, list) else ()
+        for k, x in items:
+            for s in (k, x):
+                if isinstance(s, str):
+                    try:
+                        s.encode("utf-8")
+                    except UnicodeEncodeError:
+                        return (at or ("task",)) if s is k and s is not x else at + (k,)
+            stack.append((x, at + (k,)))
+    return None
+
+
 def read_task(path: str) -> dict:
     """The task in a file, checked (:func:`parse_task`); InputError naming the file (a file
     over the size cap, not UTF-8 text, not JSON, or nested deeper than any real task)."""
@@ -86,6 +105,9 @@ def read_task(path: str) -> dict:
         raise InputError(path, f"JSON nested deeper than {CAPS['json_depth']} levels") from None
     except ValueError as e:  # an integer of thousands of digits, which Python refuses to convert
         raise InputError(path, f"not a task: {str(e).splitlines()[0][:80]}") from None
+    bad = _not_unicode(task)
+    if bad is not None:
+        raise InputError(bad, "holds a lone surrogate (\\ud800-\\udfff escaped alone): not Unicode text")
     if _depth(task, CAPS["json_depth"]) > CAPS["json_depth"]:
         raise InputError(path, f"JSON nested deeper than {CAPS['json_depth']} levels (a task nests 4 deep)")
     if not isinstance(task, (dict, list)):
@@ -187,6 +209,7 @@ def _solve(task: dict) -> Solution:
     if is_delivery(task.get("world")):
         return _solve_mission(task)
     t0 = time.perf_counter()
+    check_time("world (building it or reading its map)")
     world = world_of(task["world"]) if "world" in task else None
     limits = Limits.from_dict(task.get("limits"))
     if world is not None:

@@ -57,6 +57,11 @@ def _rings(geometry, where) -> list:
         raise InputError(where, "polygon coordinates must be rings of [x, y] positions") from None
 
 
+#: the tallest building and the highest ceiling a footprint map may have (m): far above any
+#: building or drone flight (a 1e300 m tower made a grid of 1e300 cells)
+MAX_HEIGHT_M = 10_000.0
+
+
 def read_geojson(path, resolution: float = 5.0, origin=None, height_property: str = "height", name: str | None = None,
                  ceiling: float | None = None):
     """The :class:`~trajopt.worlds.World` of a GeoJSON of buildings at ``resolution`` m:
@@ -79,8 +84,8 @@ def read_geojson(path, resolution: float = 5.0, origin=None, height_property: st
         where = f"{path}: features[{i}]"
         props = (f or {}).get("properties") or {}
         h = props.get(height_property)
-        if isinstance(h, bool) or not isinstance(h, (int, float)) or not math.isfinite(h) or h <= 0:
-            raise InputError(where, f"needs a height property {height_property!r} > 0 (m), got {h!r}")
+        if isinstance(h, bool) or not isinstance(h, (int, float)) or not math.isfinite(h) or not 0 < h <= MAX_HEIGHT_M:
+            raise InputError(where, f"needs a height property {height_property!r} in (0, {MAX_HEIGHT_M:g}] m, got {h!r}")
         for k, ring in enumerate(_rings(f.get("geometry"), where)):
             if to_enu is not None:
                 e, n = to_enu(ring[:, 0], ring[:, 1])
@@ -96,6 +101,8 @@ def read_geojson(path, resolution: float = 5.0, origin=None, height_property: st
     hi = np.max([p.ring.max(axis=0) for p in prisms], axis=0) + MARGIN_M
     lo = np.floor(lo / r) * r
     n_xy = np.ceil((hi - lo) / r).astype(int)
+    if ceiling is not None and not float(ceiling) <= MAX_HEIGHT_M:
+        raise InputError("ceiling", f"expected at most {MAX_HEIGHT_M:g} m, got {ceiling!r}")
     top = max(p.z_high for p in prisms) + MARGIN_M if ceiling is None else float(ceiling)
     nz = max(1, int(math.ceil(top / r)))
     if float(n_xy[0]) * n_xy[1] * nz > MAX_MAP_CELLS:

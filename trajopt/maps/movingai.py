@@ -11,12 +11,14 @@ A ``.3dmap`` is ``voxel X Y Z`` and one line ``x y z`` per occupied voxel.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from constraints import InputError
+from constraints.budget import check_memory
 
 from .raster import MAX_MAP_CELLS, world_from_cells
 from .source import as_path, read_text
@@ -71,9 +73,15 @@ def _map_cells(path: Path, text: str) -> np.ndarray:
     return (~free).T[:, :, None]  # (x, y, 1)
 
 
+#: what parsing a voxel list holds per byte of its text: the int64 numbers (at most 4 bytes a
+#: byte: "0 0 0" is 6 bytes for 3 numbers) and the text itself
+VOXEL_BYTES_PER_BYTE = 6
+_NOT_VOXELS, _DIGIT = re.compile(r"[^0-9 \t\r\n]"), re.compile(r"[0-9]")
+
+
 def _voxel_cells(path: Path, text: str) -> np.ndarray:
-    lines = text.splitlines()
-    head = lines[0].split() if lines else []
+    first, _, body = text.partition("\n")  # the head line; the body is left to numpy
+    head = first.split()
     if len(head) != 4 or head[0] != "voxel":
         raise InputError(str(path), "not a Moving AI voxel map: the first line must be 'voxel X Y Z'")
     try:
@@ -82,11 +90,15 @@ def _voxel_cells(path: Path, text: str) -> np.ndarray:
         raise InputError(str(path), "the first line must be 'voxel X Y Z' with whole numbers") from None
     if min(dims) < 1 or np.prod(dims, dtype=float) > MAX_MAP_CELLS:
         raise InputError(str(path), f"a {dims} voxel map is empty or too large (at most {MAX_MAP_CELLS:.3g} cells)")
-    body = "\n".join(lines[1:])
-    try:
-        vox = np.array(body.split(), dtype=np.int64).reshape(-1, 3) if body.strip() else np.zeros((0, 3), np.int64)
-    except ValueError:
-        raise InputError(str(path), "each voxel line must be three whole numbers 'x y z'") from None
+    # parsed by numpy, 8 bytes a number (a list of Python strings took 30 bytes a byte of file)
+    check_memory(VOXEL_BYTES_PER_BYTE * len(body) + float(np.prod(dims, dtype=float)) * 2, f"reading {path.name}",
+                 str(path))
+    if _NOT_VOXELS.search(body):
+        raise InputError(str(path), "each voxel line must be three whole numbers 'x y z'")
+    vox = np.fromstring(body, dtype=np.int64, sep=" ") if _DIGIT.search(body) else np.zeros(0, np.int64)
+    if len(vox) % 3:
+        raise InputError(str(path), "each voxel line must be three whole numbers 'x y z'")
+    vox = vox.reshape(-1, 3)
     if len(vox) and ((vox < 0).any() or (vox >= np.array(dims)).any()):
         i = int(np.flatnonzero(((vox < 0) | (vox >= np.array(dims))).any(axis=1))[0])
         raise InputError(str(path), f"voxel {vox[i].tolist()} (line {i + 2}) lies outside {list(dims)}")

@@ -18,6 +18,7 @@ import numpy as np
 import yaml
 
 from constraints import InputError
+from constraints.budget import check_memory
 
 from .raster import MAX_MAP_CELLS, world_from_cells
 from .source import as_path, check_file, read_text
@@ -25,14 +26,21 @@ from .source import as_path, check_file, read_text
 __all__ = ["read_ros_map", "occupancy"]
 
 
+#: what turning a decoded image into occupancy holds per pixel besides the image: the float32
+#: grey plane, the comparison's bools and the flipped copy
+IMAGE_BYTES_PER_PIXEL = 8
+
+
 def occupancy(image: np.ndarray, negate: bool, occupied_thresh: float, free_thresh: float) -> np.ndarray:
     """(rows, cols) bool occupied (unknown included) of a map_server image."""
-    img = np.asarray(image, float)
-    if img.ndim == 3:
-        img = img[..., :3].mean(axis=2)
+    img = np.asarray(image)
+    # one float32 plane (grey levels to 65535 are exact in it); p < free_thresh is compared as
+    # a grey level, so no plane of p is made
+    img = img[..., :3].mean(axis=2, dtype=np.float32) if img.ndim == 3 else img.astype(np.float32, copy=False)
     scale = 255.0 if img.max(initial=0) <= 255 else 65535.0
-    p = img / scale if negate else (scale - img) / scale
-    return ~(p < free_thresh)  # occupied or unknown
+    if negate:  # p = img / scale
+        return ~(img < free_thresh * scale)
+    return ~(img > (1.0 - free_thresh) * scale)  # p = (scale - img) / scale; occupied or unknown
 
 
 def _number(meta, key, path, default=None):
@@ -76,7 +84,16 @@ def read_ros_map(yaml_path, height: float | None = None, name: str | None = None
     except InputError as e:
         raise InputError(str(path), f"its image {image_path}: {e.problem}") from None
     try:
+        props = iio.improps(image_path)  # the header: the size before any pixel is decoded
+        shape = tuple(props.shape)
+        if len(shape) not in (2, 3) or shape[0] * shape[1] > MAX_MAP_CELLS:
+            raise InputError(str(image_path), f"an image of shape {shape} is not a map or is too large")
+        pixels = float(shape[0]) * shape[1]
+        check_memory(pixels * (float(np.prod(shape[2:], dtype=float)) * props.dtype.itemsize + IMAGE_BYTES_PER_PIXEL),
+                     f"decoding the {shape[1]} x {shape[0]} map image", str(image_path))
         img = iio.imread(image_path)
+    except InputError:
+        raise
     except Exception as e:  # a broken or truncated image: the reader's own words
         raise InputError(str(image_path), f"cannot be read as an image ({type(e).__name__}: {e})") from None
     if img.ndim not in (2, 3) or img.shape[0] * img.shape[1] > MAX_MAP_CELLS:

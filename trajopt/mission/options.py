@@ -49,11 +49,12 @@ class MissionOptions:
         for name in ("stop_at_deliveries", "vertical_columns"):
             if not isinstance(getattr(self, name), bool):
                 raise InputError(("mission", name), f"expected true or false, got {getattr(self, name)!r}")
-        for name, lo in (("hover_s", 0.0), ("boundary_margin", 0.5)):
+        for name, lo, hi in (("hover_s", 0.0, 86_400.0), ("boundary_margin", 0.5, 1_000.0)):  # a day; a km
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < lo:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
                 why = "the column needs room to turn between vertical and level flight" if lo else ""
-                raise InputError(("mission", name), f"expected a number >= {lo:g}, got {v!r}" + (f" ({why})" if why else ""))
+                raise InputError(("mission", name), f"expected a number in [{lo:g}, {hi:g}], got {v!r}"
+                                 + (f" ({why})" if why and v < lo else ""))
             object.__setattr__(self, name, float(v))
         if self.hover_s > 0 and not self.stop_at_deliveries:
             raise InputError(("mission", "hover_s"), "a hover needs stop_at_deliveries true")

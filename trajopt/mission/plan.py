@@ -18,7 +18,7 @@ from constraints import (
 )
 
 from ..corridor import Corridor, build_corridor
-from ..optimizer import check_least_duration, check_range, optimize
+from ..optimizer import MIN_WAYPOINT_SPACING, check_least_duration, check_range, optimize
 from ..route import search_path
 from ..trajectory import Trajectory
 from .boundary import boundary_box
@@ -118,16 +118,18 @@ def validate(world, limits: Limits, options: MissionOptions, deliveries, dt_chec
     fields = [("waypoints", i) if deliveries is not None else ("mission", "route", i) for i in range(len(route))]
     stops = [(None, takeoff)] + list(zip(fields, route)) + [(None, takeoff)]
     for (fa, a), (fb, b) in zip(stops[:-1], stops[1:]):
-        if np.linalg.norm(np.asarray(a) - np.asarray(b)) < 1e-6:
+        if np.linalg.norm(np.asarray(a) - np.asarray(b)) < MIN_WAYPOINT_SPACING:
             here, other = (fb, fa) if fb is not None else (fa, fb)
             what = "the take-off point" if other is None else _point_label(other, route_names, deliveries is None)
             name = f"{route_names[here[-1]]!r} is " if deliveries is None else ""
-            raise InputError(here, f"{name}the same point as {what} ({np.asarray(b).tolist()}); each delivery point "
-                                   "must differ from the point before it and from the take-off point")
+            raise InputError(here, f"{name}within {MIN_WAYPOINT_SPACING:g} m of {what} ({np.asarray(b).tolist()}); each delivery point "
+                                   f"must be at least {MIN_WAYPOINT_SPACING:g} m from the point before it and from the "
+                                   "take-off point")
     # the whole mission in straight lines: a lower bound on its length and (at v_max) its time
     tour = np.vstack([start, indoor_goal, transition, takeoff, *route, takeoff, transition, indoor_goal, start])
     check_range(tour, limits)
-    check_least_duration(tour, limits, dt_check, ("limits", "v_max"))
+    hover = options.hover_s * len(route) if options.stop_at_deliveries else 0.0
+    check_least_duration(tour, limits, dt_check, ("limits", "v_max"), hover, ("mission", "hover_s"))
     exit_climb = math.degrees(Kinematics((transition - indoor_goal)[None]).climb_angle[0])
     if exit_climb > limits.gamma_max_deg + 1e-9:
         raise InfeasibleError(f"climb_angle: the exit from the indoor goal {indoor_goal.tolist()} to the transition point "

@@ -1,0 +1,57 @@
+"""Signals on the command line: SIGTERM taken as Ctrl-C, and the timer that backs up the time
+limit (a step in compiled code that ignores the stages' checks and its own solver limit is
+interrupted when it hands control back). Both act only in a process's main thread."""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+
+from constraints import TimeLimitError
+from constraints.budget import current_stage
+
+__all__ = ["interrupts", "alarm", "ALARM_GRACE_S"]
+
+
+@contextlib.contextmanager
+def interrupts():
+    """SIGTERM as Ctrl-C while the block runs: the outputs are written all or none, so either
+    leaves no partial file."""
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+#: how long after the time limit the timer interrupts a step that did not stop by itself (s)
+ALARM_GRACE_S = 0.5
+
+
+@contextlib.contextmanager
+def alarm(limit_s):
+    """A timer that interrupts planning limit_s seconds from now (the stages' own checks stop
+    it between steps; this stops a long step), raising TimeLimitError naming the stage."""
+    if limit_s is None or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def ring(signum, frame):
+        raise TimeLimitError(limit_s, current_stage())
+
+    old = signal.signal(signal.SIGALRM, ring)
+    # a backstop: the stages' checks and the solvers' own limits (set from the same deadline)
+    # stop first, cleanly; the timer only ends a step that ignores both
+    signal.setitimer(signal.ITIMER_REAL, float(limit_s) + ALARM_GRACE_S)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, old)
