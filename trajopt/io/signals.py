@@ -31,8 +31,9 @@ def interrupts():
         signal.signal(signal.SIGTERM, old)
 
 
-#: how long after the time limit the timer interrupts a step that did not stop by itself (s)
-ALARM_GRACE_S = 0.5
+#: how long after the time limit the timer interrupts a step that did not stop by itself (s),
+#: and how soon it rings again when that interruption was swallowed
+ALARM_GRACE_S, RING_AGAIN_S = 0.5, 0.02
 
 
 @contextlib.contextmanager
@@ -44,6 +45,9 @@ def alarm(limit_s):
         return
 
     def ring(signum, frame):
+        # rings again soon: an exception raised where Python ignores it (a gc callback, a
+        # __del__) is lost, and the step would run on; the block's end disarms the timer
+        signal.setitimer(signal.ITIMER_REAL, RING_AGAIN_S)
         raise TimeLimitError(limit_s, current_stage())
 
     old = signal.signal(signal.SIGALRM, ring)
