@@ -72,7 +72,7 @@ def _diagonal_distance(i, j, k, gi, gj, gk, c2, c3):
 
 
 @njit(cache=True)
-def _astar(blocked, dims, s, t, dflat, doff, cost, gflat, gstart, h_weight, state, g_best, parent, c2, c3):
+def _astar(blocked, dims, s, t, dflat, doff, cost, gflat, gstart, h_weight, state, g_best, parent, c2, c3, tie):
     """A* on a padded, flattened grid: a move is an index offset, the blocked border stops it,
     so the inner loop has no bounds checks and no index arithmetic beyond one add.
 
@@ -80,7 +80,8 @@ def _astar(blocked, dims, s, t, dflat, doff, cost, gflat, gstart, h_weight, stat
     and parent (N,) int32 come uninitialised from the caller: only the cells the search touches are written, so
     a short query on a huge grid costs memory for what it visits, not for the grid. c2, c3: the
     cost of a move along two and three axes in the heuristic (sqrt 2 and sqrt 3: the octile
-    distance; 1 and 1 with unit costs: the Chebyshev distance)."""
+    distance; 1 and 1 with unit costs: the Chebyshev distance). tie: +TIE orders equal f
+    towards smaller h (deeper nodes), -TIE towards larger h (see search.heap)."""
     NY, NZ = dims[1], dims[2]
     H = np.empty((4096, 2))
     start = (s[0] * NY + s[1]) * NZ + s[2]
@@ -135,7 +136,7 @@ def _astar(blocked, dims, s, t, dflat, doff, cost, gflat, gstart, h_weight, stat
                     h = (a + b) + (c2 - 2.0) * min(a, b)
                 else:
                     h = _diagonal_distance(i + doff[m, 0], j + doff[m, 1], k + doff[m, 2], tx, ty, tz, c2, c3)
-                size = heap_push(H, size, g2 + h_weight * h * (1.0 + TIE), n2)
+                size = heap_push(H, size, g2 + h_weight * h * (1.0 + tie), n2)
     if state[goal] != 2:
         return np.empty((0, 3), np.int64), np.inf, expanded
     return unwind(parent, start, goal, NY, NZ), g_best[goal], expanded
@@ -206,8 +207,12 @@ def astar_cells(occ, start_cell, goal_cell, corner_cutting: bool = False, level:
     # empty is malloc: its pages are only paid for where the search writes
     state = blocked.view(np.uint8) * np.uint8(3)
     g_best, parent = np.empty(n), np.empty(n, np.int32 if n < 2**31 - 1 else np.int64)
+    # with unit costs most f are equal: the deeper node first reaches cells by longer ways and
+    # pushes them again when a shorter one comes (324 669 pushes on the longest maze512 query);
+    # the shallower first reaches them by their shortest way (249 472): 20 % faster there
+    tie = -TIE if unit_cost else TIE
     cells, length, expanded = _astar(blocked, dims, s, t, dflat, off, cost, gflat, gstart, float(h_weight),
-                                     state, g_best, parent, c2, c3)
+                                     state, g_best, parent, c2, c3, tie)
     if len(cells):
         cells = cells - pad
     return cells, float(length), int(expanded)

@@ -5,7 +5,9 @@ one array keeps a row's key and node in the same cache line, and four children
 per node halve the depth; together they made A* about twice as fast as three parallel arrays
 with a binary heap (benchmarks/search.py, maze512). Ties are broken by the key itself: the
 planners push ``g + h * (1 + TIE)``, which orders equal f towards smaller h (deeper nodes) and
-shifts f by at most ``TIE * h``. What that costs: the path found is at most a relative
+shifts f by at most ``TIE * h`` (A* with unit costs pushes ``g + h * (1 - TIE)``: there nearly
+every f ties, and the shallower node first reaches each cell by its shortest way, so fewer
+cells are pushed twice). What that costs: the path found is at most a relative
 ``TIE`` (about 1e-9) longer than the optimum. On 2-D lattices it is exactly optimal as long as
 paths are shorter than about 2e4 cells (two distinct lengths a + b sqrt 2 differ by at least
 1 / (2 L)); in 3-D, lengths a + b sqrt 2 + c sqrt 3 can come closer than that, so only the
