@@ -145,14 +145,19 @@ def _run_processes(jobs, workers, scheduler):
 def _run_dask(jobs, workers, scheduler):
     from dask.distributed import as_completed as dask_completed  # heavy: only for a cluster
 
-    with cluster_client(scheduler, workers) as (client, _):
-        futures = {client.submit(solve_one, *job, pure=False): job for job in jobs}
-        for fut in dask_completed(list(futures)):
-            try:
-                yield fut.result()
-            except Exception as e:  # noqa: BLE001  (a worker lost: that task's line)
-                yield _failed(Path(futures[fut][0]).stem, e, 0.0), None
-            fut.release()
+    try:
+        with cluster_client(scheduler, workers) as (client, _):
+            futures = {client.submit(solve_one, *job, pure=False): job for job in jobs}
+            for fut in dask_completed(list(futures)):
+                try:
+                    yield fut.result()
+                except Exception as e:  # noqa: BLE001  (a worker lost: that task's line)
+                    yield _failed(Path(futures[fut][0]).stem, e, 0.0), None
+                fut.release()
+    except InputError as e:  # the cluster's own errors name its option: here that is --scheduler
+        if e.path[:1] != ("scheduler",):
+            raise
+        raise e.at("--scheduler") from None
 
 
 #: where a batch's tasks run: name -> function(jobs, workers, scheduler) yielding (row, text)
