@@ -23,22 +23,28 @@ from .moves import move_free
 __all__ = ["aco_cells"]
 
 
+#: ant steps one compiled call may take at most (a few tens of ms): the clock is checked between
+#: calls, so a time limit holds within a call even in one long iteration
+ANT_STEPS_PER_CALL = 200_000
+
+
 @njit(cache=True)
 def _seed(seed):
     np.random.seed(seed)
 
 
 @njit(cache=True)
-def _aco_iteration(occ, allowed_z, s, t, off, cost, guards, gstart, ants, alpha, beta, rho, q, elite, max_steps,
-                   tau, stamp, walk_cells, walk_moves, walk_len, walk_n, reached, best, best_moves, weights, counters,
-                   best_len):
-    """One iteration of the colony (the state lives in the arrays; counters = [best_n, steps,
-    walk id], best_len (1,)), so that the caller can check the time between iterations."""
+def _aco_walks(occ, allowed_z, s, t, off, cost, guards, gstart, a0, a1, alpha, beta, max_steps,
+               tau, stamp, walk_cells, walk_moves, walk_len, walk_n, reached, best, best_moves, weights, counters,
+               best_len):
+    """The walks of ants a0 .. a1 - 1 of an iteration (the state lives in the arrays; counters
+    = [best_n, steps, walk id], best_len (1,)), so that the caller can check the time between
+    groups of ants; :func:`_aco_deposit` ends the iteration."""
     nx, ny, nz = occ.shape
     K = off.shape[0]
     best_n, steps, sid = counters[0], counters[1], counters[2]
     goal_c = (t[0] * ny + t[1]) * nz + t[2]
-    for a in range(ants):
+    for a in range(a0, a1):
         sid += 1
         i, j, k = s[0], s[1], s[2]
         c = (i * ny + j) * nz + k
@@ -94,6 +100,15 @@ def _aco_iteration(occ, allowed_z, s, t, off, cost, guards, gstart, ants, alpha,
             best_len[0], best_n = length, n
             best[:n + 1] = walk_cells[a, :n + 1]
             best_moves[:n] = walk_moves[a, :n]
+    counters[0], counters[1], counters[2] = best_n, steps, sid
+
+
+@njit(cache=True)
+def _aco_deposit(tau, ants, rho, q, elite, walk_cells, walk_moves, walk_len, walk_n, reached, best, best_moves,
+                 counters, best_len):
+    """The end of an iteration: every pheromone evaporates, each ant that reached the goal
+    deposits on its moves, the elitist ant on the best walk so far."""
+    best_n = counters[0]
     tau *= 1.0 - rho
     for a in range(ants):
         if reached[a]:
@@ -102,7 +117,6 @@ def _aco_iteration(occ, allowed_z, s, t, off, cost, guards, gstart, ants, alpha,
     if best_len[0] < np.inf:  # the elitist ant (Dorigo's elitist Ant System): the best walk so far, again
         for e in range(best_n):
             tau[best[e], best_moves[e]] += elite * q / best_len[0]
-    counters[0], counters[1], counters[2] = best_n, steps, sid
 
 
 def aco_cells(occ, start_cell, goal_cell, moves, allowed_z, *, ants, iterations, alpha, beta, rho, q, elite, max_steps,
@@ -123,13 +137,16 @@ def aco_cells(occ, start_cell, goal_cell, moves, allowed_z, *, ants, iterations,
     best, best_moves = np.empty(max_steps + 1, np.int64), np.empty(max_steps, np.int64)
     weights, counters, best_len = np.empty(K), np.zeros(3, np.int64), np.full(1, np.inf)
     s, t = np.asarray(start_cell, np.int64), np.asarray(goal_cell, np.int64)
-    _seed(int(seed))  # numba's own generator: the iterations continue one stream
+    _seed(int(seed))  # numba's own generator: the walks continue one stream, whatever the groups
+    group = max(1, ANT_STEPS_PER_CALL // max_steps)
     for _ in range(int(iterations)):
-        check_time()  # a time limit (or a signal) is honoured between iterations
-        _aco_iteration(occ, allowed, s, t, moves.offsets, moves.cost, moves.guards, moves.guard_start, ants,
-                       float(alpha), float(beta), float(rho), float(q), float(elite), max_steps, tau, stamp,
-                       walk_cells, walk_moves, walk_len, walk_n, reached, best, best_moves, weights, counters,
-                       best_len)
+        for a0 in range(0, ants, group):
+            check_time()  # a time limit (or a signal) is honoured between groups of ants
+            _aco_walks(occ, allowed, s, t, moves.offsets, moves.cost, moves.guards, moves.guard_start, a0,
+                       min(ants, a0 + group), float(alpha), float(beta), max_steps, tau, stamp, walk_cells, walk_moves,
+                       walk_len, walk_n, reached, best, best_moves, weights, counters, best_len)
+        _aco_deposit(tau, ants, float(rho), float(q), float(elite), walk_cells, walk_moves, walk_len, walk_n, reached,
+                     best, best_moves, counters, best_len)
     flat, length, steps = best[:counters[0] + 1], best_len[0], counters[1]
     if not np.isfinite(length):
         return np.empty((0, 3), np.int64), float("inf"), int(steps)

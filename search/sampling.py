@@ -127,7 +127,7 @@ def sampling_path(grid, start, goal, planner_name: str, time_limit_s: float, ite
         integer = kind == "int"
         if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer) if integer else
                                                                   (int, float, np.integer, np.floating)) \
-                or not math.isfinite(value) or value < 0:
+                or not (isinstance(value, (int, np.integer)) or math.isfinite(value)) or value < 0:
             raise InputTypeError(("planner_params", key), f"expected {'an integer' if integer else 'a number'} >= 0, "
                                                           f"got {value!r}")
         if key in FRACTIONS and not 0.0 <= value <= 1.0:
@@ -217,7 +217,7 @@ def _solve(ob, og, ou, cls, params, occ, dims, lo, hi, s_u, g_u, layer, tan_g, t
     for key, value in params.items():
         try:
             getattr(planner, setters[key])(value)
-        except (TypeError, ValueError, RuntimeError) as e:  # the binding's own check of the value's type
+        except (TypeError, ValueError, RuntimeError, OverflowError) as e:  # the binding's own check of the value
             raise InputTypeError(("planner_params", key), f"{value!r} is not accepted by {cls.__name__}."
                                                           f"{setters[key]} ({str(e).splitlines()[0][:80]})") from None
     planner.setProblemDefinition(pdef)

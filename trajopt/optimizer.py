@@ -113,15 +113,19 @@ def _tan_gamma(limits: Limits) -> float | None:
 
 
 def check_least_duration(points, limits: Limits, dt: float, field="waypoints", hover_s: float = 0.0,
-                         hover_field=None):
+                         hover_field=None, a_field=None):
     """InputError before any work when the straight lines between the points (M, 3) m take
     more samples every ``dt`` s than a trajectory may have (MAX_SAMPLES), flown as fast as the
     limits allow from rest to rest: at least length / v_max, and 2 sqrt(length / a_max) (the
     acceleration along the path is bounded by a_max), a lower bound on any flight through them.
-    ``field`` is the field the message names; hover_s: seconds of hovering besides (named
-    ``hover_field`` when they are the most of it)."""
+    ``field`` is the field the message names (``a_field`` instead when the acceleration bound
+    is what makes it long); hover_s: seconds of hovering besides (named ``hover_field`` when
+    they are the most of it)."""
     length = float(np.linalg.norm(np.diff(np.asarray(points, float), axis=0), axis=1).sum())
-    flight_s = max(length / limits.v_max, 2.0 * math.sqrt(length / limits.a_max))
+    cruise_s, accel_s = length / limits.v_max, 2.0 * math.sqrt(length / limits.a_max)
+    flight_s = max(cruise_s, accel_s)
+    if a_field is not None and accel_s > cruise_s:
+        field = a_field
     least_s = flight_s + hover_s
     if least_s / dt > MAX_SAMPLES and hover_s > flight_s:
         raise InputError(hover_field, f"{hover_s:.4g} s of hovering and at least {flight_s:.4g} s of flight: "

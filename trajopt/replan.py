@@ -27,7 +27,7 @@ import numpy as np
 from constraints import InfeasibleError, InputError, Limits, MovingObstacle, NoPathError, check, from_limits
 from search import OccupancyGrid
 
-from .optimizer import optimize
+from .optimizer import MIN_WAYPOINT_SPACING, optimize
 from .route import fly_route, limits_in, search_path
 from .state import MotionState
 from .trajectory import Trajectory
@@ -216,6 +216,20 @@ def _detour(world, grid, current, t, t_s, p_s, state, goal, limits, predict, cle
     return new, f"new path, {new.duration:.1f} s, {route.path.shape[0]} waypoints"
 
 
+def _spaced(path: np.ndarray) -> np.ndarray:
+    """path (M, 3) without the points closer than MIN_WAYPOINT_SPACING to the one kept before
+    them (samples of a slow flight lie millimetres apart); its first and last points stay."""
+    kept = [path[0]]
+    for q in path[1:-1]:
+        if np.linalg.norm(q - kept[-1]) >= MIN_WAYPOINT_SPACING:
+            kept.append(q)
+    while len(kept) > 1 and np.linalg.norm(path[-1] - kept[-1]) < MIN_WAYPOINT_SPACING:
+        kept.pop()
+    if np.linalg.norm(path[-1] - kept[-1]) < MIN_WAYPOINT_SPACING:
+        raise InfeasibleError("yield: no room to stop before the goal", failed=["moving_clearance"])
+    return np.array([*kept, path[-1]])
+
+
 def _yield(world, grid, current, t, t_s, p_s, state, goal, limits, predict, clearance, margin_m, horizon_s, planner,
            dt_check, hover_step: float = 0.5, hover_max: float = 120.0):
     """Brake along the current path to a stop (at most half the acceleration bound, with room
@@ -230,7 +244,7 @@ def _yield(world, grid, current, t, t_s, p_s, state, goal, limits, predict, clea
     if k < 2:
         raise InfeasibleError("yield: no room to stop before the goal", failed=["moving_clearance"])
     stride = max(1, k // 8)
-    path = np.vstack([p[:k:stride], p[k]])
+    path = _spaced(np.vstack([p[:k:stride], p[k]]))
     stop = optimize(path, limits, world=world, start_state=state, dt_check=dt_check)
     p_stop = stop.position([stop.duration])[0]
     rest = fly_route(world, grid, search_path(grid, [p_stop, goal], limits, planner), limits, dt_check)

@@ -94,7 +94,8 @@ def _done(out: Path, print_: str | None) -> str:
         return ""
     if not ok:
         return ""
-    return "done" if print_ is not None and doc.get("batch", {}).get("fingerprint") == print_ else "changed"
+    made = doc.get("batch")
+    return "done" if print_ is not None and isinstance(made, dict) and made.get("fingerprint") == print_ else "changed"
 
 
 def solve_one(task_path: str, dt: float, time_limit_s, print_: str | None) -> tuple[dict, str | None]:

@@ -33,7 +33,7 @@ def interrupts():
 
 #: how long after the time limit the timer interrupts a step that did not stop by itself (s),
 #: and how soon it rings again when that interruption was swallowed
-ALARM_GRACE_S, RING_AGAIN_S = 0.5, 0.02
+ALARM_GRACE_S, RING_AGAIN_S, RINGS = 0.5, 0.02, 25
 
 
 @contextlib.contextmanager
@@ -44,10 +44,15 @@ def alarm(limit_s):
         yield
         return
 
+    rings = [0]
+
     def ring(signum, frame):
         # rings again soon: an exception raised where Python ignores it (a gc callback, a
-        # __del__) is lost, and the step would run on; the block's end disarms the timer
-        signal.setitimer(signal.ITIMER_REAL, RING_AGAIN_S)
+        # __del__) is lost, and the step would run on; the block's end disarms the timer. A
+        # few times only, so that the cleanup after a caught one is not interrupted for long
+        rings[0] += 1
+        if rings[0] < RINGS:
+            signal.setitimer(signal.ITIMER_REAL, RING_AGAIN_S)
         raise TimeLimitError(limit_s, current_stage())
 
     old = signal.signal(signal.SIGALRM, ring)

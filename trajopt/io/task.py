@@ -79,6 +79,19 @@ def _not_unicode(value):
     return None
 
 
+def _huge_integer(value):
+    """The field path of the first integer beyond a float's range (2^1023: JSON allows any
+    number of digits), else None: every numeric check would overflow on it."""
+    stack = [(value, ())]
+    while stack:
+        v, at = stack.pop()
+        if isinstance(v, int) and not isinstance(v, bool) and abs(v) >= 2**1023:
+            return at or ("task",)
+        items = v.items() if isinstance(v, dict) else enumerate(v) if isinstance(v, list) else ()
+        stack.extend((x, at + (k,)) for k, x in items)
+    return None
+
+
 def read_task(path: str) -> dict:
     """The task in a file, checked (:func:`parse_task`); InputError naming the file (a file
     over the size cap, not UTF-8 text, not JSON, or nested deeper than any real task)."""
@@ -108,6 +121,9 @@ def read_task(path: str) -> dict:
     bad = _not_unicode(task)
     if bad is not None:
         raise InputError(bad, "holds a lone surrogate (\\ud800-\\udfff escaped alone): not Unicode text")
+    huge = _huge_integer(task)
+    if huge is not None:
+        raise InputError(huge, "an integer too large for any number of a task (it overflows a float)")
     if _depth(task, CAPS["json_depth"]) > CAPS["json_depth"]:
         raise InputError(path, f"JSON nested deeper than {CAPS['json_depth']} levels (a task nests 4 deep)")
     if not isinstance(task, (dict, list)):

@@ -70,4 +70,12 @@ def map_files(spec: dict) -> list[str]:
             files.append(str(image if image.is_absolute() else Path(spec["ros_map"]).parent / image))
         except (OSError, ValueError, TypeError, KeyError, yaml.YAMLError):
             pass
-    return files
+    return [f for f in files if _encodable(f)]  # a name no file system holds: the reader says "no such file"
+
+
+def _encodable(name: str) -> bool:
+    try:
+        name.encode("utf-8")
+        return True
+    except UnicodeEncodeError:
+        return False

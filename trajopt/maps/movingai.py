@@ -20,6 +20,8 @@ import numpy as np
 from constraints import InputError
 from constraints.budget import check_memory
 
+from search.grid import BYTES_PER_CELL
+
 from .raster import MAX_MAP_CELLS, world_from_cells
 from .source import as_path, read_text
 
@@ -91,8 +93,8 @@ def _voxel_cells(path: Path, text: str) -> np.ndarray:
     if min(dims) < 1 or np.prod(dims, dtype=float) > MAX_MAP_CELLS:
         raise InputError(str(path), f"a {dims} voxel map is empty or too large (at most {MAX_MAP_CELLS:.3g} cells)")
     # parsed by numpy, 8 bytes a number (a list of Python strings took 30 bytes a byte of file)
-    check_memory(VOXEL_BYTES_PER_BYTE * len(body) + float(np.prod(dims, dtype=float)) * 2, f"reading {path.name}",
-                 str(path))
+    check_memory(VOXEL_BYTES_PER_BYTE * len(body) + float(np.prod(dims, dtype=float)) * (2 + BYTES_PER_CELL),
+                 f"reading {path.name}", str(path))
     if _NOT_VOXELS.search(body):
         raise InputError(str(path), "each voxel line must be three whole numbers 'x y z'")
     vox = np.fromstring(body, dtype=np.int64, sep=" ") if _DIGIT.search(body) else np.zeros(0, np.int64)

@@ -17,8 +17,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from constraints import InputError
+from constraints import InfeasibleError, InputError
 from constraints.budget import check_memory
+
+from search.grid import BYTES_PER_CELL
 
 from .raster import MAX_MAP_CELLS, world_from_cells
 from .source import as_path, check_file, read_text
@@ -89,10 +91,11 @@ def read_ros_map(yaml_path, height: float | None = None, name: str | None = None
         if len(shape) not in (2, 3) or shape[0] * shape[1] > MAX_MAP_CELLS:
             raise InputError(str(image_path), f"an image of shape {shape} is not a map or is too large")
         pixels = float(shape[0]) * shape[1]
-        check_memory(pixels * (float(np.prod(shape[2:], dtype=float)) * props.dtype.itemsize + IMAGE_BYTES_PER_PIXEL),
+        check_memory(pixels * (float(np.prod(shape[2:], dtype=float)) * props.dtype.itemsize + IMAGE_BYTES_PER_PIXEL
+                               + BYTES_PER_CELL),
                      f"decoding the {shape[1]} x {shape[0]} map image", str(image_path))
         img = iio.imread(image_path)
-    except InputError:
+    except (InputError, InfeasibleError):  # ours (the time limit among them), not the image's
         raise
     except Exception as e:  # a broken or truncated image: the reader's own words
         raise InputError(str(image_path), f"cannot be read as an image ({type(e).__name__}: {e})") from None

@@ -129,7 +129,7 @@ def validate(world, limits: Limits, options: MissionOptions, deliveries, dt_chec
     tour = np.vstack([start, indoor_goal, transition, takeoff, *route, takeoff, transition, indoor_goal, start])
     check_range(tour, limits)
     hover = options.hover_s * len(route) if options.stop_at_deliveries else 0.0
-    check_least_duration(tour, limits, dt_check, ("limits", "v_max"), hover, ("mission", "hover_s"))
+    check_least_duration(tour, limits, dt_check, ("limits", "v_max"), hover, ("mission", "hover_s"), ("limits", "a_max"))
     exit_climb = math.degrees(Kinematics((transition - indoor_goal)[None]).climb_angle[0])
     if exit_climb > limits.gamma_max_deg + 1e-9:
         raise InfeasibleError(f"climb_angle: the exit from the indoor goal {indoor_goal.tolist()} to the transition point "

@@ -255,7 +255,7 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     for k in range(rounds + 1):
         check_time("retiming (time map)")
         G = _passes(G_cap, tau, sp, c, a_t * margin, _END_G, _END_G)
-        _check_duration(G, tau, dt_check, limits)
+        _check_duration(G, tau, dt_check, limits, margin)
         Gs = _smooth(G, tau, sp, smooth_s, limits.v_max**2 / (2.0 * limits.a_max))
         if any(moving):
             Gs = _hold_ends(Gs, x, sp, moving, limits)
@@ -280,12 +280,14 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     return best
 
 
-def _check_duration(G, tau, dt_check, limits):
-    """InfeasibleError when the fastest timing of the curve (the passes' profile G, before any
-    smoothing: a lower bound) is longer than a flight that can be checked, before the
-    smoothing's arrays (one sample per 0.01 s of it) are made."""
-    fastest = float(2.0 * np.sum(np.diff(tau) / (np.sqrt(G[1:]) + np.sqrt(G[:-1]))))
-    if not fastest / min(dt_check, 0.01) <= MAX_SAMPLES:
+def _check_duration(G, tau, dt_check, limits, margin):
+    """InfeasibleError when the fastest timing of the curve is longer than a flight that can
+    be checked (MAX_SAMPLES every dt_check), before the smoothing's arrays (a sample per 0.01
+    s of it) are made. The passes' profile G, before any smoothing, with its margin taken off
+    (G holds margin^2 of the caps; the final uniform stretch can shrink by as much) is a lower
+    bound on any timing of the curve."""
+    fastest = margin * float(2.0 * np.sum(np.diff(tau) / (np.sqrt(G[1:]) + np.sqrt(G[:-1]))))
+    if not fastest / dt_check <= MAX_SAMPLES:
         raise InfeasibleError(
             f"retiming: the fastest timing of the curve under the limits takes {fastest:.4g} s, longer than can be "
             f"checked ({MAX_SAMPLES} samples every {dt_check:g} s); a limit is far too small (v_max {limits.v_max:g} "
