@@ -11,7 +11,9 @@ a point in an obstacle, or bounds that cannot all hold); 1 anything else.
 from __future__ import annotations
 
 import argparse
+import logging
 import math
+import os
 import sys
 import traceback
 import warnings
@@ -31,7 +33,7 @@ from .output import csv_text, document_text, figure_png, output_document
 from .batch import run_batch
 from .task import is_map, read_task, sample_estimate, solve
 
-__all__ = ["main", "solve_main", "exit_code", "EXIT_OK", "EXIT_INTERNAL", "EXIT_INPUT", "EXIT_INFEASIBLE"]
+__all__ = ["main", "solve_main", "console", "exit_now", "exit_code", "EXIT_OK", "EXIT_INTERNAL", "EXIT_INPUT", "EXIT_INFEASIBLE"]
 
 TASK_HELP = """\
 The task file is JSON: a plain list of points [[x, y, z], ...] (the waypoints, joined in free
@@ -300,3 +302,19 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def exit_now(code: int):
+    """End the process with ``code`` once the outputs are written: the streams and the log
+    handlers flushed, the interpreter's teardown skipped (freeing numba's and the solvers'
+    modules one by one took 0.3 s of the cold command's 2.2 s; every file is already closed,
+    and nothing else is left to do)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    logging.shutdown()
+    os._exit(code)
+
+
+def console():
+    """The ``trajopt`` console script: :func:`main`, then :func:`exit_now`."""
+    exit_now(main())
