@@ -127,14 +127,16 @@ def test_too_many_waypoints_or_samples_are_refused_before_any_work():
 
 
 def test_the_time_limit_stops_within_a_second_with_exit_3_and_no_file():
-    task = json.dumps({"world": "delivery"}).encode()
+    # a 14-point city route takes about 4 s (the mission, 0.5 s warm, no longer outlasts a 0.5 s limit)
+    task = _task(world="city", waypoints=_city_route(14))
     t0 = time.perf_counter()
     code, err, doc = _run(task, "--time-limit", "0.5")
     elapsed = time.perf_counter() - t0
     assert code == 3 and len(err) == 1 and "time limit 0.5 s reached in" in err[0] and doc is None
     assert elapsed < 0.5 + 1.0 + 0.5  # the limit, the second allowed, reading the task
-    code, err, doc = _run(json.dumps({"world": "delivery", "time_limit_s": 0.3}).encode())
-    assert code == 3 and "time limit 0.3 s" in err[0]
+    # the task's own limit; the mission's search and corridors alone take longer than 0.05 s
+    code, err, doc = _run(json.dumps({"world": "delivery", "time_limit_s": 0.05}).encode())
+    assert code == 3 and "time limit 0.05 s" in err[0]
 
 
 def test_a_grid_over_the_memory_cap_is_refused_without_allocating_it(tmp_path):
@@ -352,7 +354,7 @@ def test_the_time_limit_holds_inside_one_long_solver_call():
     # 14 city points: the corridor QP and the NLP take seconds each in one call of C code; the
     # solvers get the time left as their own limit
     task = _task(world="city", waypoints=_city_route(14))
-    for limit in (1.0, 2.0):
+    for limit in (1.0, 1.5):  # the route takes about 4 s
         t0 = time.perf_counter()
         code, err, doc = _run(task, "--time-limit", str(limit))
         assert code == 3 and len(err) == 1 and f"time limit {limit:g} s reached in" in err[0] and doc is None, err
