@@ -22,7 +22,7 @@ from __future__ import annotations
 
 __all__ = [
     "TrajoptError", "InputError", "InputTypeError", "InfeasibleError", "NoPathError", "UnreachablePointError",
-    "field_name", "known_fields", "check_numbers",
+    "field_name", "known_fields", "check_numbers", "is_unicode_text",
 ]
 
 
@@ -61,6 +61,16 @@ def check_numbers(value, name):
             stack.extend((x, at + (i,)) for i, x in enumerate(v))
         elif isinstance(v, (str, bool, type(None), dict)):
             raise InputTypeError((*_path(name), *at), f"expected a number, got {v!r}"[:120])
+
+
+def is_unicode_text(text: str) -> bool:
+    """Whether text encodes as UTF-8 (JSON allows an escaped lone surrogate, which no file name
+    or output can hold)."""
+    try:
+        text.encode("utf-8")
+        return True
+    except UnicodeEncodeError:
+        return False
 
 
 def _path(field) -> tuple:

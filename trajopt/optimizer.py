@@ -50,22 +50,25 @@ class _Geometry:
     index: np.ndarray
 
 
+#: consecutive waypoints within this distance (m) of each other are the same point: one visit
+SAME_POINT_M = 1e-9
 #: consecutive waypoints closer than this (m) but not the same point are an input error: a
 #: segment of a micrometre makes the min snap ill-conditioned (a 10 m route once flew out to
-#: x = 944 m through one 1e-6 m long; 1e-3 m still planned well); the same point (within
-#: 1e-9 m) is one visit
+#: x = 944 m through one 1e-6 m long; 1e-3 m still planned well)
 MIN_WAYPOINT_SPACING = 0.01
 
 
-def check_spacing(w, field="waypoints"):
-    """InputError naming the point when two consecutive points of w (M, 3) m are closer than
-    :data:`MIN_WAYPOINT_SPACING` without being the same point (within 1e-9 m)."""
+def distinct_points(w, field="waypoints") -> np.ndarray:
+    """w (M, 3) m with each repeated point (within SAME_POINT_M of the one before it) kept
+    once; InputError naming the point when two consecutive points are closer than
+    :data:`MIN_WAYPOINT_SPACING` without being the same point."""
     d = np.linalg.norm(np.diff(w, axis=0), axis=1)
-    close = np.flatnonzero((d > 1e-9) & (d < MIN_WAYPOINT_SPACING))
+    close = np.flatnonzero((d > SAME_POINT_M) & (d < MIN_WAYPOINT_SPACING))
     if len(close):
         i = int(close[0]) + 1
         raise InputError((field, i), f"{d[i - 1]:.3g} m from the point before it: consecutive points must be the same "
                                      f"point or at least {MIN_WAYPOINT_SPACING:g} m apart")
+    return w[np.concatenate([[True], d > SAME_POINT_M])]
 
 
 def _clean_waypoints(waypoints) -> np.ndarray:
@@ -78,9 +81,7 @@ def _clean_waypoints(waypoints) -> np.ndarray:
     if not np.isfinite(w).all():
         bad = int(np.flatnonzero(~np.isfinite(w).all(axis=1))[0])
         raise InputError(("waypoints", bad), f"coordinates must be finite, got {w[bad].tolist()}")
-    check_spacing(w)
-    keep = np.concatenate([[True], np.linalg.norm(np.diff(w, axis=0), axis=1) > 1e-9])
-    w = w[keep]
+    w = distinct_points(w)
     if len(w) < 2:
         raise InputError("waypoints", "need at least two distinct points")
     return w
@@ -92,7 +93,7 @@ def read_geometry(waypoints, corridor, climb_exempt, visit) -> _Geometry:
     boxes = None
     if isinstance(corridor, Corridor):
         w, boxes = np.asarray(corridor.waypoints, float), np.asarray(corridor.boxes, float)
-        if boxes.shape != (len(w) - 1, 6) or len(w) < 2 or (np.linalg.norm(np.diff(w, axis=0), axis=1) <= 1e-9).any():
+        if boxes.shape != (len(w) - 1, 6) or len(w) < 2 or (np.linalg.norm(np.diff(w, axis=0), axis=1) <= SAME_POINT_M).any():
             raise InputError("corridor", f"expected distinct waypoints and one box per segment, got {len(w)} points, "
                                          f"{boxes.shape} boxes")
     else:

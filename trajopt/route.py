@@ -20,7 +20,7 @@ from search import plan, planner_options
 from search.rdp import simplify
 
 from .corridor import build_corridor
-from .optimizer import check_range, check_spacing, optimize
+from .optimizer import check_range, distinct_points, optimize
 from .worlds import limits_in
 
 __all__ = ["plan_route", "search_path", "route_of", "fly_route", "limits_in", "Route", "LegSearch", "PLANNER_DEFAULTS"]
@@ -72,9 +72,7 @@ def _points(world, points) -> np.ndarray:
             i = int(off[0])
             raise InputError(("waypoints", i), f"a 2-D world has one altitude; z = {pts[i, 2]:g} differs from "
                                                f"waypoints[0]'s {pts[0, 2]:g}")
-    check_spacing(pts)
-    keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9])  # a repeated point is one visit
-    pts = pts[keep]
+    pts = distinct_points(pts)  # a repeated point is one visit
     if len(pts) < 2:
         raise InputError("waypoints", "need at least two distinct points")
     return pts

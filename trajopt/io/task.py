@@ -19,6 +19,7 @@ import numpy as np
 
 from constraints import InputError, Limits, check_time, time_limit
 from constraints.budget import CAPS, MAX_TIME_LIMIT_S
+from constraints.errors import is_unicode_text
 
 from ..mission import MissionOptions, MissionResult, plan_mission
 from ..optimizer import check_least_duration, optimize
@@ -60,35 +61,23 @@ def _depth(value, limit: int) -> int:
     return deepest
 
 
-def _not_unicode(value):
-    """The field path of the first string that is not Unicode text (JSON allows an escaped lone
-    surrogate, which no file name or output can hold): the value's field, or the object that
-    holds such a field name; else None."""
-    stack = [(value, ())]
-    while stack:
-        v, at = stack.pop()
-        items = v.items() if isinstance(v, dict) else enumerate(v) if isinstance(v, list) else ()
-        for k, x in items:
-            for s in (k, x):
-                if isinstance(s, str):
-                    try:
-                        s.encode("utf-8")
-                    except UnicodeEncodeError:
-                        return (at or ("task",)) if s is k and s is not x else at + (k,)
-            stack.append((x, at + (k,)))
-    return None
-
-
-def _huge_integer(value):
-    """The field path of the first integer beyond a float's range (2^1023: JSON allows any
-    number of digits), else None: every numeric check would overflow on it."""
+def _bad_value(value):
+    """(field path, problem) of the first value JSON allows and no task can use, else None:
+    a string that is not Unicode text (an escaped lone surrogate, which no file name or output
+    can hold: the value's field, or the object that holds such a field name), or an integer
+    beyond a float's range (every numeric check would overflow on it)."""
     stack = [(value, ())]
     while stack:
         v, at = stack.pop()
         if isinstance(v, int) and not isinstance(v, bool) and abs(v) >= 2**1023:
-            return at or ("task",)
+            return at or ("task",), "an integer too large for any number of a task (it overflows a float)"
         items = v.items() if isinstance(v, dict) else enumerate(v) if isinstance(v, list) else ()
-        stack.extend((x, at + (k,)) for k, x in items)
+        for k, x in items:
+            for text in (k, x):
+                if isinstance(text, str) and not is_unicode_text(text):
+                    where = (at or ("task",)) if text is k and text is not x else at + (k,)
+                    return where, "holds a lone surrogate (\\ud800-\\udfff escaped alone): not Unicode text"
+            stack.append((x, at + (k,)))
     return None
 
 
@@ -118,12 +107,9 @@ def read_task(path: str) -> dict:
         raise InputError(path, f"JSON nested deeper than {CAPS['json_depth']} levels") from None
     except ValueError as e:  # an integer of thousands of digits, which Python refuses to convert
         raise InputError(path, f"not a task: {str(e).splitlines()[0][:80]}") from None
-    bad = _not_unicode(task)
+    bad = _bad_value(task)
     if bad is not None:
-        raise InputError(bad, "holds a lone surrogate (\\ud800-\\udfff escaped alone): not Unicode text")
-    huge = _huge_integer(task)
-    if huge is not None:
-        raise InputError(huge, "an integer too large for any number of a task (it overflows a float)")
+        raise InputError(*bad)
     if _depth(task, CAPS["json_depth"]) > CAPS["json_depth"]:
         raise InputError(path, f"JSON nested deeper than {CAPS['json_depth']} levels (a task nests 4 deep)")
     if not isinstance(task, (dict, list)):

@@ -12,6 +12,7 @@ from pathlib import Path
 import yaml
 
 from constraints import InputError
+from constraints.errors import is_unicode_text
 
 from .geojson import enu_transformer, read_geojson
 from .movingai import Query, read_movingai, read_scenarios
@@ -70,12 +71,5 @@ def map_files(spec: dict) -> list[str]:
             files.append(str(image if image.is_absolute() else Path(spec["ros_map"]).parent / image))
         except (OSError, ValueError, TypeError, KeyError, yaml.YAMLError):
             pass
-    return [f for f in files if _encodable(f)]  # a name no file system holds: the reader says "no such file"
+    return [f for f in files if is_unicode_text(f)]  # a name no file system holds: the reader says "no such file"
 
-
-def _encodable(name: str) -> bool:
-    try:
-        name.encode("utf-8")
-        return True
-    except UnicodeEncodeError:
-        return False
