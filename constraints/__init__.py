@@ -7,7 +7,7 @@ import logging
 
 from .bounds import (
     Acceleration, Altitude, AscentAcceleration, AscentSpeed, ClimbAngle, Clearance, CorridorContainment, Curvature,
-    HeadingRate, Jerk, LateralAcceleration, MovingClearance, MovingObstacle, Range, Speed, check, from_limits,
+    HeadingRate, Jerk, LateralAcceleration, MovingClearance, MovingObstacle, Range, Speed, check, from_limits, merged,
     time_dependent,
 )
 from .budget import TimeLimitError, check_time, time_limit
@@ -26,5 +26,5 @@ __all__ = [
     "AscentAcceleration", "CorridorContainment", "Clearance", "Range", "Kinematics", "JUDGING_SPEED", "Piece",
     "Checked", "ToppraFace", "QPFace", "CasadiFace", "TrajoptError", "InputError", "InputTypeError", "InfeasibleError",
     "NoPathError", "UnreachablePointError", "MovingObstacle", "MovingClearance", "Obstacles", "Prism",
-    "TimeLimitError", "time_limit", "check_time",
+    "TimeLimitError", "time_limit", "check_time", "merged",
 ]

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from .kinematics import Kinematics
+from .kinematics import Kinematics, row_norm
 from .report import Check
 
 __all__ = ["Bound", "Windowed", "worst", "qp_rows_of", "in_windows", "norm"]
@@ -17,7 +17,7 @@ __all__ = ["Bound", "Windowed", "worst", "qp_rows_of", "in_windows", "norm"]
 
 def norm(x):
     """Row norms of (M, 3)."""
-    return np.linalg.norm(x, axis=1)
+    return row_norm(x)
 
 
 def worst(values, t, upper=True):
@@ -44,6 +44,9 @@ class Bound(abc.ABC):
     upper = True
     note = ""
     time_power = 0  # value ~ alpha^-time_power under a uniform time stretch alpha
+    # how pieces flown one after another combine (constraints.bounds.merged): the worst of
+    # theirs, or "sum" for a total (the range: lengths add up)
+    over_pieces = "worst"
 
     def toppra(self, s_windows=()):
         """This bound as a toppra constraint on the speed profile along a path, or None when

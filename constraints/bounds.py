@@ -28,16 +28,16 @@ from __future__ import annotations
 from .bound import Bound, Windowed
 from .column import AscentAcceleration, AscentSpeed
 from .faces import Piece
-from .kinematics import JUDGING_SPEED
+from .kinematics import JUDGING_SPEED, SharedSamples
 from .moving import MovingClearance, MovingObstacle
 from .motion import Acceleration, ClimbAngle, Curvature, HeadingRate, Jerk, LateralAcceleration, Speed
-from .report import Report
+from .report import Check, Report
 from .space import Altitude, Clearance, CorridorContainment, Range
 
 __all__ = [
     "Bound", "Windowed", "Piece", "Speed", "Acceleration", "Jerk", "LateralAcceleration", "HeadingRate", "Curvature",
     "ClimbAngle", "Altitude", "AscentSpeed", "AscentAcceleration", "CorridorContainment", "Clearance", "Range",
-    "MovingObstacle", "MovingClearance", "from_limits", "check", "time_dependent",
+    "MovingObstacle", "MovingClearance", "from_limits", "check", "time_dependent", "merged",
 ]
 
 
@@ -76,7 +76,31 @@ def time_dependent(constraints) -> list[str]:
 
 def check(samples, constraints) -> Report:
     """Run every constraint's check over the samples into one :class:`Report`."""
-    rows = []
+    rows, shared = [], SharedSamples(samples)
     for c in constraints:
-        rows.extend(c.check(samples))
+        rows.extend(c.check(shared))
     return Report(rows)
+
+
+def merged(reports, offsets, constraints) -> Report:
+    """The report of pieces flown one after another (a mission's rest-to-rest flights), from
+    each piece's own report (checked on its own dense samples): each check's worst over the
+    pieces, its ``at_t`` moved by the piece's start time ``offsets[k]`` s; a bound whose
+    ``over_pieces`` is "sum" (the range) adds the pieces' values up. constraints: the objects
+    the reports came from (their rule and their order: a check of them all at once would list
+    the rows so)."""
+    rule = {getattr(c, "name", None): getattr(c, "over_pieces", "worst") for c in constraints}
+    order = [n for c in constraints for n in getattr(c, "names", (getattr(c, "name", None),))]
+    rows: dict = {}
+    for rep, off in zip(reports, offsets):
+        for name, c in rep.items():
+            at = None if c.at_t is None else c.at_t + off
+            prev = rows.get(name)
+            if prev is None:
+                rows[name] = Check(c.name, c.worst, c.limit, c.upper, c.unit, at, c.note)
+            elif rule.get(name) == "sum":
+                rows[name] = Check(c.name, prev.worst + c.worst, c.limit, c.upper, c.unit, at, c.note)
+            elif (c.worst > prev.worst) if c.upper else (c.worst < prev.worst):
+                rows[name] = Check(c.name, c.worst, c.limit, c.upper, c.unit, at, c.note)
+    rank = {n: k for k, n in enumerate(order)}
+    return Report(sorted(rows.values(), key=lambda c: rank.get(c.name, len(rank))))

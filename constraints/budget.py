@@ -21,7 +21,8 @@ import time
 from .errors import InfeasibleError, InputError
 
 __all__ = ["TimeLimitError", "time_limit", "check_time", "current_stage", "check_memory", "memory_cap",
-           "set_memory_cap", "DEFAULT_MEMORY_CAP", "GIB", "CAPS", "time_left", "check_count"]
+           "set_memory_cap", "DEFAULT_MEMORY_CAP", "GIB", "CAPS", "time_left", "check_count", "budget_state",
+           "within_budget"]
 
 GIB = 2**30
 DEFAULT_MEMORY_CAP = 4 * GIB
@@ -40,6 +41,7 @@ CAPS = {
     "population": 10_000,  # individuals, particles or ants of a planner
     "via_points": 1_000,  # via points of a GA or PSO path
     "evaluations": 10_000_000,  # population x generations (GA, PSO) or ants x iterations (ACO)
+    "workers": 256,  # worker processes of a mission's flights
 }
 
 _cap = [None]
@@ -138,3 +140,24 @@ def check_count(name: str, value: int, cap: str):
 def current_stage() -> str:
     """The stage the last :func:`check_time` named."""
     return _stage.get()
+
+
+def budget_state() -> tuple:
+    """(deadline, memory cap) in force here, for work carried to another process
+    (:func:`within_budget` there). The deadline is on ``time.monotonic``, one clock for every
+    process of the machine."""
+    return _deadline.get(), memory_cap()
+
+
+@contextlib.contextmanager
+def within_budget(state: tuple):
+    """Within the block, the deadline and memory cap of :func:`budget_state` (taken in the
+    process that handed the work over) are in force."""
+    deadline, cap = state
+    token, before = _deadline.set(deadline), _cap[0]
+    _cap[0] = cap
+    try:
+        yield
+    finally:
+        _deadline.reset(token)
+        _cap[0] = before

@@ -29,7 +29,7 @@ import numpy as np
 from .errors import InputError
 
 __all__ = ["JUDGING_SPEED", "SLOW_FACTOR", "CORNER_PACE_FACTOR", "G", "Kinematics", "slow_speed", "corner_pace",
-           "squared_parts"]
+           "squared_parts", "row_norm", "SharedSamples", "kinematics_of"]
 
 JUDGING_SPEED = 0.5  # m/s
 SLOW_FACTOR = 0.85
@@ -48,6 +48,11 @@ def squared_parts(v, a):
     cross = [v[1] * a[2] - v[2] * a[1], v[2] * a[0] - v[0] * a[2], v[0] * a[1] - v[1] * a[0]]
     return (cross[0] ** 2 + cross[1] ** 2 + cross[2] ** 2, v[0] ** 2 + v[1] ** 2 + v[2] ** 2,
             v[0] ** 2 + v[1] ** 2)
+
+
+def row_norm(x) -> np.ndarray:
+    """(M,) the Euclidean norms of the rows of x (M, 3) (einsum: a third of linalg.norm's time)."""
+    return np.sqrt(np.einsum("ij,ij->i", x, x))
 
 
 def slow_speed(judging_speed: float = JUDGING_SPEED) -> float:
@@ -79,7 +84,7 @@ class Kinematics:
     @cached_property
     def speed(self) -> np.ndarray:
         """|v|, m/s."""
-        return np.linalg.norm(self.v, axis=1)
+        return row_norm(self.v)
 
     @cached_property
     def horizontal_speed(self) -> np.ndarray:
@@ -103,17 +108,17 @@ class Kinematics:
     @cached_property
     def cross_norm(self) -> np.ndarray:
         """|v x a|."""
-        return np.linalg.norm(self.cross, axis=1)
+        return row_norm(self.cross)
 
     @cached_property
     def along_path_acceleration(self) -> np.ndarray:
         """a . v / |v|, m/s^2, signed (speeding up > 0); 0 at rest."""
-        return np.where(self.moving, (self.a * self.v).sum(axis=1) / self._safe_speed, 0.0)
+        return np.where(self.moving, np.einsum("ij,ij->i", self.a, self.v) / self._safe_speed, 0.0)
 
     @cached_property
     def tangential_acceleration(self) -> np.ndarray:
         """|a . v| / |v|, m/s^2, the acceleration along the path (|a| at rest)."""
-        return np.where(self.moving, np.abs(self.along_path_acceleration), np.linalg.norm(self.a, axis=1))
+        return np.where(self.moving, np.abs(self.along_path_acceleration), row_norm(self.a))
 
     @cached_property
     def lateral_acceleration(self) -> np.ndarray:
@@ -159,3 +164,19 @@ class Kinematics:
     def judged_horizontally(self, judging_speed: float = JUDGING_SPEED) -> np.ndarray:
         """bool (M,): |v_xy| >= the judging speed (heading rate)."""
         return self.horizontal_speed >= judging_speed
+
+
+class SharedSamples(dict):
+    """Samples (the dict of :mod:`constraints.bounds`) whose :class:`Kinematics` every bound of
+    one check reads once: speed, |v x a| and the rest are computed for the first bound that needs
+    them, not again for each bound (a copy of the dict's references; the caller's dict is not
+    changed)."""
+
+    @cached_property
+    def kinematics(self) -> Kinematics:
+        return Kinematics(self["v"], self.get("a"))
+
+
+def kinematics_of(s) -> Kinematics:
+    """The :class:`Kinematics` of samples s: the shared one of a :class:`SharedSamples`, else new."""
+    return s.kinematics if isinstance(s, SharedSamples) else Kinematics(s["v"], s.get("a"))

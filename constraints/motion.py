@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from .bound import Bound, in_windows, norm, qp_rows_of
-from .kinematics import JUDGING_SPEED, Kinematics, corner_pace, squared_parts
+from .kinematics import JUDGING_SPEED, Kinematics, corner_pace, kinematics_of, squared_parts
 from .toppra_form import toppra_constraint
 
 __all__ = ["Speed", "Acceleration", "Jerk", "LateralAcceleration", "HeadingRate", "Curvature", "ClimbAngle"]
@@ -29,7 +29,7 @@ class Speed(Bound):
         return toppra_constraint(x_max=lambda d1, d2: lim**2 / np.maximum(norm(d1) ** 2, 1e-12))
 
     def values(self, s):
-        return Kinematics(s["v"], s.get("a")).speed, s["t"]
+        return kinematics_of(s).speed, s["t"]
 
     def stretch_need(self, s, kin, slow):
         return kin.speed / self.limit
@@ -55,7 +55,7 @@ class Acceleration(Bound):
         return toppra_constraint(accel=accel)
 
     def values(self, s):
-        return Kinematics(s["v"], s.get("a")).tangential_acceleration, s["t"]
+        return kinematics_of(s).tangential_acceleration, s["t"]
 
     def stretch_need(self, s, kin, slow):
         return np.sqrt(kin.tangential_acceleration / self.limit)
@@ -98,7 +98,7 @@ class LateralAcceleration(Bound):
             x_max=lambda d1, d2: lim / np.maximum(Kinematics(d1, d2).lateral_acceleration, 1e-12))
 
     def values(self, s):
-        return Kinematics(s["v"], s.get("a")).lateral_acceleration, s["t"]
+        return kinematics_of(s).lateral_acceleration, s["t"]
 
     def stretch_need(self, s, kin, slow):
         return np.sqrt(kin.lateral_acceleration / self.limit)
@@ -129,7 +129,7 @@ class HeadingRate(Bound):
         return toppra_constraint(x_max=x_max)
 
     def values(self, s):
-        k = Kinematics(s["v"], s.get("a"))
+        k = kinematics_of(s)
         m = k.judged_horizontally(self.v_min)
         return k.heading_rate[m], s["t"][m]
 
@@ -169,7 +169,7 @@ class Curvature(Bound):
         return toppra_constraint(x_max=x_max)
 
     def values(self, s):
-        k = Kinematics(s["v"], s.get("a"))
+        k = kinematics_of(s)
         m = k.judged(self.v_min)
         return k.curvature[m], s["t"][m]
 
@@ -212,7 +212,7 @@ class ClimbAngle(Bound):
         return qp_rows_of(np.vstack([hx, hx]), np.vstack([hy, hy]), np.vstack([V, -V]), h=np.zeros(2 * len(V)), n=V.shape[1])
 
     def values(self, s):
-        k, t = Kinematics(s["v"], s.get("a")), s["t"]
+        k, t = kinematics_of(s), s["t"]
         m = k.judged(self.v_min)
         for a, b in self.exempt:
             m &= ~((t >= a) & (t <= b))

@@ -119,25 +119,73 @@ class Obstacles:
         return best
 
 
-def nearest_box_distance(points, boxes, chunk: int = 256) -> np.ndarray:
+def nearest_box_distance(points, boxes, chunk: int = 64) -> np.ndarray:
     """(M,) m: the Euclidean distance from each point (M, 3) to its nearest box (K, 6) (0
     inside one; inf without boxes). Exact, with culling: points are taken chunk by chunk, and
     every point of a chunk is within the chunk's diameter of its first point, so a box farther
     from the chunk's bounding box than that point's nearest box plus the diameter is nobody's
-    nearest."""
-    p = np.asarray(points, float).reshape(-1, 3)
-    boxes = np.asarray(boxes, float).reshape(-1, 6)
-    best = np.full(len(p), math.inf)
+    nearest. Compiled by numba on first use (:func:`_box_kernel`); consecutive samples of a
+    flight make tight chunks, so few boxes survive the culling."""
+    p = np.ascontiguousarray(np.asarray(points, float).reshape(-1, 3))
+    boxes = np.ascontiguousarray(np.asarray(boxes, float).reshape(-1, 6))
     if len(boxes) == 0:
-        return best
-    lo_b, hi_b = boxes[:, :3], boxes[:, 3:]
-    for k in range(0, len(p), chunk):
-        q = p[k:k + chunk]
-        lo, hi = q.min(axis=0), q.max(axis=0)
-        reach = np.linalg.norm(np.maximum(np.maximum(lo_b - q[0], q[0] - hi_b), 0.0), axis=1).min() \
-            + float(np.linalg.norm(hi - lo))
-        gap = np.linalg.norm(np.maximum(np.maximum(lo_b - hi, lo - hi_b), 0.0), axis=1)
-        near = boxes[gap <= reach + 1e-9]
-        d = np.maximum(np.maximum(near[None, :, :3] - q[:, None], q[:, None] - near[None, :, 3:]), 0.0)
-        best[k:k + chunk] = np.linalg.norm(d, axis=2).min(axis=1)
-    return best
+        return np.full(len(p), math.inf)
+    return _box_kernel()(p, boxes, int(max(1, chunk)))
+
+
+_KERNEL = None
+
+
+def _box_kernel():
+    """The compiled nearest-box distance (numba, cached on disk; imported on first use so that
+    ``import constraints`` loads no compiler)."""
+    global _KERNEL
+    if _KERNEL is None:
+        from numba import njit
+
+        @njit(cache=True)
+        def nearest(p, boxes, chunk):
+            M, K = p.shape[0], boxes.shape[0]
+            out = np.empty(M)
+            near = np.empty(K, np.int64)
+            for k0 in range(0, M, chunk):
+                k1 = min(M, k0 + chunk)
+                lo = p[k0].copy()
+                hi = p[k0].copy()
+                for m in range(k0 + 1, k1):
+                    for a in range(3):
+                        lo[a] = min(lo[a], p[m, a])
+                        hi[a] = max(hi[a], p[m, a])
+                diam = math.sqrt((hi[0] - lo[0]) ** 2 + (hi[1] - lo[1]) ** 2 + (hi[2] - lo[2]) ** 2)
+                first = math.inf  # squared distance from the chunk's first point to its nearest box
+                for b in range(K):
+                    d2 = 0.0
+                    for a in range(3):
+                        g = max(boxes[b, a] - p[k0, a], p[k0, a] - boxes[b, 3 + a], 0.0)
+                        d2 += g * g
+                    first = min(first, d2)
+                reach = math.sqrt(first) + diam + 1e-9
+                reach2 = reach * reach
+                n = 0
+                for b in range(K):  # the boxes within reach of the chunk's bounding box
+                    d2 = 0.0
+                    for a in range(3):
+                        g = max(boxes[b, a] - hi[a], lo[a] - boxes[b, 3 + a], 0.0)
+                        d2 += g * g
+                    if d2 <= reach2:
+                        near[n] = b
+                        n += 1
+                for m in range(k0, k1):
+                    best = math.inf
+                    for j in range(n):
+                        b = near[j]
+                        d2 = 0.0
+                        for a in range(3):
+                            g = max(boxes[b, a] - p[m, a], p[m, a] - boxes[b, 3 + a], 0.0)
+                            d2 += g * g
+                        best = min(best, d2)
+                    out[m] = math.sqrt(best)
+            return out
+
+        _KERNEL = nearest
+    return _KERNEL

@@ -23,6 +23,7 @@ class Altitude:
     high), against h_min and h_max, the lowest low and the highest high."""
 
     time_power = 0
+    names = ("altitude_min", "altitude_max")  # the checks it makes
 
     def __init__(self, h_min, h_max, bands=None, knots=None):
         self.h_min = None if h_min is None else float(h_min)
@@ -109,6 +110,7 @@ class Range(Bound):
     """The flown length (sum of |dp| over the samples) <= range_max (Eq. 11)."""
 
     name, unit = "range", "m"
+    over_pieces = "sum"
 
     def __init__(self, range_max):
         self.limit = float(range_max)

@@ -266,12 +266,17 @@ class Trajectory:
         p, v, a, j = self._evaluate_many(t, (0, 1, 2, 3))
         return {"t": t, "p": p, "v": v, "a": a, "j": j}
 
-    def sample_with_knots(self, dt: float = 0.02) -> dict:
+    def sample_with_knots(self, dt: float = 0.02, quantities: str = "pvaj") -> dict:
         """:meth:`sample` every dt seconds with every knot added (in time order): what the
-        checks read, since a piece's extreme values often sit at its ends."""
+        checks read, since a piece's extreme values often sit at its ends. quantities: which of
+        ``p``, ``v``, ``a``, ``j`` (and ``s``, snap) to evaluate (``"p"`` for a check of
+        positions alone)."""
         t = np.union1d(self._sample_times(dt), self._knots)
-        p, v, a, j = self._evaluate_many(t, (0, 1, 2, 3))
-        return {"t": t, "p": p, "v": v, "a": a, "j": j}
+        names = [q for q in quantities]
+        if not names or any(q not in DERIVATIVES for q in names):
+            raise InputError("quantities", f"expected letters of {''.join(DERIVATIVES)!r}, got {quantities!r}")
+        values = self._evaluate_many(t, tuple(DERIVATIVES.index(q) for q in names))
+        return {"t": t, **dict(zip(names, values))}
 
     def _sample_times(self, dt) -> np.ndarray:
         if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):

@@ -105,3 +105,46 @@ def test_clearance_culling_equals_the_distance_to_every_box(seed):
     got, _ = Clearance(boxes, 1.0).values({"t": np.arange(len(p)), "p": p})
     d = np.maximum(np.maximum(boxes[None, :, :3] - p[:, None], p[:, None] - boxes[None, :, 3:]), 0.0)
     assert np.array_equal(got, np.linalg.norm(d, axis=2).min(axis=1))
+
+
+@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("chunk", [1, 7, 64, 5000])
+def test_compiled_box_distance_equals_brute_force_on_scattered_points_inside_and_flat_boxes(seed, chunk):
+    # scattered points make wide chunks (little culling); points inside boxes give 0; flat
+    # boxes (zero thickness on an axis) are closed sets too
+    from constraints.obstacles import nearest_box_distance
+
+    rng = np.random.default_rng(100 + seed)
+    lo = rng.uniform(0, 100, (60, 3))
+    size = rng.uniform(0, 15, (60, 3))
+    size[::5, rng.integers(0, 3)] = 0.0
+    boxes = np.hstack([lo, lo + size])
+    p = np.vstack([rng.uniform(-20, 120, (500, 3)), lo[:20] + 0.5 * size[:20]])
+    got = nearest_box_distance(p, boxes, chunk=chunk)
+    d = np.maximum(np.maximum(boxes[None, :, :3] - p[:, None], p[:, None] - boxes[None, :, 3:]), 0.0)
+    np.testing.assert_allclose(got, np.linalg.norm(d, axis=2).min(axis=1), rtol=1e-14, atol=0)
+    assert np.all(got[-20:] == 0.0)
+    assert np.all(np.isinf(nearest_box_distance(p, np.zeros((0, 6)))))
+
+
+def test_merged_reports_take_each_bounds_worst_and_add_up_the_range():
+    # two pieces flown one after the other, each checked on its own samples, against the whole
+    # checked at once: the same worst values (the samples are the same), the range summed
+    from constraints import Clearance, Range, Speed, check, merged
+
+    rng = np.random.default_rng(7)
+    t = np.linspace(0.0, 10.0, 401)
+    p = np.cumsum(rng.normal(0, 0.2, (401, 3)), axis=0) + 50
+    v = rng.normal(0, 2, (401, 3))
+    boxes = np.array([[0, 0, 0, 10, 10, 10], [60, 60, 40, 70, 70, 60]], float)
+    cons = [Speed(5.0), Clearance(boxes, 1.0), Range(1e4)]
+    whole = check({"t": t, "p": p, "v": v}, cons)
+    k = 200  # the pieces share the sample at t[k], as flights share the point where one ends
+    first = check({"t": t[:k + 1], "p": p[:k + 1], "v": v[:k + 1]}, cons)
+    second = check({"t": t[k:] - t[k], "p": p[k:], "v": v[k:]}, cons)
+    got = merged([first, second], [0.0, t[k]], cons)
+    assert list(got) == list(whole)
+    for name in ("speed", "clearance"):
+        assert got[name].worst == whole[name].worst and got[name].at_t == pytest.approx(whole[name].at_t, abs=1e-12)
+    assert got["range"].worst == pytest.approx(whole["range"].worst, rel=1e-12)
+    assert got["clearance"].upper is False and got.ok == whole.ok

@@ -50,7 +50,7 @@ def test_the_thresholds_keep_their_order():
     ("standard gravity", r"9\.80665"),
     ("the heading rate", r"\w+\[:, 0\] \* \w+\[:, 1\] - \w+\[:, 1\] \* \w+\[:, 0\]"),
     ("the climb angle", r"arctan2\(np\.abs\("),
-    ("the tangential acceleration", r"\([\w.]+ \* [\w.]+\)\.sum\(axis=1\) /"),
+    ("the tangential acceleration", r"(\([\w.]+ \* [\w.]+\)\.sum\(axis=1\)|einsum\(\"ij,ij->i\", [\w.]+, [\w.]+\)) /"),
     ("the cross product v x a (lateral acceleration, curvature)", r"np\.cross\("),
 ])
 def test_each_formula_and_threshold_is_written_once(what, pattern):

@@ -37,7 +37,7 @@ def _task(tmp_path, task) -> str:
     (ZeroDivisionError("division by zero"), 1),
 ])
 def test_each_error_class_has_its_exit_code(tmp_path, capsys, monkeypatch, error, code):
-    def fail(task, *args):
+    def fail(task, *args, **kwargs):
         raise error
 
     monkeypatch.setattr(cli, "solve", fail)
@@ -51,7 +51,7 @@ def test_each_error_class_has_its_exit_code(tmp_path, capsys, monkeypatch, error
 
 def test_the_exit_code_does_not_depend_on_the_message(tmp_path, monkeypatch, capsys):
     # an input error whose text says "inside an obstacle" is still an input error
-    monkeypatch.setattr(cli, "solve", lambda task, *args: (_ for _ in ()).throw(InputError("world", "inside an obstacle")))
+    monkeypatch.setattr(cli, "solve", lambda task, *args, **kwargs: (_ for _ in ()).throw(InputError("world", "inside an obstacle")))
     assert cli.main(["solve", _task(tmp_path, [[0, 0, 1], [1, 0, 1]])]) == 2
 
 

@@ -160,7 +160,7 @@ def test_a_grid_over_the_memory_cap_is_refused_without_allocating_it(tmp_path):
 def test_an_internal_error_says_it_is_a_bug(monkeypatch, capsys, tmp_path):
     from trajopt.io import cli
 
-    monkeypatch.setattr(cli, "solve", lambda *a: 1 / 0)
+    monkeypatch.setattr(cli, "solve", lambda *a, **k: 1 / 0)
     (tmp_path / "t.json").write_text(json.dumps({"waypoints": [[0, 0, 1], [5, 0, 1]]}))
     assert cli.main(["solve", str(tmp_path / "t.json")]) == 1
     err = capsys.readouterr().err.strip().splitlines()

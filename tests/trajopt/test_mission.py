@@ -100,6 +100,22 @@ def test_every_bound_holds_on_dense_samples(mission):
     assert (steep & fast & inside).any()
 
 
+def test_the_mission_report_is_the_joined_trajectory_checked_once(mission):
+    # the report is merged from the flights' own checks (each on its own dense samples); a
+    # single check of the joined trajectory, on samples of another phase, finds the same
+    tr = mission.trajectory
+    i = np.clip(np.searchsorted([w.t_start for w in mission.altitude_bands], tr.knots[:-1], side="right") - 1, 0, None)
+    bands = np.array([[mission.altitude_bands[k].low, mission.altitude_bands[k].high] for k in i])
+    cons = from_limits(mission.limits, boxes=mission.obstacles, corridor=tr.corridor, knots=tr.knots,
+                       climb_exempt=mission.columns, bands=bands)
+    once = check(tr.sample_with_knots(0.02), cons)
+    assert list(once) == list(mission.report)
+    for name, c in once.items():
+        got = mission.report[name]
+        assert got.ok == c.ok, (name, got, c)
+        assert got.worst == pytest.approx(c.worst, rel=2e-3, abs=1e-6), name
+
+
 def test_altitude_bands_of_each_domain(mission):
     s = mission.trajectory.sample(0.01)
     p = s["p"]

@@ -20,7 +20,7 @@ import warnings
 from pathlib import Path
 
 from constraints import InputError, TimeLimitError
-from constraints.budget import MAX_TIME_LIMIT_S
+from constraints.budget import CAPS, MAX_TIME_LIMIT_S
 
 from . import evaluate_cmd, exports, html, render, robustness_cmd
 from ..maps import map_files
@@ -110,8 +110,9 @@ def add_solve_arguments(ap: argparse.ArgumentParser):
                                                            "into --out: OUTDIR/<name>.json each, OUTDIR/batch.jsonl a "
                                                            "line per task; a rerun skips the tasks already done")
     ap.add_argument("--out", metavar="OUTDIR", help="the folder of a --batch")
-    ap.add_argument("--workers", type=int, default=1, help="processes for a --batch (default 1; with --scheduler, "
-                                                           "ignored: the cluster's workers)")
+    ap.add_argument("--workers", type=int, default=1, help="processes for a --batch, or for the flights of the delivery "
+                                                           "mission (default 1; with --scheduler, ignored: the "
+                                                           "cluster's workers)")
     ap.add_argument("--scheduler", metavar="ADDRESS", help="run a --batch's tasks on the Dask cluster at ADDRESS "
                                                            "(tcp://host:8786), as the evaluation does")
     ap.add_argument("-o", "--output", help="the trajectory JSON (default: standard output)")
@@ -170,8 +171,10 @@ def _run_solve(args) -> int:
                           inputs=[args.task, *((m, "a map file the task reads") for m in map_files(world))])
         sample_estimate(task, args.dt)
         limit = min([v for v in (task.get("time_limit_s"), args.time_limit) if v is not None], default=None)
+        if not 1 <= args.workers <= CAPS["workers"]:
+            raise InputError("--workers", f"expected a whole number in [1, {CAPS['workers']}], got {args.workers}")
         with alarm(limit):
-            sol = solve(task, limit)
+            sol = solve(task, limit, workers=args.workers)
         try:
             doc = output_document(sol, task.get("waypoints", []), args.dt)
         except InputError as e:  # too many samples at this dt

@@ -19,6 +19,7 @@ from constraints.kinematics import JUDGING_SPEED
 from .. import worlds
 from ..metrics import STOP_RADIUS_M
 from ..mission import PAPER_HYBRID, add_reference
+from ..mission.workers import resolve_workers, shutdown
 from . import html, plotting
 from .browser import screenshot
 from ..payload import pendulum_summary, simulate_pendulum
@@ -69,6 +70,19 @@ def _cold_command(task: Path) -> tuple[float, str]:
         return best, f"trajopt solve {task} -o /tmp/t.json"
 
 
+def _parallel_plan(t_in):
+    """The fastest of WARM_RUNS plans with the flights on one worker process per CPU (after one
+    that starts the workers), or None on a machine with one CPU."""
+    workers = resolve_workers("auto")
+    if workers < 2:
+        return None
+    solve(t_in, workers=workers)
+    try:
+        return min((solve(t_in, workers=workers) for _ in range(WARM_RUNS)), key=lambda x: x.planning_time_s)
+    finally:
+        shutdown()
+
+
 def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) -> tuple[list[Path], str]:
     """Plan the mission of ``task``, write trajectory.json / .csv, the figures and summary.md
     into out; return the paths and the short table printed to the terminal."""
@@ -82,11 +96,15 @@ def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) 
     # warm: the fastest of three more plans (a shared machine's noise is +-30 % on one run;
     # the three are the same plan, so any one's output is the output)
     sol = min((solve(t_in) for _ in range(WARM_RUNS)), key=lambda x: x.planning_time_s)
+    parallel = _parallel_plan(t_in)
     add_reference(sol.mission)  # toppra's bound on the same curves: the yardstick, not part of the plan
     pendulum = simulate_pendulum(sol.mission.trajectory)  # the slung load, after planning (not timed)
     command_s, command = _cold_command(task) if cold else (float("nan"), "")
     doc = output_document(sol, t_in.get("waypoints", []), dt)
     doc["mission"]["planning_time_cold_s"] = cold_s
+    if parallel is not None:
+        doc["mission"]["parallel"] = {"workers": parallel.mission.workers, "planning_time_s": parallel.planning_time_s,
+                                      "stages_s": parallel.mission.stages}
     m = sol.mission
     doc["mission"]["pendulum"] = pendulum_summary(pendulum, {n: m.arrivals[n] for n in m.route if n in m.arrivals})
     files = {out / "trajectory.json": document_text(doc).encode(), out / "trajectory.csv": csv_text(sol.trajectory, dt).encode()}
@@ -133,8 +151,11 @@ def _parts_table(doc, cold_s, command_s, command) -> tuple[list, list]:
                          f"{paper['N']} | {paper['T']:.3f} | | {paper['1-S']:.4f} | {paper['C']:g} | {paper['A']:.1f} |")
         short.append(f"{key:<15} {r['L']:8.1f} {r['C']:4d} {r['A']:8.1f}  {r['1-S']:.4f}"
                      + (f"   {paper['L']:8.1f} {paper['C']:5.1f} {paper['A']:5.1f} {paper['1-S']:.4f}" if paper else ""))
-    short.append(f"planning time {doc['planning_time_s']:.3f} s warm (target 0.10 s; the paper 1.409 s), "
-                 f"{cold_s:.2f} s first in a fresh process" + (f", {command_s:.2f} s the cold command" if command else ""))
+    par = doc["mission"].get("parallel")
+    short.append(f"planning time {doc['planning_time_s']:.3f} s warm"
+                 + (f" ({par['planning_time_s']:.3f} s with the flights on {par['workers']} workers)" if par else "")
+                 + f" (target 0.10 s; the paper 1.409 s), {cold_s:.2f} s first in a fresh process"
+                 + (f", {command_s:.2f} s the cold command" if command else ""))
     short.append(f"flight {doc['duration_s']:.1f} s, {doc['length_m']:.1f} m; "
                  f"{sum(v['ok'] for v in doc['constraints'].values())}/{len(doc['constraints'])} bounds hold")
     return lines, short
@@ -217,12 +238,18 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
         "",
         f"- warm (the fastest of {WARM_RUNS} plans after the first in the same process): **{doc['planning_time_s']:.3f} s** "
         "(target 0.10 s; the paper: 1.409 s in MATLAB)",
+        *([f"- warm, the {mi['parallel']['workers']} flights' worker processes (`trajopt solve --workers "
+           f"{mi['parallel']['workers']}`, `plan_mission(..., workers={mi['parallel']['workers']})`, one per CPU of this "
+           f"machine; the same trajectory): **{mi['parallel']['planning_time_s']:.3f} s**, the flights "
+           f"{mi['parallel']['stages_s']['flights_s']:.3f} s of it (in one process "
+           f"{mi['stages_s']['flights_s']:.3f} s)"] if mi.get("parallel") else []),
         f"- first plan in a fresh process (kernel cache, solver imports): {cold_s:.3f} s",
         f"- the cold command `{command}`: {command_s:.2f} s wall (the fastest of {WARM_RUNS} fresh processes; "
         "target 2.0 s)" if command else "",
         "",
-        "Where the warm plan's time goes (s): "
-        + ", ".join(f"{k[:-2].replace('_', ' ')} {v:.3f}" for k, v in mi["stages_s"].items()) + ".",
+        "Where the warm plan's time goes in one process (s): "
+        + ", ".join(f"{k[:-2].replace('_', ' ')} {v:.3f}" for k, v in mi["stages_s"].items() if k != "flights_s")
+        + f" (the flights: qp, time map, retime other and their part of other, {mi['stages_s']['flights_s']:.3f}).",
         "",
         "## The paper's metrics",
         "",

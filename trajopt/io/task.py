@@ -185,14 +185,15 @@ def parse_task(task) -> dict:
     return task
 
 
-def solve(task: dict, time_limit_s: float | None = None) -> Solution:
+def solve(task: dict, time_limit_s: float | None = None, workers=1) -> Solution:
     """Carry out a parsed task: the delivery mission, a route through a world, or the
     waypoints joined in free space, within the task's ``time_limit_s`` and this one (the
-    shorter holds). Raises InputError, InfeasibleError (NoPathError, UnreachablePointError and
+    shorter holds). workers: processes the delivery mission's flights are planned on (see
+    :func:`trajopt.mission.plan_mission`; one flight otherwise, planned here). Raises InputError, InfeasibleError (NoPathError, UnreachablePointError and
     TimeLimitError among them)."""
     limits_s = [v for v in (task.get("time_limit_s"), time_limit_s) if v is not None]
     with time_limit(min(limits_s) if limits_s else None):
-        return _solve(task)
+        return _solve(task, workers)
 
 
 def sample_estimate(task: dict, dt: float) -> None:
@@ -207,9 +208,9 @@ def sample_estimate(task: dict, dt: float) -> None:
         check_least_duration(wp, limits, step, field)
 
 
-def _solve(task: dict) -> Solution:
+def _solve(task: dict, workers=1) -> Solution:
     if is_delivery(task.get("world")):
-        return _solve_mission(task)
+        return _solve_mission(task, workers)
     t0 = time.perf_counter()
     check_time("world (building it or reading its map)")
     world = world_of(task["world"]) if "world" in task else None
@@ -224,7 +225,7 @@ def _solve(task: dict) -> Solution:
     return Solution(traj, world, traj.route.path, limits, time.perf_counter() - t0)
 
 
-def _solve_mission(task: dict) -> Solution:
+def _solve_mission(task: dict, workers=1) -> Solution:
     """The delivery mission: the world's route (or the task's waypoints as delivery points)."""
     raw = task.get("limits")
     for key in ("h_min", "h_max"):
@@ -235,5 +236,6 @@ def _solve_mission(task: dict) -> Solution:
     world = world_from_spec(task["world"])
     options = MissionOptions.from_dict(task.get("mission"))
     t0 = time.perf_counter()
-    m = plan_mission(world, limits, options, planner=task.get("planner"), deliveries=task.get("waypoints"))
+    m = plan_mission(world, limits, options, planner=task.get("planner"), deliveries=task.get("waypoints"),
+                     workers=workers)
     return Solution(m.trajectory, world, m.path(), m.limits, time.perf_counter() - t0, m)

@@ -8,13 +8,13 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from constraints import (
-    InfeasibleError, InputError, Kinematics, Limits, NoPathError, UnreachablePointError, check, check_time, from_limits,
-    time_limit,
+    Altitude, InfeasibleError, InputError, Kinematics, Limits, NoPathError, UnreachablePointError, check_time,
+    from_limits, merged, time_limit,
 )
 
 from ..corridor import Corridor, build_corridor
@@ -24,6 +24,7 @@ from ..trajectory import Trajectory
 from .boundary import boundary_box
 from .options import MissionOptions
 from .result import BandWindow, Flight, Junction, Leg, LegKind, MissionResult
+from .workers import resolve_workers, run_all
 
 __all__ = ["plan_mission", "validate", "search_legs", "boundary_pieces", "split_flights", "fly", "join_and_check"]
 
@@ -56,7 +57,7 @@ class _Mission:
 
 def plan_mission(world, limits: Limits | None = None, options: MissionOptions | None = None,
                  planner: dict | None = None, deliveries=None, dt_check: float = 0.02,
-                 method: str = "qp", time_limit_s: float | None = None) -> MissionResult:
+                 method: str = "qp", time_limit_s: float | None = None, workers=1) -> MissionResult:
     """Plan the delivery mission in a two-domain world (the built-in ``delivery``).
 
     limits: the vehicle's bounds (their altitude band is replaced by the two domains' bands of
@@ -69,14 +70,18 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
     under 2 s).
     time_limit_s: stop cleanly (``constraints.TimeLimitError``, naming the stage) once planning
     has taken that long.
+    workers: the rest-to-rest flights are planned on this many worker processes
+    (:mod:`trajopt.mission.workers`; an int, or "auto" for one per CPU); 1, the default, plans
+    them in this process. The result is the same for any number of workers.
     Raises ``search.NoPathError`` or :class:`InfeasibleError` when the mission cannot be flown,
     :class:`InputError` for bad input.
     """
+    workers = resolve_workers(workers)
     with time_limit(time_limit_s):
-        return _plan_mission(world, limits, options, planner, deliveries, dt_check, method)
+        return _plan_mission(world, limits, options, planner, deliveries, dt_check, method, workers)
 
 
-def _plan_mission(world, limits, options, planner, deliveries, dt_check, method) -> MissionResult:
+def _plan_mission(world, limits, options, planner, deliveries, dt_check, method, workers) -> MissionResult:
     t0 = time.perf_counter()
     m = validate(world, Limits() if limits is None else limits, MissionOptions() if options is None else options,
                  deliveries, dt_check)
@@ -91,8 +96,13 @@ def _plan_mission(world, limits, options, planner, deliveries, dt_check, method)
     columns = {i_exit, i_exit + 1, i_descent - 1, i_descent} if m.options.vertical_columns else set()
     flights = split_flights(chain, at_delivery | columns)
     hover_after = [k < len(flights) - 1 and _last_piece(flights, k) in at_delivery for k in range(len(flights))]
-    flown = [fly(m, pieces, dt_check, method) for pieces in flights]
-    return join_and_check(m, flights, flown, dt_check, t0, hover_after)
+    tf = time.perf_counter()
+    # a worker needs what a flight reads, not the world's grids
+    carried = m if workers <= 1 else replace(m, world=None, stages={})
+    flown = run_all(fly, [(carried, pieces, dt_check, method) for pieces in flights], workers,
+                    cost=[sum(len(c.boxes) for c, _ in pieces) for pieces in flights])
+    flights_s = time.perf_counter() - tf
+    return join_and_check(m, flights, flown, dt_check, t0, hover_after, flights_s, workers)
 
 
 def validate(world, limits: Limits, options: MissionOptions, deliveries, dt_check: float = 0.02) -> _Mission:
@@ -290,9 +300,10 @@ def fly(m: _Mission, pieces: list, dt_check: float, method: str) -> _Flown:
     return _Flown(name, traj, band_rows, kinds, exempt, visit, pieces)
 
 
-def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0: float, hover_after: list) -> MissionResult:
+def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0: float, hover_after: list,
+                   flights_s: float = math.nan, workers: int = 1) -> MissionResult:
     """The flights (and hovers, after the flights that end at a delivery point: hover_after
-    (F,) bool) stacked into one trajectory, the arrivals, junctions, columns and bands in the
+    (F,) bool; flights_s their wall time on ``workers`` processes) stacked into one trajectory, the arrivals, junctions, columns and bands in the
     joined time, and the report of every bound on the whole mission."""
     trajs, flight_rows, seg_bands, seg_boxes, columns, junctions, arrivals = [], [], [], [], [], [], {}
     t_offset, prev_kind = 0.0, None
@@ -325,11 +336,12 @@ def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0:
                        climb_exempt=columns, bands=np.array(seg_bands))
     check_time("mission check")
     tc = time.perf_counter()
-    joined.report = check(joined.sample_with_knots(dt_check), cons)
+    joined.report = mission_report(joined, [fl.trajectory.report for fl in flown], [f.t_start for f in flight_rows],
+                                   cons, seg_bands, dt_check)
     joined.corridor = np.array(seg_boxes)
     m.stages["mission_check_s"] = time.perf_counter() - tc
     planning_s = time.perf_counter() - t0
-    _stage_times(m.stages, [fl.trajectory for fl in flown], planning_s)
+    _stage_times(m.stages, [fl.trajectory for fl in flown], planning_s, flights_s, workers)
     joined.timings = {"planning": planning_s}
     if not joined.report.ok:
         failed = joined.report.failed()
@@ -340,18 +352,38 @@ def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0:
                          [fl.trajectory for fl in flown], arrivals, junctions, columns,
                          _band_windows(seg_bands, joined.knots), list(m.route_names),
                          {"start": m.start, **dict(zip(m.route_names, m.route))}, m.obstacles, planning_s, m.stages,
-                         m.options, m.wide)
+                         m.options, m.wide, workers=workers)
 
 
-def _stage_times(stages: dict, trajs: list, planning_s: float):
-    """Where the planning time went, from what each flight's optimiser recorded (s)."""
+def mission_report(joined: Trajectory, reports: list, starts: list, cons: list, seg_bands: list, dt_check: float):
+    """The report of every bound on the whole mission, checked once per flight: each flight was
+    checked on its own dense samples (every dt_check s and every knot) against the same
+    limits, obstacles, corridor and columns, so the mission's worst values are the flights'
+    worst (:func:`constraints.merged`; the range adds up, the hovers are at rest at a flight's
+    end). What a flight was not checked against is checked here on the joined positions: the
+    altitude band of each domain (a flight is checked against their union)."""
+    report = merged(reports, starts, cons)
+    bands = Altitude(None, None, np.array(seg_bands), joined.knots)
+    for c in bands.check(joined.sample_with_knots(dt_check, "p")):
+        report[c.name] = c
+    return report
+
+
+def _stage_times(stages: dict, trajs: list, planning_s: float, flights_s: float, workers: int):
+    """Where the planning time went, from what each flight's optimiser recorded (s). On more
+    than one worker the flights' stages (qp, toppra, time map, retime other) are summed over
+    the workers, so they add up to more than ``flights_s``, the flights' wall time; ``other_s``
+    is then the wall time outside the named stages, the flights counted at their wall time."""
     total = {k: sum(t.timings.get(k, 0.0) for t in trajs) for k in ("qp", "nlp", "toppra", "time_map", "retime")}
+    outside = sum(stages.values())  # inflate, search, corridor, mission check
     stages["qp_s"] = total["qp"]
     if total["toppra"]:  # only where a re-solve needed toppra's timing
         stages["toppra_s"] = total["toppra"]
     stages["time_map_s"] = total["time_map"]
     stages["retime_other_s"] = total["retime"] - total["toppra"] - total["time_map"]
-    stages["other_s"] = planning_s - sum(stages.values())
+    inside = sum(stages.values()) - outside
+    stages["other_s"] = planning_s - outside - (inside if workers <= 1 else flights_s)
+    stages["flights_s"] = flights_s
 
 
 def _band_windows(seg_bands, knots) -> list:

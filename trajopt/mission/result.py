@@ -104,7 +104,9 @@ class MissionResult:
     columns (exempt from the climb angle); altitude_bands: the band in force over time;
     route: the delivery points' names in order, ``points`` name -> (3,) m; obstacles: the
     world's real boxes (K, 6); planning_time_s: wall time of every stage, ``stages`` stage ->
-    seconds; limits: the limits flown under (their band the union of the domains').
+    seconds (``flights_s`` the flights' wall time; on more than one worker the flights' own
+    stages are summed over the workers); limits: the limits flown under (their band the union
+    of the domains'); workers: the processes the flights were planned on.
     """
 
     trajectory: Trajectory
@@ -123,6 +125,7 @@ class MissionResult:
     options: MissionOptions
     limits: Limits
     status: PlanStatus = PlanStatus.SUCCESS
+    workers: int = 1
     info: dict = field(default_factory=dict)
 
     @property

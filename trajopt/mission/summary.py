@@ -89,6 +89,7 @@ def summary(m: MissionResult, dt: float = 0.05) -> dict:
         "slow_in_mid_air_s": slow_s,
         "column_drift_m": drift,
         "stages_s": m.stages,
+        "workers": m.workers,
         "flight_time_s": m.trajectory.duration,
         # toppra's time-optimal profile on each flight's own curve (the hovers added): a lower
         # bound, there when add_reference ran (None otherwise)

@@ -1,0 +1,122 @@
+"""The flights of a mission planned on worker processes (trajopt.mission.workers): the same
+result as in one process, errors raised in the caller as themselves, the caller's time limit
+and memory cap carried into the workers."""
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from constraints import InfeasibleError, InputError, TimeLimitError, check_time, time_limit
+from constraints.budget import check_memory, memory_cap, set_memory_cap
+from trajopt.mission import plan_mission
+from trajopt.mission.workers import resolve_workers, run_all, shutdown
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _square(x):
+    return x * x
+
+
+def _fails(kind):
+    if kind == "infeasible":
+        raise InfeasibleError("flight D1 -> D2: no timing", failed=["curvature"])
+    if kind == "input":
+        raise InputError(("limits", "v_max"), "must be > 0")
+    return kind
+
+
+def _spin():
+    while True:  # stops only through the carried time limit
+        check_time("a long flight")
+        time.sleep(0.01)
+
+
+def _cap_seen():
+    return memory_cap()
+
+
+def _memory(nbytes):
+    check_memory(nbytes, "a big flight")
+    return nbytes
+
+
+def test_results_come_back_in_the_jobs_order_whatever_the_cost_order():
+    jobs = [(k,) for k in range(9)]
+    assert run_all(_square, jobs, workers=2, cost=[k % 4 for k in range(9)]) == [k * k for k in range(9)]
+    assert run_all(_square, jobs, workers=1) == [k * k for k in range(9)]
+
+
+@pytest.mark.parametrize("kind, cls", [("infeasible", InfeasibleError), ("input", InputError)])
+def test_an_error_in_a_worker_is_raised_in_the_caller_as_itself(kind, cls):
+    with pytest.raises(cls) as info:
+        run_all(_fails, [("fine",), (kind,), ("fine",)], workers=2)
+    err = info.value
+    assert type(err) is cls
+    if cls is InfeasibleError:
+        assert err.failed == ["curvature"] and "D1 -> D2" in str(err)
+    else:
+        here = InputError(("limits", "v_max"), "must be > 0")
+        assert err.field == here.field and err.path == here.path and str(err) == str(here)
+
+
+def test_the_callers_time_limit_stops_a_worker():
+    t0 = time.monotonic()
+    with pytest.raises(TimeLimitError) as info:
+        with time_limit(0.5):
+            run_all(_spin, [(), ()], workers=2)
+    assert info.value.stage == "a long flight" and info.value.limit_s == 0.5
+    assert time.monotonic() - t0 < 10.0  # measured about 0.55 s
+
+
+def test_the_callers_memory_cap_holds_in_a_worker():
+    set_memory_cap(2**20)
+    try:
+        assert run_all(_cap_seen, [(), ()], workers=2) == [2**20, 2**20]
+        with pytest.raises(InputError, match="memory cap"):
+            run_all(_memory, [(10,), (2**21,)], workers=2)
+    finally:
+        set_memory_cap(None)
+
+
+@pytest.mark.parametrize("bad", [0, -1, 1.5, True, "many", 10**6])
+def test_workers_must_be_a_count_or_auto(bad):
+    with pytest.raises(InputError, match="workers"):
+        resolve_workers(bad)
+
+
+def test_auto_is_one_worker_per_usable_cpu():
+    assert 1 <= resolve_workers("auto") <= 256
+    assert resolve_workers(None) == 1 and resolve_workers(3) == 3
+
+
+def test_a_new_pool_after_shutdown():
+    assert run_all(_square, [(2,), (3,)], workers=2) == [4, 9]
+    shutdown()
+    assert run_all(_square, [(4,), (5,)], workers=2) == [16, 25]
+
+
+@pytest.mark.slow
+def test_the_mission_on_two_workers_is_the_mission_in_one_process(delivery_world):
+    one = plan_mission(delivery_world)
+    two = plan_mission(delivery_world, workers=2)
+    assert two.workers == 2 and one.workers == 1
+    assert np.array_equal(one.trajectory.coeffs, two.trajectory.coeffs)
+    assert np.array_equal(one.trajectory.durations, two.trajectory.durations)
+    assert one.report == two.report and one.arrivals == two.arrivals
+    # the flights' wall time is what the flights took; on two workers the named stages of the
+    # flights are summed over the workers, the rest of the time is still accounted for
+    for m in (one, two):
+        assert 0 < m.stages["flights_s"] <= m.planning_time_s
+        outside = sum(v for k, v in m.stages.items() if k in ("inflate_s", "search_s", "corridor_s", "mission_check_s"))
+        assert m.stages["other_s"] >= -1e-9 and outside + m.stages["flights_s"] <= m.planning_time_s + 1e-9
+
+
+def test_the_command_refuses_a_bad_worker_count(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "trajopt.solve", str(ROOT / "examples" / "delivery.json"), "--workers",
+                          "0", "-o", str(tmp_path / "t.json")], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 2 and "--workers" in out.stderr and not (tmp_path / "t.json").exists()
