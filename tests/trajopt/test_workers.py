@@ -108,12 +108,15 @@ def test_the_mission_on_two_workers_is_the_mission_in_one_process(delivery_world
     assert np.array_equal(one.trajectory.coeffs, two.trajectory.coeffs)
     assert np.array_equal(one.trajectory.durations, two.trajectory.durations)
     assert one.report == two.report and one.arrivals == two.arrivals
-    # the flights' wall time is what the flights took; on two workers the named stages of the
-    # flights are summed over the workers, the rest of the time is still accounted for
+    # the flights' wall time is what the flights took; in one process they follow the search,
+    # on two workers they fly while the later domains are searched (their named stages summed
+    # over the workers); the rest of the time is still accounted for
+    outside = {m.workers: sum(v for k, v in m.stages.items() if k in ("inflate_s", "search_s", "corridor_s",
+                                                                      "mission_check_s")) for m in (one, two)}
     for m in (one, two):
-        assert 0 < m.stages["flights_s"] <= m.planning_time_s
-        outside = sum(v for k, v in m.stages.items() if k in ("inflate_s", "search_s", "corridor_s", "mission_check_s"))
-        assert m.stages["other_s"] >= -1e-9 and outside + m.stages["flights_s"] <= m.planning_time_s + 1e-9
+        assert 0 < m.stages["flights_s"] <= m.planning_time_s and m.stages["other_s"] >= -1e-9
+    assert outside[1] + one.stages["flights_s"] <= one.planning_time_s + 1e-9
+    assert outside[2] + two.stages["other_s"] <= two.planning_time_s + 1e-9
 
 
 def test_the_command_refuses_a_bad_worker_count(tmp_path):

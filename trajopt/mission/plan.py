@@ -24,7 +24,7 @@ from ..trajectory import Trajectory
 from .boundary import boundary_box
 from .options import MissionOptions
 from .result import BandWindow, Flight, Junction, Leg, LegKind, MissionResult
-from .workers import resolve_workers, run_all
+from .workers import Jobs, resolve_workers
 
 __all__ = ["plan_mission", "validate", "search_legs", "boundary_pieces", "split_flights", "fly", "join_and_check"]
 
@@ -85,24 +85,46 @@ def _plan_mission(world, limits, options, planner, deliveries, dt_check, method,
     t0 = time.perf_counter()
     m = validate(world, Limits() if limits is None else limits, MissionOptions() if options is None else options,
                  deliveries, dt_check)
-    indoor_out, outdoor, indoor_back = search_legs(m, planner)
     exit_out, ascent, descent, exit_in = boundary_pieces(m)
-    chain = indoor_out + [exit_out, ascent] + outdoor + [descent, exit_in] + indoor_back
-    i_exit = len(indoor_out)  # the exit piece; the ascent follows it, D1 is reached after the piece after that
+    # the chain's layout is known before any search (one piece per leg): indoors out, the exit
+    # and the ascent, outdoors, the descent and the entry, indoors back
+    n_out, n_outdoor = 1, len(m.route) + 1
+    i_exit = n_out  # the exit piece; the ascent follows it, D1 is reached after the piece after that
+    i_descent = i_exit + 2 + n_outdoor
+    chain = [None] * (i_descent + 2 + 1)
+    chain[i_exit:i_exit + 2] = [exit_out, ascent]
+    chain[i_descent:i_descent + 2] = [descent, exit_in]
     at_delivery = {i_exit + 2 + k for k in range(len(m.route))} if m.options.stop_at_deliveries else set()
-    i_descent = i_exit + 2 + len(outdoor)
     # a vertical column starts and ends at rest: the climb bound outside it allows no steeper
     # velocity, so turning into it at speed would swing the drone sideways inside it
     columns = {i_exit, i_exit + 1, i_descent - 1, i_descent} if m.options.vertical_columns else set()
-    flights = split_flights(chain, at_delivery | columns)
-    hover_after = [k < len(flights) - 1 and _last_piece(flights, k) in at_delivery for k in range(len(flights))]
-    tf = time.perf_counter()
+    flights = split_flights(list(range(len(chain))), at_delivery | columns)  # of chain indices
+    hover_after = [k < len(flights) - 1 and flights[k][-1] in at_delivery for k in range(len(flights))]
     # a worker needs what a flight reads, not the world's grids
     carried = m if workers <= 1 else replace(m, world=None, stages={})
-    flown = run_all(fly, [(carried, pieces, dt_check, method) for pieces in flights], workers,
-                    cost=[sum(len(c.boxes) for c, _ in pieces) for pieces in flights])
-    flights_s = time.perf_counter() - tf
-    return join_and_check(m, flights, flown, dt_check, t0, hover_after, flights_s, workers)
+    jobs, submitted = Jobs(fly, workers), []  # flight indices in the order handed over
+
+    firsts = (0, i_exit + 2, i_descent + 2)  # where each domain's pieces sit in the chain
+
+    def searched(k: int, pieces: list):
+        # each flight starts as soon as its pieces are searched: on more than one worker the
+        # flights fly while the next domain is searched
+        chain[firsts[k]:firsts[k] + len(pieces)] = pieces
+        ready = [f for f in range(len(flights)) if f not in submitted and all(chain[i] is not None for i in flights[f])]
+        submitted.extend(ready)
+        jobs.submit([(carried, [chain[i] for i in flights[f]], dt_check, method) for f in ready],
+                    cost=[sum(len(chain[i][0].boxes) for i in flights[f]) for f in ready])
+
+    try:
+        search_legs(m, planner, searched)
+    except BaseException:
+        jobs.cancel()
+        raise
+    # the flights were handed over in the order their pieces were searched; back to the chain's
+    flown = dict(zip(submitted, jobs.results()))
+    flown = [flown[f] for f in range(len(flights))]
+    flights = [[chain[i] for i in fl] for fl in flights]
+    return join_and_check(m, flights, flown, dt_check, t0, hover_after, jobs)
 
 
 def validate(world, limits: Limits, options: MissionOptions, deliveries, dt_check: float = 0.02) -> _Mission:
@@ -173,17 +195,24 @@ def _exit_path(world, route):
     return path
 
 
-def search_legs(m: _Mission, planner) -> tuple[list, list, list]:
+def search_legs(m: _Mission, planner, searched=None) -> tuple[list, list, list]:
     """The searched legs, each on its own domain's inflated grid, as (Corridor, Leg) pieces:
-    indoors out, outdoors (take-off -> the deliveries -> take-off), indoors back."""
+    indoors out, outdoors (take-off -> the deliveries -> take-off), indoors back.
+    searched(k, pieces): called with each of the three as soon as it is searched (k = 0, 1, 2)."""
     t0 = time.perf_counter()
     radius = m.limits.inflation_radius
     grids = {d: m.world.domain(d).grid.inflate(radius) for d in ("indoor", "outdoor")}
     m.stages.update(inflate_s=time.perf_counter() - t0, search_s=0.0, corridor_s=0.0)
     outdoor_names = ["takeoff", *m.route_names, "takeoff"]
-    return (_search_domain(m, grids, LegKind.INDOOR, [m.start, m.indoor_goal], ["start", "indoor_goal"], planner),
-            _search_domain(m, grids, LegKind.OUTDOOR, [m.takeoff, *m.route, m.takeoff], outdoor_names, planner),
-            _search_domain(m, grids, LegKind.INDOOR, [m.indoor_goal, m.start], ["indoor_goal", "start"], planner))
+    parts = [(LegKind.INDOOR, [m.start, m.indoor_goal], ["start", "indoor_goal"]),
+             (LegKind.OUTDOOR, [m.takeoff, *m.route, m.takeoff], outdoor_names),
+             (LegKind.INDOOR, [m.indoor_goal, m.start], ["indoor_goal", "start"])]
+    out = []
+    for k, (kind, pts, names) in enumerate(parts):
+        out.append(_search_domain(m, grids, kind, pts, names, planner))
+        if searched is not None:
+            searched(k, out[-1])
+    return tuple(out)
 
 
 def _search_domain(m: _Mission, grids, kind: LegKind, pts, names, planner) -> list:
@@ -301,9 +330,10 @@ def fly(m: _Mission, pieces: list, dt_check: float, method: str) -> _Flown:
 
 
 def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0: float, hover_after: list,
-                   flights_s: float = math.nan, workers: int = 1) -> MissionResult:
+                   jobs: Jobs | None = None) -> MissionResult:
     """The flights (and hovers, after the flights that end at a delivery point: hover_after
-    (F,) bool; flights_s their wall time on ``workers`` processes) stacked into one trajectory, the arrivals, junctions, columns and bands in the
+    (F,) bool; jobs: the :class:`~trajopt.mission.workers.Jobs` that flew them, for their wall
+    time) stacked into one trajectory, the arrivals, junctions, columns and bands in the
     joined time, and the report of every bound on the whole mission."""
     trajs, flight_rows, seg_bands, seg_boxes, columns, junctions, arrivals = [], [], [], [], [], [], {}
     t_offset, prev_kind = 0.0, None
@@ -341,7 +371,8 @@ def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0:
     joined.corridor = np.array(seg_boxes)
     m.stages["mission_check_s"] = time.perf_counter() - tc
     planning_s = time.perf_counter() - t0
-    _stage_times(m.stages, [fl.trajectory for fl in flown], planning_s, flights_s, workers)
+    workers = 1 if jobs is None else jobs.workers
+    _stage_times(m.stages, [fl.trajectory for fl in flown], planning_s, jobs)
     joined.timings = {"planning": planning_s}
     if not joined.report.ok:
         failed = joined.report.failed()
@@ -369,11 +400,13 @@ def mission_report(joined: Trajectory, reports: list, starts: list, cons: list, 
     return report
 
 
-def _stage_times(stages: dict, trajs: list, planning_s: float, flights_s: float, workers: int):
-    """Where the planning time went, from what each flight's optimiser recorded (s). On more
-    than one worker the flights' stages (qp, toppra, time map, retime other) are summed over
-    the workers, so they add up to more than ``flights_s``, the flights' wall time; ``other_s``
-    is then the wall time outside the named stages, the flights counted at their wall time."""
+def _stage_times(stages: dict, trajs: list, planning_s: float, jobs):
+    """Where the planning time went, from what each flight's optimiser recorded (s);
+    ``flights_s`` is the flights' wall time (from the first flight's start to the last one's
+    end). On more than one worker the flights fly while the later domains are searched, and
+    their stages (qp, toppra, time map, retime other) are summed over the workers, so they add
+    up to more than ``flights_s``; ``other_s`` is then the wall time outside the named stages
+    and the wait for the last flights."""
     total = {k: sum(t.timings.get(k, 0.0) for t in trajs) for k in ("qp", "nlp", "toppra", "time_map", "retime")}
     outside = sum(stages.values())  # inflate, search, corridor, mission check
     stages["qp_s"] = total["qp"]
@@ -382,8 +415,9 @@ def _stage_times(stages: dict, trajs: list, planning_s: float, flights_s: float,
     stages["time_map_s"] = total["time_map"]
     stages["retime_other_s"] = total["retime"] - total["toppra"] - total["time_map"]
     inside = sum(stages.values()) - outside
-    stages["other_s"] = planning_s - outside - (inside if workers <= 1 else flights_s)
-    stages["flights_s"] = flights_s
+    serial = jobs is None or jobs.workers <= 1
+    stages["other_s"] = planning_s - outside - (inside if serial else jobs.wait_s)
+    stages["flights_s"] = math.nan if jobs is None else jobs.span_s
 
 
 def _band_windows(seg_bands, knots) -> list:

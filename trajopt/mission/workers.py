@@ -1,5 +1,7 @@
 """The flights of a mission planned in parallel: each rest-to-rest flight is independent of the
-others once the legs are searched, so they run on a persistent pool of worker processes.
+others once its legs are searched, so they run on a persistent pool of worker processes, each
+started as soon as its legs are (:class:`Jobs`): the first flights fly while the planning
+process searches the next domain.
 
 Processes, not threads: a flight is mostly short numpy calls and Clarabel's solve, which hold
 the GIL. The pool is made on first use and kept for the next plan (a fresh worker costs the
@@ -24,7 +26,7 @@ from concurrent.futures.process import BrokenProcessPool
 from constraints import InputError, check_time
 from constraints.budget import CAPS, budget_state, within_budget
 
-__all__ = ["resolve_workers", "run_all", "shutdown"]
+__all__ = ["resolve_workers", "run_all", "Jobs", "shutdown"]
 
 log = logging.getLogger(__name__)
 
@@ -88,32 +90,76 @@ def _raise(kind, cls, args, attrs):
     raise err
 
 
+class Jobs:
+    """Calls of one function, started as they are handed over and collected in order.
+
+    On one worker nothing runs until :meth:`results` (which then runs the calls in order, as a
+    loop would); on more, :meth:`submit` starts each call on the pool at once, so the caller
+    can go on (the mission searches its next domain while the first flights are flown).
+    ``span_s`` is the wall time from the first call's start to the last result, ``wait_s`` the
+    part of it :meth:`results` waited."""
+
+    def __init__(self, fn, workers: int = 1):
+        self.fn, self.workers = fn, workers
+        self.jobs: list = []
+        self.futures: list = []
+        self.state = budget_state()
+        self.t_first = None
+        self.span_s = self.wait_s = 0.0
+
+    def submit(self, batch: list, cost=None):
+        """Hand over a batch of argument tuples; cost: a number per call, the larger started
+        first (the pool takes calls in order, so the longest flights do not start last)."""
+        if self.t_first is None and self.workers > 1:  # on one worker the calls start in results()
+            self.t_first = time.perf_counter()
+        order = sorted(range(len(batch)), key=lambda i: -cost[i]) if cost is not None else range(len(batch))
+        base = len(self.jobs)
+        self.jobs.extend(batch)
+        self.futures.extend([None] * len(batch))
+        if self.workers > 1:
+            pool = _pool(self.workers)
+            for i in order:
+                self.futures[base + i] = pool.submit(_call, self.fn, batch[i], self.state)
+
+    def cancel(self):
+        """Cancel the calls not yet started (after an error of the caller's own)."""
+        for f in self.futures:
+            if f is not None:
+                f.cancel()
+
+    def results(self) -> list:
+        """[fn(*args) for every call, in the order handed over]; the first call to fail (in
+        that order) raises its exception here, the others finished or cancelled."""
+        t0 = time.perf_counter()
+        if self.t_first is None:
+            self.t_first = t0
+        try:
+            if self.workers <= 1:
+                out = [("ok", self.fn(*args)) for args in self.jobs]
+            else:
+                out = [f.result() for f in self.futures]
+        except BrokenProcessPool:  # a worker died (killed, out of memory): a new pool next time
+            _POOL.pop(self.workers, None)
+            check_time()
+            raise RuntimeError(f"a worker process of the mission's flights died ({self.workers} workers)") from None
+        except BaseException:  # an interrupt or the time limit's timer in this process: stop the rest
+            self.cancel()
+            raise
+        end = time.perf_counter()
+        self.wait_s, self.span_s = end - t0, end - self.t_first
+        log.debug("%d calls on %d workers: %.3f s", len(self.jobs), self.workers, self.span_s)
+        for res in out:
+            if res[0] == "error":
+                self.cancel()
+                _raise(*res)
+        return [res[1] for res in out]
+
+
 def run_all(fn, jobs: list, workers: int = 1, cost=None) -> list:
-    """[fn(*job) for job in jobs], on ``workers`` processes when more than one (and more than one
-    job); cost: a number per job, the larger started first (the pool takes jobs in order, so
-    the longest flights do not start last). The first job to fail (in the jobs' order) raises
-    its exception here, after the others have finished or been cancelled."""
+    """[fn(*job) for job in jobs], on ``workers`` processes when more than one (see
+    :class:`Jobs`; cost: a number per job, the larger started first)."""
     if workers <= 1 or len(jobs) <= 1:
         return [fn(*job) for job in jobs]
-    order = sorted(range(len(jobs)), key=lambda i: -cost[i]) if cost is not None else range(len(jobs))
-    state = budget_state()
-    t0 = time.perf_counter()
-    pool = _pool(workers)
-    futures = {}
-    try:
-        for i in order:
-            futures[i] = pool.submit(_call, fn, jobs[i], state)
-        out = [futures[i].result() for i in range(len(jobs))]
-    except BrokenProcessPool:  # a worker died (killed, out of memory): a new pool next time
-        _POOL.pop(workers, None)
-        check_time()
-        raise RuntimeError(f"a worker process of the mission's flights died ({workers} workers)") from None
-    except BaseException:  # an interrupt or the time limit's timer in this process: stop the rest
-        for f in futures.values():
-            f.cancel()
-        raise
-    log.debug("%d jobs on %d workers: %.3f s", len(jobs), workers, time.perf_counter() - t0)
-    for res in out:
-        if res[0] == "error":
-            _raise(*res)
-    return [res[1] for res in out]
+    batch = Jobs(fn, workers)
+    batch.submit(jobs, cost)
+    return batch.results()
