@@ -221,13 +221,14 @@ def _bends_too_hard(traj, limits, climb_exempt, dt):
 
 
 def shape_curve(g: _Geometry, durations, limits: Limits, method: str, visit, dt_check: float,
-                boundary: dict | None = None) -> Trajectory:
+                boundary: dict | None = None, last: bool = True) -> Trajectory:
     """The min-snap curve: the corridor QP (method "qp", "nlp", "auto"), the NLP on top where
     asked or (auto) where the QP's curve bends harder than R_min or climbs too steeply, the
     closed form where asked or where the QP is not solved (auto). ``timings["qp"]``,
     ``timings["nlp"]`` hold the solvers' wall times. boundary: v0, a0, j0, vT, aT, jT of a
     flight that does not start or end at rest (the NLP keeps rest ends: "auto" then keeps the
-    QP's curve)."""
+    QP's curve). last=False: a QP without a solution raises :class:`_TryFiner` (a finer
+    split of the segments follows) instead of failing or falling back."""
     w, boxes, exempt = g.w, g.boxes, g.climb_exempt
     boundary = boundary or {}
     if method == "closed_form":
@@ -238,6 +239,8 @@ def shape_curve(g: _Geometry, durations, limits: Limits, method: str, visit, dt_
     traj, res = qp(w, durations, boxes=boxes, z_band=band, tan_gamma=tan_g, climb_exempt=exempt, pass_waypoints=fixed,
                    **boundary)
     if traj is None:
+        if not last:
+            raise _TryFiner(f"qp: {res}")
         if method == "qp":
             raise InfeasibleError(f"qp: {res} (corridor, altitude band or climb bound {limits.gamma_max_deg:g} deg "
                                   "cannot all hold)", failed=["corridor", "altitude", "climb_angle"])
@@ -292,7 +295,7 @@ MOVING_ALLOCATION_SCALES = (1.3, 0.8, 1.7)
 
 
 def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str = "auto", obstacles=None,
-             climb_exempt=(), visit=(), dt_check: float = 0.02, timed: bool = True, max_piece_s: float = 8.0,
+             climb_exempt=(), visit=(), dt_check: float = 0.02, timed: bool = True, max_piece_s: float | None = None,
              allocation: str = "path", keep=(), reference: bool = False, start_state=None, end_state=None,
              world=None, time_limit_s: float | None = None):
     """A minimum-snap trajectory through (or, with a corridor, along) the waypoints (M, 3) m,
@@ -311,7 +314,9 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
     check; climb_exempt: segment indices a climb bound cannot apply to (vertical). timed:
     retime near time-optimally (:func:`trajopt.timing.retime`: a smooth time map, toppra as the
     reference); False keeps the min snap on the trapezoid allocation. max_piece_s: segments
-    longer than this (in the initial allocation) are cut into pieces. allocation: the time
+    longer than this (in the initial allocation, s) are cut into pieces; None (the default):
+    the splits of :data:`PIECE_SPLITS_S` in turn, the coarsest first, a finer one where the
+    corridor QP has no solution or a bound fails on the coarser. allocation: the time
     allocation of :func:`trajopt.optim.minsnap.allocate_times`, "path" (one trapezoidal
     profile over the whole polyline, the default) or "segment" (each segment from rest to rest:
     slower in short segments, so the min snap idles and turns tighter there; measured on the
@@ -362,6 +367,34 @@ def _optimize(waypoints, limits, corridor, method, obstacles, climb_exempt, visi
     boundary = {} if not any(moving) else dict(v0=start.v, a0=start.a, j0=start.j, vT=end.v, aT=end.a, jT=end.j)
     durations = allocate_times(g.w, limits.v_max, limits.a_max, strategy=allocation,
                                v_start=float(np.linalg.norm(start.v)), v_end=float(np.linalg.norm(end.v)))
+    splits = PIECE_SPLITS_S if max_piece_s is None else (float(max_piece_s),)
+    for k, piece_s in enumerate(splits):
+        try:
+            return _optimize_split(g, durations, piece_s, limits, method, obstacles, visit, keep, dt_check, timed,
+                                   reference, boundary, moving, corridor, t0, last=k == len(splits) - 1)
+        except _TryFiner as e:  # too coarse for the boxes' hulls: cut the long segments finer
+            log.info("optimize: on pieces of at most %g s: %s; again finer", piece_s, e)
+
+
+class _TryFiner(Exception):
+    """On a split that is not the last to try: the corridor QP was not solved, or a bound
+    fails on the result."""
+
+
+#: the longest piece (s, of the initial allocation) a segment is flown as, tried in order: each
+#: split that leaves the corridor QP unsolvable (a long piece's Bernstein hull is a loose bound
+#: in a tight box) gives way to the next. On the delivery mission pieces of 32 s solved every
+#: flight, in a QP a third the size of 8 s pieces' (60 against 150 ms over the flights) and
+#: with a faster flight (1546 against 1555 s: fewer knots give the curve more room); one
+#: flight's QP had no solution with no cut at all.
+PIECE_SPLITS_S = (32.0, 8.0)
+
+
+def _optimize_split(g, durations, max_piece_s, limits, method, obstacles, visit, keep, dt_check, timed, reference,
+                    boundary, moving, corridor, t0, last=True):
+    """The rest of :func:`optimize` once the geometry is read, its long segments cut into
+    pieces of at most max_piece_s s; raises :class:`_TryFiner` (unless ``last``) when the
+    corridor QP has no solution on these pieces or a bound fails on the result."""
     g, durations = split_long(g, durations, max_piece_s)
     visit = [int(g.index[i]) for i in visit]
     keep = [int(g.index[i]) for i in keep]
@@ -376,11 +409,11 @@ def _optimize(waypoints, limits, corridor, method, obstacles, climb_exempt, visi
                                                            *(durations * f for f in MOVING_ALLOCATION_SCALES)]
         for alloc in allocations:
             if alloc is None:
-                last = tries[-1]
-                km = np.asarray(last.knot_map)
-                alloc = np.maximum(np.diff(last.knots[km]), 1e-3)
+                prev = tries[-1]
+                km = np.asarray(prev.knot_map)
+                alloc = np.maximum(np.diff(prev.knots[km]), 1e-3)
             check_time("min snap")
-            curve = shape_curve(g, alloc, limits, method, visit, dt_check, boundary)
+            curve = shape_curve(g, alloc, limits, method, visit, dt_check, boundary, last)
             check_time("retiming")
             held = curve.method in (Method.QP, Method.NLP)  # a curve the band and climb bound hold on
             tries.append(retime(curve, limits, corridor=g.boxes, boxes=obstacles, z_band=limits.z_band if held else None,
@@ -390,7 +423,7 @@ def _optimize(waypoints, limits, corridor, method, obstacles, climb_exempt, visi
                 break
         traj = min(tries, key=lambda tr: (len(tr.report.failed()), tr.duration))
     else:
-        curve = shape_curve(g, durations, limits, method, visit, dt_check, boundary)
+        curve = shape_curve(g, durations, limits, method, visit, dt_check, boundary, last)
         traj = curve
         exempt = [(traj.knots[i], traj.knots[i + 1]) for i in g.climb_exempt]
         traj.corridor, traj.climb_exempt, traj.knot_map = g.boxes, g.climb_exempt, np.arange(traj.n_segments + 1)
@@ -398,6 +431,8 @@ def _optimize(waypoints, limits, corridor, method, obstacles, climb_exempt, visi
                             from_limits(limits, boxes=obstacles, corridor=g.boxes, knots=traj.knots, climb_exempt=exempt))
     if reference and traj.reference_duration_s is None:
         traj.reference_duration_s = reference_duration(traj, limits)
+    if not last and not traj.report.ok:  # a bound fails on the coarse pieces: the finer may hold it
+        raise _TryFiner(f"bounds that do not hold: {', '.join(traj.report.failed())}")
     traj.knot_map = np.asarray(traj.knot_map)[g.index]
     traj.timings["optimize"] = time.perf_counter() - t0
     raise_if_failed(traj)

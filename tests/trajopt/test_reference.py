@@ -14,7 +14,11 @@ The reference is remade only for a change of the numbers that is meant, named he
   became one trapezoidal profile over the whole path (``optimize(allocation="path")``; every
   example changed, each flying faster); then the mission's knot where the indoor leg meets
   the exit bay became free within the two pieces' boxes (``trajopt.mission.plan.FREE_JOINTS``;
-  the delivery example changed)."""
+  the delivery example changed); then long segments are cut into pieces of at most 32 s first,
+  8 s only where the corridor QP has no solution on those or a bound fails
+  (``trajopt.optimizer.PIECE_SPLITS_S``; the city and delivery examples changed, each flying
+  faster; free space and the warehouse moved by 1e-9, the rounding of the kinematics' new row
+  norms)."""
 
 from pathlib import Path
 
