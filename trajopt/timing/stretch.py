@@ -18,7 +18,7 @@ from constraints.kinematics import slow_speed
 
 from ..trajectory import MAX_SAMPLES, Trajectory
 
-__all__ = ["stretch_need", "stretch_bounds", "required_stretch", "segment_need", "report_of", "fit_time"]
+__all__ = ["stretch_need", "stretch_bounds", "required_stretch", "stretch_of", "segment_need", "report_of", "fit_time"]
 
 
 def stretch_need(s, limits, climb_exempt_times=()) -> np.ndarray:
@@ -51,7 +51,13 @@ def required_stretch(s, limits, climb_exempt_times=()) -> float:
     below :func:`~constraints.kinematics.slow_speed`. May be below 1 (a trajectory with room to
     spare is sped up)."""
     need = stretch_need(s, limits, climb_exempt_times)
-    return max(float(need.max()) if len(need) else 0.0, 1e-3) * (1.0 + 5e-3)  # 0.5 %: a peak between samples
+    return stretch_of(float(need.max()) if len(need) else 0.0)
+
+
+def stretch_of(worst_need: float) -> float:
+    """The uniform stretch for samples whose worst :func:`stretch_need` is worst_need: that
+    need, 0.5 % more for a peak between samples (at least 1e-3)."""
+    return max(worst_need, 1e-3) * (1.0 + 5e-3)
 
 
 def segment_need(traj: Trajectory, limits, climb_exempt=(), dt: float = 0.02) -> np.ndarray:
@@ -75,17 +81,23 @@ def report_of(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: f
     return check(traj.sample_with_knots(dt_check), cons), cons
 
 
-def fit_time(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: float, stretch: bool = True):
+def fit_time(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: float, stretch: bool = True,
+             worst_need: float | None = None):
     """traj stretched (or shrunk) uniformly just enough for its samples, a little more while a
     bound a stretch can help still fails (the samples moved): (trajectory, report, alpha);
     None when the stretch would make a flight too long to check (more than MAX_SAMPLES samples).
     stretch=False: traj as it is (alpha 1), checked; a flight from a moving state keeps its
-    timing at that end."""
+    timing at that end. worst_need: the worst :func:`stretch_need` of traj's samples every
+    dt_check s with every knot (exempt as here), when the caller has it (the time map computes
+    it for the trajectory it returns); otherwise it is computed."""
     if not stretch:
         out = traj.retimed(traj.durations)
         return out, report_of(out, limits, obstacles, corridor, exempt, dt_check)[0], 1.0
-    times = [(traj.knots[i], traj.knots[i + 1]) for i in exempt]
-    alpha = required_stretch(traj.sample_with_knots(dt_check), limits, times)
+    if worst_need is None:
+        times = [(traj.knots[i], traj.knots[i + 1]) for i in exempt]
+        alpha = required_stretch(traj.sample_with_knots(dt_check), limits, times)
+    else:
+        alpha = stretch_of(worst_need)
     for attempt in range(6):
         if attempt:
             alpha *= 1.05
