@@ -348,12 +348,13 @@ class OccupancyGrid:
         a, b = self._segment_units(p, q)
         return not segment_blocked(self._occ, a, b)
 
-    def segment_cells(self, p, q) -> np.ndarray:
-        """Every cell (K, 3) int the segment p-q meets (the supercover), sorted."""
+    def segment_cells(self, p, q, unique: bool = True) -> np.ndarray:
+        """Every cell (K, 3) int the segment p-q meets (the supercover), sorted; unique=False:
+        in the order met, a cell possibly more than once (cheaper, for bounds)."""
         from .line_of_sight import segment_cells_units
 
         a, b = self._segment_units(p, q)
-        return segment_cells_units(self.shape, a, b)
+        return segment_cells_units(self.shape, a, b, unique)
 
     # ------------------------------------------------------------------ map measures
     def _cell_box(self, p, q, name: str) -> tuple[slice, slice, slice]:

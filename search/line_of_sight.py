@@ -156,10 +156,11 @@ def _segment_cells(nx, ny, nz, a, b):
     return cells[:count]
 
 
-def segment_cells_units(shape, a, b) -> np.ndarray:
-    """All cells (K, 3) int of a grid of this shape that segment a-b (cell units) meets, sorted."""
+def segment_cells_units(shape, a, b, unique: bool = True) -> np.ndarray:
+    """All cells (K, 3) int of a grid of this shape that segment a-b (cell units) meets, sorted
+    (unique=False: as met, with repeats)."""
     nx, ny, nz = (int(s) for s in shape)
     raw = _segment_cells(nx, ny, nz, np.asarray(a, np.float64), np.asarray(b, np.float64))
-    if raw.shape[0] == 0:
+    if raw.shape[0] == 0 or not unique:
         return raw
     return np.unique(raw, axis=0)

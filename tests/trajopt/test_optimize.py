@@ -143,3 +143,30 @@ def test_the_pieces_of_a_long_tube_keep_their_stretch_and_the_flight_never_idles
     knots = traj.position(traj.knots)[:, 0]
     first_leg = knots[knots > 10.0]
     assert np.all(np.diff(first_leg) < 0)  # the knots run along the tube in order
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_grown_corridor_box_is_free_and_cannot_grow_on_any_face(seed):
+    # the compiled face-by-face growth: the box covers free cells only, holds the box it grew
+    # from, and every face sits at a bound or against an occupied cell of the next layer
+    from trajopt.corridor import _free, _grow
+
+    rng = np.random.default_rng(seed)
+    occ = rng.random((14, 12, 6)) < 0.12
+    free_cells = np.argwhere(~occ)
+    c = free_cells[rng.integers(len(free_cells))]
+    r0 = np.stack([c, c], axis=1).astype(np.int64)
+    kz_lo, kz_hi, max_cells = 1, 4, int(rng.integers(1, 6))
+    kz_lo, kz_hi = min(kz_lo, c[2]), max(kz_hi, c[2])
+    r = _grow(occ, r0, kz_lo, kz_hi, max_cells)
+    assert _free(occ, r) and np.all(r[:, 0] <= r0[:, 0]) and np.all(r[:, 1] >= r0[:, 1])
+    assert np.all(r[:, 0] >= r0[:, 0] - max_cells) and np.all(r[:, 1] <= r0[:, 1] + max_cells)
+    for axis in range(3):
+        lo_b, hi_b = (kz_lo, kz_hi) if axis == 2 else (0, occ.shape[axis] - 1)
+        for side, step in ((0, -1), (1, 1)):
+            nxt = r[axis, side] + step
+            if nxt < lo_b or nxt > hi_b or abs(nxt - r0[axis, side]) > max_cells:
+                continue
+            slab = r.copy()
+            slab[axis] = (nxt, nxt)
+            assert not _free(occ, slab), (axis, side)
