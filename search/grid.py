@@ -328,8 +328,10 @@ class OccupancyGrid:
             pt_arr, single = self._points(pt, f"segment end {name}")
             if not single:
                 raise InputError(f"segment end {name}", f"expected one point (x, y, z), got shape {np.shape(pt)}")
-            self.world_to_cell(pt_arr[0], name=f"segment end {name}")  # raises if outside the world
             ends.append(pt_arr[0])
+        if not self.contains(np.vstack(ends)).all():  # both at once; the error names the end outside
+            for name, e in zip("pq", ends):
+                self.world_to_cell(e, name=f"segment end {name}")
         # contains() admits rounding error outside the world: clip so the kernel sees every cell
         hi = np.asarray(self.shape, dtype=float)
         a = np.clip((ends[0] - self._origin) / self._res, 0.0, hi)
