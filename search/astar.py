@@ -4,7 +4,8 @@ Step costs 1, sqrt 2, sqrt 3 (in cells). Without corner cutting (the default, th
 rule) a diagonal move needs every cell of its bounding box free. The heuristic is the octile
 distance (its 3-D form in 3-D), which is consistent for these moves, so the first time the goal
 is popped its cost is optimal. Ties in f are broken towards smaller h (deeper nodes first), see
-:mod:`search.heap`.
+:mod:`search.heap`. Where every move costs 1 (``unit_cost``, or axis moves only) f is a whole
+number and a bucket queue replaces the heap (:func:`_astar_unit`).
 """
 
 from __future__ import annotations
@@ -142,6 +143,113 @@ def _astar(blocked, dims, s, t, dflat, doff, cost, gflat, gstart, h_weight, stat
     return unwind(parent, start, goal, NY, NZ), g_best[goal], expanded
 
 
+@njit(cache=True, inline="always")
+def _unit_h(i, j, k, tx, ty, tz, manhattan):
+    """The unit-cost heuristic in moves: Manhattan for axis moves, Chebyshev when a move may change
+    several axes at once (both consistent: one move changes either by at most 1)."""
+    a = abs(i - tx)
+    b = abs(j - ty)
+    c = abs(k - tz)
+    return a + b + c if manhattan else max(a, max(b, c))
+
+
+@njit(cache=True)
+def _astar_unit(blocked, dims, s, t, dflat, doff, gflat, gstart, manhattan, parent):
+    """A* where every move costs 1, on a bucket queue; returns (cells, length in moves, expanded).
+
+    g and h are whole numbers and one move changes g by 1 and h by at most 1, so every f on the
+    open list lies in [f_min, f_min + 2] (the heuristic is consistent: f_min never falls), and
+    four FIFO buckets by f mod 4 replace the heap (O(1) push and pop; within one f the node pushed
+    first, the shallower, comes first). One int32 array g (N,) does the work of the heap
+    kernel's state and g_best: -1 where blocked, INT32_MAX where unseen, so one comparison
+    ``g + 1 < g[n2]`` rejects a blocked, closed (its g is already optimal) or no-better
+    neighbour; a popped entry is stale when g[n] + h(n) is no longer its bucket's f. That one
+    branch per neighbour instead of three made the longest maze512 query 31 -> 17 ms. Memory: g
+    is written for the whole grid (4 bytes per cell), parent (N,) only where the search goes."""
+    NY, NZ = dims[1], dims[2]
+    N = blocked.shape[0]
+    unseen = np.int32(2**31 - 1)
+    g = np.empty(N, np.int32)
+    for q in range(N):
+        g[q] = -1 if blocked[q] else unseen
+    cap = 4096
+    node_of = np.empty(cap, np.int64)
+    nxt = np.empty(cap, np.int64)
+    head = np.full(4, -1, np.int64)
+    tail = np.full(4, -1, np.int64)
+    start = (s[0] * NY + s[1]) * NZ + s[2]
+    goal = (t[0] * NY + t[1]) * NZ + t[2]
+    tx, ty, tz = t[0], t[1], t[2]
+    g[start] = 0
+    f_min = _unit_h(s[0], s[1], s[2], tx, ty, tz, manhattan)
+    node_of[0], nxt[0] = start, -1
+    head[f_min & 3] = tail[f_min & 3] = 0
+    used, n_open, expanded = 1, 1, 0
+    K = dflat.shape[0]
+    found = False
+    while n_open > 0:
+        b = f_min & 3
+        while head[b] == -1:
+            f_min += 1
+            b = f_min & 3
+        e = head[b]
+        head[b] = nxt[e]
+        if head[b] == -1:
+            tail[b] = -1
+        n_open -= 1
+        n = node_of[e]
+        if NZ == 1:
+            k = 0
+            i = n // NY
+            j = n - i * NY
+        else:
+            k = n % NZ
+            j = (n // NZ) % NY
+            i = n // (NZ * NY)
+        gn = np.int64(g[n])
+        if gn + _unit_h(i, j, k, tx, ty, tz, manhattan) != f_min:
+            continue  # stale: reached more cheaply since, and expanded from there
+        expanded += 1
+        if n == goal:
+            found = True
+            break
+        g2 = gn + 1
+        for m in range(K):
+            n2 = n + dflat[m]
+            if not g2 < g[n2]:
+                continue  # blocked, closed or reached as cheaply
+            ok = True
+            for q in range(gstart[m], gstart[m + 1]):
+                if g[n + gflat[q]] < 0:
+                    ok = False
+                    break
+            if not ok:
+                continue
+            g[n2] = g2
+            parent[n2] = n
+            b2 = (g2 + _unit_h(i + doff[m, 0], j + doff[m, 1], k + doff[m, 2], tx, ty, tz, manhattan)) & 3
+            if used == cap:
+                cap *= 2
+                grown = np.empty(cap, np.int64)
+                grown[:used] = node_of[:used]
+                node_of = grown
+                grown = np.empty(cap, np.int64)
+                grown[:used] = nxt[:used]
+                nxt = grown
+            node_of[used] = n2
+            nxt[used] = -1
+            if tail[b2] == -1:
+                head[b2] = used
+            else:
+                nxt[tail[b2]] = used
+            tail[b2] = used
+            used += 1
+            n_open += 1
+    if not found:
+        return np.empty((0, 3), np.int64), np.inf, expanded
+    return unwind(parent, start, goal, NY, NZ), float(g[goal]), expanded
+
+
 @njit(cache=True)
 def unwind(parent, start, goal, NY, NZ):
     """Cells (M, 3) from start to goal following parent pointers (flat indices, grid (., NY, NZ))."""
@@ -187,12 +295,16 @@ def astar_cells(occ, start_cell, goal_cell, corner_cutting: bool = False, level:
 
     unit_cost: every move costs 1 (a diagonal as much as a straight step; the heuristic then
     the Chebyshev distance), the problem pyastar2d solves with ``allow_diagonal``; the
-    default costs a move its Euclidean length.
+    default costs a move its Euclidean length. Where every move costs 1 (unit_cost, or
+    level 1: 4- or 6-connected, the heuristic then the Manhattan distance) and h_weight is 1,
+    the search runs on a bucket queue (:func:`_astar_unit`), elsewhere on the heap.
 
     An empty path and an infinite length mean the goal cannot be reached. h_weight <= 1 keeps
     the heuristic admissible (and the path optimal). padded_grid: ``padded(occ)`` when the
-    caller keeps it (the grid caches it). Memory: at most 13 bytes per cell (g float64, parent
-    int32, state), touched only where the search goes, plus the padded copy of the grid.
+    caller keeps it (the grid caches it). Memory, besides the padded copy of the grid: on the
+    heap, at most 13 bytes per cell (g float64, parent int32, state), touched only where the
+    search goes; on the bucket queue, 4 bytes per cell written for the whole grid (g int32) and
+    4 (parent) where the search goes.
     """
     occ = np.ascontiguousarray(occ, dtype=np.bool_)
     off, cost, guards, n_guards = guarded_lattice(occ.shape[2] == 1, corner_cutting, level)
@@ -204,15 +316,19 @@ def astar_cells(occ, start_cell, goal_cell, corner_cutting: bool = False, level:
     s = np.asarray(start_cell, dtype=np.int64) + pad
     t = np.asarray(goal_cell, dtype=np.int64) + pad
     n = blocked.size
-    # empty is malloc: its pages are only paid for where the search writes
-    state = blocked.view(np.uint8) * np.uint8(3)
-    g_best, parent = np.empty(n), np.empty(n, np.int32 if n < 2**31 - 1 else np.int64)
-    # with unit costs most f are equal: the deeper node first reaches cells by longer ways and
-    # pushes them again when a shorter one comes (324 669 pushes on the longest maze512 query);
-    # the shallower first reaches them by their shortest way (249 472): 20 % faster there
-    tie = -TIE if unit_cost else TIE
-    cells, length, expanded = _astar(blocked, dims, s, t, dflat, off, cost, gflat, gstart, float(h_weight),
-                                     state, g_best, parent, c2, c3, tie)
+    parent = np.empty(n, np.int32 if n < 2**31 - 1 else np.int64)
+    if (unit_cost or level == 1) and h_weight == 1.0:  # every move costs 1: the bucket queue
+        cells, length, expanded = _astar_unit(blocked, dims, s, t, dflat, off, gflat, gstart, level == 1, parent)
+    else:
+        # empty is malloc: its pages are only paid for where the search writes
+        state = blocked.view(np.uint8) * np.uint8(3)
+        g_best = np.empty(n)
+        # with unit costs most f are equal: the deeper node first reaches cells by longer ways and
+        # pushes them again when a shorter one comes (324 669 pushes on the longest maze512 query);
+        # the shallower first reaches them by their shortest way (249 472): 20 % faster there
+        tie = -TIE if unit_cost else TIE
+        cells, length, expanded = _astar(blocked, dims, s, t, dflat, off, cost, gflat, gstart, float(h_weight),
+                                         state, g_best, parent, c2, c3, tie)
     if len(cells):
         cells = cells - pad
     return cells, float(length), int(expanded)

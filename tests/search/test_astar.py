@@ -131,8 +131,8 @@ def _axis_graph_length(occ, s, t):
 
 @pytest.mark.parametrize("seed", range(12))
 def test_axis_connected_search_is_optimal_against_scipy(seed, random_query):
-    # 4-connected in 2-D, 6-connected in 3-D (the octile heuristic: admissible there too; the
-    # tighter Manhattan distance expanded 6 % fewer nodes on maze512 but took 25 % longer)
+    # 4-connected in 2-D, 6-connected in 3-D: every move costs 1, so the bucket-queue kernel
+    # with the Manhattan heuristic
     shape = [(30, 24, 1), (12, 10, 6)][seed % 2]
     occ, s, t = random_query(2000 + seed, shape, 0.25)
     g = OccupancyGrid(occ)
