@@ -13,6 +13,7 @@ import pytest
 
 from constraints import Limits, check, from_limits
 from trajopt.mission import MissionOptions, plan_mission, summary
+from trajopt.timing.stretch import BETWEEN_SAMPLES
 from trajopt.trajectory import falling_factorial
 from trajopt.worlds import DELIVERY_POINTS, WAREHOUSE_START
 
@@ -102,7 +103,8 @@ def test_every_bound_holds_on_dense_samples(mission):
 
 def test_the_mission_report_is_the_joined_trajectory_checked_once(mission):
     # the report is merged from the flights' own checks (each on its own dense samples); a
-    # single check of the joined trajectory, on samples of another phase, finds the same
+    # single check of the joined trajectory, on samples of another phase, finds the same, its
+    # worst values to within what the stretch allows for a peak between samples
     tr = mission.trajectory
     i = np.clip(np.searchsorted([w.t_start for w in mission.altitude_bands], tr.knots[:-1], side="right") - 1, 0, None)
     bands = np.array([[mission.altitude_bands[k].low, mission.altitude_bands[k].high] for k in i])
@@ -113,7 +115,7 @@ def test_the_mission_report_is_the_joined_trajectory_checked_once(mission):
     for name, c in once.items():
         got = mission.report[name]
         assert got.ok == c.ok, (name, got, c)
-        assert got.worst == pytest.approx(c.worst, rel=2e-3, abs=1e-6), name
+        assert got.worst == pytest.approx(c.worst, rel=BETWEEN_SAMPLES, abs=1e-6), name
 
 
 def test_altitude_bands_of_each_domain(mission):

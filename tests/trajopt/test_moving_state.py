@@ -38,6 +38,15 @@ def test_a_replan_at_t_splices_on_continuously_up_to_jerk(flown, t):
     assert np.allclose(new.velocity([new.duration])[0], 0.0, atol=1e-6)
 
 
+def test_a_replan_from_any_point_of_the_flight_holds_every_bound(flown):
+    # every half second along the flight, at up to 4.97 m/s of 5 and accelerating (a base
+    # curve that passed v_max within its held half second failed 3 of these 30)
+    for t in np.arange(1.0, 16.0, 0.5):
+        new = optimize(np.vstack([flown.position([t])[0], W[2:]]), LIM, start_state=MotionState.of(flown, t))
+        assert new.report.ok, t
+        assert _dense_ok(new, LIM)[0], t
+
+
 def test_a_moving_start_and_end_are_kept():
     start, end = MotionState([4.0, 0.0, 0.0], [0.5, 0.3, 0.0]), MotionState([-4.5, 1.5, 0.0])
     tr = optimize(W, LIM, start_state=start, end_state={"v": end.v.tolist()})

@@ -18,7 +18,9 @@ The reference is remade only for a change of the numbers that is meant, named he
   8 s only where the corridor QP has no solution on those or a bound fails
   (``trajopt.optimizer.PIECE_SPLITS_S``; the city and delivery examples changed, each flying
   faster; free space and the warehouse moved by 1e-9, the rounding of the kinematics' new row
-  norms)."""
+  norms); then the time map lowers its cap within two smoothing supports of a sample that
+  needs more time and picks its round by the duration after the stretch or shrink
+  (``trajopt.timing.time_map.NEED_SPREAD``; every example changed, each flying faster)."""
 
 from pathlib import Path
 

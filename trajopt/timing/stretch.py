@@ -18,7 +18,7 @@ from constraints.kinematics import slow_speed
 
 from ..trajectory import MAX_SAMPLES, Trajectory
 
-__all__ = ["stretch_need", "stretch_bounds", "required_stretch", "stretch_of", "segment_need", "report_of", "fit_time"]
+__all__ = ["BETWEEN_SAMPLES", "stretch_need", "stretch_bounds", "required_stretch", "stretch_of", "segment_need", "report_of", "fit_time"]
 
 
 def stretch_need(s, limits, climb_exempt_times=()) -> np.ndarray:
@@ -54,10 +54,15 @@ def required_stretch(s, limits, climb_exempt_times=()) -> float:
     return stretch_of(float(need.max()) if len(need) else 0.0)
 
 
+#: what the stretch adds for a peak between samples (relative): a sample every 0.02 s sees a
+#: jerk peak of the mission's flights to within 0.3 % (two phases of the samples differ by that)
+BETWEEN_SAMPLES = 5e-3
+
+
 def stretch_of(worst_need: float) -> float:
     """The uniform stretch for samples whose worst :func:`stretch_need` is worst_need: that
-    need, 0.5 % more for a peak between samples (at least 1e-3)."""
-    return max(worst_need, 1e-3) * (1.0 + 5e-3)
+    need, :data:`BETWEEN_SAMPLES` more for a peak between samples (at least 1e-3)."""
+    return max(worst_need, 1e-3) * (1.0 + BETWEEN_SAMPLES)
 
 
 def segment_need(traj: Trajectory, limits, climb_exempt=(), dt: float = 0.02) -> np.ndarray:

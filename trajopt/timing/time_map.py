@@ -40,14 +40,14 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import solve_banded
-from scipy.ndimage import minimum_filter1d, uniform_filter1d
+from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
 
 from constraints import InfeasibleError, Kinematics, check_time
 from constraints.kinematics import corner_pace
 
 from ..corridor import hull_inside
 from ..trajectory import MAX_SAMPLES, Method, Trajectory, falling_factorial
-from .stretch import stretch_need
+from .stretch import stretch_need, stretch_of
 
 __all__ = ["time_map", "TimeMapResult"]
 
@@ -226,8 +226,9 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     climb_exempt: segments of traj in an ascent column; margin: the caps are scaled by it (the
     grid is dense but not continuous). After each build the result is sampled every dt_check
     seconds; where a sample still needs a stretch (jerk, which the caps do not see, or what
-    the smoothing and the grid let through) the cap there is lowered by that need and the
-    profile rebuilt, up to ``rounds`` times; the round with the shortest duration after the
+    the smoothing and the grid let through) the cap there and within :data:`NEED_SPREAD`
+    smoothing supports of it is lowered by that need and the profile rebuilt, up to
+    ``rounds`` times; the round with the shortest duration after the
     caller's final uniform stretch is returned. moving: (start, end) True at an end that is
     not at rest (a replan from a moving state): there the base's own timing is held, F = 1 with
     F' = F'' = 0 (so position, velocity, acceleration and jerk there are the base's), over
@@ -252,13 +253,16 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     best = None
     if any(moving):  # no uniform stretch follows: the rounds alone must meet every bound
         rounds = max(rounds, MOVING_ROUNDS)
+    # from a moving end no stretch takes up the margin the wide lowering leaves, and the
+    # rounds alone must meet every bound: lowered only where the samples need it
+    spread = 0.0 if any(moving) else NEED_SPREAD * smooth_s
     for k in range(rounds + 1):
         check_time("retiming (time map)")
         G = _passes(G_cap, tau, sp, c, a_t * margin, _END_G, _END_G)
         _check_duration(G, tau, dt_check, limits, margin)
         Gs = _smooth(G, tau, sp, smooth_s, limits.v_max**2 / (2.0 * limits.a_max))
         if any(moving):
-            Gs = _hold_ends(Gs, x, sp, moving, limits)
+            Gs = _hold_ends(Gs, x, sp, moving, limits, G_cap)
         built = _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving)
         if built is None:
             return best
@@ -267,17 +271,52 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
         s = out.sample_with_knots(dt_check)
         need = stretch_need(s, limits, times)
         worst = float(need.max())
-        if best is None or _better(out.duration, worst, best, any(moving)):
+        improved = best is None or _better(out.duration, worst, best, any(moving))
+        if improved:
             unsmoothed = float(2.0 * np.sum(np.diff(tau) / (np.sqrt(G[1:]) + np.sqrt(G[:-1]))))
             best = TimeMapResult(out, k, worst, time.perf_counter() - t_start, unsmoothed)
+            kept = (G_cap, Gs, s["t"], need, t_of)
         log.debug("time map round %d: %.1f s, worst need %.3f", k, out.duration, worst)
         if worst <= 1.0:
             break
-        # lower the cap where samples still need time: G scales as 1 / need^2
-        tau_s = np.interp(s["t"], t_of, tau)
-        need_grid = np.interp(tau, tau_s, need)
+        t_s = s["t"]
+        if not improved and spread > 0.0:
+            # the wide lowering made it worse (a short flight near rest, the ascent column):
+            # from the best round again, lowering only where its samples need time
+            spread = 0.0
+            G_cap, Gs, t_s, need, t_of = kept
+        # lower the cap where samples still need time (G scales as 1 / need^2), around them too
+        if spread > 0.0:
+            need_grid = _spread(t_s, need, spread, dt_check, t_of)
+        else:
+            need_grid = np.interp(tau, np.interp(t_s, t_of, tau), need)
         G_cap = np.where(need_grid > 1.0, np.minimum(G_cap, Gs / np.maximum(need_grid, 1.0) ** 2 * margin**2), G_cap)
     return best
+
+
+#: how far (in smoothing supports, smooth_s, either side) a sample's need for more time lowers
+#: the cap around it. A dip as narrow as the need is as steep as the smoothing lets it be, and
+#: its sides make new jerk: the mission's flights took two to five rounds to come down to a
+#: need of about 1.0, which left the margin in the profile. Spread over 2 smooth_s most
+#: flights' second round needs none (0.97-0.99: the margin, which the uniform stretch gives
+#: back): the mission's flight 1546.0 -> 1509.7 s in 27 rounds instead of 33; the city example
+#: 341.2 -> 333.6 s, the warehouse 43.26 -> 43.07 s, free space 17.05 -> 16.85 s, random walks
+#: of 20 segments 0.6-2.2 % shorter. 1 smooth_s gave the mission 1530.5 s, 3 gave 1512.2 s,
+#: a tent instead of a plateau 1573.8 s. Where the wide lowering makes a round worse (the
+#: ascent column, near rest all along) the rounds go on from the best one without it.
+NEED_SPREAD = 2.0
+
+
+def _spread(t, need, width, cell, t_grid):
+    """The need (M,) of samples at times t (M,) s (increasing), raised to its largest within
+    +-width s, at the grid's times t_grid (N,) s: on cells of ``cell`` s (each holds the
+    largest need of its samples, so no peak is lost between samples)."""
+    idx = np.minimum((np.asarray(t) / cell).astype(np.int64), int(t_grid[-1] / cell) + 1)
+    n = int(max(idx.max(), t_grid[-1] / cell)) + 2
+    cells = np.zeros(n)
+    np.maximum.at(cells, idx, need)
+    cells = maximum_filter1d(cells, size=2 * int(math.ceil(width / cell)) + 1, mode="nearest")
+    return cells[np.clip((np.asarray(t_grid) / cell).astype(np.int64), 0, n - 1)]
 
 
 def _check_duration(G, tau, dt_check, limits, margin):
@@ -300,12 +339,13 @@ MOVING_ROUNDS = 12
 
 
 def _better(duration, worst, best, moving) -> bool:
-    """Whether a round beats the best so far: the shortest after the caller's uniform stretch;
+    """Whether a round beats the best so far: the shortest after the caller's uniform stretch
+    (:func:`~trajopt.timing.stretch.stretch_of` its worst need, below 1 a shrink);
     from a moving end (no stretch), one that needs none first, then the shortest."""
     if moving:
         return (worst > 1.0, duration if worst <= 1.0 else worst) < (best.worst_need > 1.0, best.trajectory.duration
                                                                        if best.worst_need <= 1.0 else best.worst_need)
-    return duration * max(worst, 1.0) < best.trajectory.duration * max(best.worst_need, 1.0)
+    return duration * stretch_of(worst) < best.trajectory.duration * stretch_of(best.worst_need)
 
 
 def _hold_m(speed: float) -> float:
@@ -322,17 +362,23 @@ def _blend_s(dv: float, limits) -> float:
     return max(0.5, math.sqrt(12.0 * dv / limits.jerk_max), 3.0 * dv / limits.a_max)
 
 
-def _hold_ends(Gs, x, sp, moving, limits):
-    """Gs with G = 1 (the base's own timing) within :func:`_hold_m` of each moving end, blended
-    (smoothstep, flat at both ends of the blend) into Gs over the time :func:`_blend_s` gives
-    for the speed change the blend makes (a fixed length made a jerk peak where the profile
-    wants another speed than the base's)."""
+def _hold_ends(Gs, x, sp, moving, limits, G_cap=None):
+    """Gs with G = 1 (the base's own timing) within :func:`_hold_m` of each moving end, but no
+    further than where the base's timing first breaks a cap of G_cap (N,) (a base that leaves
+    a fast state accelerating passes v_max within half a second: 3 of 30 replans along a
+    flight failed so), blended (smoothstep, flat at both ends of the blend) into Gs over the
+    time :func:`_blend_s` gives for the speed change the blend makes (a fixed length made a
+    jerk peak where the profile wants another speed than the base's)."""
     out = Gs.copy()
     for moves, d, k in ((moving[0], x, 0), (moving[1], x[-1] - x, -1)):
         if not moves:
             continue
         v0 = float(sp[k])
         h = _hold_m(v0)
+        if G_cap is not None:  # no further than the base's own timing keeps within the caps
+            over = (G_cap < 1.0) & (d > 0.0)
+            if over.any():
+                h = min(h, float(d[over].min()))
         length = h
         for _ in range(3):  # the speed change over the blend sets the blend's length
             ahead = (d >= h) & (d <= h + length)
