@@ -237,7 +237,7 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     slow = corner_pace() if slow is None else slow
     exempt = {int(i) for i in climb_exempt}
     tau, seg = _grid(traj, dtau)
-    d1, d2 = traj.evaluate(tau, 1), traj.evaluate(tau, 2)
+    d1, d2 = traj._evaluate_many(tau, (1, 2))  # the segments located once
     kin = Kinematics(d1, d2)
     sp, c = kin.speed, kin.along_path_acceleration
     G_cap, a_t = _caps(kin, seg, limits, exempt, slow)
@@ -268,7 +268,7 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
             return best
         out, t_of = built
         times = [(out.knots[i], out.knots[i + 1]) for i in out.climb_exempt]
-        s = out.sample_with_knots(dt_check)
+        s = out.sample_with_knots(dt_check, "vaj")  # what the stretch needs read
         need = stretch_need(s, limits, times)
         worst = float(need.max())
         improved = best is None or _better(out.duration, worst, best, any(moving))
@@ -451,7 +451,7 @@ def _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving=(False, Fa
         for moves, k in zip(moving, (0, -1)):  # the held timing, exactly: the end state is the base's
             if moves:
                 Fk[k], F1[k], F2[k] = 1.0, 0.0, 0.0
-        p = [traj.evaluate(kt, d) for d in range(4)]
+        p = traj._evaluate_many(kt, (0, 1, 2, 3))
         # first three derivatives of tau in the new time: F, F' F, F'' F^2 + F'^2 F
         td = [Fk, F1 * Fk, F2 * Fk**2 + F1**2 * Fk]
         q = [p[0], p[1] * td[0][:, None],
