@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError
+from .jit import lazy_kernel
 
 __all__ = ["Prism", "Obstacles", "nearest_box_distance"]
 
@@ -133,59 +134,50 @@ def nearest_box_distance(points, boxes, chunk: int = 64) -> np.ndarray:
     return _box_kernel()(p, boxes, int(max(1, chunk)))
 
 
-_KERNEL = None
-
-
-def _box_kernel():
+def _nearest(p, boxes, chunk):
     """The compiled nearest-box distance (numba, cached on disk; imported on first use so that
     ``import constraints`` loads no compiler)."""
-    global _KERNEL
-    if _KERNEL is None:
-        from numba import njit
+    M, K = p.shape[0], boxes.shape[0]
+    out = np.empty(M)
+    near = np.empty(K, np.int64)
+    for k0 in range(0, M, chunk):
+        k1 = min(M, k0 + chunk)
+        lo = p[k0].copy()
+        hi = p[k0].copy()
+        for m in range(k0 + 1, k1):
+            for a in range(3):
+                lo[a] = min(lo[a], p[m, a])
+                hi[a] = max(hi[a], p[m, a])
+        diam = math.sqrt((hi[0] - lo[0]) ** 2 + (hi[1] - lo[1]) ** 2 + (hi[2] - lo[2]) ** 2)
+        first = math.inf  # squared distance from the chunk's first point to its nearest box
+        for b in range(K):
+            d2 = 0.0
+            for a in range(3):
+                g = max(boxes[b, a] - p[k0, a], p[k0, a] - boxes[b, 3 + a], 0.0)
+                d2 += g * g
+            first = min(first, d2)
+        reach = math.sqrt(first) + diam + 1e-9
+        reach2 = reach * reach
+        n = 0
+        for b in range(K):  # the boxes within reach of the chunk's bounding box
+            d2 = 0.0
+            for a in range(3):
+                g = max(boxes[b, a] - hi[a], lo[a] - boxes[b, 3 + a], 0.0)
+                d2 += g * g
+            if d2 <= reach2:
+                near[n] = b
+                n += 1
+        for m in range(k0, k1):
+            best = math.inf
+            for j in range(n):
+                b = near[j]
+                d2 = 0.0
+                for a in range(3):
+                    g = max(boxes[b, a] - p[m, a], p[m, a] - boxes[b, 3 + a], 0.0)
+                    d2 += g * g
+                best = min(best, d2)
+            out[m] = math.sqrt(best)
+    return out
 
-        @njit(cache=True)
-        def nearest(p, boxes, chunk):
-            M, K = p.shape[0], boxes.shape[0]
-            out = np.empty(M)
-            near = np.empty(K, np.int64)
-            for k0 in range(0, M, chunk):
-                k1 = min(M, k0 + chunk)
-                lo = p[k0].copy()
-                hi = p[k0].copy()
-                for m in range(k0 + 1, k1):
-                    for a in range(3):
-                        lo[a] = min(lo[a], p[m, a])
-                        hi[a] = max(hi[a], p[m, a])
-                diam = math.sqrt((hi[0] - lo[0]) ** 2 + (hi[1] - lo[1]) ** 2 + (hi[2] - lo[2]) ** 2)
-                first = math.inf  # squared distance from the chunk's first point to its nearest box
-                for b in range(K):
-                    d2 = 0.0
-                    for a in range(3):
-                        g = max(boxes[b, a] - p[k0, a], p[k0, a] - boxes[b, 3 + a], 0.0)
-                        d2 += g * g
-                    first = min(first, d2)
-                reach = math.sqrt(first) + diam + 1e-9
-                reach2 = reach * reach
-                n = 0
-                for b in range(K):  # the boxes within reach of the chunk's bounding box
-                    d2 = 0.0
-                    for a in range(3):
-                        g = max(boxes[b, a] - hi[a], lo[a] - boxes[b, 3 + a], 0.0)
-                        d2 += g * g
-                    if d2 <= reach2:
-                        near[n] = b
-                        n += 1
-                for m in range(k0, k1):
-                    best = math.inf
-                    for j in range(n):
-                        b = near[j]
-                        d2 = 0.0
-                        for a in range(3):
-                            g = max(boxes[b, a] - p[m, a], p[m, a] - boxes[b, 3 + a], 0.0)
-                            d2 += g * g
-                        best = min(best, d2)
-                    out[m] = math.sqrt(best)
-            return out
 
-        _KERNEL = nearest
-    return _KERNEL
+_box_kernel = lazy_kernel(_nearest)

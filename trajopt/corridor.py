@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from constraints.errors import InfeasibleError, InputError
+from constraints.jit import lazy_kernel
 from search import plan
 
 __all__ = ["Corridor", "build_corridor", "repair_path"]
@@ -52,52 +53,43 @@ def _grow(occ, r, kz_lo, kz_hi, max_cells):
     return _grow_kernel()(occ, np.ascontiguousarray(r, np.int64), int(kz_lo), int(kz_hi), int(max_cells))
 
 
-_KERNEL = None
-
-
-def _grow_kernel():
+def _grow(occ, r0, kz_lo, kz_hi, max_cells):
     """The face-by-face growth, compiled by numba on first use (cached on disk)."""
-    global _KERNEL
-    if _KERNEL is None:
-        from numba import njit
-
-        @njit(cache=True)
-        def grow(occ, r0, kz_lo, kz_hi, max_cells):
-            r = r0.copy()
-            lo_limit = r[:, 0] - max_cells
-            hi_limit = r[:, 1] + max_cells
-            grown = True
-            while grown:
-                grown = False
-                for axis in range(3):
-                    for side in range(2):
-                        c = r[axis, side] + (1 if side else -1)
-                        lo_bound = kz_lo if axis == 2 else 0
-                        hi_bound = kz_hi if axis == 2 else occ.shape[axis] - 1
-                        if c < lo_bound or c > hi_bound or c < lo_limit[axis] or c > hi_limit[axis]:
-                            continue
-                        # the slab of cells the face would take in
-                        i0, i1 = (c, c) if axis == 0 else (r[0, 0], r[0, 1])
-                        j0, j1 = (c, c) if axis == 1 else (r[1, 0], r[1, 1])
-                        k0, k1 = (c, c) if axis == 2 else (r[2, 0], r[2, 1])
-                        free = True
-                        for i in range(i0, i1 + 1):
-                            for j in range(j0, j1 + 1):
-                                for k in range(k0, k1 + 1):
-                                    if occ[i, j, k]:
-                                        free = False
-                                        break
-                                if not free:
-                                    break
-                            if not free:
+    r = r0.copy()
+    lo_limit = r[:, 0] - max_cells
+    hi_limit = r[:, 1] + max_cells
+    grown = True
+    while grown:
+        grown = False
+        for axis in range(3):
+            for side in range(2):
+                c = r[axis, side] + (1 if side else -1)
+                lo_bound = kz_lo if axis == 2 else 0
+                hi_bound = kz_hi if axis == 2 else occ.shape[axis] - 1
+                if c < lo_bound or c > hi_bound or c < lo_limit[axis] or c > hi_limit[axis]:
+                    continue
+                # the slab of cells the face would take in
+                i0, i1 = (c, c) if axis == 0 else (r[0, 0], r[0, 1])
+                j0, j1 = (c, c) if axis == 1 else (r[1, 0], r[1, 1])
+                k0, k1 = (c, c) if axis == 2 else (r[2, 0], r[2, 1])
+                free = True
+                for i in range(i0, i1 + 1):
+                    for j in range(j0, j1 + 1):
+                        for k in range(k0, k1 + 1):
+                            if occ[i, j, k]:
+                                free = False
                                 break
-                        if free:
-                            r[axis, side] = c
-                            grown = True
-            return r
+                        if not free:
+                            break
+                    if not free:
+                        break
+                if free:
+                    r[axis, side] = c
+                    grown = True
+    return r
 
-        _KERNEL = grow
-    return _KERNEL
+
+_grow_kernel = lazy_kernel(_grow)
 
 
 def build_corridor(grid, path, z_band=None, max_growth: float = 10.0) -> Corridor:

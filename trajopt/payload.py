@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from constraints import InputError, Kinematics
+from constraints.jit import lazy_kernel
 from constraints.kinematics import G, JUDGING_SPEED
 
 __all__ = ["PendulumResult", "simulate_pendulum", "residual_swing", "pendulum_summary", "CABLE_LENGTH_M",
@@ -106,32 +107,23 @@ def simulate_pendulum(traj, cable_length: float = CABLE_LENGTH_M, damping: float
     return PendulumResult(t, q, swing, quasi, length, c)
 
 
-_KERNEL = None
-
-
-def _rhs_kernel():
+def _rhs(time, y, t, acc, gvec, c, length):
     """The right-hand side compiled by numba on first use (solve_ivp calls it 10^5 times on a
     mission: 2 us a call against 20 us in numpy)."""
-    global _KERNEL
-    if _KERNEL is None:
-        from numba import njit
+    k = min(max(np.searchsorted(t, time, side="right") - 1, 0), len(t) - 2)
+    w = (time - t[k]) / (t[k + 1] - t[k])
+    out = np.empty(6)
+    f = np.empty(3)
+    for i in range(3):
+        f[i] = gvec[i] - ((1.0 - w) * acc[k, i] + w * acc[k + 1, i]) - c * y[3 + i]
+    lam = (y[0] * f[0] + y[1] * f[1] + y[2] * f[2] + y[3] * y[3] + y[4] * y[4] + y[5] * y[5]) / (length * length)
+    for i in range(3):
+        out[i] = y[3 + i]
+        out[3 + i] = f[i] - lam * y[i]
+    return out
 
-        @njit(cache=True)
-        def rhs(time, y, t, acc, gvec, c, length):
-            k = min(max(np.searchsorted(t, time, side="right") - 1, 0), len(t) - 2)
-            w = (time - t[k]) / (t[k + 1] - t[k])
-            out = np.empty(6)
-            f = np.empty(3)
-            for i in range(3):
-                f[i] = gvec[i] - ((1.0 - w) * acc[k, i] + w * acc[k + 1, i]) - c * y[3 + i]
-            lam = (y[0] * f[0] + y[1] * f[1] + y[2] * f[2] + y[3] * y[3] + y[4] * y[4] + y[5] * y[5]) / (length * length)
-            for i in range(3):
-                out[i] = y[3 + i]
-                out[3 + i] = f[i] - lam * y[i]
-            return out
 
-        _KERNEL = rhs
-    return _KERNEL
+_rhs_kernel = lazy_kernel(_rhs)
 
 
 def residual_swing(result: PendulumResult, t_stop: float, window_s: float) -> float:

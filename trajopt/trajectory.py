@@ -20,50 +20,42 @@ from functools import lru_cache
 import numpy as np
 
 from constraints.errors import InputError
+from constraints.jit import lazy_kernel
 
 __all__ = ["Trajectory", "Method", "Retiming", "bernstein_matrix", "falling_factorial"]
 
 
-_KERNEL = None
-
-
-def _horner_kernel():
+def _horner(coeffs, durations, seg, s, derivs):
     """Derivatives ``derivs`` of every sample at once, compiled by numba on first use (not at
     import: a Trajectory needs no compiler until it is evaluated)."""
-    global _KERNEL
-    if _KERNEL is None:
-        from numba import njit
+    # position to snap in one pass (Horner's scheme for the Taylor coefficients:
+    # b_j = p^(j)(x) / j!): five short independent chains per axis instead of one
+    # dependent chain per derivative (3.5x faster on 10^4 samples)
+    n = coeffs.shape[2] - 1
+    out = np.zeros((len(derivs), len(s), 3))
+    fact = np.array([1.0, 1.0, 2.0, 6.0, 24.0])
+    bs = np.empty(5)
+    scale = np.empty(len(derivs))
+    for m in range(len(s)):
+        i, x = seg[m], s[m]
+        inv = 1.0 / durations[i]
+        for q in range(len(derivs)):
+            scale[q] = fact[derivs[q]] * inv ** derivs[q] if derivs[q] <= n else 0.0
+        for a in range(3):
+            b0, b1, b2, b3, b4 = coeffs[i, a, n], 0.0, 0.0, 0.0, 0.0
+            for k in range(n - 1, -1, -1):
+                b4 = b4 * x + b3
+                b3 = b3 * x + b2
+                b2 = b2 * x + b1
+                b1 = b1 * x + b0
+                b0 = b0 * x + coeffs[i, a, k]
+            bs[0], bs[1], bs[2], bs[3], bs[4] = b0, b1, b2, b3, b4
+            for q in range(len(derivs)):
+                out[q, m, a] = bs[derivs[q]] * scale[q]
+    return out
 
-        @njit(cache=True)
-        def horner(coeffs, durations, seg, s, derivs):
-            # position to snap in one pass (Horner's scheme for the Taylor coefficients:
-            # b_j = p^(j)(x) / j!): five short independent chains per axis instead of one
-            # dependent chain per derivative (3.5x faster on 10^4 samples)
-            n = coeffs.shape[2] - 1
-            out = np.zeros((len(derivs), len(s), 3))
-            fact = np.array([1.0, 1.0, 2.0, 6.0, 24.0])
-            bs = np.empty(5)
-            scale = np.empty(len(derivs))
-            for m in range(len(s)):
-                i, x = seg[m], s[m]
-                inv = 1.0 / durations[i]
-                for q in range(len(derivs)):
-                    scale[q] = fact[derivs[q]] * inv ** derivs[q] if derivs[q] <= n else 0.0
-                for a in range(3):
-                    b0, b1, b2, b3, b4 = coeffs[i, a, n], 0.0, 0.0, 0.0, 0.0
-                    for k in range(n - 1, -1, -1):
-                        b4 = b4 * x + b3
-                        b3 = b3 * x + b2
-                        b2 = b2 * x + b1
-                        b1 = b1 * x + b0
-                        b0 = b0 * x + coeffs[i, a, k]
-                    bs[0], bs[1], bs[2], bs[3], bs[4] = b0, b1, b2, b3, b4
-                    for q in range(len(derivs)):
-                        out[q, m, a] = bs[derivs[q]] * scale[q]
-            return out
 
-        _KERNEL = horner
-    return _KERNEL
+_horner_kernel = lazy_kernel(_horner)
 
 
 class Method(str, Enum):

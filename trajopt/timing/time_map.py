@@ -43,6 +43,7 @@ from scipy.linalg import solve_banded
 from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
 
 from constraints import InfeasibleError, Kinematics, check_time
+from constraints.jit import lazy_kernel
 from constraints.kinematics import corner_pace
 
 from ..corridor import hull_inside
@@ -143,38 +144,29 @@ def _passes(G_cap, tau, sp, c, a_t, G0, G1):
     return G
 
 
-_KERNEL = None
-
-
-def _pass_kernel():
+def _sweeps(G, dtau, mid, c, a_t):
     """The two sweeps, compiled by numba (a sequential recurrence over ~10^4 points)."""
-    global _KERNEL
-    if _KERNEL is None:
-        from numba import njit
+    # |c G + |p'| G' / 2| <= a; the c G term is taken at the unknown end of each step
+    # where that damps it (semi-implicit), so a near-stop of the base curve (|p'| -> 0,
+    # |c| G large) cannot overshoot to a false zero
+    n = len(G)
+    for k in range(n - 1):  # accelerating: G' <= 2 (a - c G) / |p'|
+        r = 2.0 * dtau[k] / mid[k]
+        if c[k + 1] > 0.0:
+            g = (G[k] + r * a_t[k]) / (1.0 + r * c[k + 1])
+        else:
+            g = G[k] + r * (a_t[k] - c[k] * G[k])
+        G[k + 1] = min(G[k + 1], max(g, 0.0))
+    for k in range(n - 2, -1, -1):  # braking: G' >= -2 (a + c G) / |p'|
+        r = 2.0 * dtau[k] / mid[k]
+        if c[k] < 0.0:
+            g = (G[k + 1] + r * a_t[k + 1]) / (1.0 - r * c[k])
+        else:
+            g = G[k + 1] + r * (a_t[k + 1] + c[k + 1] * G[k + 1])
+        G[k] = min(G[k], max(g, 0.0))
 
-        @njit(cache=True)
-        def sweeps(G, dtau, mid, c, a_t):
-            # |c G + |p'| G' / 2| <= a; the c G term is taken at the unknown end of each step
-            # where that damps it (semi-implicit), so a near-stop of the base curve (|p'| -> 0,
-            # |c| G large) cannot overshoot to a false zero
-            n = len(G)
-            for k in range(n - 1):  # accelerating: G' <= 2 (a - c G) / |p'|
-                r = 2.0 * dtau[k] / mid[k]
-                if c[k + 1] > 0.0:
-                    g = (G[k] + r * a_t[k]) / (1.0 + r * c[k + 1])
-                else:
-                    g = G[k] + r * (a_t[k] - c[k] * G[k])
-                G[k + 1] = min(G[k + 1], max(g, 0.0))
-            for k in range(n - 2, -1, -1):  # braking: G' >= -2 (a + c G) / |p'|
-                r = 2.0 * dtau[k] / mid[k]
-                if c[k] < 0.0:
-                    g = (G[k + 1] + r * a_t[k + 1]) / (1.0 - r * c[k])
-                else:
-                    g = G[k + 1] + r * (a_t[k + 1] + c[k + 1] * G[k + 1])
-                G[k] = min(G[k], max(g, 0.0))
 
-        _KERNEL = sweeps
-    return _KERNEL
+_pass_kernel = lazy_kernel(_sweeps)
 
 
 def _smooth(G, tau, sp, smooth_s, ramp_m, eps=0.05, dt_u=0.01, dx=0.05):

@@ -1,0 +1,25 @@
+"""Numba kernels compiled on first use, not at import: ``import constraints``, ``import search``
+and ``import trajopt`` load no compiler, and a program that never calls a kernel never pays for
+numba."""
+
+from __future__ import annotations
+
+__all__ = ["lazy_kernel"]
+
+
+def lazy_kernel(fn):
+    """A function of no arguments that returns fn compiled by numba (nopython, cached on disk),
+    compiling it on its first call: ``_kernel = lazy_kernel(_f)``, then ``_kernel()(args)``."""
+    compiled = None
+
+    def kernel():
+        nonlocal compiled
+        if compiled is None:
+            from numba import njit
+
+            compiled = njit(cache=True)(fn)
+        return compiled
+
+    kernel.__doc__ = fn.__doc__
+    kernel.__name__ = getattr(fn, "__name__", "kernel")
+    return kernel
