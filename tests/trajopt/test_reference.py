@@ -20,7 +20,10 @@ The reference is remade only for a change of the numbers that is meant, named he
   faster; free space and the warehouse moved by 1e-9, the rounding of the kinematics' new row
   norms); then the time map lowers its cap within two smoothing supports of a sample that
   needs more time and picks its round by the duration after the stretch or shrink
-  (``trajopt.timing.time_map.NEED_SPREAD``; every example changed, each flying faster)."""
+  (``trajopt.timing.time_map.NEED_SPREAD``; every example changed, each flying faster); then
+  only a round whose worst need is at most 1.1 is lowered so, and a wide round that comes out
+  worse does not count (``SPREAD_WORST_MAX``; the delivery example changed: its ascent and
+  descent columns take three rounds instead of five, 0.02 s shorter in all)."""
 
 from pathlib import Path
 

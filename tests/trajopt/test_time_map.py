@@ -40,6 +40,17 @@ def test_straight_line_is_close_to_the_trapezoid_optimum():
     assert np.allclose(tr.position([0.0, tr.duration]), [[0, 0, 5], [100, 0, 5]], atol=1e-9)
 
 
+def test_the_time_optimal_reference_is_the_passes_under_the_caps_alone():
+    # the retiming compares the time map with unsmoothed_s to decide whether to re-solve: it
+    # must not carry the caps the rounds lowered (a round whose worst need was 10.5 made it
+    # 86 s against 51 s, and the re-solve that flies 35 s was skipped)
+    base = _base([[0.65, 9.61, 14.22], [-2.31, 21.13, 14.91], [24.09, 32.26, 19.0], [7.92, 29.38, 17.41],
+                  [30.5, 39.24, 16.04]])
+    first, r = time_map(base, LIM, rounds=0), time_map(base, LIM)
+    assert r.rounds > 0
+    assert r.unsmoothed_s == first.unsmoothed_s
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_the_curve_is_kept_and_continuous_up_to_jerk(seed):
     rng = np.random.default_rng(seed)

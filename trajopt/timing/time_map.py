@@ -248,10 +248,14 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     # from a moving end no stretch takes up the margin the wide lowering leaves, and the
     # rounds alone must meet every bound: lowered only where the samples need it
     spread = 0.0 if any(moving) else NEED_SPREAD * smooth_s
-    for k in range(rounds + 1):
+    unsmoothed = kept = None
+    k = built_rounds = 0
+    while built_rounds <= rounds:
         check_time("retiming (time map)")
         G = _passes(G_cap, tau, sp, c, a_t * margin, _END_G, _END_G)
         _check_duration(G, tau, dt_check, limits, margin)
+        if unsmoothed is None:  # the passes under the caps alone: the time-optimal reference
+            unsmoothed = float(2.0 * np.sum(np.diff(tau) / (np.sqrt(G[1:]) + np.sqrt(G[:-1]))))
         Gs = _smooth(G, tau, sp, smooth_s, limits.v_max**2 / (2.0 * limits.a_max))
         if any(moving):
             Gs = _hold_ends(Gs, x, sp, moving, limits, G_cap)
@@ -265,20 +269,23 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
         worst = float(need.max())
         improved = best is None or _better(out.duration, worst, best, any(moving))
         if improved:
-            unsmoothed = float(2.0 * np.sum(np.diff(tau) / (np.sqrt(G[1:]) + np.sqrt(G[:-1]))))
             best = TimeMapResult(out, k, worst, time.perf_counter() - t_start, unsmoothed)
             kept = (G_cap, Gs, s["t"], need, t_of)
         log.debug("time map round %d: %.1f s, worst need %.3f", k, out.duration, worst)
-        if worst <= 1.0:
-            break
+        k += 1
+        built_rounds += 1
         t_s = s["t"]
         if not improved and spread > 0.0:
             # the wide lowering made it worse (a short flight near rest, the ascent column):
-            # from the best round again, lowering only where its samples need time
+            # from the best round again, lowering only where its samples need time, and that
+            # round is not counted
             spread = 0.0
+            built_rounds -= 1
             G_cap, Gs, t_s, need, t_of = kept
+        elif worst <= 1.0:
+            break
         # lower the cap where samples still need time (G scales as 1 / need^2), around them too
-        if spread > 0.0:
+        if spread > 0.0 and float(need.max()) <= SPREAD_WORST_MAX:
             need_grid = _spread(t_s, need, spread, dt_check, t_of)
         else:
             need_grid = np.interp(tau, np.interp(t_s, t_of, tau), need)
@@ -291,12 +298,19 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
 #: its sides make new jerk: the mission's flights took two to five rounds to come down to a
 #: need of about 1.0, which left the margin in the profile. Spread over 2 smooth_s most
 #: flights' second round needs none (0.97-0.99: the margin, which the uniform stretch gives
-#: back): the mission's flight 1546.0 -> 1509.7 s in 27 rounds instead of 33; the city example
+#: back): the mission's flight 1546.0 -> 1509.7 s in 23 rounds instead of 33; the city example
 #: 341.2 -> 333.6 s, the warehouse 43.26 -> 43.07 s, free space 17.05 -> 16.85 s, random walks
 #: of 20 segments 0.6-2.2 % shorter. 1 smooth_s gave the mission 1530.5 s, 3 gave 1512.2 s,
 #: a tent instead of a plateau 1573.8 s. Where the wide lowering makes a round worse (the
 #: ascent column, near rest all along) the rounds go on from the best one without it.
 NEED_SPREAD = 2.0
+
+#: the spread is for a round whose worst need is at most this: the smoothing's sides leave
+#: 1.016-1.024 on the mission's flights; a larger need is a local excess the caps missed,
+#: which a spread need^2 over four seconds flattens (a short random flight with need 1.79:
+#: 19.4 s spread against 17.8 s narrowly). On 20 random flights 1.05 and 1.1 gave the same,
+#: 1.2 made one 3 % slower, no limit that one 9 %.
+SPREAD_WORST_MAX = 1.1
 
 
 def _spread(t, need, width, cell, t_grid):
@@ -356,11 +370,12 @@ def _blend_s(dv: float, limits) -> float:
 
 def _hold_ends(Gs, x, sp, moving, limits, G_cap=None):
     """Gs with G = 1 (the base's own timing) within :func:`_hold_m` of each moving end, but no
-    further than where the base's timing first breaks a cap of G_cap (N,) (a base that leaves
-    a fast state accelerating passes v_max within half a second: 3 of 30 replans along a
-    flight failed so), blended (smoothstep, flat at both ends of the blend) into Gs over the
-    time :func:`_blend_s` gives for the speed change the blend makes (a fixed length made a
-    jerk peak where the profile wants another speed than the base's)."""
+    further than where the base's timing first exceeds G_cap (N,), the caps with their margin
+    and the rounds' lowering (a base that leaves a fast state accelerating passes v_max within
+    half a second: 3 of 30 replans along a flight failed so), blended (smoothstep, flat at
+    both ends of the blend) into Gs over the time :func:`_blend_s` gives for the speed change
+    the blend makes (a fixed length made a jerk peak where the profile wants another speed
+    than the base's)."""
     out = Gs.copy()
     for moves, d, k in ((moving[0], x, 0), (moving[1], x[-1] - x, -1)):
         if not moves:
