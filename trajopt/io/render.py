@@ -53,7 +53,7 @@ def render_worlds(out: Path, seed: int = 0) -> list[Path]:
 
 
 #: warm plans timed after the first, the fastest reported
-WARM_RUNS = 3
+WARM_RUNS = 5
 
 
 def _cold_command(task: Path) -> tuple[float, str]:
@@ -93,8 +93,8 @@ def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) 
     t0 = time.perf_counter()
     solve(t_in)  # the first plan in this process: loads the kernel cache, imports the solvers
     cold_s = time.perf_counter() - t0
-    # warm: the fastest of three more plans (a shared machine's noise is +-30 % on one run;
-    # the three are the same plan, so any one's output is the output)
+    # warm: the fastest of WARM_RUNS more plans (a shared machine's noise is +-30 % on one run;
+    # they are the same plan, so any one's output is the output)
     sol = min((solve(t_in) for _ in range(WARM_RUNS)), key=lambda x: x.planning_time_s)
     parallel = _parallel_plan(t_in)
     add_reference(sol.mission)  # toppra's bound on the same curves: the yardstick, not part of the plan
