@@ -250,6 +250,7 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     spread = 0.0 if any(moving) else NEED_SPREAD * smooth_s
     unsmoothed = kept = None
     k = built_rounds = 0
+    wide = False  # whether this round's caps were lowered wide
     while built_rounds <= rounds:
         check_time("retiming (time map)")
         G = _passes(G_cap, tau, sp, c, a_t * margin, _END_G, _END_G)
@@ -275,7 +276,7 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
         k += 1
         built_rounds += 1
         t_s = s["t"]
-        if not improved and spread > 0.0:
+        if wide and not improved:
             # the wide lowering made it worse (a short flight near rest, the ascent column):
             # from the best round again, lowering only where its samples need time, and that
             # round is not counted
@@ -285,7 +286,8 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
         elif worst <= 1.0:
             break
         # lower the cap where samples still need time (G scales as 1 / need^2), around them too
-        if spread > 0.0 and float(need.max()) <= SPREAD_WORST_MAX:
+        wide = spread > 0.0 and float(need.max()) <= SPREAD_WORST_MAX
+        if wide:
             need_grid = _spread(t_s, need, spread, dt_check, t_of)
         else:
             need_grid = np.interp(tau, np.interp(t_s, t_of, tau), need)
