@@ -235,3 +235,20 @@ def test_the_command_line_starts_without_the_evaluations_libraries():
             "'matplotlib'] if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
     assert out.stdout.strip() == "[]"
+
+
+
+def test_no_module_defines_a_name_twice():
+    # a second top-level def of a name silently replaces the first: a compiled kernel's Python
+    # body once took its wrapper's name, and the corridors ran the uncompiled loop (16 -> 29 ms)
+    twice = []
+    for path in sorted(ROOT.glob("*/**/*.py")):
+        if path.parts[len(ROOT.parts)] not in ("constraints", "search", "trajopt"):
+            continue
+        seen = set()
+        for node in ast.parse(path.read_text()).body:
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+                if node.name in seen:
+                    twice.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name}")
+                seen.add(node.name)
+    assert twice == []

@@ -53,7 +53,7 @@ def _grow(occ, r, kz_lo, kz_hi, max_cells):
     return _grow_kernel()(occ, np.ascontiguousarray(r, np.int64), int(kz_lo), int(kz_hi), int(max_cells))
 
 
-def _grow(occ, r0, kz_lo, kz_hi, max_cells):
+def _grow_cells(occ, r0, kz_lo, kz_hi, max_cells):
     """The face-by-face growth, compiled by numba on first use (cached on disk)."""
     r = r0.copy()
     lo_limit = r[:, 0] - max_cells
@@ -89,7 +89,7 @@ def _grow(occ, r0, kz_lo, kz_hi, max_cells):
     return r
 
 
-_grow_kernel = lazy_kernel(_grow)
+_grow_kernel = lazy_kernel(_grow_cells)
 
 
 def build_corridor(grid, path, z_band=None, max_growth: float = 10.0) -> Corridor:
