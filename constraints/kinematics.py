@@ -88,8 +88,10 @@ class Kinematics:
 
     @cached_property
     def horizontal_speed(self) -> np.ndarray:
-        """|v_xy|, m/s."""
-        return np.hypot(self.v[:, 0], self.v[:, 1])
+        """|v_xy|, m/s (a root of the sum of squares: np.hypot's care against overflow costs
+        seven times as long, and speeds are far from it)."""
+        vx, vy = self.v[:, 0], self.v[:, 1]
+        return np.sqrt(vx * vx + vy * vy)
 
     @cached_property
     def moving(self) -> np.ndarray:
@@ -102,8 +104,13 @@ class Kinematics:
 
     @cached_property
     def cross(self) -> np.ndarray:
-        """v x a, (M, 3)."""
-        return np.cross(self.v, self.a)
+        """v x a, (M, 3) (written out: np.cross takes five times as long on (M, 3) rows)."""
+        v, a = self.v, self.a
+        out = np.empty(np.broadcast_shapes(v.shape, a.shape))
+        np.subtract(v[:, 1] * a[:, 2], v[:, 2] * a[:, 1], out=out[:, 0])
+        np.subtract(v[:, 2] * a[:, 0], v[:, 0] * a[:, 2], out=out[:, 1])
+        np.subtract(v[:, 0] * a[:, 1], v[:, 1] * a[:, 0], out=out[:, 2])
+        return out
 
     @cached_property
     def cross_norm(self) -> np.ndarray:

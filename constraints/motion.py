@@ -207,9 +207,16 @@ class ClimbAngle(Bound):
         if piece.index in self.exempt_pieces or piece.direction is None or self.limit >= math.pi / 2 - 1e-9:
             return None
         V = piece.velocity
-        tg = math.tan(self.limit)
-        hx, hy = -tg * piece.direction[0] * V, -tg * piece.direction[1] * V
-        return qp_rows_of(np.vstack([hx, hx]), np.vstack([hy, hy]), np.vstack([V, -V]), h=np.zeros(2 * len(V)), n=V.shape[1])
+        if getattr(self, "_template", (None,))[0] is not V:  # the same V for every piece of a QP
+            tg = math.tan(self.limit)
+            VV = np.vstack([V, V])
+            R = qp_rows_of(rz=np.vstack([V, -V]), h=np.zeros(2 * len(V)), n=V.shape[1])[0]
+            self._template = (V, VV, R, tg)
+        _, VV, R, tg = self._template
+        R = R.copy()
+        R[:, 0] = -tg * piece.direction[0] * VV
+        R[:, 1] = -tg * piece.direction[1] * VV
+        return R, np.zeros(len(R))
 
     def values(self, s):
         k, t = kinematics_of(s), s["t"]

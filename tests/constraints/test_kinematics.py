@@ -51,7 +51,8 @@ def test_the_thresholds_keep_their_order():
     ("the heading rate", r"\w+\[:, 0\] \* \w+\[:, 1\] - \w+\[:, 1\] \* \w+\[:, 0\]"),
     ("the climb angle", r"arctan2\(np\.abs\("),
     ("the tangential acceleration", r"(\([\w.]+ \* [\w.]+\)\.sum\(axis=1\)|einsum\(\"ij,ij->i\", [\w.]+, [\w.]+\)) /"),
-    ("the cross product v x a (lateral acceleration, curvature)", r"np\.cross\("),
+    ("the cross product v x a (lateral acceleration, curvature)",
+     r"np\.cross\(|\w+\[:, 1\] \* \w+\[:, 2\], \w+\[:, 2\] \* \w+\[:, 1\]"),
 ])
 def test_each_formula_and_threshold_is_written_once(what, pattern):
     where = [f for f, text in SOURCES.items() if re.search(pattern, text, re.M)]

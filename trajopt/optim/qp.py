@@ -11,6 +11,7 @@ import logging
 import math
 import time
 import warnings
+from functools import lru_cache
 
 import numpy as np
 import scipy.sparse as sp
@@ -50,47 +51,64 @@ class _Rows:
         return sp.csc_matrix((v, (r, c)), shape=(self.n, ncols)), np.concatenate(self.rhs)
 
 
+@lru_cache(maxsize=None)
+def _derivative_rows() -> tuple:
+    """For d = 0..4: (kk, vals), the coefficients k >= d and the factors k!/(k-d)! by which
+    they enter the d-th derivative at s = 1 (normalised time). Cached, so read-only."""
+    out = []
+    for d in range(5):
+        kk = np.arange(d, NC)
+        vals = np.array([falling_factorial(j, d) for j in kk])
+        kk.setflags(write=False)
+        vals.setflags(write=False)
+        out.append((kk, vals))
+    return tuple(out)
+
+
 def _equality_rows(w, T, fixed, start, end) -> _Rows:
     """Boundary states, interior knots (at their waypoint or merely continuous) and continuity
-    up to snap, over x ordered (segment, axis, coefficient); vectorised over the knots."""
+    up to snap, over x ordered (segment, axis, coefficient); vectorised over the knots and axes
+    (the rows come in the order: per axis the boundary rows, then per axis the knot rows)."""
     N = len(T)
     eqs = _Rows()
     k = np.arange(NC)
+    D = _derivative_rows()
     for a in range(3):
         for d in range(4):
             eqs.add([0], [(0 * 3 + a) * NC + d], [float(math.factorial(d))], start[d, a])
-            kk = np.arange(d, NC)
-            eqs.add(np.zeros(len(kk), int), ((N - 1) * 3 + a) * NC + kk, [falling_factorial(j, d) for j in kk], end[d, a])
+            kk, vals = D[d]
+            eqs.add(np.zeros(len(kk), int), ((N - 1) * 3 + a) * NC + kk, vals, end[d, a])
     if N == 1:
         return eqs
     knots = np.arange(1, N)
-    is_fixed = np.array([i in fixed for i in knots])
+    is_fixed = np.zeros(N - 1, bool)
+    fk_all = np.array(sorted(i for i in fixed if 0 < i < N), int)
+    is_fixed[fk_all - 1] = True
+    free = ~is_fixed
+    fk = knots[is_fixed]
+    m = N - 1
     # per knot i and axis a: rows (left end, right start) when fixed, else one junction row;
     # then 4 continuity rows (d = 1..4) scaled by (T_i / T_{i-1}) ** (d / 2)
+    scales = [((T[1:] / T[:-1]) ** (d / 2), (T[:-1] / T[1:]) ** (d / 2)) for d in range(1, 5)]
     for a in range(3):
         left = ((knots - 1) * 3 + a) * NC  # first column of segment i - 1, axis a
         right = (knots * 3 + a) * NC
-        fk = knots[is_fixed]
         if len(fk):
-            m = len(fk)
-            eqs.add(np.repeat(np.arange(m), NC), (left[is_fixed][:, None] + k).ravel(), np.ones(m * NC), w[fk, a])
-            eqs.add(np.arange(m), right[is_fixed], np.ones(m), w[fk, a])
-        free = ~is_fixed
+            mf = len(fk)
+            eqs.add(np.repeat(np.arange(mf), NC), (left[is_fixed][:, None] + k).ravel(), np.ones(mf * NC), w[fk, a])
+            eqs.add(np.arange(mf), right[is_fixed], np.ones(mf), w[fk, a])
         if free.any():
-            m = int(free.sum())
-            rows = np.repeat(np.arange(m), NC + 1)
+            mfree = int(free.sum())
+            rows = np.repeat(np.arange(mfree), NC + 1)
             cols = np.hstack([left[free][:, None] + k, right[free][:, None]]).ravel()
-            vals = np.tile(np.r_[np.ones(NC), -1.0], m)
-            eqs.add(rows, cols, vals, np.zeros(m))
+            vals = np.tile(np.r_[np.ones(NC), -1.0], mfree)
+            eqs.add(rows, cols, vals, np.zeros(mfree))
         for d in range(1, 5):
-            kk = np.arange(d, NC)
-            lf = (T[1:] / T[:-1]) ** (d / 2)
-            rf = (T[:-1] / T[1:]) ** (d / 2)
-            m = N - 1
-            vals_l = lf[:, None] * np.array([falling_factorial(j, d) for j in kk])[None, :]
+            kk, fac = D[d]
+            lf, rf = scales[d - 1]
             rows = np.repeat(np.arange(m), len(kk) + 1)
             cols = np.hstack([left[:, None] + kk, right[:, None] + d]).ravel()
-            vals = np.hstack([vals_l, (-math.factorial(d) * rf)[:, None]]).ravel()
+            vals = np.hstack([lf[:, None] * fac[None, :], (-math.factorial(d) * rf)[:, None]]).ravel()
             eqs.add(rows, cols, vals, np.zeros(m))
     return eqs
 
@@ -122,8 +140,7 @@ def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, c
         fixed = {int(k) for k in pass_waypoints}
     # objective: scaled by Tref^7 so that it is O(1)
     Tref = float(np.exp(np.log(T).mean()))
-    G = snap_gram()
-    P = sp.kron(sp.diags(np.repeat((Tref / T) ** 7, 3)), sp.csc_matrix(G), format="csc")
+    P = _block_diagonal(np.repeat((Tref / T) ** 7, 3), snap_gram())
     q = np.zeros(nx)
     start = boundary_state([w[0], v0, a0, j0], T[0], "start")
     end = boundary_state([w[-1], vT, aT, jT], T[-1], "end")
@@ -168,6 +185,19 @@ def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, c
         ineqs.add(r, (own[r] * 3 + ax) * NC + kk, R[r, ax, kk], hh)
     G, h = ineqs.matrix(nx)
     return P, q, A, b, G, h
+
+
+def _block_diagonal(scale, G) -> sp.csc_matrix:
+    """The (n * 8, n * 8) CSC matrix diag(scale[0] G, scale[1] G, ...) (the value sparse.kron
+    gives, built directly: G's nonzero pattern is the snap's 4 x 4 block)."""
+    rows, cols = np.nonzero(G.T)  # column by column, rows ascending within a column
+    cols, rows = rows, cols
+    nb, nc = len(scale), G.shape[0]
+    counts = np.bincount(cols, minlength=nc)
+    indptr = np.concatenate([[0], np.cumsum(np.tile(counts, nb))])
+    indices = (np.arange(nb)[:, None] * nc + rows[None, :]).ravel()
+    data = (scale[:, None] * G[rows, cols][None, :]).ravel()
+    return sp.csc_matrix((data, indices, indptr), shape=(nb * nc, nb * nc))
 
 
 def _not_implied(R, h, piece, w, known):
