@@ -202,10 +202,19 @@ def _smooth(G, tau, sp, smooth_s, ramp_m, eps=0.05, dt_u=0.01, dx=0.05):
     keep = np.concatenate([[True], np.diff(x) > 1e-12])
     xu = np.arange(0.0, x[-1] + dx, dx)
     mx = max(1, int(round(ramp_m / 3.0 / dx)))  # support ramp_m: a second at v_max where braking begins
-    S_x = np.interp(x, xu, average(np.interp(xu, x[keep], rho[keep]), mx))
     d = np.minimum(x, x[-1] - x)
     b = np.clip((d - ramp_m) / ramp_m, 0.0, 1.0)
     b = b * b * (3.0 - 2.0 * b)  # smoothstep: 0 within ramp_m of an end, 1 beyond 2 ramp_m
+    # the arc-length average is read only within 2 ramp_m of an end: it is made over that
+    # stretch and the three filters' reach beyond it, not over the whole flight
+    near = b < 1.0
+    S_x = np.zeros_like(rho)
+    k1 = min(len(xu), int(math.ceil((2.0 * ramp_m + 3 * (mx + 1) * dx) / dx)) + 1)
+    k0 = len(xu) - k1
+    for lo, hi in ([(0, len(xu))] if k0 <= k1 else [(0, k1), (k0, len(xu))]):
+        u = xu[lo:hi]
+        at = near & (x >= u[0]) & (x <= u[-1])
+        S_x[at] = np.interp(x[at], u, average(np.interp(u, x[keep], rho[keep]), mx))
     return np.minimum((b * S_t + (1.0 - b) * S_x) / w, G)
 
 
@@ -471,7 +480,7 @@ def _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving=(False, Fa
             return None
         rhs = np.stack([q[d][:-1] * H[:, None] ** d for d in range(4)] + [q[d][1:] * H[:, None] ** d for d in range(4)],
                        axis=1)
-        coeffs = np.einsum("kj,njc->nck", _HINV, rhs)  # (pieces, 3, 8)
+        coeffs = np.ascontiguousarray(np.matmul(_HINV, rhs).transpose(0, 2, 1))  # (pieces, 3, 8); einsum: 8x slower
         pboxes = None if boxes is None else boxes[parent]
         km = np.concatenate([np.searchsorted(parent, np.arange(traj.n_segments)), [len(parent)]])
         ex = tuple(int(j) for j in np.flatnonzero(np.isin(parent, list(exempt))))
