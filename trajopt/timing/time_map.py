@@ -455,15 +455,16 @@ def _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving=(False, Fa
     spline = _not_a_knot_spline(tau, F)
     for attempt in range(3):
         h = piece_s / 2**attempt
-        knots_tau, parent = [0.0], []
-        for i in range(traj.n_segments):
-            ta, tb = np.interp([traj.knots[i], traj.knots[i + 1]], tau, t_of)
-            n = max(1, int(math.ceil((tb - ta) / h)))
-            knots_tau.extend(np.interp(np.linspace(ta, tb, n + 1)[1:], t_of, tau))
-            parent.extend([i] * n)
-        kt = np.array(knots_tau)
+        # each segment of p in n equal steps of the new time (what np.linspace gives, for all
+        # segments at once: a loop over them cost half of this function on the mission)
+        tk = np.interp(traj.knots, tau, t_of)
+        ta, tb = tk[:-1], tk[1:]
+        n = np.maximum(1, np.ceil((tb - ta) / h).astype(np.int64))
+        parent = np.repeat(np.arange(traj.n_segments), n)
+        j = np.arange(1, len(parent) + 1) - np.repeat(np.cumsum(n) - n, n)  # 1 .. n within each segment
+        tt = np.where(j == n[parent], tb[parent], j * ((tb - ta) / n)[parent] + ta[parent])
+        kt = np.concatenate([[0.0], np.interp(tt, t_of, tau)])
         kt[-1] = traj.duration
-        parent = np.array(parent)
         t_k = np.interp(kt, tau, t_of)
         Fk, F1, F2 = spline(kt)
         for moves, k in zip(moving, (0, -1)):  # the held timing, exactly: the end state is the base's
