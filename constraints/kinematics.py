@@ -51,8 +51,13 @@ def squared_parts(v, a):
 
 
 def row_norm(x) -> np.ndarray:
-    """(M,) the Euclidean norms of the rows of x (M, 3) (einsum: a third of linalg.norm's time)."""
-    return np.sqrt(np.einsum("ij,ij->i", x, x))
+    """(M,) the Euclidean norms of the rows of x (M, 3) (written out per column: a fifth of
+    linalg.norm's time, two thirds of einsum's)."""
+    x = np.asarray(x)
+    if x.ndim != 2 or x.shape[1] != 3:
+        return np.sqrt(np.einsum("ij,ij->i", x, x))
+    x0, x1, x2 = x[:, 0], x[:, 1], x[:, 2]
+    return np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
 
 
 def slow_speed(judging_speed: float = JUDGING_SPEED) -> float:
