@@ -24,7 +24,7 @@ import numpy as np
 
 from constraints import InputError, Kinematics
 from constraints.jit import lazy_kernel
-from constraints.kinematics import G, JUDGING_SPEED
+from constraints.kinematics import JUDGING_SPEED, G
 
 __all__ = ["PendulumResult", "simulate_pendulum", "residual_swing", "pendulum_summary", "CABLE_LENGTH_M",
            "RESIDUAL_WINDOW_S"]
