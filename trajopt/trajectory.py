@@ -292,7 +292,7 @@ class Trajectory:
         a = self.coeffs[:, :, derivative:] * factors  # (n_seg, 3, n + 1) power coefficients of the derivative
         scale = self.durations ** -float(derivative)
         # b[s, j, a] = sum_k M[j, k] a[s, a, k] (matmul: einsum takes 3.5x as long)
-        return np.matmul(a, bernstein_matrix(n).T).transpose(0, 2, 1) * scale[:, None, None]
+        return np.ascontiguousarray(np.matmul(a, bernstein_matrix(n).T).transpose(0, 2, 1)) * scale[:, None, None]
 
     def length(self, n: int = 64) -> float:
         """Arc length, m (Gauss-Legendre quadrature of the speed, n points per segment)."""

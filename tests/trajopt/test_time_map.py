@@ -107,3 +107,40 @@ def test_the_not_a_knot_spline_is_scipys_interpolant(n):
     for ours, theirs, scale in zip(_not_a_knot_spline(x, y)(t), (ref(t), ref.derivative(1)(t), ref.derivative(2)(t)),
                                    (1.0, 1e2, 1e4)):
         assert np.abs(ours - theirs).max() <= 1e-12 * scale
+
+
+@pytest.mark.parametrize("n, ramp_m", [(60, 3.0), (3000, 0.5), (3000, 12.5)])
+def test_the_smoothing_near_the_ends_is_the_whole_flights_arc_length_average(n, ramp_m):
+    # the arc-length average is made only over the stretches near the ends where it is read:
+    # the same as averaging the whole flight (the old way, written out here)
+    from scipy.ndimage import minimum_filter1d, uniform_filter1d
+
+    from trajopt.timing.time_map import _smooth
+
+    rng = np.random.default_rng(n)
+    tau = np.concatenate([[0.0], np.cumsum(rng.uniform(0.01, 0.03, n - 1))])
+    sp = np.abs(rng.normal(3.0, 1.0, n))
+    sp[[0, -1]] = 0.0
+    G = rng.uniform(0.5, 2.0, n)
+    eps, dt_u, dx, smooth_s = 0.05, 0.01, 0.05, 1.0
+
+    def average(E, m):
+        for _ in range(3):
+            E = uniform_filter1d(E, size=m, mode="nearest")
+        return E
+
+    w = sp**2 + eps**2
+    rho = G * w
+    F = np.sqrt(G)
+    t0 = np.concatenate([[0.0], np.cumsum(2.0 * np.diff(tau) / (F[1:] + F[:-1]))])
+    tu = np.arange(0.0, t0[-1] + dt_u, dt_u)
+    m = max(1, int(round(smooth_s / 3.0 / dt_u)))
+    S_t = np.interp(t0, tu, average(minimum_filter1d(np.interp(tu, t0, rho), size=3 * m, mode="nearest"), m))
+    x = np.concatenate([[0.0], np.cumsum(0.5 * (sp[1:] + sp[:-1]) * np.diff(tau))])
+    xu = np.arange(0.0, x[-1] + dx, dx)
+    S_x = np.interp(x, xu, average(np.interp(xu, x, rho), max(1, int(round(ramp_m / 3.0 / dx)))))
+    d = np.minimum(x, x[-1] - x)
+    b = np.clip((d - ramp_m) / ramp_m, 0.0, 1.0)
+    b = b * b * (3.0 - 2.0 * b)
+    whole = np.minimum((b * S_t + (1.0 - b) * S_x) / w, G)
+    assert np.allclose(_smooth(G, tau, sp, smooth_s, ramp_m), whole, rtol=1e-12, atol=0.0)

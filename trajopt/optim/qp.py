@@ -82,8 +82,7 @@ def _equality_rows(w, T, fixed, start, end) -> _Rows:
         return eqs
     knots = np.arange(1, N)
     is_fixed = np.zeros(N - 1, bool)
-    fk_all = np.array(sorted(i for i in fixed if 0 < i < N), int)
-    is_fixed[fk_all - 1] = True
+    is_fixed[[i - 1 for i in fixed if 0 < i < N]] = True
     free = ~is_fixed
     fk = knots[is_fixed]
     m = N - 1

@@ -211,9 +211,11 @@ def _smooth(G, tau, sp, smooth_s, ramp_m, eps=0.05, dt_u=0.01, dx=0.05):
     S_x = np.zeros_like(rho)
     k1 = min(len(xu), int(math.ceil((2.0 * ramp_m + 3 * (mx + 1) * dx) / dx)) + 1)
     k0 = len(xu) - k1
-    for lo, hi in ([(0, len(xu))] if k0 <= k1 else [(0, k1), (k0, len(xu))]):
-        u = xu[lo:hi]
-        at = near & (x >= u[0]) & (x <= u[-1])
+    if k0 <= k1:  # a short flight: the two stretches meet
+        spans = [(xu, near)]
+    else:
+        spans = [(xu[:k1], near & (x <= xu[k1 - 1])), (xu[k0:], near & (x >= xu[k0]))]
+    for u, at in spans:
         S_x[at] = np.interp(x[at], u, average(np.interp(u, x[keep], rho[keep]), mx))
     return np.minimum((b * S_t + (1.0 - b) * S_x) / w, G)
 
