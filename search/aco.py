@@ -28,12 +28,12 @@ __all__ = ["aco_cells"]
 ANT_STEPS_PER_CALL = 200_000
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _seed(seed):
     np.random.seed(seed)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _aco_walks(occ, allowed_z, s, t, off, cost, guards, gstart, a0, a1, alpha, beta, max_steps,
                tau, stamp, walk_cells, walk_moves, walk_len, walk_n, reached, best, best_moves, weights, counters,
                best_len):
@@ -103,7 +103,7 @@ def _aco_walks(occ, allowed_z, s, t, off, cost, guards, gstart, a0, a1, alpha, b
     counters[0], counters[1], counters[2] = best_n, steps, sid
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _aco_deposit(tau, ants, rho, q, elite, walk_cells, walk_moves, walk_len, walk_n, reached, best, best_moves,
                  counters, best_len):
     """The end of an iteration: every pheromone evaporates, each ant that reached the goal

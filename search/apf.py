@@ -90,7 +90,7 @@ class FieldProblem(NamedTuple):
     gstart: np.ndarray
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _apf(pb):
     """The field from the problem's start through its targets: (points (n, 3) in cells, status,
     iterations, virtual targets used, random jumps)."""

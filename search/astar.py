@@ -72,7 +72,7 @@ def _diagonal_distance(i, j, k, gi, gj, gk, c2, c3):
     return c3 * c + c2 * (b - c) + (a - b)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _astar(blocked, dims, s, t, dflat, doff, cost, gflat, gstart, h_weight, state, g_best, parent, c2, c3, tie):
     """A* on a padded, flattened grid: a move is an index offset, the blocked border stops it,
     so the inner loop has no bounds checks and no index arithmetic beyond one add.
@@ -153,7 +153,7 @@ def _unit_h(i, j, k, tx, ty, tz, manhattan):
     return a + b + c if manhattan else max(a, max(b, c))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _astar_unit(blocked, dims, s, t, dflat, doff, gflat, gstart, manhattan, parent):
     """A* where every move costs 1, on a bucket queue; returns (cells, length in moves, expanded).
 
@@ -250,7 +250,7 @@ def _astar_unit(blocked, dims, s, t, dflat, doff, gflat, gstart, manhattan, pare
     return unwind(parent, start, goal, NY, NZ), float(g[goal]), expanded
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def unwind(parent, start, goal, NY, NZ):
     """Cells (M, 3) from start to goal following parent pointers (flat indices, grid (., NY, NZ))."""
     count = 1

@@ -24,7 +24,7 @@ def norm3(x, y, z):
     return math.sqrt(x * x + y * y + z * z)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def cell_free(occ, q):
     nx, ny, nz = occ.shape
     if q[0] < 0 or q[1] < 0 or q[2] < 0 or q[0] > nx or q[1] > ny or q[2] > nz:
@@ -35,7 +35,7 @@ def cell_free(occ, q):
     return not occ[i, j, k]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def clearance(near, has_obst, q, nx, ny, nz, out):
     """Distance (cells) from q to the nearest obstacle cell (its box) and the unit push (out)."""
     out[0] = 0.0
@@ -63,7 +63,7 @@ def clearance(near, has_obst, q, nx, ny, nz, out):
     return max(d, 1e-3)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def potential(q, tgt, near, has_obst, rho, xi, eta, d_base, adaptive, nx, ny, nz, tmp):
     """Attractive (conic) + repulsive potential at q (Eq. 30 influence when adaptive)."""
     u = xi * norm3(q[0] - tgt[0], q[1] - tgt[1], q[2] - tgt[2])
@@ -85,7 +85,7 @@ def cell_index(q, nx, ny, nz):
     return (i * ny + j) * nz + k
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def step_ok(occ, p, q, z_lo, z_hi, tan_g, three_d, a, b):
     if not cell_free(occ, q):
         return False
@@ -102,7 +102,7 @@ def step_ok(occ, p, q, z_lo, z_hi, tan_g, three_d, a, b):
     return not segment_blocked(occ, a, b)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def escape_route(occ, c0, goal, d_stall, off, guards, gstart, z_lo, z_hi, max_expand, parent, stamp, sid, queue):
     """Cells (L, 3) of a shortest (breadth-first) route from cell c0 to the nearest cell at least
     one cell closer to the goal than the stall point; empty when none within max_expand cells."""
@@ -152,7 +152,7 @@ def escape_route(occ, c0, goal, d_stall, off, guards, gstart, z_lo, z_hi, max_ex
     return unwind(parent, s, found, ny, nz)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def compass(three_d):
     """The exploration directions: 8 compass directions (+ up and down in 3-D), (n, 3)."""
     dirs = np.zeros((10 if three_d else 8, 3))
@@ -165,7 +165,7 @@ def compass(three_d):
     return dirs
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def advance_on_route(occ, tan_g, p, route, r_idx, three_d, a, b):
     """The index of the farthest point of the escape route in sight from p (and not steeper
     than the climb bound), from r_idx on."""
@@ -183,7 +183,7 @@ def advance_on_route(occ, tan_g, p, route, r_idx, three_d, a, b):
     return r_idx
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def force(xi, eta, p, tgt, d, d0, three_d, tmp):
     """Minus the gradient of the attractive (conic) and repulsive potentials at p (tmp holds
     the unit push from the nearest obstacle)."""
@@ -201,7 +201,7 @@ def force(xi, eta, p, tgt, d, d0, three_d, tmp):
     return fx, fy, fz
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def explore(occ, near, has_obst, rho, xi, eta, d_base, w_turn, z_lo, z_hi, tan_g, p, tgt, f, heading, memory, dirs,
             step, three_d, q, best, a, b, tmp):
     """Multi-direction exploration: the force direction f and the compass directions, each
@@ -235,7 +235,7 @@ def explore(occ, near, has_obst, rho, xi, eta, d_base, w_turn, z_lo, z_hi, tan_g
     return moved, best_v
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def remember_and_move(near, has_obst, rho, xi, eta, d_base, memory_weight, p, tgt, best, best_v, ci, heading, memory,
                       tmp):
     """Memory (Eq. 27): raise the potential of the cell being left to what the best way on
@@ -252,7 +252,7 @@ def remember_and_move(near, has_obst, rho, xi, eta, d_base, memory_weight, p, tg
     p[:] = best
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def classic_step(occ, step0, z_lo, z_hi, tan_g, p, f, three_d, q, a, b):
     """The classic field's step along the force, halved up to three times until free; False
     when no step is free. In 3-D a force steeper than the climb bound is flattened to it first
@@ -279,7 +279,7 @@ def classic_step(occ, step0, z_lo, z_hi, tan_g, p, f, three_d, q, a, b):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def random_jump(occ, z_lo, z_hi, tan_g, p, three_d, q, a, b):
     """A seeded random jump of 1-3 cells to a free point in reach (32 tries); True if taken."""
     for _ in range(32):

@@ -24,7 +24,7 @@ __all__ = ["TIE", "heap_grow", "heap_push", "heap_pop"]
 TIE = 2.0**-30
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def heap_grow(H, size):
     """A heap array of twice the capacity holding the same rows."""
     H2 = np.empty((2 * H.shape[0], 2))

@@ -94,7 +94,7 @@ class TurnBuffers(NamedTuple):
     vmask: np.ndarray
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _turn_astar(query, buffers):
     occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_weight, lattice, exact, step_div = query
     mark, base, g_arr, par, dir_of, rep, vmask = buffers

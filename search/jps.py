@@ -38,7 +38,7 @@ def _bpos(dx, dy, dz):
     return (dx + 1) * 9 + (dy + 1) * 3 + (dz + 1)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _pattern(occ, i, j, k):
     """27-bit mask of the 3 x 3 x 3 block around (i, j, k): bit set = blocked or outside."""
     nx, ny, nz = occ.shape
@@ -64,7 +64,7 @@ def _pattern(occ, i, j, k):
     return pat
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _move_ok_in_block(pat, ax, ay, az, dx, dy, dz, corner_cutting):
     """Move (dx, dy, dz) from block position (ax, ay, az) stays legal in pattern pat."""
     bx = ax + dx
@@ -84,7 +84,7 @@ def _move_ok_in_block(pat, ax, ay, az, dx, dy, dz, corner_cutting):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _kept_local(pat, d, off, corner_cutting):
     """Bit mask over moves m of the neighbours kept at x (block centre) when reached by move d."""
     K = off.shape[0]
@@ -134,7 +134,7 @@ def _kept_local(pat, d, off, corner_cutting):
     return kept
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _kept(occ, i, j, k, d, off, natural, memo, corner_cutting, K):
     pat = _pattern(occ, i, j, k)
     if pat == natural[K]:  # an empty block (in 2-D: the out-of-plane positions are "outside")
@@ -150,7 +150,7 @@ def _kept(occ, i, j, k, d, off, natural, memo, corner_cutting, K):
     return kept, (kept & ~natural[d]) != 0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _jump_straight(occ, i, j, k, m, t, off, guards, gstart, natural, memo, cc, K):
     """Steps along straight move m to the next jump point; (-1, 0) when there is none."""
     n = 0
@@ -196,7 +196,7 @@ def _jump_straight(occ, i, j, k, m, t, off, guards, gstart, natural, memo, cc, K
             return n, i, j, k
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _jump_diag2(occ, i, j, k, m, t, off, guards, gstart, natural, memo, cc, K, subs):
     n = 0
     flat = occ.shape[2] == 1
@@ -224,7 +224,7 @@ def _jump_diag2(occ, i, j, k, m, t, off, guards, gstart, natural, memo, cc, K, s
                 return n, i, j, k
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _jump(occ, i, j, k, m, t, off, guards, gstart, natural, memo, cc, K, subs, order):
     # the 3-D diagonal repeats _jump_diag2's walk with a wider choice of sub-jumps: the jump is
     # recursive by nature, and one kernel per order keeps numba from compiling self-recursion
@@ -257,7 +257,7 @@ def _jump(occ, i, j, k, m, t, off, guards, gstart, natural, memo, cc, K, subs, o
                 return n, i, j, k
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _jps(occ, s, t, off, cost, guards, gstart, natural, subs, order, turn, h_weight, cc):
     nx, ny, nz = occ.shape
     K = off.shape[0]

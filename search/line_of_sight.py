@@ -43,7 +43,7 @@ def _axis_cells(c, n, out):
     return cnt
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _visit(occ, nx, ny, nz, a, d, t, ci, cj, ck, cells, count, collect):
     """Check (and optionally record) the cells touched at parameter t. Returns new count or -1."""
     ni = _axis_cells(a[0] + t * d[0], nx, ci)
@@ -65,7 +65,7 @@ def _visit(occ, nx, ny, nz, a, d, t, ci, cj, ck, cells, count, collect):
     return count
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _traverse(occ, nx, ny, nz, a, b, cells, collect):
     d = b - a
     ci = np.empty(2, np.int64)
@@ -104,7 +104,7 @@ def _axis_range(c, n):
     return max(lo, 0), min(hi, n)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _touches_occupied(occ, nx, ny, nz, x, y, z):
     i0, i1 = _axis_range(x, nx)
     j0, j1 = _axis_range(y, ny)
@@ -117,7 +117,7 @@ def _touches_occupied(occ, nx, ny, nz, x, y, z):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def segment_blocked(occ, a, b):
     """True when the segment a-b (cell units, float64 (3,)) meets an occupied cell of occ.
 
@@ -146,7 +146,7 @@ def segment_blocked(occ, a, b):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _segment_cells(nx, ny, nz, a, b):
     d = np.abs(b - a)
     n_events = 2 + int(d[0]) + int(d[1]) + int(d[2]) + 3

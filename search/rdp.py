@@ -39,7 +39,7 @@ def _seg_dist(p, a, b):
     return math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _climb_ok(a, b, tan_gamma):
     if tan_gamma < 0:
         return True
@@ -47,7 +47,7 @@ def _climb_ok(a, b, tan_gamma):
     return abs(b[2] - a[2]) <= tan_gamma * h + 1e-9
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def rdp_keep(occ, pts, eps, tan_gamma):
     """Keep mask (M,) bool for points pts (M, 3) in cell units; tan_gamma < 0: no climb bound."""
     M = pts.shape[0]
@@ -108,7 +108,7 @@ def simplify(grid, path, epsilon: float = 1.0, gamma_max: float | None = None) -
     return path[keep]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def shortcut_keep(occ, pts, tan_gamma):
     """Keep mask (M,) bool for pts (M, 3) in cell units: from each kept point the path goes
     straight to the last point before the first later point it cannot see (line of sight, and

@@ -37,7 +37,7 @@ def _dist(a, b, nz, ny):
     return math.sqrt(float((ai - bi) ** 2 + (aj - bj) ** 2 + (ak - bk) ** 2))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _theta_star(occ, s, t, off, cost, guards, gstart):
     nx, ny, nz = occ.shape
     N = nx * ny * nz

@@ -21,7 +21,7 @@ from .line_of_sight import segment_blocked
 __all__ = ["path_costs", "initial_population", "clip_into"]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _path_cost(pts, occ, collision, lam, z_lo, z_hi, tan_g, a, b):
     """(cost, feasible) of one polyline pts (M, 3) in cell units."""
     nx, ny, nz = occ.shape
@@ -72,7 +72,7 @@ def _path_cost(pts, occ, collision, lam, z_lo, z_hi, tan_g, a, b):
     return cost, feasible
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def path_costs(via, start, goal, occ, collision, lam, z_lo, z_hi, tan_g):
     """(costs (P,), feasible (P,)) of P candidate paths start -> via[p] (K, 3) -> goal."""
     P, K = via.shape[0], via.shape[1]

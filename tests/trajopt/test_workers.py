@@ -119,6 +119,21 @@ def test_the_mission_on_two_workers_is_the_mission_in_one_process(delivery_world
     assert outside[2] + two.stages["other_s"] <= two.planning_time_s + 1e-9
 
 
+def test_each_flight_is_handed_over_as_soon_as_its_legs_are_searched(delivery_world):
+    # the indoor legs first (their flights are the longest), then each outdoor leg on its own:
+    # a flight can start on a worker while the next leg is searched
+    from constraints import Limits
+    from trajopt.mission import MissionOptions
+    from trajopt.mission.plan import search_legs, validate
+
+    m = validate(delivery_world, Limits(), MissionOptions(), None)
+    calls = []
+    pieces = search_legs(m, None, lambda k, p: calls.append((k, [leg.end for _, leg in p])))
+    outdoor = [leg.end for _, leg in pieces[1]]
+    assert calls == [(0, ["indoor_goal"]), (2, ["start"])] + [(1, outdoor[:n]) for n in range(1, len(outdoor) + 1)]
+    assert len(outdoor) > 1
+
+
 def test_the_command_refuses_a_bad_worker_count(tmp_path):
     out = subprocess.run([sys.executable, "-m", "trajopt.solve", str(ROOT / "examples" / "delivery.json"), "--workers",
                           "0", "-o", str(tmp_path / "t.json")], capture_output=True, text=True, cwd=ROOT)

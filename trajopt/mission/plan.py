@@ -198,7 +198,8 @@ def _exit_path(world, route):
 def search_legs(m: _Mission, planner, searched=None) -> tuple[list, list, list]:
     """The searched legs, each on its own domain's inflated grid, as (Corridor, Leg) pieces:
     indoors out, outdoors (take-off -> the deliveries -> take-off), indoors back.
-    searched(k, pieces): called with each of the three as soon as it is searched (k = 0, 1, 2)."""
+    searched(k, pieces): called for domain k (0, 1, 2) each time one more of its legs is
+    searched, with its pieces so far (so a flight can start before its domain's last leg is)."""
     t0 = time.perf_counter()
     radius = m.limits.inflation_radius
     grids = {d: m.world.domain(d).grid.inflate(radius) for d in ("indoor", "outdoor")}
@@ -207,34 +208,44 @@ def search_legs(m: _Mission, planner, searched=None) -> tuple[list, list, list]:
     parts = [(LegKind.INDOOR, [m.start, m.indoor_goal], ["start", "indoor_goal"]),
              (LegKind.OUTDOOR, [m.takeoff, *m.route, m.takeoff], outdoor_names),
              (LegKind.INDOOR, [m.indoor_goal, m.start], ["indoor_goal", "start"])]
-    out = []
-    for k, (kind, pts, names) in enumerate(parts):
-        out.append(_search_domain(m, grids, kind, pts, names, planner))
-        if searched is not None:
-            searched(k, out[-1])
+    out = [None] * len(parts)
+    for k in SEARCH_ORDER:
+        kind, pts, names = parts[k]
+        on_leg = None if searched is None else (lambda pieces, k=k: searched(k, pieces))
+        out[k] = _search_domain(m, grids, kind, pts, names, planner, on_leg)
     return tuple(out)
 
 
-def _search_domain(m: _Mission, grids, kind: LegKind, pts, names, planner) -> list:
+#: the order the domains' legs are searched in (0 indoors out, 1 outdoors, 2 indoors back):
+#: both indoor legs first, so that their flights, the two longest, are handed to the workers
+#: before the outdoor ones and do not start last
+SEARCH_ORDER = (0, 2, 1)
+
+
+def _search_domain(m: _Mission, grids, kind: LegKind, pts, names, planner, on_leg=None) -> list:
+    """The (Corridor, Leg) pieces of one domain's legs, searched one leg at a time (a leg's
+    search does not depend on the others'); on_leg(pieces so far) after each."""
     domain = kind.value
     band = m.bands[domain]
-    ts = time.perf_counter()
-    try:
-        route = search_path(grids[domain], pts, m.limits.with_band(band), planner, names=names)
-    except NoPathError as e:
-        raise e.within(domain) from None
-    except (InputError, UnreachablePointError) as e:
-        raise e if e.path[:1] == ("planner",) else e.within(domain) from None
-    m.stages["search_s"] += time.perf_counter() - ts
-    tc = time.perf_counter()
+    t_domain = time.perf_counter()
     out = []
     for k in range(len(pts) - 1):
-        piece = route.path[route.path_index[k]:route.path_index[k + 1] + 1]
-        corridor = build_corridor(grids[domain], piece, band)
-        leg = Leg(kind, names[k], names[k + 1], piece, route.legs[k].time_s, route.legs[k].nodes_expanded)
+        ts = time.perf_counter()
+        try:
+            route = search_path(grids[domain], pts[k:k + 2], m.limits.with_band(band), planner, names=names[k:k + 2])
+        except NoPathError as e:
+            raise e.within(domain) from None
+        except (InputError, UnreachablePointError) as e:
+            raise e if e.path[:1] == ("planner",) else e.within(domain) from None
+        m.stages["search_s"] += time.perf_counter() - ts
+        tc = time.perf_counter()
+        corridor = build_corridor(grids[domain], route.path, band)
+        leg = Leg(kind, names[k], names[k + 1], route.path, route.legs[0].time_s, route.legs[0].nodes_expanded)
         out.append((corridor, leg))
-    m.stages["corridor_s"] += time.perf_counter() - tc
-    log.debug("mission: %s legs searched and wrapped in %.3f s", domain, time.perf_counter() - ts)
+        m.stages["corridor_s"] += time.perf_counter() - tc
+        if on_leg is not None:
+            on_leg(list(out))
+    log.debug("mission: %s legs searched and wrapped in %.3f s", domain, time.perf_counter() - t_domain)
     return out
 
 
