@@ -34,5 +34,8 @@ bench: $(STAMP)
 evaluate: $(STAMP)
 	$(VENV)/bin/trajopt evaluate --out results/evaluation
 
+# the numba kernels cached on disk go too: numba's cache key leaves out the compile flags
+# (nogil), so a kernel whose source file did not change would be loaded as compiled before
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis
+	find constraints search trajopt -name '*.nbi' -delete -o -name '*.nbc' -delete

@@ -207,12 +207,12 @@ class ClimbAngle(Bound):
         if piece.index in self.exempt_pieces or piece.direction is None or self.limit >= math.pi / 2 - 1e-9:
             return None
         V = piece.velocity
-        if getattr(self, "_template", (None,))[0] is not V:  # the same V for every piece of a QP
-            tg = math.tan(self.limit)
-            VV = np.vstack([V, V])
-            R = qp_rows_of(rz=np.vstack([V, -V]), h=np.zeros(2 * len(V)), n=V.shape[1])[0]
-            self._template = (V, VV, R, tg)
-        _, VV, R, tg = self._template
+        template = getattr(self, "_template", None)
+        if template is None or template[0] is not V:  # the same V for every piece of a QP
+            template = self._template = (V, np.vstack([V, V]),
+                                         qp_rows_of(rz=np.vstack([V, -V]), h=np.zeros(2 * len(V)), n=V.shape[1])[0])
+        _, VV, R = template
+        tg = math.tan(self.limit)
         R = R.copy()
         R[:, 0] = -tg * piece.direction[0] * VV
         R[:, 1] = -tg * piece.direction[1] * VV

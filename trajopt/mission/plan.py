@@ -239,8 +239,12 @@ def _search_domain(m: _Mission, grids, kind: LegKind, pts, names, planner, on_le
             raise e if e.path[:1] == ("planner",) else e.within(domain) from None
         m.stages["search_s"] += time.perf_counter() - ts
         tc = time.perf_counter()
-        corridor = build_corridor(grids[domain], route.path, band)
-        leg = Leg(kind, names[k], names[k + 1], route.path, route.legs[0].time_s, route.legs[0].nodes_expanded)
+        path = route.path
+        if out:  # a leg starts exactly where the one before ended (the planner's own rounding of the point)
+            path = path.copy()
+            path[0] = out[-1][1].path[-1]
+        corridor = build_corridor(grids[domain], path, band)
+        leg = Leg(kind, names[k], names[k + 1], path, route.legs[0].time_s, route.legs[0].nodes_expanded)
         out.append((corridor, leg))
         m.stages["corridor_s"] += time.perf_counter() - tc
         if on_leg is not None:
