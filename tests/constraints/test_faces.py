@@ -61,3 +61,19 @@ def test_the_qp_takes_only_bounds_with_a_qp_face():
         qp_matrices(w, [4.0], extra=[Speed(5.0)])
     assert qp_matrices(w, [4.0], extra=[Altitude(0.5, 4.5)])[4] is not None
     assert isinstance(Piece(0, np.eye(8), np.eye(7, 8), None), Piece)
+
+
+def test_the_climb_rows_follow_the_bound_and_the_piece():
+    # the rows' template is kept between pieces of one QP; the bound and the direction are not
+    import math
+
+    V = np.random.default_rng(0).normal(size=(7, 8))  # the velocity control points' map (any)
+    M = np.eye(8)
+    c = ClimbAngle(math.radians(17.0))
+    R0, h0 = c.qp_rows(Piece(0, M, V, np.array([1.0, 0.0])))
+    c.limit = 0.6
+    R1, _ = c.qp_rows(Piece(1, M, V, np.array([0.0, 1.0])))
+    assert np.allclose(R0[:, 0], -math.tan(math.radians(17.0)) * np.vstack([V, V])) and not R0[:, 1].any()
+    assert np.allclose(R1[:, 1], -math.tan(0.6) * np.vstack([V, V])) and not R1[:, 0].any()
+    assert np.array_equal(R0[:, 2], np.vstack([V, -V])) and not h0.any()
+

@@ -132,6 +132,12 @@ def test_each_flight_is_handed_over_as_soon_as_its_legs_are_searched(delivery_wo
     outdoor = [leg.end for _, leg in pieces[1]]
     assert calls == [(0, ["indoor_goal"]), (2, ["start"])] + [(1, outdoor[:n]) for n in range(1, len(outdoor) + 1)]
     assert len(outdoor) > 1
+    # searched one by one, each leg still starts exactly where the one before ended, as one
+    # search of the whole route joined them (the planner rounds a point to its grid's units)
+    shifted = np.array([delivery_world.points[f"D{i}"] for i in (1, 2, 3)]) + [0.13, 0.37, 0.11]
+    legs = search_legs(validate(delivery_world, Limits(), MissionOptions(), shifted), None)[1]
+    assert all(np.array_equal(a[1].path[-1], b[1].path[0]) for a, b in zip(legs[:-1], legs[1:]))
+    assert all(np.array_equal(c.waypoints[0], leg.path[0]) for c, leg in legs)
 
 
 def test_the_command_refuses_a_bad_worker_count(tmp_path):
