@@ -217,7 +217,10 @@ def test_a_batch_of_50_with_5_bad_and_5_impossible_gives_40_results_and_50_lines
 
 
 def test_a_batch_killed_half_way_and_rerun_runs_no_task_twice(tmp_path):
-    _write_batch(tmp_path / "tasks", n_good=30, n_bad=0, n_impossible=0)
+    # 80 tasks of a few milliseconds, the log watched every 10 ms: with 30 and 50 ms a busy
+    # machine let the batch finish before the signal came (once in 30 runs)
+    n = 80
+    _write_batch(tmp_path / "tasks", n_good=n, n_bad=0, n_impossible=0)
     out = tmp_path / "out"
     cmd = [PY, "-m", "trajopt.solve", "--batch", str(tmp_path / "tasks"), "--out", str(out)]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
@@ -225,16 +228,18 @@ def test_a_batch_killed_half_way_and_rerun_runs_no_task_twice(tmp_path):
     while time.monotonic() < deadline:
         if (out / "batch.jsonl").exists() and len((out / "batch.jsonl").read_text().splitlines()) >= 5:
             break
-        time.sleep(0.05)
+        time.sleep(0.01)
     proc.send_signal(signal.SIGTERM)
     proc.wait(timeout=60)
     first = _log(out)  # every line whole
-    assert 5 <= len(first) < 30 and not list(out.glob(".trajopt-*"))
+    assert 5 <= len(first) < n and not list(out.glob(".trajopt-*"))
+    # a task's result is on disk exactly when its line is in the log
+    assert sorted(p.stem for p in out.glob("tgood*.json")) == sorted(r_["name"] for r_ in first)
     r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0 and f"{len(first)} already done (skipped)" in r.stderr
     rows = _log(out)
-    assert sorted(r_["name"] for r_ in rows) == sorted(f"tgood{i:02d}" for i in range(30))  # each once
-    assert len(list(out.glob("tgood*.json"))) == 30
+    assert sorted(r_["name"] for r_ in rows) == sorted(f"tgood{i:02d}" for i in range(n))  # each once
+    assert len(list(out.glob("tgood*.json"))) == n
 
 
 def test_two_processes_writing_into_one_folder_both_succeed(tmp_path):

@@ -35,7 +35,7 @@ from ..maps import map_files
 from .exits import EXIT_INFEASIBLE, EXIT_INPUT, EXIT_INTERNAL, EXIT_OK, exit_code
 from .files import write_all
 from .output import document_text, output_document
-from .signals import alarm
+from .signals import alarm, held
 from .task import is_map, read_task, sample_estimate, solve
 
 __all__ = ["task_files", "run_batch", "fingerprint", "solve_one", "EXECUTORS", "LOG_NAME"]
@@ -218,10 +218,11 @@ def run_batch(pattern: str, out_dir: str, dt: float = 0.05, time_limit_s=None, w
         kind = "processes" if workers > 1 else "local"
     for row, text in EXECUTORS[kind](jobs, workers, scheduler):
         target = out / f"{row['name']}.json"
-        if text is not None:
-            write_all({str(target): text.encode()})
         row["output"] = str(target) if text is not None else None
-        _append(log, row)
+        with held():  # a task's result and its line together: a rerun skips what the log lists
+            if text is not None:
+                write_all({str(target): text.encode()})
+            _append(log, row)
         counts[row["exit"]] += 1
     print(f"batch: {len(files)} tasks, {skipped} already done (skipped), {changed} changed since their result "
           f"(planned again), {counts[EXIT_OK]} planned, {counts[EXIT_INPUT]} bad input, {counts[EXIT_INFEASIBLE]} "

@@ -8,6 +8,8 @@ from pathlib import Path
 
 from constraints import InputError
 
+from .signals import held
+
 __all__ = ["check_targets", "write_all"]
 
 
@@ -52,11 +54,12 @@ def write_all(outputs: dict):
     os.umask(umask)
     try:
         for path, data in outputs.items():
-            fd, tmp = tempfile.mkstemp(prefix=".trajopt-", dir=Path(path).resolve().parent)
+            with held():  # an interrupt once the file exists but before it is recorded left it behind
+                fd, tmp = tempfile.mkstemp(prefix=".trajopt-", dir=Path(path).resolve().parent)
+                temps.append((tmp, path))
             with os.fdopen(fd, "wb") as f:
                 f.write(data)
             os.chmod(tmp, 0o666 & ~umask)
-            temps.append((tmp, path))
         for tmp, path in temps:
             backup = None
             if os.path.exists(path):

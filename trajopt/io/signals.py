@@ -11,7 +11,7 @@ import threading
 from constraints import TimeLimitError
 from constraints.budget import current_stage
 
-__all__ = ["interrupts", "alarm", "ALARM_GRACE_S"]
+__all__ = ["interrupts", "held", "alarm", "ALARM_GRACE_S"]
 
 
 @contextlib.contextmanager
@@ -29,6 +29,30 @@ def interrupts():
         yield
     finally:
         signal.signal(signal.SIGTERM, old)
+
+
+@contextlib.contextmanager
+def held():
+    """Ctrl-C and SIGTERM held back while the block runs and acted on when it ends, as the
+    handlers in place would have: for steps that must happen together (a temporary file made
+    and recorded for its removal; a task's result written and its line logged). Python runs
+    signal handlers in the main thread only, so elsewhere nothing needs holding."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught = []
+    old = {s: signal.signal(s, lambda signum, frame: caught.append(signum)) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+        if caught:
+            handler = old[caught[0]]
+            if callable(handler):
+                handler(caught[0], None)  # Ctrl-C's KeyboardInterrupt, or SIGTERM taken as it
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(caught[0])  # the process ends as it would have
 
 
 #: how long after the time limit the timer interrupts a step that did not stop by itself (s),
