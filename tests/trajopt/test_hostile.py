@@ -673,3 +673,15 @@ def test_the_yield_manoeuvre_spaces_its_own_braking_path():
     out = _spaced(path)
     assert (np.linalg.norm(np.diff(out, axis=0), axis=1) >= MIN_WAYPOINT_SPACING).all()
     assert np.array_equal(out[0], path[0]) and np.array_equal(out[-1], path[-1])
+
+
+def test_an_interrupt_while_held_acts_once_the_block_ends():
+    from trajopt.io.signals import held
+
+    done = []
+    with pytest.raises(KeyboardInterrupt):
+        with held():
+            signal.raise_signal(signal.SIGINT)
+            done.append("after the signal")  # the block runs on
+    assert done == ["after the signal"]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

@@ -46,7 +46,8 @@ def held():
         yield
     finally:
         for s, handler in old.items():
-            signal.signal(s, handler)
+            if handler is not None:  # None: a handler not set from Python, which cannot be put back
+                signal.signal(s, handler)
         if caught:
             handler = old[caught[0]]
             if callable(handler):
