@@ -59,6 +59,7 @@ LIMITS = {
     "osqp": {"time_limit": 5.0, "max_iter": 100000},
     "scs": {"time_limit_secs": 5.0, "max_iters": 100000},
     "highs": {"time_limit": 5.0, "output_flag": False},
+    "piqp": {"max_iter": 250},  # PIQP has no time limit: its iterations are bounded instead
 }
 
 
@@ -106,12 +107,16 @@ def main(argv=None):
                                            pass_waypoints=True), repeat)
         rows.append(("corridor QP, knots at the waypoints", f"{n} segments", default_solver(), ms, str(res)[:60],
                      "< 30 ms at 100" if n == 100 else ""))
-        if n == 100 and default_solver() == "clarabel":  # what FAST_OPTIONS saves: Clarabel's own defaults
-            ms, (tr, res) = best_of(lambda: qp(w, T, boxes=boxes, z_band=(0.5, 4.5), tan_gamma=np.tan(lim.gamma_max),
-                                               pass_waypoints=False, solver_options={"iterative_refinement_enable": True}),
-                                    max(1, repeat // 2))
-            rows.append(("corridor QP, knots free, with iterative refinement (Clarabel's default)", f"{n} segments",
-                         "clarabel", ms, str(res)[:60], ""))
+        if n == 100:  # what FAST_OPTIONS saves: each backend with its own defaults
+            for solver, options, what in [("piqp", {"kkt_solver": "sparse_ldlt"}, "PIQP's general sparse LDL"),
+                                          ("clarabel", {"iterative_refinement_enable": True},
+                                           "Clarabel with iterative refinement (its default)")]:
+                if solver not in qpsolvers.available_solvers:
+                    continue
+                ms, (tr, res) = best_of(lambda: qp(w, T, boxes=boxes, z_band=(0.5, 4.5), tan_gamma=np.tan(lim.gamma_max),
+                                                   pass_waypoints=False, solver=solver, solver_options=options),
+                                        max(1, repeat // 2))
+                rows.append((f"corridor QP, knots free, {what}", f"{n} segments", solver, ms, str(res)[:60], ""))
     w = walk(50, seed=3)
     base = closed_form(w, allocate_times(w, lim.v_max, lim.a_max))
     for grid in (200, 1000):

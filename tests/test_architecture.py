@@ -19,7 +19,7 @@ PACKAGES = ("constraints", "search", "trajopt")
 #: submodules heavy on their own, beyond their package (scipy.stats alone adds 0.3 s to an import,
 #: scipy.interpolate 0.13 s with the scipy.optimize it loads)
 HEAVY_SUBMODULES = {"scipy.stats", "scipy.interpolate"}
-HEAVY = {"numba", "scipy", "toppra", "casadi", "cvxpy", "qpsolvers", "clarabel", "osqp", "matplotlib", "mpl_toolkits",
+HEAVY = {"numba", "scipy", "toppra", "casadi", "cvxpy", "qpsolvers", "clarabel", "osqp", "piqp", "matplotlib", "mpl_toolkits",
          "ompl", "dask", "distributed", "tqdm", "shapely", "pyproj", "imageio", "plotly"} | HEAVY_SUBMODULES
 
 

@@ -679,9 +679,15 @@ def test_an_interrupt_while_held_acts_once_the_block_ends():
     from trajopt.io.signals import held
 
     done = []
-    with pytest.raises(KeyboardInterrupt):
-        with held():
-            signal.raise_signal(signal.SIGINT)
-            done.append("after the signal")  # the block runs on
-    assert done == ["after the signal"]
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    # Python's own Ctrl-C handler, whatever this process inherited (a shell's background job
+    # starts with SIGINT ignored, and then an interrupt rightly does nothing)
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with held():
+                signal.raise_signal(signal.SIGINT)
+                done.append("after the signal")  # the block runs on
+        assert done == ["after the signal"]
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, inherited)

@@ -145,6 +145,93 @@ def test_an_impossible_corridor_is_a_status_not_a_crash():
     assert tr is None and res.status != "solved"
 
 
+def _corridor_walk(seed, n):
+    """n + 1 waypoints of a horizontal random walk with 1.5 m boxes around each segment, and
+    the climb bound (the benchmark's corridor QP, seeded)."""
+    rng = np.random.default_rng(seed)
+    heading = np.cumsum(rng.uniform(-1.2, 1.2, n))
+    xy = np.vstack([[0.0, 0.0], np.cumsum(8.0 * np.c_[np.cos(heading), np.sin(heading)], axis=0)])
+    w = np.c_[xy, 2.0 + np.r_[0.0, np.cumsum(rng.uniform(-0.8, 0.8, n))]]
+    boxes = np.hstack([np.minimum(w[:-1], w[1:]) - 1.5, np.maximum(w[:-1], w[1:]) + 1.5])
+    return w, boxes
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_default_backend_and_clarabel_find_the_same_optimum(seed):
+    """PIQP's multistage factorisation against Clarabel's general LDL on the same corridor QPs
+    (knots free or at their waypoints, uneven durations): the same snap cost to 1e-7 and both
+    inside the corridor on dense samples; with the knots at their waypoints the same curve to
+    1 mm. (With free knots the cost is flat along some moves of the knots: on seed 3 the two
+    default runs differ by 0.41 m at the same cost to 4e-10; at 1e-12 tolerances both
+    backends give one curve, 0.05 m from PIQP's default run.)"""
+    pytest.importorskip("piqp")
+    n = [3, 8, 15, 30, 50, 80][seed]
+    w, boxes = _corridor_walk(seed, n)
+    T = allocate_times(w, 5.0, 2.5) * np.random.default_rng(seed).uniform(0.6, 1.8, n)
+    fixed = seed % 2 == 0
+    kw = dict(boxes=boxes, z_band=(-20.0, 30.0), tan_gamma=math.tan(math.radians(25)), pass_waypoints=fixed)
+    ours, res = qp(w, T, **kw)
+    ref, ref_res = qp(w, T, solver="clarabel", **kw)
+    assert res.solver == "piqp" and res.status == "solved", res
+    assert ref_res.status == "solved", ref_res
+    assert abs(snap_cost(ours) - snap_cost(ref)) <= 1e-7 * snap_cost(ref)
+    if fixed:
+        t = np.linspace(0, ref.duration, 4000)
+        assert np.abs(ours.position(t) - ref.position(t)).max() < 1e-3
+    assert check(ours.sample(0.01), [CorridorContainment(boxes, ours.knots)]).ok
+
+
+def test_a_default_backend_that_does_not_solve_hands_the_qp_to_the_next(monkeypatch):
+    """The default (PIQP) stopping short is not the plan's failure: Clarabel solves it, and
+    the result names Clarabel. A backend the caller names is the only one tried."""
+    import trajopt.optim.qp as Q
+
+    pytest.importorskip("piqp")
+    real, tried = Q._solve, []
+
+    def piqp_stops_short(P, q, A, b, G, h, name, options):
+        tried.append(name)
+        if name == "piqp":
+            return None, Q.SolveStatus.NOT_SOLVED, "PIQP_MAX_ITER_REACHED"
+        return real(P, q, A, b, G, h, name, options)
+
+    monkeypatch.setattr(Q, "_solve", piqp_stops_short)
+    w, boxes = _corridor_walk(1, 6)
+    T = allocate_times(w, 5.0, 2.5)
+    tr, res = qp(w, T, boxes=boxes)
+    assert tr is not None and res.solver == "clarabel" and res.status == "solved"
+    assert tried == ["piqp", "piqp", "clarabel"]  # its fast options, its own defaults, then the next backend
+    tried.clear()
+    tr, res = qp(w, T, boxes=boxes, solver="piqp")
+    assert tr is None and res.solver == "piqp" and tried == ["piqp", "piqp"]
+
+
+def test_under_a_time_limit_the_qp_goes_to_a_backend_the_limit_can_stop():
+    """PIQP takes no time limit of its own (a long solve in C could overrun the caller's):
+    under one, the default is the first preferred backend that does (Clarabel)."""
+    from constraints import time_limit
+
+    pytest.importorskip("piqp")
+    w, boxes = _corridor_walk(2, 6)
+    T = allocate_times(w, 5.0, 2.5)
+    _, free = qp(w, T, boxes=boxes)
+    with time_limit(60.0):
+        tr, res = qp(w, T, boxes=boxes)
+    assert free.solver == "piqp" and res.solver == "clarabel" and res.status == "solved"
+
+
+def test_an_infeasibility_certificate_ends_the_search_for_a_backend():
+    """A QP the default backend proves infeasible is not handed to the next one (that would
+    double the cost of every coarse split the mission tries before a finer one)."""
+    pytest.importorskip("piqp")
+    w, boxes = _zigzag()
+    boxes = boxes.copy()
+    boxes[1, :3] += 20
+    boxes[1, 3:] += 20
+    tr, res = qp(w, allocate_times(w, 5, 2.5), boxes=boxes, pass_waypoints=False)
+    assert tr is None and res.solver == "piqp" and "INFEASIBLE" in res.detail.upper()
+
+
 def test_path_allocation_is_one_trapezoid_over_the_whole_polyline():
     w = np.array([[0, 0, 0], [10, 0, 0], [20, 0, 0], [100, 0, 0]], float)
     T = allocate_times(w, 5.0, 2.5, strategy="path")

@@ -1,8 +1,9 @@
 """The corridor QP of the minimum snap (paper section 4.3): the snap energy over the power
 coefficients (:mod:`trajopt.optim.minsnap`), waypoint, boundary and continuity equalities, and
 the inequality rows every constraint object emits for each piece (its ``qp_rows`` face: the
-corridor, the altitude band, the linear climb bound). Solved through qpsolvers (Clarabel by
-default, any installed backend by name); :func:`qp_cvxpy` states the same problem in cvxpy.
+corridor, the altitude band, the linear climb bound). Solved through qpsolvers (PIQP with its
+multistage KKT solver by default, then Clarabel; any installed backend by name);
+:func:`qp_cvxpy` states the same problem in cvxpy.
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ from ..trajectory import Method, Trajectory, bernstein_matrix, falling_factorial
 from .minsnap import DEGREE, NC, boundary_state, snap_gram
 from .result import SolverResult, SolveStatus
 
-__all__ = ["qp", "qp_cvxpy", "qp_matrices", "to_trajectory", "default_solver", "DEFAULT_SOLVER", "FAST_OPTIONS"]
+__all__ = ["qp", "qp_cvxpy", "qp_matrices", "to_trajectory", "default_solver", "DEFAULT_SOLVER", "FAST_OPTIONS",
+           "PREFERRED_SOLVERS"]
 
 log = logging.getLogger(__name__)
 
@@ -226,26 +228,50 @@ def to_trajectory(x, durations, waypoints, method: Method, solver: str = "") -> 
 def qp(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(), solver: str | None = None,
        solver_options: dict | None = None, **boundary) -> tuple[Trajectory | None, SolverResult]:
     """Solve the corridor QP with qpsolvers; returns the trajectory (None when the solver did
-    not solve it) and a :class:`~trajopt.optim.result.SolverResult`. solver: a qpsolvers backend name (default
-    :data:`DEFAULT_SOLVER` when installed, else the first available); solver_options: passed
-    to that backend (for instance a time or iteration limit), over :data:`FAST_OPTIONS`."""
+    not solve it) and a :class:`~trajopt.optim.result.SolverResult` naming the backend that
+    solved it. solver: a qpsolvers backend name (default: the first installed of
+    :data:`PREFERRED_SOLVERS`, the others tried in turn when it does not solve the QP; a named
+    backend is the only one tried); solver_options: passed to that backend (for instance a
+    time or iteration limit), over :data:`FAST_OPTIONS`."""
     check_memory(QP_BYTES_PER_PIECE * len(durations), f"the corridor QP of {len(durations)} pieces", "waypoints")
     P, q, A, b, G, h = qp_matrices(waypoints, durations, boxes, z_band, tan_gamma, climb_exempt, **boundary)
     name = solver or default_solver()
     given = dict(solver_options or {})
-    fast = {**FAST_OPTIONS.get(name, {}), **given}
     t0 = time.perf_counter()
-    x, status, detail = _solve(P, q, A, b, G, h, name, _within_time_limit(name, fast))
-    check_time()  # a solver stopped by the time limit: that, not "not solved"
-    if x is None and fast != given:
-        # the measured fast settings did not solve it: again with the backend's defaults
-        log.info("qp: %s with %s: %s (%s); again without them", name, fast, status.value, detail)
-        x, status, detail = _solve(P, q, A, b, G, h, name, _within_time_limit(name, given))
-        check_time()
-    res = SolverResult(status, name, time.perf_counter() - t0, x, detail)
+    x, status, detail, used = None, SolveStatus.NOT_SOLVED, "", name
+    for used, options in _attempts(name, given, named=solver is not None):
+        x, status, detail = _solve(P, q, A, b, G, h, used, _within_time_limit(used, options))
+        check_time()  # a solver stopped by the time limit: that, not "not solved"
+        if x is not None or _INFEASIBLE in detail.upper():
+            break
+        log.info("qp: %s with %s: %s (%s)", used, options, status.value, detail)
+    res = SolverResult(status, used, time.perf_counter() - t0, x, detail)
     if x is None:
         return None, res
-    return to_trajectory(x, durations, waypoints, Method.QP, name), res
+    return to_trajectory(x, durations, waypoints, Method.QP, used), res
+
+
+def _attempts(name: str, given: dict, named: bool):
+    """(backend, options) to try in turn until one solves: the backend with its measured
+    :data:`FAST_OPTIONS` over the caller's, then with the caller's alone; when the caller named
+    no backend, then each other installed one of :data:`PREFERRED_SOLVERS` with its fast
+    options (PIQP's structured factorisation stopping short must not cost the plan its QP).
+    Under a time limit an unnamed backend is used only when it takes the time left as its own
+    limit (:data:`TIME_LIMIT_OPTION`; PIQP has none, so Clarabel solves then)."""
+    import qpsolvers
+
+    backends = [name]
+    if not named:
+        backends += [b for b in PREFERRED_SOLVERS if b != name and b in qpsolvers.available_solvers]
+        if time_left() is not None:  # under a time limit, only backends that can be stopped by it
+            backends = [b for b in backends if b in TIME_LIMIT_OPTION] or backends
+    seen = []
+    for backend in backends:
+        mine = given if backend == name else {}
+        for options in ({**FAST_OPTIONS.get(backend, {}), **mine}, mine if backend == name else None):
+            if options is not None and (backend, options) not in seen:
+                seen.append((backend, options))
+    return seen
 
 
 #: peak memory of a corridor QP per piece (bytes): the matrices and Clarabel's factorisation,
@@ -269,6 +295,7 @@ def _solve(P, q, A, b, G, h, name, options):
     """(x or None, :class:`SolveStatus`, the solver's words)."""
     import qpsolvers
 
+    options = _OPTION_FORMS.get(name, dict)(options)
     with warnings.catch_warnings(record=True) as caught:  # solver chatter becomes the status
         warnings.simplefilter("always")
         try:
@@ -279,7 +306,7 @@ def _solve(P, q, A, b, G, h, name, options):
     x = getattr(sol, "x", None)
     if sol.found:
         return x, SolveStatus.SOLVED, ""
-    why = "; ".join(str(w.message) for w in caught) or "no solution returned"
+    why = "; ".join([str(w.message) for w in caught] + _status_words(sol)) or "no solution returned"
     # an interior-point method that stalls just short of its tolerances ("AlmostSolved")
     # often has a usable point: take it when it satisfies the constraints to 1e-6
     scale = max(1.0, float(np.abs(b).max()) if len(b) else 1.0)
@@ -289,6 +316,32 @@ def _solve(P, q, A, b, G, h, name, options):
         if max(eq, ineq) <= 1e-6 * scale:
             return x, SolveStatus.ALMOST_SOLVED, f"residual {max(eq, ineq):.1e}"
     return None, SolveStatus.NOT_SOLVED, why
+
+
+#: the word in a backend's status that certifies infeasibility (Clarabel: PrimalInfeasible,
+#: PIQP: PIQP_PRIMAL_INFEASIBLE); no other backend is tried after it
+_INFEASIBLE = "INFEASIBLE"
+
+
+def _status_words(sol) -> list[str]:
+    """The backend's own status when it gave one without a warning (PIQP), upper case."""
+    extras = getattr(sol, "extras", None) or {}
+    status = getattr(extras.get("info"), "status", None)
+    return [] if status is None else [getattr(status, "name", str(status))]
+
+
+def _piqp_options(options: dict) -> dict:
+    """PIQP's settings with its KKT solver named by a string ("sparse_multistage")."""
+    out = dict(options)
+    if isinstance(out.get("kkt_solver"), str):
+        import piqp
+
+        out["kkt_solver"] = piqp.KKTSolver.__members__[out["kkt_solver"]]
+    return out
+
+
+#: per backend, the conversion of options written as plain values into its own types
+_OPTION_FORMS = {"piqp": _piqp_options}
 
 
 def qp_cvxpy(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(), **boundary):
@@ -307,22 +360,30 @@ def qp_cvxpy(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, clim
     return to_trajectory(x.value, durations, waypoints, Method.QP, "cvxpy/clarabel")
 
 
-#: chosen by ``benchmarks/trajectory.py`` (corridor QPs of 10 / 50 / 100 segments)
-DEFAULT_SOLVER = "clarabel"
+#: the backends in order of preference (measured by ``benchmarks/trajectory.py`` on corridor
+#: QPs of 10 / 50 / 100 segments and on the mission's QPs): the first installed one is the
+#: default, and when it does not solve a QP the others are tried in turn
+PREFERRED_SOLVERS = ("piqp", "clarabel")
+DEFAULT_SOLVER = PREFERRED_SOLVERS[0]
 
-#: settings tried first when the caller gives no ``solver_options`` (measured by
-#: ``benchmarks/trajectory.py``): Clarabel's iterative refinement of every KKT solve costs
-#: about 40 % of its time on corridor QPs and changes the optimum by less than 1e-9 there;
-#: the termination tests still use the true residuals, and a failure retries with defaults
-FAST_OPTIONS = {"clarabel": {"iterative_refinement_enable": False}}
+#: settings tried first (measured by ``benchmarks/trajectory.py``). PIQP's multistage KKT
+#: solver factors the block-tridiagonal system a chain of pieces gives (each piece's
+#: coefficients coupled only to its neighbours' by the knots' rows): at 100 pieces 1.5 ms an
+#: iteration against 2.1 ms for its general sparse LDL, and on one mission QP 39 iterations
+#: where the general LDL stopped at its 250. Clarabel's iterative refinement of every KKT
+#: solve costs about 40 % of its time on corridor QPs and changes the optimum by less than
+#: 1e-9 there; the termination tests still use the true residuals. A failure retries with
+#: the backend's defaults
+FAST_OPTIONS = {"piqp": {"kkt_solver": "sparse_multistage"}, "clarabel": {"iterative_refinement_enable": False}}
 
 
 def default_solver() -> str:
     import qpsolvers
 
     available = qpsolvers.available_solvers
-    if DEFAULT_SOLVER in available:
-        return DEFAULT_SOLVER
+    for name in PREFERRED_SOLVERS:
+        if name in available:
+            return name
     if not available:
-        raise RuntimeError("qp: no QP solver is installed (pip install clarabel or osqp)")  # an installation fault
+        raise RuntimeError("qp: no QP solver is installed (pip install piqp, clarabel or osqp)")  # an installation fault
     return available[0]
