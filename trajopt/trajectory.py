@@ -80,6 +80,10 @@ class Retiming(str, Enum):
 
 DERIVATIVES = ("p", "v", "a", "j", "s")  # position, velocity, acceleration, jerk, snap
 MAX_SAMPLES = 2_000_000  # what sample() will produce at most (about 100 MB of arrays)
+#: the fewest samples a check reads on one piece (sample_with_knots): the time map's quarter
+#: pieces at a rest end hold jerk peaks 0.05 s wide, which samples every 0.02 s read 0.8 %
+#: low, and two phases of them differed by as much
+PIECE_SAMPLES = 48
 
 
 def falling_factorial(k: int, r: int) -> float:
@@ -259,11 +263,16 @@ class Trajectory:
         return {"t": t, "p": p, "v": v, "a": a, "j": j}
 
     def sample_with_knots(self, dt: float = 0.02, quantities: str = "pvaj") -> dict:
-        """:meth:`sample` every dt seconds with every knot added (in time order): what the
-        checks read, since a piece's extreme values often sit at its ends. quantities: which of
+        """:meth:`sample` every dt seconds with every knot added (in time order), and every
+        piece at least :data:`PIECE_SAMPLES` times: what the checks read, since a piece's
+        extreme values often sit at its ends, and a short piece's features are as short. quantities: which of
         ``p``, ``v``, ``a``, ``j`` (and ``s``, snap) to evaluate (``"p"`` for a check of
         positions alone)."""
         t = np.union1d(self._sample_times(dt), self._knots)
+        short = np.flatnonzero(self.durations < PIECE_SAMPLES * dt)
+        if len(short):  # a short piece read as finely as a long one
+            inner = self._knots[short, None] + self.durations[short, None] * (np.arange(1, PIECE_SAMPLES) / PIECE_SAMPLES)
+            t = np.union1d(t, inner.ravel())
         names = [q for q in quantities]
         if not names or any(q not in DERIVATIVES for q in names):
             raise InputError("quantities", f"expected letters of {''.join(DERIVATIVES)!r}, got {quantities!r}")

@@ -47,6 +47,19 @@ def test_a_replan_from_any_point_of_the_flight_holds_every_bound(flown):
         assert _dense_ok(new, LIM)[0], t
 
 
+@pytest.mark.parametrize("t", [1.4, 1.6, 1.8])
+def test_a_replan_at_full_acceleration_holds_every_bound(flown, t):
+    """Replans from the flight's climb to cruise, at up to a_max: the base's own timing is held
+    near the moving start only while its acceleration keeps within the bound (held for half a
+    second regardless, the base went on to 2.64 m/s^2 and no round could lower it there; the
+    closed form these replans then fell back to passed v_max: 1.5-1.9 s failed)."""
+    state = MotionState.of(flown, t)
+    assert np.linalg.norm(state.a) > 0.9 * LIM.a_max
+    new = optimize(np.vstack([flown.position([t])[0], W[2:]]), LIM, start_state=state)
+    assert new.report.ok
+    assert _dense_ok(new, LIM)[0]
+
+
 def test_a_moving_start_and_end_are_kept():
     start, end = MotionState([4.0, 0.0, 0.0], [0.5, 0.3, 0.0]), MotionState([-4.5, 1.5, 0.0])
     tr = optimize(W, LIM, start_state=start, end_state={"v": end.v.tolist()})

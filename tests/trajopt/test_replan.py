@@ -119,8 +119,11 @@ def test_each_splice_is_continuous_in_position_velocity_and_acceleration(intrude
 
 
 def test_with_only_a_sensor_the_darting_intruder_is_reported_not_hidden(intruder_run):
+    # what a constant-velocity prediction cannot see coming: the intruder waits, then darts
+    # across; whatever replans it keeps, the flight is reported as violated, with its clearance
     so = intruder_run.ours["sensor_only"]
-    assert so["status"] == "violated" and so["clearance_m"] < 0 and so["replans_kept"] == 0
+    assert so["status"] == "violated" and so["clearance_m"] < 0
+    assert 0 <= so["replans_kept"] <= so["replans"] and so["first_seen_s"] is not None
 
 
 @pytest.mark.parametrize("seed", [3, 4, 5, 11])

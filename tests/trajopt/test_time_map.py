@@ -43,12 +43,34 @@ def test_straight_line_is_close_to_the_trapezoid_optimum():
 def test_the_time_optimal_reference_is_the_passes_under_the_caps_alone():
     # the retiming compares the time map with unsmoothed_s to decide whether to re-solve: it
     # must not carry the caps the rounds lowered (a round whose worst need was 10.5 made it
-    # 86 s against 51 s, and the re-solve that flies 35 s was skipped)
+    # 86 s against 51 s, and the re-solve that flies 35 s was skipped). At the default jerk
+    # bound this flight now needs no round, at 5 m/s^3 it takes lowering rounds
+    lim = Limits(h_min=0.0, h_max=50.0, jerk_max=5.0)
     base = _base([[0.65, 9.61, 14.22], [-2.31, 21.13, 14.91], [24.09, 32.26, 19.0], [7.92, 29.38, 17.41],
                   [30.5, 39.24, 16.04]])
-    first, r = time_map(base, LIM, rounds=0), time_map(base, LIM)
-    assert r.rounds > 0
+    first, r = time_map(base, lim, rounds=0), time_map(base, lim)
+    assert r.rounds > first.rounds  # a round with lowered caps was kept
     assert r.unsmoothed_s == first.unsmoothed_s
+
+
+def test_from_rest_the_first_build_holds_the_acceleration_at_the_ramps_corner():
+    """The jerk ramp from rest hands over to constant acceleration with a jerk step, which a
+    C^3 piece of piece_s across it overshot by 8 % (a second round on every city flight of the
+    mission). Short pieces there and the accelerations' room at margin^2: on a straight line
+    the first build needs no stretch, the pieces near each end are a quarter as long, and the
+    acceleration within 3 s of either end stays under a_max (dense samples)."""
+    from trajopt.timing.time_map import END_PIECE_SHARE
+
+    base = _base([[0, 0, 5], [100, 0, 5]])
+    r = time_map(base, LIM)
+    tr = r.trajectory
+    assert r.rounds == 0 and r.worst_need <= 1.0
+    assert tr.durations[0] == pytest.approx(END_PIECE_SHARE, rel=0.05)
+    assert tr.durations[-1] == pytest.approx(END_PIECE_SHARE, rel=0.05)
+    assert tr.durations.max() > 2 * END_PIECE_SHARE  # long pieces in between
+    t = np.concatenate([np.linspace(0, 3, 3001), np.linspace(tr.duration - 3, tr.duration, 3001)])
+    acc = np.linalg.norm(tr.evaluate(t, 2), axis=1)
+    assert acc.max() <= LIM.a_max
 
 
 @pytest.mark.parametrize("seed", range(4))

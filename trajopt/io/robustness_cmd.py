@@ -146,7 +146,7 @@ def _rows(name, o, p, sc) -> list:
             f"| the first plan, not replanned: clearance to its surface (m) | {o['without_replanning_clearance_m']:.1f} "
             "(a collision) | | |",
             f"| with only a sensor's constant-velocity prediction | {so['status']}: {so['replans']} replans from "
-            f"{_f(so['first_seen_s'])} s, none kept; clearance {so['clearance_m']:.1f} m | | |",
+            f"{_f(so['first_seen_s'])} s, {so['replans_kept'] or 'none'} kept; clearance {so['clearance_m']:.1f} m | | |",
             f"| swing, worst / mean (deg) | {o['swing_max_deg']:.1f} / {o['swing_mean_deg']:.2f} | "
             f"{h['swing_max_deg']} / {h['swing_mean_deg']} | {b['swing_max_deg']} (basic APF) |",
             "", f"The intruder (radius 20 m, 10 m/s, 55 m up) leaves (10, 480) at {o['intruder_start_s']:.1f} s, the "

@@ -67,6 +67,18 @@ def _hermite_inverse() -> np.ndarray:
 
 
 _HINV = _hermite_inverse()
+#: the jerk of the ramp from and to rest, as a share of jerk_max (the rest is the Hermite
+#: pieces' and the smoothing's)
+RAMP_JERK = 0.7
+#: near a rest end the pieces are this share of piece_s long. The ramp's jerk drops to zero
+#: where its acceleration reaches the cap (a corner 0.35 s from rest with the defaults), which
+#: no C^3 piece follows: a piece of piece_s across it overshot the acceleration by 8 % (2.61
+#: against 2.425 m/s^2), and every city flight of the mission took a second round to lower the
+#: profile around it. A quarter piece overshoots a quarter as much; with the accelerations'
+#: room at margin^2 the mission takes one round a flight, 23 -> 11 rounds, 1509.7 -> 1512.4 s
+#: (as long as the short pieces end before the speed nears v_max: there the smoothing's own
+#: jerk steps are what a long piece averages out; ending 2.5 s from rest they made 21 rounds)
+END_PIECE_SHARE = 0.25
 # G = F^2 at the rest ends: the base curve's own timing (the jerk-limited ramp caps the speed
 # there: 0.25 gave the same mission flights; 4 left one flight with a jerk peak to stretch for)
 _END_G = 1.0
@@ -249,9 +261,24 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     x = np.concatenate([[0.0], np.cumsum(0.5 * (sp[1:] + sp[:-1]) * np.diff(tau))])
     moving = (bool(moving[0]), bool(moving[1]))
     from_rest = np.minimum(np.inf if moving[0] else x, np.inf if moving[1] else x[-1] - x)
-    G_cap = np.minimum(G_cap, np.where(sp > 1e-9, _jerk_ramp(from_rest, 0.7 * limits.jerk_max,
-                                                             limits.a_max * margin) ** 2 / np.maximum(sp, 1e-12) ** 2, 1e12))
     G_cap = G_cap * margin**2
+    J_ramp = RAMP_JERK * limits.jerk_max
+
+    def profile_caps(a_room):  # the caps with the ramps from and to rest up to a_max * a_room
+        ramp = _jerk_ramp(from_rest, J_ramp, limits.a_max * a_room)
+        ramp_cap = np.where(sp > 1e-9, ramp**2 / np.maximum(sp, 1e-12) ** 2, 1e12) * margin**2
+        return np.minimum(G_cap, ramp_cap), ramp_cap
+
+    # The first build is the tight one: every cap leaves the same room in the units of the
+    # stretch a sample needs (speed v / v_max, accelerations sqrt(a / a_max)), the accelerations
+    # at margin^2, so the caller's uniform stretch gives all of it back; and short pieces at
+    # the ramps' corners. Where a sample of it still needs time (jerk at lower jerk limits),
+    # the rounds go on as before from the plain profile (accelerations at margin), whose room
+    # they free by lowering the profile where samples need it.
+    tight = not any(moving)  # from a moving end no stretch follows to give the room back
+    plain_caps = profile_caps(margin)
+    G_cap, ramp_cap = profile_caps(margin**2) if tight else plain_caps
+    a_room = margin**2 if tight else margin
     boxes = None if corridor is None else np.asarray(corridor, float)
     best = None
     if any(moving):  # no uniform stretch follows: the rounds alone must meet every bound
@@ -259,19 +286,23 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     # from a moving end no stretch takes up the margin the wide lowering leaves, and the
     # rounds alone must meet every bound: lowered only where the samples need it
     spread = 0.0 if any(moving) else NEED_SPREAD * smooth_s
-    unsmoothed = kept = None
+    kept = mode_best = None
+    # the passes under the plain caps alone: the time-optimal reference (the room left as by
+    # the plain profile), and the check that the flight's samples fit
+    G = _passes(plain_caps[0], tau, sp, c, a_t * margin, _END_G, _END_G)
+    _check_duration(G, tau, dt_check, limits, margin)
+    unsmoothed = float(2.0 * np.sum(np.diff(tau) / (np.sqrt(G[1:]) + np.sqrt(G[:-1]))))
     k = built_rounds = 0
     wide = False  # whether this round's caps were lowered wide
     while built_rounds <= rounds:
         check_time("retiming (time map)")
-        G = _passes(G_cap, tau, sp, c, a_t * margin, _END_G, _END_G)
-        _check_duration(G, tau, dt_check, limits, margin)
-        if unsmoothed is None:  # the passes under the caps alone: the time-optimal reference
-            unsmoothed = float(2.0 * np.sum(np.diff(tau) / (np.sqrt(G[1:]) + np.sqrt(G[:-1]))))
+        if k > 0 or tight:
+            G = _passes(G_cap, tau, sp, c, a_t * a_room, _END_G, _END_G)
         Gs = _smooth(G, tau, sp, smooth_s, limits.v_max**2 / (2.0 * limits.a_max))
         if any(moving):
-            Gs = _hold_ends(Gs, x, sp, moving, limits, G_cap)
-        built = _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving)
+            Gs = _hold_ends(Gs, x, sp, moving, limits, G_cap, np.linalg.norm(d2, axis=1) / (margin * limits.a_max))
+        ends = _corner_ends(G, ramp_cap, x, a_t * a_room, J_ramp, piece_s) if tight else (0.0, 0.0)
+        built = _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving, ends)
         if built is None:
             return best
         out, t_of = built
@@ -279,14 +310,22 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
         s = out.sample_with_knots(dt_check, "vaj")  # what the stretch needs read
         need = stretch_need(s, limits, times)
         worst = float(need.max())
-        improved = best is None or _better(out.duration, worst, best, any(moving))
+        result = TimeMapResult(out, k, worst, time.perf_counter() - t_start, unsmoothed)
+        if best is None or _better(out.duration, worst, best, any(moving)):
+            best = result
+        improved = mode_best is None or _better(out.duration, worst, mode_best, any(moving))
         if improved:
-            best = TimeMapResult(out, k, worst, time.perf_counter() - t_start, unsmoothed)
+            mode_best = result
             kept = (G_cap, Gs, s["t"], need, t_of)
-        log.debug("time map round %d: %.1f s, worst need %.3f", k, out.duration, worst)
+        log.debug("time map round %d: %.1f s, worst need %.3f%s", k, out.duration, worst, " (tight)" if tight else "")
         k += 1
-        built_rounds += 1
         t_s = s["t"]
+        if tight:
+            if worst <= 1.0:
+                break
+            tight, a_room, G_cap, mode_best, kept = False, margin, plain_caps[0], None, None  # not counted
+            continue
+        built_rounds += 1
         if wide and not improved:
             # the wide lowering made it worse (a short flight near rest, the ascent column):
             # from the best round again, lowering only where its samples need time, and that
@@ -381,7 +420,7 @@ def _blend_s(dv: float, limits) -> float:
     return max(0.5, math.sqrt(12.0 * dv / limits.jerk_max), 3.0 * dv / limits.a_max)
 
 
-def _hold_ends(Gs, x, sp, moving, limits, G_cap=None):
+def _hold_ends(Gs, x, sp, moving, limits, G_cap=None, acc_share=None):
     """Gs with G = 1 (the base's own timing) within :func:`_hold_m` of each moving end, but no
     further than where the base's timing first exceeds G_cap (N,), the caps with their margin
     and the rounds' lowering (a base that leaves a fast state accelerating passes v_max within
@@ -397,6 +436,8 @@ def _hold_ends(Gs, x, sp, moving, limits, G_cap=None):
         h = _hold_m(v0)
         if G_cap is not None:  # no further than the base's own timing keeps within the caps
             over = (G_cap < 1.0) & (d > 0.0)
+            if acc_share is not None:  # and within the acceleration bound (with the caps' margin)
+                over |= (acc_share > 1.0) & (d > 0.0)
             if over.any():
                 h = min(h, float(d[over].min()))
         length = h
@@ -448,10 +489,54 @@ def _not_a_knot_spline(x, y):
     return evaluate
 
 
-def _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving=(False, False)):
+def _corner_ends(G, ramp_cap, x, a_cap, J, piece_s) -> tuple:
+    """(start, end): the seconds from each end at rest that its short pieces cover, where the
+    profile G (N,) follows the jerk ramp's cap ramp_cap (N,) from rest: the ramp's corner
+    (where its acceleration J t reaches the end's cap a_cap (N,) m/s^2, at A / J s and
+    A^3 / (6 J^2) m along x (N,) m) and a piece of piece_s after it; else 0. Elsewhere the
+    profile near the end is another bound's (a corner of the curve), whose jerk steps the long
+    pieces average out and short ones follow (on a random flight at jerk_max 3 m/s^3 they
+    raised the jerk need 1.25 -> 1.61)."""
+    out = []
+    for d, k in ((x, 0), (x[-1] - x, -1)):
+        A = float(a_cap[k])
+        i = int(np.argmin(np.abs(d - RAMP_PROBE * A**3 / (6.0 * J**2))))  # a grid point inside the ramp
+        follows = ramp_cap[i] < 1e12 and G[i] >= CORNER_FOLLOWED * ramp_cap[i]
+        out.append(A / J + piece_s if follows else 0.0)
+    return tuple(out)
+
+
+#: the profile follows the ramp when it reaches this share of the ramp's cap at RAMP_PROBE of
+#: the corner's distance from rest (before the corner: where a lower acceleration bound, the
+#: ascent column's, takes over, its corner comes earlier)
+CORNER_FOLLOWED, RAMP_PROBE = 0.98, 0.25
+
+
+def _with_end_knots(tt, tb, duration, h, end_s, moving):
+    """The knot times tt (M,) s (increasing, the last at the end) with knots every h s added
+    within end_s[0] s of the start and end_s[1] s of the end (ends at rest; none closer than
+    0.3 h to a knot there already), and each piece's segment of p (tb (N,): the segments' end
+    times)."""
+    extra = [a for a, moves in ((np.arange(h, end_s[0] + 1e-9, h), moving[0]),
+                                (duration - np.arange(h, end_s[1] + 1e-9, h), moving[1])) if not moves]
+    if extra:
+        extra = np.concatenate(extra)
+        extra = extra[(extra > 0.0) & (extra < duration)]
+        near = np.abs(extra[:, None] - tt[None, :]).min(axis=1) < 0.3 * h if len(extra) else extra
+        tt = np.sort(np.concatenate([tt, extra[~near]]))
+        if len(tt) > 1:
+            keep = np.concatenate([np.diff(tt) > 0.3 * h, [True]])  # two added ones from either end
+            tt = tt[keep | np.isin(tt, tb)]
+    # a piece belongs to the segment its end time closes (segment ends are knots)
+    parent = np.minimum(np.searchsorted(tb, tt - 1e-9 * max(1.0, duration), side="left"), len(tb) - 1)
+    return tt, parent
+
+
+def _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving=(False, False), end_s=(0.0, 0.0)):
     """Degree-7 Hermite pieces along p(tau(t)) with dtau/dt = sqrt(Gs): (trajectory with its
     pieces' boxes, exempt pieces and knot map, new time at each grid tau), or None when a hull
-    leaves its box by more than tol even at a quarter of piece_s."""
+    leaves its box by more than tol even at a quarter of piece_s. Within end_s (start, end)
+    seconds of an end at rest the pieces are :data:`END_PIECE_SHARE` as long."""
     F = np.sqrt(np.maximum(Gs, 1e-18))
     t_of = np.concatenate([[0.0], np.cumsum(2.0 * np.diff(tau) / (F[1:] + F[:-1]))])
     spline = _not_a_knot_spline(tau, F)
@@ -465,6 +550,8 @@ def _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving=(False, Fa
         parent = np.repeat(np.arange(traj.n_segments), n)
         j = np.arange(1, len(parent) + 1) - np.repeat(np.cumsum(n) - n, n)  # 1 .. n within each segment
         tt = np.where(j == n[parent], tb[parent], j * ((tb - ta) / n)[parent] + ta[parent])
+        if max(end_s) > 0.0:
+            tt, parent = _with_end_knots(tt, tb, t_of[-1], END_PIECE_SHARE * h, end_s, moving)
         kt = np.concatenate([[0.0], np.interp(tt, t_of, tau)])
         kt[-1] = traj.duration
         t_k = np.interp(kt, tau, t_of)
