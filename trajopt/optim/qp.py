@@ -182,8 +182,9 @@ def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, c
         known[sorted(k for k in fixed if 0 < k < N)] = True
         keep = _not_implied(R, hh, own, w, known)
         R, hh, own = R[keep], hh[keep], own[keep]
-        r, ax, kk = np.nonzero(R)
-        ineqs.add(r, (own[r] * 3 + ax) * NC + kk, R[r, ax, kk], hh)
+        flat = R.reshape(len(R), 3 * NC)
+        r, col = np.nonzero(flat)  # row by row, columns ascending: (axis, coefficient) of the row's piece
+        ineqs.add(r, own[r] * (3 * NC) + col, flat[r, col], hh)
     G, h = ineqs.matrix(nx)
     return P, q, A, b, G, h
 
@@ -207,6 +208,11 @@ def _not_implied(R, h, piece, w, known):
     coefficients of one axis) is implied by the equalities when that knot is fixed (known
     (N + 1,) bool, at w (N + 1, 3)) and holds there; leaving those out shrinks the KKT system
     by a fifth on corridor QPs."""
+    keep = np.ones(len(R), bool)
+    at = np.flatnonzero(known[piece] | known[piece + 1])  # only rows next to a fixed knot can be implied
+    if len(at) == 0:
+        return keep
+    R, h, piece = R[at], h[at], piece[at]
     nnz = np.count_nonzero(R.reshape(len(R), -1), axis=1)
     c0 = R[:, :, 0]
     first = (nnz == 1) & (np.count_nonzero(c0, axis=1) == 1) & known[piece]
@@ -214,7 +220,8 @@ def _not_implied(R, h, piece, w, known):
     tol = 1e-12 * np.maximum(1.0, np.abs(h))
     first &= np.einsum("ma,ma->m", c0, w[piece]) <= h + tol
     last &= np.einsum("ma,ma->m", c0, w[piece + 1]) <= h + tol
-    return ~(first | last)
+    keep[at] = ~(first | last)
+    return keep
 
 
 def to_trajectory(x, durations, waypoints, method: Method, solver: str = "") -> Trajectory:
