@@ -82,8 +82,10 @@ DERIVATIVES = ("p", "v", "a", "j", "s")  # position, velocity, acceleration, jer
 MAX_SAMPLES = 2_000_000  # what sample() will produce at most (about 100 MB of arrays)
 #: the fewest samples a check reads on one piece (sample_with_knots): the time map's quarter
 #: pieces at a rest end hold jerk peaks 0.05 s wide, which samples every 0.02 s read 0.8 %
-#: low, and two phases of them differed by as much
-PIECE_SAMPLES = 48
+#: low, and two phases of them differed by as much; every 0.01 s they read them to 1e-5.
+#: Pieces of at least PIECE_SAMPLES * dt (0.48 s at 0.02 s) get no more (48 added 55 % to the
+#: samples of a 541-piece flight, whose 0.9 s pieces needed none)
+PIECE_SAMPLES = 24
 
 
 def falling_factorial(k: int, r: int) -> float:

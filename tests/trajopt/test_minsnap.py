@@ -220,6 +220,33 @@ def test_under_a_time_limit_the_qp_goes_to_a_backend_the_limit_can_stop():
     assert free.solver == "piqp" and res.solver == "clarabel" and res.status == "solved"
 
 
+def test_under_a_time_limit_the_callers_options_go_to_the_backend_that_solves(monkeypatch):
+    """With PIQP skipped under a time limit, Clarabel is the first backend: it gets the
+    caller's options, then its own defaults."""
+    import trajopt.optim.qp as Q
+    from constraints import time_limit
+
+    pytest.importorskip("piqp")
+    with time_limit(60.0):
+        tried = Q._attempts("piqp", {"max_iter": 5}, named=False)
+    assert tried[0] == ("clarabel", {"iterative_refinement_enable": False, "max_iter": 5})
+    assert tried[1] == ("clarabel", {"max_iter": 5})
+    assert Q._attempts("piqp", {}, named=False) == [("piqp", {"kkt_solver": "sparse_multistage"}), ("piqp", {}),
+                                                     ("clarabel", {"iterative_refinement_enable": False}),
+                                                     ("clarabel", {})]
+
+
+@pytest.mark.parametrize("words, proves", [("Clarabel.rs terminated with status PrimalInfeasible", True),
+                                           ("PIQP_PRIMAL_INFEASIBLE", True),
+                                           ("Clarabel.rs terminated with status AlmostPrimalInfeasible", False),
+                                           ("Clarabel.rs terminated with status DualInfeasible", False),
+                                           ("PIQP_DUAL_INFEASIBLE", False), ("PIQP_MAX_ITER_REACHED", False)])
+def test_only_a_primal_infeasibility_certificate_ends_the_search(words, proves):
+    import trajopt.optim.qp as Q
+
+    assert bool(Q._INFEASIBLE.search(words)) == proves
+
+
 def test_an_infeasibility_certificate_ends_the_search_for_a_backend():
     """A QP the default backend proves infeasible is not handed to the next one (that would
     double the cost of every coarse split the mission tries before a finer one)."""

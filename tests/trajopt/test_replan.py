@@ -123,7 +123,7 @@ def test_with_only_a_sensor_the_darting_intruder_is_reported_not_hidden(intruder
     # across; whatever replans it keeps, the flight is reported as violated, with its clearance
     so = intruder_run.ours["sensor_only"]
     assert so["status"] == "violated" and so["clearance_m"] < 0
-    assert 0 <= so["replans_kept"] <= so["replans"] and so["first_seen_s"] is not None
+    assert so["replans"] >= 1 and so["first_seen_s"] is not None  # it saw the intruder and tried
 
 
 @pytest.mark.parametrize("seed", [3, 4, 5, 11])

@@ -73,6 +73,18 @@ def test_from_rest_the_first_build_holds_the_acceleration_at_the_ramps_corner():
     assert acc.max() <= LIM.a_max
 
 
+@pytest.mark.parametrize("length, jerk_max", [(0.01, 70.0), (0.01, 10.0), (0.3, 200.0), (2.0, 10.0)])
+def test_a_flight_shorter_than_its_short_end_pieces_is_retimed(length, jerk_max):
+    """A hop so short that no quarter piece fits in it (or the two ends' short pieces overlap)
+    is still retimed: the knots from both ends merge, each piece on its segment."""
+    lim = Limits(h_min=0.0, h_max=50.0, jerk_max=jerk_max)
+    w = np.array([[0, 0, 5], [length, 0, 5]])
+    r = time_map(closed_form(w, allocate_times(w, lim.v_max, lim.a_max)), lim)
+    tr = r.trajectory
+    assert (tr.durations > 0).all() and tr.knot_map[0] == 0 and tr.knot_map[-1] == tr.n_segments
+    assert np.allclose(tr.position([0.0, tr.duration]), w, atol=1e-9)
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_the_curve_is_kept_and_continuous_up_to_jerk(seed):
     rng = np.random.default_rng(seed)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 import time
 import warnings
 from functools import lru_cache
@@ -246,10 +247,10 @@ def qp(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exem
     given = dict(solver_options or {})
     t0 = time.perf_counter()
     x, status, detail, used = None, SolveStatus.NOT_SOLVED, "", name
-    for used, options in _attempts(name, given, named=solver is not None):
+    for used, options in _attempts(name, given, named=bool(solver)):
         x, status, detail = _solve(P, q, A, b, G, h, used, _within_time_limit(used, options))
         check_time()  # a solver stopped by the time limit: that, not "not solved"
-        if x is not None or _INFEASIBLE in detail.upper():
+        if x is not None or _INFEASIBLE.search(detail):
             break
         log.info("qp: %s with %s: %s (%s)", used, options, status.value, detail)
     res = SolverResult(status, used, time.perf_counter() - t0, x, detail)
@@ -259,12 +260,13 @@ def qp(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exem
 
 
 def _attempts(name: str, given: dict, named: bool):
-    """(backend, options) to try in turn until one solves: the backend with its measured
-    :data:`FAST_OPTIONS` over the caller's, then with the caller's alone; when the caller named
-    no backend, then each other installed one of :data:`PREFERRED_SOLVERS` with its fast
-    options (PIQP's structured factorisation stopping short must not cost the plan its QP).
-    Under a time limit an unnamed backend is used only when it takes the time left as its own
-    limit (:data:`TIME_LIMIT_OPTION`; PIQP has none, so Clarabel solves then)."""
+    """(backend, options) to try in turn until one solves: each backend with its measured
+    :data:`FAST_OPTIONS`, then with its own defaults; the first backend gets the caller's
+    options over both. When the caller named no backend, the others installed of
+    :data:`PREFERRED_SOLVERS` follow the default (PIQP's structured factorisation stopping
+    short must not cost the plan its QP); under a time limit only those that take the time
+    left as their own limit (:data:`TIME_LIMIT_OPTION`: PIQP has none, so Clarabel solves
+    then, with the caller's options)."""
     import qpsolvers
 
     backends = [name]
@@ -273,10 +275,10 @@ def _attempts(name: str, given: dict, named: bool):
         if time_left() is not None:  # under a time limit, only backends that can be stopped by it
             backends = [b for b in backends if b in TIME_LIMIT_OPTION] or backends
     seen = []
-    for backend in backends:
-        mine = given if backend == name else {}
-        for options in ({**FAST_OPTIONS.get(backend, {}), **mine}, mine if backend == name else None):
-            if options is not None and (backend, options) not in seen:
+    for k, backend in enumerate(backends):
+        mine = given if k == 0 else {}
+        for options in ({**FAST_OPTIONS.get(backend, {}), **mine}, mine):
+            if (backend, options) not in seen:
                 seen.append((backend, options))
     return seen
 
@@ -302,10 +304,10 @@ def _solve(P, q, A, b, G, h, name, options):
     """(x or None, :class:`SolveStatus`, the solver's words)."""
     import qpsolvers
 
-    options = _OPTION_FORMS.get(name, dict)(options)
     with warnings.catch_warnings(record=True) as caught:  # solver chatter becomes the status
         warnings.simplefilter("always")
         try:
+            options = _OPTION_FORMS.get(name, dict)(options)
             sol = qpsolvers.solve_problem(qpsolvers.Problem(P, q, G, h, A, b), solver=name, **options)
         except Exception as exc:  # a backend failing is a status, not a crash
             log.info("qp: %s failed: %s", name, exc)
@@ -325,9 +327,10 @@ def _solve(P, q, A, b, G, h, name, options):
     return None, SolveStatus.NOT_SOLVED, why
 
 
-#: the word in a backend's status that certifies infeasibility (Clarabel: PrimalInfeasible,
-#: PIQP: PIQP_PRIMAL_INFEASIBLE); no other backend is tried after it
-_INFEASIBLE = "INFEASIBLE"
+#: a backend's certificate that no point meets the constraints (Clarabel: PrimalInfeasible,
+#: PIQP: PIQP_PRIMAL_INFEASIBLE); no other backend is tried after it. Not "AlmostPrimal
+#: Infeasible" nor dual infeasibility (an unbounded objective), which prove nothing of the kind
+_INFEASIBLE = re.compile(r"(?<!Almost)PrimalInfeasible|PIQP_PRIMAL_INFEASIBLE")
 
 
 def _status_words(sol) -> list[str]:
@@ -343,7 +346,10 @@ def _piqp_options(options: dict) -> dict:
     if isinstance(out.get("kkt_solver"), str):
         import piqp
 
-        out["kkt_solver"] = piqp.KKTSolver.__members__[out["kkt_solver"]]
+        members = piqp.KKTSolver.__members__
+        if out["kkt_solver"] not in members:
+            raise ValueError(f"piqp: no KKT solver {out['kkt_solver']!r}; one of {', '.join(members)}")
+        out["kkt_solver"] = members[out["kkt_solver"]]
     return out
 
 

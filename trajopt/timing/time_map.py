@@ -75,7 +75,7 @@ RAMP_JERK = 0.7
 #: no C^3 piece follows: a piece of piece_s across it overshot the acceleration by 8 % (2.61
 #: against 2.425 m/s^2), and every city flight of the mission took a second round to lower the
 #: profile around it. A quarter piece overshoots a quarter as much; with the accelerations'
-#: room at margin^2 the mission takes one round a flight, 23 -> 11 rounds, 1509.7 -> 1512.4 s
+#: room at margin^2 the mission takes one build a flight, 23 -> 11 rounds, 1509.7 -> 1512.6 s
 #: (as long as the short pieces end before the speed nears v_max: there the smoothing's own
 #: jerk steps are what a long piece averages out; ending 2.5 s from rest they made 21 rounds)
 END_PIECE_SHARE = 0.25
@@ -244,8 +244,11 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     the smoothing and the grid let through) the cap there and within :data:`NEED_SPREAD`
     smoothing supports of it is lowered by that need and the profile rebuilt, up to
     ``rounds`` times; the round with the shortest duration after the
-    caller's final uniform stretch is returned. moving: (start, end) True at an end that is
-    not at rest (a replan from a moving state): there the base's own timing is held, F = 1 with
+    caller's final uniform stretch is returned. The first build (between rest ends) is tight:
+    the accelerations capped at margin^2 and quarter pieces at the jerk ramps' corners
+    (:data:`END_PIECE_SHARE`); when it needs no stretch the rounds stop there, else they
+    start from the plain profile (accelerations at margin, full pieces), not counting it.
+    moving: (start, end) True at an end that is not at rest (a replan from a moving state): there the base's own timing is held, F = 1 with
     F' = F'' = 0 (so position, velocity, acceleration and jerk there are the base's), over
     :func:`_hold_m` metres, blended into the profile over as much again."""
     t_start = time.perf_counter()
@@ -292,15 +295,16 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     G = _passes(plain_caps[0], tau, sp, c, a_t * margin, _END_G, _END_G)
     _check_duration(G, tau, dt_check, limits, margin)
     unsmoothed = float(2.0 * np.sum(np.diff(tau) / (np.sqrt(G[1:]) + np.sqrt(G[:-1]))))
-    k = built_rounds = 0
+    k = built_rounds = discarded = 0
     wide = False  # whether this round's caps were lowered wide
     while built_rounds <= rounds:
         check_time("retiming (time map)")
         if k > 0 or tight:
             G = _passes(G_cap, tau, sp, c, a_t * a_room, _END_G, _END_G)
+            _check_duration(G, tau, dt_check, limits, margin)  # a lowered round may be too long
         Gs = _smooth(G, tau, sp, smooth_s, limits.v_max**2 / (2.0 * limits.a_max))
         if any(moving):
-            Gs = _hold_ends(Gs, x, sp, moving, limits, G_cap, np.linalg.norm(d2, axis=1) / (margin * limits.a_max))
+            Gs = _hold_ends(Gs, x, sp, moving, limits, G_cap, np.linalg.norm(d2, axis=1) / (margin * a_t))
         ends = _corner_ends(G, ramp_cap, x, a_t * a_room, J_ramp, piece_s) if tight else (0.0, 0.0)
         built = _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving, ends)
         if built is None:
@@ -310,7 +314,7 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
         s = out.sample_with_knots(dt_check, "vaj")  # what the stretch needs read
         need = stretch_need(s, limits, times)
         worst = float(need.max())
-        result = TimeMapResult(out, k, worst, time.perf_counter() - t_start, unsmoothed)
+        result = TimeMapResult(out, k - discarded, worst, time.perf_counter() - t_start, unsmoothed)
         if best is None or _better(out.duration, worst, best, any(moving)):
             best = result
         improved = mode_best is None or _better(out.duration, worst, mode_best, any(moving))
@@ -323,7 +327,8 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
         if tight:
             if worst <= 1.0:
                 break
-            tight, a_room, G_cap, mode_best, kept = False, margin, plain_caps[0], None, None  # not counted
+            tight, a_room, G_cap, mode_best, kept = False, margin, plain_caps[0], None, None
+            discarded = 1  # the plain profile's first build is round 0
             continue
         built_rounds += 1
         if wide and not improved:
@@ -424,7 +429,10 @@ def _hold_ends(Gs, x, sp, moving, limits, G_cap=None, acc_share=None):
     """Gs with G = 1 (the base's own timing) within :func:`_hold_m` of each moving end, but no
     further than where the base's timing first exceeds G_cap (N,), the caps with their margin
     and the rounds' lowering (a base that leaves a fast state accelerating passes v_max within
-    half a second: 3 of 30 replans along a flight failed so), blended (smoothstep, flat at
+    half a second: 3 of 30 replans along a flight failed so), nor than where its acceleration
+    first exceeds the bound: acc_share (N,) > 1, |p''| over margin times the acceleration cap
+    there (a replan at full acceleration: the base reached 2.64 m/s^2 in the held half second,
+    where no round can lower it), blended (smoothstep, flat at
     both ends of the blend) into Gs over the time :func:`_blend_s` gives for the speed change
     the blend makes (a fixed length made a jerk peak where the profile wants another speed
     than the base's)."""
@@ -500,8 +508,10 @@ def _corner_ends(G, ramp_cap, x, a_cap, J, piece_s) -> tuple:
     out = []
     for d, k in ((x, 0), (x[-1] - x, -1)):
         A = float(a_cap[k])
-        i = int(np.argmin(np.abs(d - RAMP_PROBE * A**3 / (6.0 * J**2))))  # a grid point inside the ramp
-        follows = ramp_cap[i] < 1e12 and G[i] >= CORNER_FOLLOWED * ramp_cap[i]
+        # a grid point inside the ramp: the end's cap A is at most the ramp's own, so the probe
+        # lies before the ramp's corner, where ramp_cap is the ramp's
+        i = int(np.argmin(np.abs(d - RAMP_PROBE * A**3 / (6.0 * J**2))))
+        follows = G[i] >= CORNER_FOLLOWED * ramp_cap[i]
         out.append(A / J + piece_s if follows else 0.0)
     return tuple(out)
 
@@ -522,8 +532,9 @@ def _with_end_knots(tt, tb, duration, h, end_s, moving):
     if extra:
         extra = np.concatenate(extra)
         extra = extra[(extra > 0.0) & (extra < duration)]
-        near = np.abs(extra[:, None] - tt[None, :]).min(axis=1) < 0.3 * h if len(extra) else extra
-        tt = np.sort(np.concatenate([tt, extra[~near]]))
+        if len(extra):  # a flight shorter than a quarter piece has none
+            near = np.abs(extra[:, None] - tt[None, :]).min(axis=1) < 0.3 * h
+            tt = np.sort(np.concatenate([tt, extra[~near]]))
         if len(tt) > 1:
             keep = np.concatenate([np.diff(tt) > 0.3 * h, [True]])  # two added ones from either end
             tt = tt[keep | np.isin(tt, tb)]
