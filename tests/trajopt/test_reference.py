@@ -28,9 +28,9 @@ The reference is remade only for a change of the numbers that is meant, named he
   optima to the solvers' tolerances, which moved every example's samples by 6e-6 to 5e-3 s or
   m); then the time map's first build is tight (the accelerations' room at margin^2, short
   pieces at the ramps' corners, ``END_PIECE_SHARE``), a moving end's held timing stops at the
-  acceleration bound, and every piece is sampled at least ``PIECE_SAMPLES`` times by the
+  acceleration bound, and every piece shorter than 0.48 s is sampled ``PIECE_SAMPLES`` times by the
   checks (every example changed: free space 16.85 -> 16.73 s, the warehouse 43.07 -> 42.49 s,
-  the city 333.6 -> 334.2 s, the delivery mission 1509.7 -> 1512.6 s in 11 time-map rounds
+  the city 333.6 -> 334.2 s, the delivery mission 1509.7 -> 1512.5 s in 11 time-map rounds
   instead of 23)."""
 
 from pathlib import Path

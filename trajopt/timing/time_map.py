@@ -75,7 +75,7 @@ RAMP_JERK = 0.7
 #: no C^3 piece follows: a piece of piece_s across it overshot the acceleration by 8 % (2.61
 #: against 2.425 m/s^2), and every city flight of the mission took a second round to lower the
 #: profile around it. A quarter piece overshoots a quarter as much; with the accelerations'
-#: room at margin^2 the mission takes one build a flight, 23 -> 11 rounds, 1509.7 -> 1512.6 s
+#: room at margin^2 the mission takes one build a flight, 23 -> 11 rounds, 1509.7 -> 1512.5 s
 #: (as long as the short pieces end before the speed nears v_max: there the smoothing's own
 #: jerk steps are what a long piece averages out; ending 2.5 s from rest they made 21 rounds)
 END_PIECE_SHARE = 0.25
