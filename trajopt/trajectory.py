@@ -265,19 +265,19 @@ class Trajectory:
         return {"t": t, "p": p, "v": v, "a": a, "j": j}
 
     def sample_with_knots(self, dt: float = 0.02, quantities: str = "pvaj") -> dict:
-        """:meth:`sample` every dt seconds with every knot added (in time order), and every
-        piece at least :data:`PIECE_SAMPLES` times: what the checks read, since a piece's
-        extreme values often sit at its ends, and a short piece's features are as short. quantities: which of
-        ``p``, ``v``, ``a``, ``j`` (and ``s``, snap) to evaluate (``"p"`` for a check of
-        positions alone)."""
+        """:meth:`sample` every dt seconds with every knot added (in time order), and each piece
+        shorter than :data:`PIECE_SAMPLES` dt at PIECE_SAMPLES points: what the checks read,
+        since a piece's extreme values often sit at its ends, and a short piece's features are as
+        short. quantities: which of ``p``, ``v``, ``a``, ``j`` (and ``s``, snap) to evaluate
+        (``"p"`` for a check of positions alone)."""
+        names = [q for q in quantities]
+        if not names or any(q not in DERIVATIVES for q in names):
+            raise InputError("quantities", f"expected letters of {''.join(DERIVATIVES)!r}, got {quantities!r}")
         t = np.union1d(self._sample_times(dt), self._knots)
         short = np.flatnonzero(self.durations < PIECE_SAMPLES * dt)
         if len(short):  # a short piece read as finely as a long one
             inner = self._knots[short, None] + self.durations[short, None] * (np.arange(1, PIECE_SAMPLES) / PIECE_SAMPLES)
             t = np.union1d(t, inner.ravel())
-        names = [q for q in quantities]
-        if not names or any(q not in DERIVATIVES for q in names):
-            raise InputError("quantities", f"expected letters of {''.join(DERIVATIVES)!r}, got {quantities!r}")
         values = self._evaluate_many(t, tuple(DERIVATIVES.index(q) for q in names))
         return {"t": t, **dict(zip(names, values))}
 

@@ -334,7 +334,7 @@ _INFEASIBLE = re.compile(r"(?<!Almost)PrimalInfeasible|PIQP_PRIMAL_INFEASIBLE")
 
 
 def _status_words(sol) -> list[str]:
-    """The backend's own status when it gave one without a warning (PIQP), upper case."""
+    """The name of the backend's own status when it gave one without a warning (PIQP's)."""
     extras = getattr(sol, "extras", None) or {}
     status = getattr(extras.get("info"), "status", None)
     return [] if status is None else [getattr(status, "name", str(status))]

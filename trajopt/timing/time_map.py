@@ -522,22 +522,18 @@ def _corner_ends(G, ramp_cap, x, a_cap, J, piece_s) -> tuple:
 CORNER_FOLLOWED, RAMP_PROBE = 0.98, 0.25
 
 
-def _with_end_knots(tt, tb, duration, h, end_s, moving):
+def _with_end_knots(tt, tb, duration, h, end_s):
     """The knot times tt (M,) s (increasing, the last at the end) with knots every h s added
-    within end_s[0] s of the start and end_s[1] s of the end (ends at rest; none closer than
-    0.3 h to a knot there already), and each piece's segment of p (tb (N,): the segments' end
-    times)."""
-    extra = [a for a, moves in ((np.arange(h, end_s[0] + 1e-9, h), moving[0]),
-                                (duration - np.arange(h, end_s[1] + 1e-9, h), moving[1])) if not moves]
-    if extra:
-        extra = np.concatenate(extra)
-        extra = extra[(extra > 0.0) & (extra < duration)]
-        if len(extra):  # a flight shorter than a quarter piece has none
-            near = np.abs(extra[:, None] - tt[None, :]).min(axis=1) < 0.3 * h
-            tt = np.sort(np.concatenate([tt, extra[~near]]))
-        if len(tt) > 1:
-            keep = np.concatenate([np.diff(tt) > 0.3 * h, [True]])  # two added ones from either end
-            tt = tt[keep | np.isin(tt, tb)]
+    within end_s[0] s of the start and end_s[1] s of the end (0: none; none closer than 0.3 h
+    to a knot there already, nor to one added from the other end), and each piece's segment
+    of p (tb (N,): the segments' end times)."""
+    extra = np.concatenate([np.arange(h, end_s[0] + 1e-9, h), duration - np.arange(h, end_s[1] + 1e-9, h)])
+    extra = extra[(extra > 0.0) & (extra < duration)]
+    if len(extra):  # a flight shorter than a quarter piece has none
+        near = np.abs(extra[:, None] - tt[None, :]).min(axis=1) < 0.3 * h
+        tt = np.sort(np.concatenate([tt, extra[~near]]))
+        keep = np.concatenate([np.diff(tt) > 0.3 * h, [True]])  # two added ones from either end
+        tt = tt[keep | np.isin(tt, tb)]
     # a piece belongs to the segment its end time closes (segment ends are knots)
     parent = np.minimum(np.searchsorted(tb, tt - 1e-9 * max(1.0, duration), side="left"), len(tb) - 1)
     return tt, parent
@@ -562,7 +558,7 @@ def _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving=(False, Fa
         j = np.arange(1, len(parent) + 1) - np.repeat(np.cumsum(n) - n, n)  # 1 .. n within each segment
         tt = np.where(j == n[parent], tb[parent], j * ((tb - ta) / n)[parent] + ta[parent])
         if max(end_s) > 0.0:
-            tt, parent = _with_end_knots(tt, tb, t_of[-1], END_PIECE_SHARE * h, end_s, moving)
+            tt, parent = _with_end_knots(tt, tb, t_of[-1], END_PIECE_SHARE * h, end_s)
         kt = np.concatenate([[0.0], np.interp(tt, t_of, tau)])
         kt[-1] = traj.duration
         t_k = np.interp(kt, tau, t_of)
