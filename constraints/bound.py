@@ -12,7 +12,7 @@ import numpy as np
 from .kinematics import Kinematics, row_norm
 from .report import Check
 
-__all__ = ["Bound", "Windowed", "worst", "qp_rows_of", "in_windows", "norm"]
+__all__ = ["Bound", "Windowed", "worst", "qp_rows_of", "one_sided", "in_windows", "norm"]
 
 
 def norm(x):
@@ -36,6 +36,15 @@ def qp_rows_of(rx=None, ry=None, rz=None, h=None, n=0):
         if r is not None:
             R[:, axis] = r
     return R, np.asarray(h, float)
+
+
+def one_sided(R, lo, hi):
+    """(R' (m', 3, n + 1), h' (m',)): the two-sided rows lo <= R a <= hi (an infinite side is
+    absent) as one-sided rows R' a <= h': first every row with a finite upper side, then the
+    negated rows with a finite lower side."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    up, down = np.isfinite(hi), np.isfinite(lo)
+    return np.concatenate([R[up], -R[down]]), np.concatenate([hi[up], -lo[down]])
 
 
 class Bound(abc.ABC):

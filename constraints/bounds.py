@@ -14,7 +14,8 @@ The faces, each with one signature (declared in :mod:`constraints.faces`):
   profile along a fixed path (``s_windows``: path-parameter ranges a windowed bound applies in);
 * ``qp_rows(piece) -> (R, h) | None`` for the min-snap QP over one piece's power coefficients,
   given its :class:`~constraints.faces.Piece`, where the bound is linear or has a linear inner
-  approximation;
+  approximation; and ``qp_interval_rows(piece) -> (R, lo, hi) | None``, the same rows with
+  two sides, where they come in pairs (a box's two faces, the altitude band's two ends);
 * ``casadi(v, a, v_ref, margin=0.0)`` for the NLP (g <= 0 at collocation points).
 
 ``time_power`` says how a bound's worst value scales when every duration is stretched by

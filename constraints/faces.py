@@ -13,7 +13,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Piece", "Checked", "ToppraFace", "QPFace", "CasadiFace"]
+__all__ = ["Piece", "Checked", "ToppraFace", "QPFace", "QPIntervalFace", "CasadiFace"]
 
 
 class Piece:
@@ -53,6 +53,16 @@ class QPFace(Protocol):
     sum_axis R[:, axis] @ a_axis <= h, or None where the bound does not apply to the piece."""
 
     def qp_rows(self, piece: Piece): ...
+
+
+@runtime_checkable
+class QPIntervalFace(Protocol):
+    """A QP face whose rows come with two sides: (R (m, 3, n + 1), lo (m,), hi (m,)) meaning
+    lo <= sum_axis R[:, axis] @ a_axis <= hi (an infinite side is absent), or None. A bound
+    with it has ``qp_rows`` too (the same rows, one side each); the QP reads this one, so a
+    solver that takes two-sided rows gets each row once."""
+
+    def qp_interval_rows(self, piece: Piece): ...
 
 
 @runtime_checkable

@@ -3,10 +3,11 @@ clearance from obstacles and the range (Eq. 11)."""
 
 from __future__ import annotations
 
+import math
 
 import numpy as np
 
-from .bound import Bound, norm, qp_rows_of, worst
+from .bound import Bound, norm, one_sided, qp_rows_of, worst
 from .errors import InputError
 from .obstacles import Obstacles
 from .report import Check
@@ -35,12 +36,17 @@ class Altitude:
                 raise InputError("bands", "need knots, one more than bands (one band per segment)")
             self.h_min, self.h_max = float(self.bands[:, 0].min()), float(self.bands[:, 1].max())
 
-    def qp_rows(self, piece):
+    def qp_interval_rows(self, piece):
         """Every position control point's z in [h_min, h_max] (so the whole piece is)."""
         M = piece.position
-        n = M.shape[1]
         m = len(M)
-        return qp_rows_of(rz=np.vstack([M, -M]), h=np.concatenate([np.full(m, self.h_max), np.full(m, -self.h_min)]), n=n)
+        lo = -math.inf if self.h_min is None else self.h_min
+        hi = math.inf if self.h_max is None else self.h_max
+        return qp_rows_of(rz=M, h=np.zeros(m), n=M.shape[1])[0], np.full(m, lo), np.full(m, hi)
+
+    def qp_rows(self, piece):
+        """The rows of :meth:`qp_interval_rows`, one side each."""
+        return one_sided(*self.qp_interval_rows(piece))
 
     def check(self, s):
         z, t = s["p"][:, 2], s["t"]
@@ -68,19 +74,25 @@ class CorridorContainment(Bound):
         self.knots = None if knots is None else np.asarray(knots, float)
         self.limit = 0.0
 
-    def qp_rows(self, piece):
-        """Every position control point of piece i inside box i (convex hull: the piece is)."""
+    def qp_interval_rows(self, piece):
+        """Every position control point of piece i inside box i (convex hull: the piece is):
+        rows axis by axis, each between the box's two faces on that axis."""
         M = piece.position
         n, m = M.shape[1], len(M)
-        if getattr(self, "_template", (None,))[0] is not M:  # the rows are the same for every piece
-            R = np.zeros((6 * m, 3, n))
+        made = getattr(self, "_template", (None, None))
+        if made[0] is not M or made[1] is not self.boxes:  # the rows are the same for every piece
+            R = np.zeros((3 * m, 3, n))
             for axis in range(3):
-                R[2 * m * axis:2 * m * axis + m, axis] = M
-                R[2 * m * axis + m:2 * m * (axis + 1), axis] = -M
-            self._template = (M, R)
-        lo, hi = self.boxes[piece.index, :3], self.boxes[piece.index, 3:]
-        h = np.repeat(np.column_stack([hi, -lo]), m, axis=1).ravel()
-        return self._template[1], h
+                R[m * axis:m * (axis + 1), axis] = M
+            # and each piece's sides, for all pieces at once
+            self._template = (M, self.boxes, R, np.repeat(self.boxes[:, :3], m, axis=1),
+                              np.repeat(self.boxes[:, 3:], m, axis=1))
+        _, _, R, lo, hi = self._template
+        return R, lo[piece.index], hi[piece.index]
+
+    def qp_rows(self, piece):
+        """The rows of :meth:`qp_interval_rows`, one side each."""
+        return one_sided(*self.qp_interval_rows(piece))
 
     def values(self, s):
         t, p = s["t"], s["p"]

@@ -8,8 +8,8 @@ import pytest
 
 from constraints import (
     Acceleration, Altitude, AscentAcceleration, AscentSpeed, CasadiFace, Checked, ClimbAngle, Clearance,
-    CorridorContainment, Curvature, HeadingRate, InputTypeError, Jerk, LateralAcceleration, QPFace, Range, Speed,
-    ToppraFace,
+    CorridorContainment, Curvature, HeadingRate, InputTypeError, Jerk, LateralAcceleration, QPFace, QPIntervalFace,
+    Range, Speed, ToppraFace,
 )
 from constraints.faces import Piece
 
@@ -21,10 +21,12 @@ BOUNDS = {
     "clearance": Clearance(np.zeros((1, 6)), 1.1), "range": Range(15000.0),
 }
 QP = {"altitude", "corridor", "climb_angle"}
+QP_INTERVAL = {"altitude", "corridor"}  # rows in pairs: a box's two faces, the band's two ends
 CASADI = {"lateral_acceleration", "curvature", "climb_angle"}
 TOPPRA = {"speed", "acceleration", "lateral_acceleration", "heading_rate", "curvature", "ascent_speed",
           "ascent_acceleration"}
-SIGNATURES = {"check": ["s"], "toppra": ["s_windows"], "qp_rows": ["piece"], "casadi": ["v", "a", "v_ref", "margin"]}
+SIGNATURES = {"check": ["s"], "toppra": ["s_windows"], "qp_rows": ["piece"], "qp_interval_rows": ["piece"],
+              "casadi": ["v", "a", "v_ref", "margin"]}
 
 
 @pytest.mark.parametrize("name", sorted(BOUNDS))
@@ -32,6 +34,7 @@ def test_each_bound_has_its_faces_with_the_declared_signatures(name):
     bound = BOUNDS[name]
     assert isinstance(bound, Checked) and isinstance(bound.time_power, int)
     assert isinstance(bound, QPFace) == (name in QP)
+    assert isinstance(bound, QPIntervalFace) == (name in QP_INTERVAL)
     assert isinstance(bound, CasadiFace) == (name in CASADI)
     for face, params in SIGNATURES.items():
         if hasattr(bound, face):
@@ -77,3 +80,28 @@ def test_the_climb_rows_follow_the_bound_and_the_piece():
     assert np.allclose(R1[:, 1], -math.tan(0.6) * np.vstack([V, V])) and not R1[:, 0].any()
     assert np.array_equal(R0[:, 2], np.vstack([V, -V])) and not h0.any()
 
+
+
+@pytest.mark.parametrize("name", sorted(QP_INTERVAL))
+def test_a_bounds_one_sided_rows_are_its_two_sided_rows_one_side_each(name):
+    """qp_rows and qp_interval_rows state the same rows: on seeded coefficients the worst
+    violation is the same, and every finite side is one one-sided row."""
+    from constraints.bound import one_sided
+    from trajopt.trajectory import bernstein_matrix
+
+    bound = {"altitude": Altitude(0.5, 4.5),
+             "corridor": CorridorContainment(np.array([[0.0, -1, 0.5, 10, 1, 4.5], [9, -2, 1, 11, 8, 3]]), [0, 1, 2])}[name]
+    M = bernstein_matrix(7)
+    for i in range(2 if name == "corridor" else 1):
+        piece = Piece(i, M, np.eye(7, 8), np.array([1.0, 0.0]))
+        R, lo, hi = bound.qp_interval_rows(piece)
+        R1, h1 = bound.qp_rows(piece)
+        R2, h2 = one_sided(R, lo, hi)
+        assert np.array_equal(R1, R2) and np.array_equal(h1, h2)
+        assert len(h1) == np.isfinite(lo).sum() + np.isfinite(hi).sum()
+        rng = np.random.default_rng(i)
+        for _ in range(10):
+            a = rng.normal(2.0, 3.0, (3, 8))
+            g = np.einsum("mak,ak->m", R, a)
+            worst_two = max((g - hi).max(), (lo - g).max())
+            assert (np.einsum("mak,ak->m", R1, a) - h1).max() == pytest.approx(worst_two, abs=1e-12)

@@ -189,11 +189,11 @@ def test_a_default_backend_that_does_not_solve_hands_the_qp_to_the_next(monkeypa
     pytest.importorskip("piqp")
     real, tried = Q._solve, []
 
-    def piqp_stops_short(P, q, A, b, G, h, name, options):
+    def piqp_stops_short(forms, name, options):
         tried.append(name)
         if name == "piqp":
             return None, Q.SolveStatus.NOT_SOLVED, "PIQP_MAX_ITER_REACHED"
-        return real(P, q, A, b, G, h, name, options)
+        return real(forms, name, options)
 
     monkeypatch.setattr(Q, "_solve", piqp_stops_short)
     w, boxes = _corridor_walk(1, 6)
@@ -275,3 +275,67 @@ def test_path_allocation_gives_a_tiny_segment_a_share_of_its_own_time():
     T = allocate_times(w, 5.0, 2.5, strategy="path")
     assert T[1] == pytest.approx(PATH_FLOOR * trapezoid_time(0.05, 5.0, 2.5))  # not 0.05 / 5 = 0.01 s
     assert T[0] == pytest.approx(allocate_times(w[[0, 1, 3]], 5.0, 2.5, strategy="path")[0])  # the rest: the profile's
+
+
+@pytest.mark.parametrize("seed, fixed", [(0, False), (1, True), (2, [2, 4])])
+def test_the_two_sided_rows_bound_the_same_set_as_the_one_sided(seed, fixed):
+    """qp_problem (the faces' two-sided rows) and qp_matrices (one side a row) state the same
+    QP: every one-sided row is one side of exactly one two-sided row at the same bound, every
+    finite side is a one-sided row, and on seeded points both forms measure the same worst
+    violation (the boxes' two faces in one row nearly halve the rows)."""
+    from trajopt.optim.qp import qp_matrices, qp_problem
+
+    w, boxes = _corridor_walk(seed, 6)
+    T = allocate_times(w, 5.0, 2.5)
+    kw = dict(boxes=boxes, z_band=(-20.0, 30.0), tan_gamma=math.tan(math.radians(25)), pass_waypoints=fixed)
+    P, q, A, b, G, h = qp_matrices(w, T, **kw)
+    two = qp_problem(w, T, **kw)
+    assert (two.P != P).nnz == 0 and (two.A != A).nnz == 0 and np.array_equal(two.b, b)
+    G1, G2 = G.toarray(), two.G.toarray()
+    assert len(G2) < 0.7 * len(G1)
+    sides = np.zeros((len(G2), 2), int)  # how many one-sided rows gave each side (lo, hi)
+    for g, bound in zip(G1, h):
+        up = np.flatnonzero(np.all(G2 == g, axis=1))
+        down = np.flatnonzero(np.all(G2 == -g, axis=1))
+        assert len(up) + len(down) == 1
+        if len(up):
+            assert two.hi[up[0]] == bound
+            sides[up[0], 1] += 1
+        else:
+            assert two.lo[down[0]] == -bound
+            sides[down[0], 0] += 1
+    assert np.array_equal(sides > 0, np.isfinite(np.c_[two.lo, two.hi]))
+    rng = np.random.default_rng(seed)
+    for _ in range(20):
+        x = rng.normal(0.0, 5.0, len(q))
+        one_worst = (G1 @ x - h).max()
+        two_worst = max((G2 @ x - two.hi).max(), (two.lo - G2 @ x).max())
+        assert two_worst == pytest.approx(one_worst, abs=1e-9)
+
+
+def test_piqp_on_the_two_sided_rows_finds_the_optimum_it_finds_on_the_doubled_rows():
+    """PIQP's own call with the two-sided rows against PIQP through qpsolvers with each row's
+    sides as two rows: the same snap cost to 1e-8 on a 40-piece corridor with free knots."""
+    import trajopt.optim.qp as Q
+
+    pytest.importorskip("piqp")
+    w, boxes = _corridor_walk(4, 40)
+    T = allocate_times(w, 5.0, 2.5)
+    forms = Q._Forms(*Q._qp_parts(w, T, boxes=boxes, tan_gamma=math.tan(math.radians(25)), pass_waypoints=False))
+    options = Q._piqp_options(Q.FAST_OPTIONS["piqp"])
+    x2, s2, _ = Q._solve(forms, "piqp", Q.FAST_OPTIONS["piqp"])
+    x1, s1, _ = Q._solve_qpsolvers(*forms.one_sided(), "piqp", options)
+    assert s1 == s2 == Q.SolveStatus.SOLVED
+    cost = lambda x: 0.5 * x @ (forms.P @ x)  # noqa: E731
+    assert cost(x2) == pytest.approx(cost(x1), rel=1e-8)
+    P, q, A, b, G, h = forms.one_sided()
+    assert np.abs(A @ x2 - b).max() < 1e-6 and (G @ x2 - h).max() < 1e-6
+
+
+def test_an_unknown_piqp_setting_is_a_status_that_names_it():
+    import trajopt.optim.qp as Q
+
+    pytest.importorskip("piqp")
+    w, boxes = _corridor_walk(1, 4)
+    tr, res = qp(w, allocate_times(w, 5.0, 2.5), boxes=boxes, solver="piqp", solver_options={"max_iterz": 3})
+    assert tr is None and res.status == Q.SolveStatus.FAILED and "max_iterz" in res.detail

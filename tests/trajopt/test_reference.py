@@ -31,7 +31,10 @@ The reference is remade only for a change of the numbers that is meant, named he
   acceleration bound, and every piece shorter than 0.48 s is sampled ``PIECE_SAMPLES`` times by the
   checks (every example changed: free space 16.85 -> 16.73 s, the warehouse 43.07 -> 42.49 s,
   the city 333.6 -> 334.2 s, the delivery mission 1509.7 -> 1512.5 s in 11 time-map rounds
-  instead of 23)."""
+  instead of 23); then PIQP gets the corridor's and the altitude band's rows with both sides
+  in one row (``trajopt.optim.qp.qp_problem``, the faces' ``qp_interval_rows``): the same
+  optima to the solver's tolerance, which moved the samples by 2e-9 (free space) to 2e-4
+  (the delivery mission, 2.2e-5 s in its duration)."""
 
 from pathlib import Path
 

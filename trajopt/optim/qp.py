@@ -13,19 +13,20 @@ import math
 import re
 import time
 import warnings
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 import scipy.sparse as sp
 
-from constraints import Altitude, ClimbAngle, CorridorContainment, InputTypeError, Piece, QPFace
+from constraints import Altitude, ClimbAngle, CorridorContainment, InputTypeError, Piece, QPFace, QPIntervalFace
 from constraints.budget import check_memory, check_time, time_left
 
 from ..trajectory import Method, Trajectory, bernstein_matrix, falling_factorial
 from .minsnap import DEGREE, NC, boundary_state, snap_gram
 from .result import SolverResult, SolveStatus
 
-__all__ = ["qp", "qp_cvxpy", "qp_matrices", "to_trajectory", "default_solver", "DEFAULT_SOLVER", "FAST_OPTIONS",
+__all__ = ["qp", "qp_cvxpy", "qp_matrices", "qp_problem", "CorridorQP", "to_trajectory", "default_solver", "DEFAULT_SOLVER", "FAST_OPTIONS",
            "PREFERRED_SOLVERS"]
 
 log = logging.getLogger(__name__)
@@ -117,7 +118,9 @@ def _equality_rows(w, T, fixed, start, end) -> _Rows:
 
 def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
                 v0=None, a0=None, vT=None, aT=None, pass_waypoints=True, extra=(), j0=None, jT=None):
-    """P, q, A, b, G, h of the corridor QP (sparse) over x (N * 3 * 8,).
+    """P, q, A, b, G, h of the corridor QP (sparse) over x (N * 3 * 8,): minimise
+    x' P x / 2 + q' x subject to A x = b and G x <= h (the one-sided form every backend takes;
+    :func:`qp_problem` gives the same QP with two-sided rows).
 
     boxes: (N, 6) one axis-aligned box per segment (xmin, ymin, zmin, xmax, ymax, zmax) that
     every position control point of that segment must lie in; z_band (lo, hi); tan_gamma: the
@@ -130,6 +133,23 @@ def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, c
     altitude rows are left out when every box already lies inside the band (they would repeat
     the corridor's).
     """
+    return _Forms(*_qp_parts(waypoints, durations, boxes, z_band, tan_gamma, climb_exempt, v0, a0, vT, aT,
+                             pass_waypoints, extra, j0, jT)).one_sided()
+
+
+def qp_problem(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
+               v0=None, a0=None, vT=None, aT=None, pass_waypoints=True, extra=(), j0=None, jT=None) -> "CorridorQP":
+    """The corridor QP of :func:`qp_matrices` with two-sided rows ``lo <= g x <= hi``, as the
+    faces with ``qp_interval_rows`` emit them (a control point between a box's two faces, the
+    altitude band; a one-sided row has an infinite side). PIQP takes that form and solves the
+    100-piece corridor about a fifth faster than with each row's sides as two rows."""
+    return _Forms(*_qp_parts(waypoints, durations, boxes, z_band, tan_gamma, climb_exempt, v0, a0, vT, aT,
+                             pass_waypoints, extra, j0, jT)).two_sided()
+
+
+def _qp_parts(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
+              v0=None, a0=None, vT=None, aT=None, pass_waypoints=True, extra=(), j0=None, jT=None):
+    """P, q, A, b and the inequality rows lo (m,) <= R (m, 3, 8) <= hi (m,) of pieces own (m,)."""
     w = np.asarray(waypoints, float)
     T = np.asarray(durations, float).reshape(-1)
     N = len(T)
@@ -166,28 +186,60 @@ def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, c
                                                   for k in range(NC - 1)])  # a -> T * velocity control points
     dh = w[1:, :2] - w[:-1, :2]
     Lh = np.linalg.norm(dh, axis=1)
-    Rs, hs, owner = [], [], []
+    # a face with two-sided rows gives them so (each row once); the others one side each
+    emit = [(face.qp_interval_rows, True) if isinstance(face, QPIntervalFace) else (face.qp_rows, False)
+            for face in faces]
+    Rs, his, counts, lower = [], [], np.zeros(N, np.int64), []  # lower: (first row, lower sides)
+    rows = 0
     for i in range(N):
         piece = Piece(i, M, Mv, dh[i] / Lh[i] if Lh[i] > 1e-9 else None)
-        for face in faces:
-            out = face.qp_rows(piece)
+        for rows_of, two in emit:
+            out = rows_of(piece)
             if out is not None:
                 Rs.append(out[0])
-                hs.append(out[1])
-                owner.append(np.full(len(out[1]), i))
-    ineqs = _Rows()
-    if Rs:
-        R, hh, own = np.concatenate(Rs), np.concatenate(hs), np.concatenate(owner)
-        known = np.zeros(N + 1, bool)
-        known[[0, N]] = True
-        known[sorted(k for k in fixed if 0 < k < N)] = True
-        keep = _not_implied(R, hh, own, w, known)
-        R, hh, own = R[keep], hh[keep], own[keep]
-        flat = R.reshape(len(R), 3 * NC)
-        r, col = np.nonzero(flat)  # row by row, columns ascending: (axis, coefficient) of the row's piece
-        ineqs.add(r, own[r] * (3 * NC) + col, flat[r, col], hh)
-    G, h = ineqs.matrix(nx)
-    return P, q, A, b, G, h
+                his.append(out[2] if two else out[1])
+                if two:
+                    lower.append((rows, out[1]))
+                rows += len(out[0])
+                counts[i] += len(out[0])
+    if not Rs:
+        return P, q, A, b, np.zeros((0, 3, NC)), np.zeros(0), np.zeros(0), np.zeros(0, np.int64)
+    R, hi, own = np.concatenate(Rs), np.concatenate(his), np.repeat(np.arange(N), counts)
+    lo = np.full(rows, -np.inf)
+    for first, sides in lower:
+        lo[first:first + len(sides)] = sides
+    known = np.zeros(N + 1, bool)
+    known[[0, N]] = True
+    known[sorted(k for k in fixed if 0 < k < N)] = True
+    keep = _not_implied(R, lo, hi, own, w, known)
+    return P, q, A, b, R[keep], lo[keep], hi[keep], own[keep]
+
+
+@dataclass(frozen=True)
+class CorridorQP:
+    """The corridor QP in two-sided form: minimise x' P x / 2 + q' x subject to A x = b and
+    lo <= G x <= hi. P (n, n), A (me, n), G (mi, n) sparse CSC over x (N * 3 * 8,); b (me,);
+    lo, hi (mi,) with -inf / +inf on a row's missing side; G None when there are no rows."""
+
+    P: sp.csc_matrix
+    q: np.ndarray
+    A: sp.csc_matrix
+    b: np.ndarray
+    G: sp.csc_matrix | None
+    lo: np.ndarray
+    hi: np.ndarray
+
+
+def _sparse_rows(R, own, nx):
+    """The rows R (m, 3, 8) of pieces own (m,) as a sparse (m, nx) CSC matrix (None if m = 0)."""
+    if len(R) == 0:
+        return None
+    flat = R.reshape(-1)
+    at = np.flatnonzero(flat != 0)  # row by row, columns ascending: (axis, coefficient) of the row's piece
+    r, col = np.divmod(at, 3 * NC)
+    indptr = np.zeros(len(R) + 1, np.int64)
+    np.cumsum(np.bincount(r, minlength=len(R)), out=indptr[1:])
+    return sp.csr_matrix((flat[at], own[r] * (3 * NC) + col, indptr), shape=(len(R), nx)).tocsc()
 
 
 def _block_diagonal(scale, G) -> sp.csc_matrix:
@@ -203,24 +255,28 @@ def _block_diagonal(scale, G) -> sp.csc_matrix:
     return sp.csc_matrix((data, indices, indptr), shape=(nb * nc, nb * nc))
 
 
-def _not_implied(R, h, piece, w, known):
-    """(m,) bool: the rows R (m, 3, 8) <= h (m,) of pieces piece (m,) to keep. A row on a
-    piece's first control point alone (p(0)) or on its last alone (p(1): equal weights on all
-    coefficients of one axis) is implied by the equalities when that knot is fixed (known
+def _not_implied(R, lo, hi, piece, w, known):
+    """(m,) bool: the rows lo <= R (m, 3, 8) <= hi (m,) of pieces piece (m,) to keep. A row
+    on a piece's first control point alone (p(0)) or on its last alone (p(1): equal weights on
+    all coefficients of one axis) is implied by the equalities when that knot is fixed (known
     (N + 1,) bool, at w (N + 1, 3)) and holds there; leaving those out shrinks the KKT system
     by a fifth on corridor QPs."""
     keep = np.ones(len(R), bool)
     at = np.flatnonzero(known[piece] | known[piece + 1])  # only rows next to a fixed knot can be implied
     if len(at) == 0:
         return keep
-    R, h, piece = R[at], h[at], piece[at]
+    R, lo, hi, piece = R[at], lo[at], hi[at], piece[at]
     nnz = np.count_nonzero(R.reshape(len(R), -1), axis=1)
     c0 = R[:, :, 0]
     first = (nnz == 1) & (np.count_nonzero(c0, axis=1) == 1) & known[piece]
     last = (nnz == NC) & np.any((c0 != 0) & np.all(R == R[:, :, :1], axis=2), axis=1) & known[piece + 1]
-    tol = 1e-12 * np.maximum(1.0, np.abs(h))
-    first &= np.einsum("ma,ma->m", c0, w[piece]) <= h + tol
-    last &= np.einsum("ma,ma->m", c0, w[piece + 1]) <= h + tol
+
+    def holds(value):
+        return (value <= hi + 1e-12 * np.maximum(1.0, np.abs(hi))) & (value >= lo - 1e-12 * np.maximum(1.0, np.abs(lo)))
+
+    with np.errstate(invalid="ignore"):  # an infinite side times 0 in the tolerance
+        first &= holds(np.einsum("ma,ma->m", c0, w[piece]))
+        last &= holds(np.einsum("ma,ma->m", c0, w[piece + 1]))
     keep[at] = ~(first | last)
     return keep
 
@@ -242,13 +298,13 @@ def qp(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exem
     backend is the only one tried); solver_options: passed to that backend (for instance a
     time or iteration limit), over :data:`FAST_OPTIONS`."""
     check_memory(QP_BYTES_PER_PIECE * len(durations), f"the corridor QP of {len(durations)} pieces", "waypoints")
-    P, q, A, b, G, h = qp_matrices(waypoints, durations, boxes, z_band, tan_gamma, climb_exempt, **boundary)
+    forms = _Forms(*_qp_parts(waypoints, durations, boxes, z_band, tan_gamma, climb_exempt, **boundary))
     name = solver or default_solver()
     given = dict(solver_options or {})
     t0 = time.perf_counter()
     x, status, detail, used = None, SolveStatus.NOT_SOLVED, "", name
     for used, options in _attempts(name, given, named=bool(solver)):
-        x, status, detail = _solve(P, q, A, b, G, h, used, _within_time_limit(used, options))
+        x, status, detail = _solve(forms, used, _within_time_limit(used, options))
         check_time()  # a solver stopped by the time limit: that, not "not solved"
         if x is not None or _INFEASIBLE.search(detail):
             break
@@ -300,8 +356,68 @@ def _within_time_limit(name: str, options: dict) -> dict:
     return {**options, key: max(1e-3, min(float(options.get(key, math.inf)), left))}
 
 
-def _solve(P, q, A, b, G, h, name, options):
-    """(x or None, :class:`SolveStatus`, the solver's words)."""
+class _Forms:
+    """The QP's parts (:func:`_qp_parts`) and, built when a backend first asks, its one-sided
+    matrices (the qpsolvers backends) and its two-sided :class:`CorridorQP` (PIQP's own call)."""
+
+    def __init__(self, P, q, A, b, R, lo, hi, own):
+        self.P, self.q, self.A, self.b, self._rows = P, q, A, b, (R, lo, hi, own)
+        self._one = self._two = None
+
+    def one_sided(self):
+        """P, q, A, b, G, h with G x <= h (G, h None without rows)."""
+        if self._one is None:
+            R, lo, hi, own = self._rows
+            up, down = np.isfinite(hi), np.isfinite(lo)
+            G = _sparse_rows(np.concatenate([R[up], -R[down]]), np.concatenate([own[up], own[down]]), len(self.q))
+            h = np.concatenate([hi[up], -lo[down]])
+            self._one = (self.P, self.q, self.A, self.b, G, h if len(h) else None)
+        return self._one
+
+    def two_sided(self) -> CorridorQP:
+        if self._two is None:
+            R, lo, hi, own = self._rows
+            self._two = CorridorQP(self.P, self.q, self.A, self.b, _sparse_rows(R, own, len(self.q)), lo, hi)
+        return self._two
+
+
+def _solve(forms: _Forms, name: str, options: dict):
+    """(x or None, :class:`SolveStatus`, the solver's words): the backend's own call where
+    :data:`DIRECT_BACKENDS` has one, else qpsolvers."""
+    direct = DIRECT_BACKENDS.get(name)
+    if direct is not None:
+        try:
+            return direct(forms.two_sided(), _OPTION_FORMS.get(name, dict)(options))
+        except Exception as exc:  # a backend failing is a status, not a crash
+            log.info("qp: %s failed: %s", name, exc)
+            return None, SolveStatus.FAILED, str(exc)
+    return _solve_qpsolvers(*forms.one_sided(), name, options)
+
+
+def _solve_piqp(qp: CorridorQP, options: dict):
+    """PIQP on the two-sided rows (qpsolvers would pass each row's two sides as two rows)."""
+    import piqp
+
+    solver = piqp.SparseSolver()
+    for key, value in options.items():
+        if not hasattr(solver.settings, key):
+            raise ValueError(f"piqp: no setting {key!r}")
+        setattr(solver.settings, key, value)
+    n = len(qp.q)
+    G = qp.G if qp.G is not None else sp.csc_matrix((0, n))
+    solver.setup(qp.P, qp.q, qp.A, qp.b, G, qp.lo, qp.hi)
+    status = solver.solve()
+    if status == piqp.PIQP_SOLVED:
+        return np.array(solver.result.x), SolveStatus.SOLVED, ""
+    return None, SolveStatus.NOT_SOLVED, getattr(status, "name", str(status))
+
+
+#: backends called directly, with the two-sided rows, instead of through qpsolvers
+DIRECT_BACKENDS = {"piqp": _solve_piqp}
+
+
+def _solve_qpsolvers(P, q, A, b, G, h, name, options):
+    """(x or None, :class:`SolveStatus`, the solver's words) from a qpsolvers backend."""
     import qpsolvers
 
     with warnings.catch_warnings(record=True) as caught:  # solver chatter becomes the status
