@@ -404,20 +404,21 @@ class OccupancyGrid:
         """
         w = self._window(radius)
         cells = np.atleast_2d(self.world_to_cell(points))
-        s = self._integral()
         n = np.asarray(self.shape)
         wz = 0 if self.is_2d else w
         lo = np.clip(cells - np.array([w, w, wz]), 0, n)
         hi = np.clip(cells + np.array([w, w, wz]) + 1, 0, n)
-        x0, y0, z0 = lo.T
-        x1, y1, z1 = hi.T
-        total = (
-            s[x1, y1, z1] - s[x0, y1, z1] - s[x1, y0, z1] - s[x1, y1, z0]
-            + s[x0, y0, z1] + s[x0, y1, z0] + s[x1, y0, z0] - s[x0, y0, z0]
-        )
-        volume = np.prod(hi - lo, axis=1)
-        rho = total / volume
+        rho = self.occupied_in(lo, hi) / np.prod(hi - lo, axis=1)
         return float(rho[0]) if np.ndim(points) == 1 else rho
+
+    def occupied_in(self, lo, hi) -> np.ndarray:
+        """The number of occupied cells (K,) int in each block of cells lo <= index < hi
+        (lo, hi (K, 3) int, within [0, shape]), from the grid's summed-area table."""
+        s = self._integral()
+        x0, y0, z0 = np.asarray(lo, np.int64).T
+        x1, y1, z1 = np.asarray(hi, np.int64).T
+        return (s[x1, y1, z1] - s[x0, y1, z1] - s[x1, y0, z1] - s[x1, y1, z0]
+                + s[x0, y0, z1] + s[x0, y1, z0] + s[x1, y0, z0] - s[x0, y0, z0])
 
     def clearance_map(self) -> np.ndarray:
         """Distance (nx, ny, nz), metres, from each cell centre to the nearest occupied cell centre.

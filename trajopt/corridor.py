@@ -37,8 +37,12 @@ class Corridor:
 
 
 def _cell_range(grid, a, b):
-    """Inclusive cell index ranges (3, 2) of the bounding box of the cells segment a-b meets."""
+    """Inclusive cell index ranges (3, 2) of the bounding box of the cells segment a-b meets,
+    or None when one of those cells is occupied (no line of sight: the supercover
+    :meth:`search.Grid.line_of_sight` checks)."""
     cells = grid.segment_cells(a, b, unique=False)  # the bounds need no sorting
+    if grid.occupied[cells[:, 0], cells[:, 1], cells[:, 2]].any():
+        return None
     return np.stack([cells.min(axis=0), cells.max(axis=0)], axis=1)
 
 
@@ -122,9 +126,9 @@ def build_corridor(grid, path, z_band=None, max_growth: float = 10.0) -> Corrido
     stack = [(path[i], path[i + 1]) for i in range(len(path) - 1)][::-1]
     while stack:
         a, b = stack.pop()
-        if not grid.line_of_sight(a, b):
-            raise InputError("path", f"segment {a.tolist()} -> {b.tolist()} is not in free space on the grid")
         r = _cell_range(grid, a, b)
+        if r is None:
+            raise InputError("path", f"segment {a.tolist()} -> {b.tolist()} is not in free space on the grid")
         if not _free(occ, r):
             if np.linalg.norm(b - a) < 1e-9:
                 raise InputError("path", f"point {a.tolist()} has no free cell around it")
@@ -149,18 +153,21 @@ def build_corridor(grid, path, z_band=None, max_growth: float = 10.0) -> Corrido
 
 def _verify(grid, corridor):
     """Every box holds its segment and covers only free cells (the guarantee, checked)."""
-    res = grid.resolution
-    for i, box in enumerate(corridor.boxes):
-        a, b = corridor.waypoints[i], corridor.waypoints[i + 1]
-        if not (corridor.contains(i, a)[0] and corridor.contains(i, b)[0]):
-            raise AssertionError(f"corridor box {i} does not contain its segment")
-        lo = np.floor((box[:3] - grid.origin) / res + 1e-9).astype(int)
-        hi = np.ceil((box[3:] - grid.origin) / res - 1e-9).astype(int) - 1
-        hi = np.maximum(hi, lo)
-        lo = np.clip(lo, 0, np.array(grid.shape) - 1)
-        hi = np.clip(hi, 0, np.array(grid.shape) - 1)
-        if grid.occupied[lo[0]:hi[0] + 1, lo[1]:hi[1] + 1, lo[2]:hi[2] + 1].any():
-            raise AssertionError(f"corridor box {i} covers an occupied cell")
+    res, boxes, w = grid.resolution, corridor.boxes, corridor.waypoints
+    tol = 1e-9
+    for ends in (w[:-1], w[1:]):
+        inside = np.all((ends >= boxes[:, :3] - tol) & (ends <= boxes[:, 3:] + tol), axis=1)
+        if not inside.all():
+            raise AssertionError(f"corridor box {int(np.flatnonzero(~inside)[0])} does not contain its segment")
+    # the cells each box covers, all boxes at once (inclusive index ranges)
+    top = np.array(grid.shape) - 1
+    lo = np.floor((boxes[:, :3] - grid.origin) / res + 1e-9).astype(np.int64)
+    hi = np.ceil((boxes[:, 3:] - grid.origin) / res - 1e-9).astype(np.int64) - 1
+    hi = np.clip(np.maximum(hi, lo), 0, top)
+    lo = np.clip(lo, 0, top)
+    covered = grid.occupied_in(lo, hi + 1)
+    if covered.any():
+        raise AssertionError(f"corridor box {int(np.flatnonzero(covered)[0])} covers an occupied cell")
 
 
 def hull_inside(traj, boxes, z_band=None, tol: float = 1e-9) -> bool:

@@ -157,6 +157,19 @@ def test_local_density_3d_matches_counting():
         assert g.local_density(g.cell_to_world(cell), radius=4.0) == pytest.approx(window.mean())
 
 
+def test_occupied_in_counts_the_cells_of_each_block():
+    """The summed-area count against slicing, on seeded blocks (empty ones included)."""
+    rng = np.random.default_rng(11)
+    for shape in [(9, 8, 7), (12, 5, 1)]:
+        occ = rng.random(shape) < 0.3
+        g = OccupancyGrid(occ)
+        n = np.array(shape)
+        a, b = rng.integers(0, n + 1, (40, 3)), rng.integers(0, n + 1, (40, 3))
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        brute = [occ[l[0]:h[0], l[1]:h[1], l[2]:h[2]].sum() for l, h in zip(lo, hi)]
+        assert np.array_equal(g.occupied_in(lo, hi), brute)
+
+
 def test_clearance_against_brute_force():
     rng = np.random.default_rng(7)
     for shape, res in [((12, 9, 1), 1.0), ((7, 6, 5), 0.5)]:
