@@ -98,8 +98,8 @@ def main(argv=None):
                 if first > 5.0:
                     slow.add(solver)
                     ms = 1e3 * first
-                else:
-                    ms, (tr, res) = best_of(run, max(1, repeat // 2))
+                else:  # the fast backends get every repeat (a best of two is at the mercy of the machine)
+                    ms, (tr, res) = best_of(run, repeat if first < 0.2 else max(1, repeat // 2))
             rows.append(("corridor QP, knots free in their boxes", f"{n} segments", solver, ms, str(res)[:60],
                          "< 30 ms at 100" if n == 100 else ""))
         # the default backend with every knot at its waypoint (as the retiming re-solves it)

@@ -17,6 +17,8 @@ import numpy as np
 from constraints.budget import check_memory, check_time
 from constraints.errors import InputError, check_numbers
 
+from constraints.jit import lazy_kernel
+
 from .boxes import as_boxes
 
 __all__ = ["OccupancyGrid"]
@@ -164,9 +166,10 @@ class OccupancyGrid:
         return grid
 
     @staticmethod
-    def _box_slices_all(boxes, origin, r, shape, two_d, pad: float = 0.0):
-        """The slices of the cells whose open interior overlaps each box of boxes (K, 6) grown
-        by ``pad`` metres, for the boxes that cover a cell: a list of (index into boxes, slices).
+    def _box_ranges(boxes, origin, r, shape, two_d, pad: float = 0.0):
+        """The cells whose open interior overlaps each box of boxes (K, 6) grown by ``pad``
+        metres, for the boxes that cover a cell: (keep (K',) their indices into boxes, lo
+        (K', 3), hi (K', 3) the cell index ranges lo <= i < hi).
         Cells i with i < hi and i + 1 > lo, i in [floor(lo), ceil(hi) - 1], faces snapped; a flat
         box inside a cell covers it, one lying on a face covers none. Computed for all boxes at
         once (a raster map's hundred thousand boxes took 16 us each one by one)."""
@@ -183,9 +186,14 @@ class OccupancyGrid:
         i0 = np.maximum(i0, 0)
         i1 = np.minimum(i1, np.asarray(shape) - 1)
         keep = np.flatnonzero((i1 >= i0).all(axis=1))
-        a, c = i0[keep].tolist(), (i1[keep] + 1).tolist()
+        return keep, i0[keep], i1[keep] + 1
+
+    @classmethod
+    def _box_slices_all(cls, boxes, origin, r, shape, two_d, pad: float = 0.0):
+        """:meth:`_box_ranges` as a list of (index into boxes, slices)."""
+        keep, a, c = cls._box_ranges(boxes, origin, r, shape, two_d, pad)
         return [(int(k), (slice(x0, x1), slice(y0, y1), slice(z0, z1)))
-                for k, (x0, y0, z0), (x1, y1, z1) in zip(keep.tolist(), a, c)]
+                for k, (x0, y0, z0), (x1, y1, z1) in zip(keep.tolist(), a.tolist(), c.tolist())]
 
     # ------------------------------------------------------------------ properties
     @property
@@ -493,21 +501,12 @@ class OccupancyGrid:
         radius = self._inflation + radius
         occ = np.zeros(self.shape, dtype=np.bool_)
         r, o, shape = self._res, self._origin, self.shape
-        for n, (k, sl) in enumerate(self._box_slices_all(self._boxes, o, r, shape, self.is_2d, pad=radius)):
-            if n % 4096 == 0:
-                check_time()  # a map of a hundred thousand boxes takes seconds here
-            row = self._boxes[k]
-            idx = [np.arange(s.start, s.stop) for s in sl]
-            gaps = []
-            for ax in range(3):
-                if self.is_2d and ax == 2:
-                    gaps.append(np.zeros(1))
-                    continue
-                cell_lo = o[ax] + idx[ax] * r
-                cell_hi = cell_lo + r
-                gaps.append(np.maximum(np.maximum(row[ax] - cell_hi, cell_lo - row[ax + 3]), 0.0))
-            d2 = gaps[0][:, None, None] ** 2 + gaps[1][None, :, None] ** 2 + gaps[2][None, None, :] ** 2
-            occ[sl] |= d2 < radius**2
+        keep, lo, hi = self._box_ranges(self._boxes, o, r, shape, self.is_2d, pad=radius)
+        boxes = np.ascontiguousarray(self._boxes[keep], np.float64)
+        for n in range(0, len(keep), 4096):
+            check_time()  # a map of a hundred thousand boxes takes a while here
+            _inflate_kernel()(occ, boxes[n:n + 4096], lo[n:n + 4096], hi[n:n + 4096], np.asarray(o, np.float64),
+                              float(r), float(radius), self.is_2d)
         return occ
 
     def layer(self, z: float) -> "OccupancyGrid":
@@ -523,3 +522,27 @@ class OccupancyGrid:
         grid = OccupancyGrid(self._occ[:, :, k : k + 1], self._res, origin)
         grid._inflation = self._inflation
         return grid
+
+
+def _inflate_cells_of_boxes(occ, boxes, lo, hi, origin, r, radius, two_d):
+    """Mark every cell within ``radius`` m of box k (boxes (K, 6)) among the cells lo[k] <=
+    i < hi[k]: the box-to-cell gap per axis (0 where they overlap, the z gap 0 on a 2-D map),
+    squared and summed in x, y, z order. Compiled (:data:`_inflate_kernel`)."""
+    r2 = radius * radius
+    for k in range(boxes.shape[0]):
+        for i in range(lo[k, 0], hi[k, 0]):
+            c = origin[0] + i * r
+            gx = max(max(boxes[k, 0] - (c + r), c - boxes[k, 3]), 0.0)
+            for j in range(lo[k, 1], hi[k, 1]):
+                c = origin[1] + j * r
+                gy = max(max(boxes[k, 1] - (c + r), c - boxes[k, 4]), 0.0)
+                for m in range(lo[k, 2], hi[k, 2]):
+                    gz = 0.0
+                    if not two_d:
+                        c = origin[2] + m * r
+                        gz = max(max(boxes[k, 2] - (c + r), c - boxes[k, 5]), 0.0)
+                    if gx * gx + gy * gy + gz * gz < r2:
+                        occ[i, j, m] = True
+
+
+_inflate_kernel = lazy_kernel(_inflate_cells_of_boxes)
