@@ -60,7 +60,8 @@ class QPIntervalFace(Protocol):
     """A QP face whose rows come with two sides: (R (m, 3, n + 1), lo (m,), hi (m,)) meaning
     lo <= sum_axis R[:, axis] @ a_axis <= hi (an infinite side is absent), or None. A bound
     with it has ``qp_rows`` too (the same rows, one side each); the QP reads this one, so a
-    solver that takes two-sided rows gets each row once."""
+    solver that takes two-sided rows gets each row once. The QP reads only this face of a bound
+    that has both: a subclass that changes its rows overrides this one (``qp_rows`` follows)."""
 
     def qp_interval_rows(self, piece: Piece): ...
 

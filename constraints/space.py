@@ -64,15 +64,27 @@ class Altitude:
 class CorridorContainment(Bound):
     """Every sample inside the box of its segment: the largest distance outside (m) <= 0.
 
-    boxes: (N, 6) (xmin, ymin, zmin, xmax, ymax, zmax); knots: (N + 1,) segment times, s.
+    boxes: (N, 6) (xmin, ymin, zmin, xmax, ymax, zmax), kept as a read-only copy (the QP rows
+    of every piece are made from it once; assign new boxes to change them); knots: (N + 1,)
+    segment times, s.
     """
 
     name, unit = "corridor", "m"
 
     def __init__(self, boxes, knots=None):
-        self.boxes = np.asarray(boxes, float).reshape(-1, 6)
+        self.boxes = boxes
         self.knots = None if knots is None else np.asarray(knots, float)
         self.limit = 0.0
+
+    @property
+    def boxes(self) -> np.ndarray:
+        return self._boxes
+
+    @boxes.setter
+    def boxes(self, boxes):
+        b = np.array(boxes, float).reshape(-1, 6)
+        b.setflags(write=False)
+        self._boxes = b
 
     def qp_interval_rows(self, piece):
         """Every position control point of piece i inside box i (convex hull: the piece is):
@@ -80,13 +92,15 @@ class CorridorContainment(Bound):
         M = piece.position
         n, m = M.shape[1], len(M)
         made = getattr(self, "_template", (None, None))
-        if made[0] is not M or made[1] is not self.boxes:  # the rows are the same for every piece
+        if made[0] is not M or made[1] is not self._boxes:  # the rows are the same for every piece
             R = np.zeros((3 * m, 3, n))
             for axis in range(3):
                 R[m * axis:m * (axis + 1), axis] = M
-            # and each piece's sides, for all pieces at once
-            self._template = (M, self.boxes, R, np.repeat(self.boxes[:, :3], m, axis=1),
-                              np.repeat(self.boxes[:, 3:], m, axis=1))
+            # and each piece's sides, for all pieces at once (the boxes are read-only)
+            lo, hi = np.repeat(self._boxes[:, :3], m, axis=1), np.repeat(self._boxes[:, 3:], m, axis=1)
+            for a in (R, lo, hi):
+                a.setflags(write=False)  # shared by every piece: a caller must not write into them
+            self._template = (M, self._boxes, R, lo, hi)
         _, _, R, lo, hi = self._template
         return R, lo[piece.index], hi[piece.index]
 

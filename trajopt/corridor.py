@@ -39,7 +39,7 @@ class Corridor:
 def _cell_range(grid, a, b):
     """Inclusive cell index ranges (3, 2) of the bounding box of the cells segment a-b meets,
     or None when one of those cells is occupied (no line of sight: the supercover
-    :meth:`search.Grid.line_of_sight` checks)."""
+    :meth:`search.OccupancyGrid.line_of_sight` checks)."""
     cells = grid.segment_cells(a, b, unique=False)  # the bounds need no sorting
     if grid.occupied[cells[:, 0], cells[:, 1], cells[:, 2]].any():
         return None

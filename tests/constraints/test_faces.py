@@ -83,25 +83,51 @@ def test_the_climb_rows_follow_the_bound_and_the_piece():
 
 
 @pytest.mark.parametrize("name", sorted(QP_INTERVAL))
-def test_a_bounds_one_sided_rows_are_its_two_sided_rows_one_side_each(name):
-    """qp_rows and qp_interval_rows state the same rows: on seeded coefficients the worst
-    violation is the same, and every finite side is one one-sided row."""
-    from constraints.bound import one_sided
+def test_the_two_sided_rows_hold_the_control_points_between_the_faces(name):
+    """Against an independent statement: on seeded coefficients a (3, 8), the rows' margins
+    (lo - g and g - hi for qp_interval_rows, R a - h for qp_rows) are, as a set, the margins of
+    the piece's Bernstein control points M a to the faces of box i on each axis (the corridor)
+    or to the band [h_min, h_max] on z (the altitude)."""
     from trajopt.trajectory import bernstein_matrix
 
-    bound = {"altitude": Altitude(0.5, 4.5),
-             "corridor": CorridorContainment(np.array([[0.0, -1, 0.5, 10, 1, 4.5], [9, -2, 1, 11, 8, 3]]), [0, 1, 2])}[name]
+    boxes = np.array([[0.0, -1, 0.5, 10, 1, 4.5], [9, -2, 1, 11, 8, 3]])
+    bound = {"altitude": Altitude(0.5, 4.5), "corridor": CorridorContainment(boxes, [0, 1, 2])}[name]
     M = bernstein_matrix(7)
-    for i in range(2 if name == "corridor" else 1):
+    rng = np.random.default_rng(3)
+    for i in range(2):
         piece = Piece(i, M, np.eye(7, 8), np.array([1.0, 0.0]))
         R, lo, hi = bound.qp_interval_rows(piece)
         R1, h1 = bound.qp_rows(piece)
-        R2, h2 = one_sided(R, lo, hi)
-        assert np.array_equal(R1, R2) and np.array_equal(h1, h2)
         assert len(h1) == np.isfinite(lo).sum() + np.isfinite(hi).sum()
-        rng = np.random.default_rng(i)
         for _ in range(10):
             a = rng.normal(2.0, 3.0, (3, 8))
+            cp = (M @ a.T)  # (8, 3) control points
+            if name == "corridor":
+                margins = np.concatenate([(boxes[i, :3] - cp).ravel(), (cp - boxes[i, 3:]).ravel()])
+            else:
+                margins = np.concatenate([0.5 - cp[:, 2], cp[:, 2] - 4.5])
             g = np.einsum("mak,ak->m", R, a)
-            worst_two = max((g - hi).max(), (lo - g).max())
-            assert (np.einsum("mak,ak->m", R1, a) - h1).max() == pytest.approx(worst_two, abs=1e-12)
+            assert np.allclose(np.sort(np.concatenate([lo - g, g - hi])), np.sort(margins), atol=1e-9)
+            assert np.allclose(np.sort(np.einsum("mak,ak->m", R1, a) - h1), np.sort(margins), atol=1e-9)
+
+
+def test_the_corridor_rows_follow_the_boxes_and_cannot_be_changed_behind_them():
+    """The corridor keeps its own read-only copy of the boxes (the caller's array changed
+    afterwards does not move it, and it cannot be changed in place); new boxes assigned give
+    new rows; the rows it hands out are read-only (every piece shares them)."""
+    from trajopt.trajectory import bernstein_matrix
+
+    boxes = np.array([[0.0, 0, 0, 1, 1, 1]])
+    c = CorridorContainment(boxes)
+    piece = Piece(0, bernstein_matrix(7), np.eye(7, 8), None)
+    assert c.qp_interval_rows(piece)[2].max() == 1.0
+    boxes[0, 3:] = 5.0
+    assert c.qp_interval_rows(piece)[2].max() == 1.0
+    with pytest.raises(ValueError):
+        c.boxes[0, 3:] = 5.0
+    c.boxes = boxes
+    assert c.qp_interval_rows(piece)[2].max() == 5.0
+    R, lo, hi = c.qp_interval_rows(piece)
+    for a in (R, lo, hi):
+        with pytest.raises(ValueError):
+            a[..., 0] = 3.0

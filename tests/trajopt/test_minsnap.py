@@ -189,11 +189,11 @@ def test_a_default_backend_that_does_not_solve_hands_the_qp_to_the_next(monkeypa
     pytest.importorskip("piqp")
     real, tried = Q._solve, []
 
-    def piqp_stops_short(forms, name, options):
+    def piqp_stops_short(forms, name, options, named=True):
         tried.append(name)
         if name == "piqp":
             return None, Q.SolveStatus.NOT_SOLVED, "PIQP_MAX_ITER_REACHED"
-        return real(forms, name, options)
+        return real(forms, name, options, named)
 
     monkeypatch.setattr(Q, "_solve", piqp_stops_short)
     w, boxes = _corridor_walk(1, 6)
@@ -332,10 +332,35 @@ def test_piqp_on_the_two_sided_rows_finds_the_optimum_it_finds_on_the_doubled_ro
     assert np.abs(A @ x2 - b).max() < 1e-6 and (G @ x2 - h).max() < 1e-6
 
 
-def test_an_unknown_piqp_setting_is_a_status_that_names_it():
+def test_an_unknown_piqp_setting_is_a_status_that_names_it_when_piqp_is_named():
+    """Named, PIQP reports a setting it does not have; as the default it leaves it out (as
+    qpsolvers did: options written for another backend, such as a time limit, must not cost
+    the default its solve), and solves with the rest."""
     import trajopt.optim.qp as Q
 
     pytest.importorskip("piqp")
     w, boxes = _corridor_walk(1, 4)
-    tr, res = qp(w, allocate_times(w, 5.0, 2.5), boxes=boxes, solver="piqp", solver_options={"max_iterz": 3})
+    T = allocate_times(w, 5.0, 2.5)
+    tr, res = qp(w, T, boxes=boxes, solver="piqp", solver_options={"max_iterz": 3})
     assert tr is None and res.status == Q.SolveStatus.FAILED and "max_iterz" in res.detail
+    tr, res = qp(w, T, boxes=boxes, solver_options={"time_limit": 1.0})
+    assert tr is not None and res.solver == "piqp" and res.status == Q.SolveStatus.SOLVED
+    tr, res = qp(w, T, boxes=boxes, solver_options={"time_limit": 1.0, "max_iter": 2})
+    assert res.solver == "clarabel"  # the rest was applied: PIQP stopped at 2 iterations, Clarabel solved
+
+
+def test_rows_without_a_finite_side_are_left_out():
+    """A box unbounded upwards and downwards (inf faces) bounds nothing on that axis: no row
+    of it reaches the solver (PIQP warns about such rows), and the QP still solves."""
+    from trajopt.optim.qp import qp_problem
+
+    w, boxes = _corridor_walk(2, 5)
+    boxes = boxes.copy()
+    boxes[:, 2], boxes[:, 5] = -np.inf, np.inf
+    two = qp_problem(w, allocate_times(w, 5.0, 2.5), boxes=boxes, pass_waypoints=False)
+    assert np.all(np.isfinite(two.lo) | np.isfinite(two.hi))
+    # x and y rows of 8 control points a piece, none on z; the start's and the end's own rows are
+    # implied by the boundary states
+    assert len(two.lo) == 5 * 2 * 8 - 2 * 2
+    tr, res = qp(w, allocate_times(w, 5.0, 2.5), boxes=boxes, pass_waypoints=False)
+    assert res.status == "solved"

@@ -1,9 +1,11 @@
 """The corridor QP of the minimum snap (paper section 4.3): the snap energy over the power
 coefficients (:mod:`trajopt.optim.minsnap`), waypoint, boundary and continuity equalities, and
-the inequality rows every constraint object emits for each piece (its ``qp_rows`` face: the
-corridor, the altitude band, the linear climb bound). Solved through qpsolvers (PIQP with its
-multistage KKT solver by default, then Clarabel; any installed backend by name);
-:func:`qp_cvxpy` states the same problem in cvxpy.
+the inequality rows every constraint object emits for each piece (its ``qp_rows`` face, or
+``qp_interval_rows`` where the rows have two sides: the corridor, the altitude band, the linear
+climb bound). Solved by PIQP with its multistage KKT solver by default, called directly with the
+two-sided rows (:data:`DIRECT_BACKENDS`), then by Clarabel through qpsolvers (any installed
+qpsolvers backend by name, given each row's sides as two rows); :func:`qp_cvxpy` states the same
+problem in cvxpy.
 """
 
 from __future__ import annotations
@@ -119,8 +121,8 @@ def _equality_rows(w, T, fixed, start, end) -> _Rows:
 def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
                 v0=None, a0=None, vT=None, aT=None, pass_waypoints=True, extra=(), j0=None, jT=None):
     """P, q, A, b, G, h of the corridor QP (sparse) over x (N * 3 * 8,): minimise
-    x' P x / 2 + q' x subject to A x = b and G x <= h (the one-sided form every backend takes;
-    :func:`qp_problem` gives the same QP with two-sided rows).
+    x' P x / 2 + q' x subject to A x = b and G x <= h (the one-sided form the qpsolvers
+    backends take; :func:`qp_problem` gives the same QP with two-sided rows, PIQP's form).
 
     boxes: (N, 6) one axis-aligned box per segment (xmin, ymin, zmin, xmax, ymax, zmax) that
     every position control point of that segment must lie in; z_band (lo, hi); tan_gamma: the
@@ -204,14 +206,15 @@ def _qp_parts(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, cli
                 counts[i] += len(out[0])
     if not Rs:
         return P, q, A, b, np.zeros((0, 3, NC)), np.zeros(0), np.zeros(0), np.zeros(0, np.int64)
-    R, hi, own = np.concatenate(Rs), np.concatenate(his), np.repeat(np.arange(N), counts)
+    R, hi, own = np.concatenate(Rs), np.concatenate(his).astype(float), np.repeat(np.arange(N), counts)
     lo = np.full(rows, -np.inf)
     for first, sides in lower:
         lo[first:first + len(sides)] = sides
     known = np.zeros(N + 1, bool)
     known[[0, N]] = True
     known[sorted(k for k in fixed if 0 < k < N)] = True
-    keep = _not_implied(R, lo, hi, own, w, known)
+    # a row with no finite side bounds nothing (an unbounded box face, a band without an end)
+    keep = _not_implied(R, lo, hi, own, w, known) & (np.isfinite(lo) | np.isfinite(hi))
     return P, q, A, b, R[keep], lo[keep], hi[keep], own[keep]
 
 
@@ -271,12 +274,11 @@ def _not_implied(R, lo, hi, piece, w, known):
     first = (nnz == 1) & (np.count_nonzero(c0, axis=1) == 1) & known[piece]
     last = (nnz == NC) & np.any((c0 != 0) & np.all(R == R[:, :, :1], axis=2), axis=1) & known[piece + 1]
 
-    def holds(value):
+    def holds(value):  # an infinite side holds (its tolerance is infinite too)
         return (value <= hi + 1e-12 * np.maximum(1.0, np.abs(hi))) & (value >= lo - 1e-12 * np.maximum(1.0, np.abs(lo)))
 
-    with np.errstate(invalid="ignore"):  # an infinite side times 0 in the tolerance
-        first &= holds(np.einsum("ma,ma->m", c0, w[piece]))
-        last &= holds(np.einsum("ma,ma->m", c0, w[piece + 1]))
+    first &= holds(np.einsum("ma,ma->m", c0, w[piece]))
+    last &= holds(np.einsum("ma,ma->m", c0, w[piece + 1]))
     keep[at] = ~(first | last)
     return keep
 
@@ -291,12 +293,13 @@ def to_trajectory(x, durations, waypoints, method: Method, solver: str = "") -> 
 
 def qp(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(), solver: str | None = None,
        solver_options: dict | None = None, **boundary) -> tuple[Trajectory | None, SolverResult]:
-    """Solve the corridor QP with qpsolvers; returns the trajectory (None when the solver did
-    not solve it) and a :class:`~trajopt.optim.result.SolverResult` naming the backend that
-    solved it. solver: a qpsolvers backend name (default: the first installed of
-    :data:`PREFERRED_SOLVERS`, the others tried in turn when it does not solve the QP; a named
-    backend is the only one tried); solver_options: passed to that backend (for instance a
-    time or iteration limit), over :data:`FAST_OPTIONS`."""
+    """Solve the corridor QP; returns the trajectory (None when the solver did not solve it)
+    and a :class:`~trajopt.optim.result.SolverResult` naming the backend that solved it.
+    solver: a qpsolvers backend name (PIQP is called directly, the others through qpsolvers;
+    default: the first installed of :data:`PREFERRED_SOLVERS`, the others tried in turn when it
+    does not solve the QP; a named backend is the only one tried); solver_options: passed to
+    that backend (for instance a time or iteration limit), over :data:`FAST_OPTIONS`. An option
+    the backend does not have is an error when the backend is named, else left out (logged)."""
     check_memory(QP_BYTES_PER_PIECE * len(durations), f"the corridor QP of {len(durations)} pieces", "waypoints")
     forms = _Forms(*_qp_parts(waypoints, durations, boxes, z_band, tan_gamma, climb_exempt, **boundary))
     name = solver or default_solver()
@@ -304,7 +307,7 @@ def qp(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exem
     t0 = time.perf_counter()
     x, status, detail, used = None, SolveStatus.NOT_SOLVED, "", name
     for used, options in _attempts(name, given, named=bool(solver)):
-        x, status, detail = _solve(forms, used, _within_time_limit(used, options))
+        x, status, detail = _solve(forms, used, _within_time_limit(used, options), named=bool(solver))
         check_time()  # a solver stopped by the time limit: that, not "not solved"
         if x is not None or _INFEASIBLE.search(detail):
             break
@@ -381,31 +384,36 @@ class _Forms:
         return self._two
 
 
-def _solve(forms: _Forms, name: str, options: dict):
+def _solve(forms: _Forms, name: str, options: dict, named: bool = True):
     """(x or None, :class:`SolveStatus`, the solver's words): the backend's own call where
-    :data:`DIRECT_BACKENDS` has one, else qpsolvers."""
+    :data:`DIRECT_BACKENDS` has one, else qpsolvers. named: the caller chose this backend, so
+    an option it does not have is an error (else it is left out, as qpsolvers does, and logged:
+    options written for another backend must not cost the default its solve)."""
     direct = DIRECT_BACKENDS.get(name)
     if direct is not None:
         try:
-            return direct(forms.two_sided(), _OPTION_FORMS.get(name, dict)(options))
+            return direct(forms.two_sided(), _OPTION_FORMS.get(name, dict)(options), named)
         except Exception as exc:  # a backend failing is a status, not a crash
             log.info("qp: %s failed: %s", name, exc)
             return None, SolveStatus.FAILED, str(exc)
     return _solve_qpsolvers(*forms.one_sided(), name, options)
 
 
-def _solve_piqp(qp: CorridorQP, options: dict):
-    """PIQP on the two-sided rows (qpsolvers would pass each row's two sides as two rows)."""
+def _solve_piqp(qp: CorridorQP, options: dict, strict: bool = True):
+    """PIQP on the two-sided rows (qpsolvers would pass each row's two sides as two rows).
+    strict: a setting PIQP does not have raises ValueError (else it is logged and left out)."""
     import piqp
 
     solver = piqp.SparseSolver()
     for key, value in options.items():
         if not hasattr(solver.settings, key):
-            raise ValueError(f"piqp: no setting {key!r}")
+            if strict:
+                raise ValueError(f"piqp: no setting {key!r}")
+            log.info("qp: piqp has no setting %r; left out", key)
+            continue
         setattr(solver.settings, key, value)
-    n = len(qp.q)
-    G = qp.G if qp.G is not None else sp.csc_matrix((0, n))
-    solver.setup(qp.P, qp.q, qp.A, qp.b, G, qp.lo, qp.hi)
+    solver.setup(qp.P, qp.q, A=qp.A, b=qp.b, G=qp.G, h_l=qp.lo if qp.G is not None else None,
+                 h_u=qp.hi if qp.G is not None else None)
     status = solver.solve()
     if status == piqp.PIQP_SOLVED:
         return np.array(solver.result.x), SolveStatus.SOLVED, ""
