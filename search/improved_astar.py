@@ -23,6 +23,17 @@ applies. Variable steps skip cells, so they void exactness.
 
 The altitude band (Eq. 14) is a mask of allowed levels; the climb bound (Eq. 13) is built into
 the move set.
+
+The heuristic is the octile distance (the gentle-climb bound off the lattice), weighted by
+(1 - P). Where the way winds between obstacles that bound sees none of the detour, and the exact
+search expands nearly every state of the band (the mission's indoor legs: 18 714 of its
+(cell, incoming move) states for 12 100 free cells). So once the exact search has expanded as
+many states as it costs (:data:`COLUMN_SWITCH`), it computes the exact distance over the map's
+columns to the goal's (a Dijkstra over :func:`search.moves.column_edges`, through columns with
+a free cell in the band: turns and levels left out, so it never overestimates and is
+consistent) and takes the larger of the two from then on, its open states keyed anew. The
+result is as exact as before (8 562 states on those legs, the same paths); a search that ends
+sooner never pays for it. The paper's greedy and variable-step variants keep its heuristic.
 """
 
 from __future__ import annotations
@@ -38,7 +49,7 @@ from constraints.budget import check_memory
 
 from .astar import SQRT2, _octile
 from .heap import TIE, heap_grow, heap_pop, heap_push
-from .moves import steps_free
+from .moves import column_edges, steps_free
 
 __all__ = ["turn_astar_cells", "state_bytes"]
 
@@ -64,7 +75,10 @@ class TurnQuery(NamedTuple):
     off (K, 3), cost (K,), guards and gstart; turn (K + 1, K) the turn penalty of each move
     after each move (row K: from the start); dom (K + 1, K + 1) the dominance margins;
     h_weight: the heuristic's weight (1 - P, Eq. 23); lattice: the moves are the full lattice;
-    exact: search (cell, incoming move) states; step_div: the variable step's divisor (0: off)."""
+    exact: search (cell, incoming move) states; step_div: the variable step's divisor (0: off);
+    free2 (nx, ny) bool: the columns with a free cell in the band, col_off (E, 2), col_w (E,):
+    the moves' column edges (:func:`search.moves.column_edges`); switch_after: after this many
+    expansions the heuristic takes the columns' distances to the goal too (-1: never)."""
 
     occ: np.ndarray
     allowed_z: np.ndarray
@@ -80,6 +94,10 @@ class TurnQuery(NamedTuple):
     lattice: bool
     exact: bool
     step_div: int
+    free2: np.ndarray
+    col_off: np.ndarray
+    col_w: np.ndarray
+    switch_after: int
 
 
 class TurnBuffers(NamedTuple):
@@ -95,8 +113,49 @@ class TurnBuffers(NamedTuple):
 
 
 @njit(cache=True, nogil=True)
+def _column_distances(free2, t0, t1, col_off, col_w):
+    """(nx * ny,) the shortest way (cells) from each column to column (t0, t1) over the column
+    edges through free columns (Dijkstra from the goal's; inf where none)."""
+    nx, ny = free2.shape
+    dist = np.full(nx * ny, np.inf)
+    done = np.zeros(nx * ny, np.bool_)
+    H = np.empty((1024, 2))
+    g = t0 * ny + t1
+    dist[g] = 0.0
+    size = heap_push(H, 0, 0.0, g)
+    while size > 0:
+        u, size = heap_pop(H, size)
+        if done[u]:
+            continue
+        done[u] = True
+        du = dist[u]
+        ui = u // ny
+        uj = u - ui * ny
+        for e in range(col_off.shape[0]):  # the edge p -> u exists: u is free
+            pi = ui - col_off[e, 0]
+            pj = uj - col_off[e, 1]
+            if 0 <= pi < nx and 0 <= pj < ny and free2[pi, pj]:
+                p = pi * ny + pj
+                d = du + col_w[e]
+                if d < dist[p]:
+                    dist[p] = d
+                    if size == H.shape[0]:
+                        H = heap_grow(H, size)
+                    size = heap_push(H, size, d, p)
+    return dist
+
+
+@njit(cache=True, inline="always")
+def _geometric(i, j, k, t, lattice, climb, rho):
+    if lattice:
+        return _octile(i, j, k, t[0], t[1], t[2])
+    return _gentle(i, j, k, t[0], t[1], t[2], climb, rho)
+
+
+@njit(cache=True, nogil=True)
 def _turn_astar(query, buffers):
-    occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_weight, lattice, exact, step_div = query
+    (occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_weight, lattice, exact, step_div, free2, col_off,
+     col_w, switch_after) = query
     mark, base, g_arr, par, dir_of, rep, vmask = buffers
     nx, ny, nz = occ.shape
     K = off.shape[0]
@@ -125,13 +184,16 @@ def _turn_astar(query, buffers):
         rep[start_cell] = K + 1
     else:
         dir_of[start_cell] = K
-    if lattice:
-        h0 = _octile(s[0], s[1], s[2], t[0], t[1], t[2])
-    else:
-        h0 = _gentle(s[0], s[1], s[2], t[0], t[1], t[2], climb, rho)
+    h0 = _geometric(s[0], s[1], s[2], t, lattice, climb, rho)
     size = heap_push(H, 0, hw * h0, st0)
     expanded = 0
     found = -1
+    # a search that has expanded as many states as the columns' distances cost (switch_after)
+    # takes them into the heuristic from then on: exact over the columns (turns and levels
+    # left out), so consistent, and much tighter where the way winds between obstacles;
+    # the open states are keyed anew (closed states keep their optimal g: the search stays exact)
+    to_goal = np.zeros(1)
+    switched = False
     while size > 0:
         st, size = heap_pop(H, size)
         if mark[st] == base + 1:
@@ -152,6 +214,25 @@ def _turn_astar(query, buffers):
         if c == goal_cell:
             found = st
             break
+        if expanded == switch_after:
+            to_goal = _column_distances(free2, t[0], t[1], col_off, col_w)
+            switched = True
+            H2 = np.empty((max(H.shape[0], 16), 2))
+            size2 = 0
+            for q in range(size):
+                st_q = np.int64(H[q, 1])
+                if mark[st_q] != base:  # closed since it was pushed
+                    continue
+                c_q = st_q // S
+                d_col = to_goal[c_q // nz]
+                if d_col == np.inf:  # no way to the goal from this column
+                    continue
+                k_q = c_q % nz
+                j_q = (c_q // nz) % ny
+                i_q = c_q // (nz * ny)
+                h_q = max(_geometric(i_q, j_q, k_q, t, lattice, climb, rho), d_col)
+                size2 = heap_push(H2, size2, g_arr[st_q] + hw * h_q, st_q)
+            H, size = H2, size2
         k = c % nz
         j = (c // nz) % ny
         i = c // (nz * ny)
@@ -210,10 +291,12 @@ def _turn_astar(query, buffers):
                 par[st2] = st
                 if not exact:
                     dir_of[c2] = m
-                if lattice:
-                    h = _octile(i2, j2, k2, t[0], t[1], t[2])
-                else:
-                    h = _gentle(i2, j2, k2, t[0], t[1], t[2], climb, rho)
+                h = _geometric(i2, j2, k2, t, lattice, climb, rho)
+                if switched:
+                    d_col = to_goal[i2 * ny + j2]
+                    if d_col == np.inf:  # no way to the goal from this column
+                        continue
+                    h = max(h, d_col)
                 if size == H.shape[0]:
                     H = heap_grow(H, size)
                 size = heap_push(H, size, g2 + hw * h, st2)
@@ -240,6 +323,16 @@ def state_bytes(n_cells: int, n_moves: int, exact: bool) -> int:
     states = n_cells * (n_moves + 1 if exact else 1)
     return states * 20 + 12 * n_cells
 
+
+#: when the exact search takes the columns' distances into its heuristic: after COLUMN_SWITCH *
+#: (free columns) * (column edges) / (moves) expansions, about what the columns' Dijkstra costs
+#: (measured on the mission's indoor legs: 41 ns per column and edge against 18 ns per move
+#: tried by the search), so a search pays at most about twice what it would have without (on
+#: a 2-D maze a move tried costs 37 ns, so there up to three times). The mission's indoor legs
+#: (18 714 states, 14.6 ms) switch after 1782 and expand 8562 (8.0 ms with the Dijkstra);
+#: its outdoor legs (257-2948 states against a budget of 4240), maze512's longest query
+#: (476 072 against 571 000) and the benchmarks' 2-D maps never do
+COLUMN_SWITCH = 2.25
 
 #: bytes per search state: int32 mark, float64 g, int64 parent
 STATE_BYTES = 20
@@ -290,8 +383,13 @@ def turn_astar_cells(occ, start_cell, goal_cell, moves, turn, allowed_z=None, h_
     # dom[b, a] = max over moves m of turn[b, m] - turn[a, m] (rows and columns: K moves + start)
     padded = np.vstack([turn[:K], turn[K:K + 1]])
     dom = (padded[:, None, :] - padded[None, :, :]).max(axis=2)
+    col_off, col_w = column_edges(moves)
+    free2 = np.ascontiguousarray((~occ[:, :, allowed]).any(axis=2))
+    # the exact search only (the paper's greedy and variable-step variants keep its heuristic)
+    switch_after = int(math.ceil(COLUMN_SWITCH * free2.sum() * len(col_w) / K)) if exact and step_divisor <= 0 else -1
     query = TurnQuery(occ, allowed, np.asarray(start_cell, np.int64), np.asarray(goal_cell, np.int64),
                       moves.offsets, moves.cost, moves.guards, moves.guard_start, turn, dom,
-                      float(h_weight), bool(moves.lattice), bool(exact), int(step_divisor))
+                      float(h_weight), bool(moves.lattice), bool(exact), int(step_divisor), free2,
+                      np.ascontiguousarray(col_off), np.ascontiguousarray(col_w), max(switch_after, -1))
     cells, obj, expanded = _turn_astar(query, TurnBuffers(mark, base, g_arr, par, dir_of, rep, vmask))
     return cells, float(obj), int(expanded)

@@ -18,6 +18,7 @@ moves and the supercover of the centre-to-centre segment for the longer climbs.
 
 from __future__ import annotations
 
+import heapq
 import itertools
 import math
 from dataclasses import dataclass
@@ -30,7 +31,7 @@ from constraints.errors import InputError
 
 from .line_of_sight import segment_cells_units
 
-__all__ = ["MoveSet", "move_set", "turn_costs", "TURN_KERNELS", "move_free", "steps_free"]
+__all__ = ["MoveSet", "move_set", "column_edges", "turn_costs", "TURN_KERNELS", "move_free", "steps_free"]
 
 
 @dataclass(frozen=True)
@@ -120,6 +121,54 @@ def move_set(is_2d: bool, corner_cutting: bool = False, level: int | None = None
     for a in arrays:
         a.setflags(write=False)  # shared through the cache
     return MoveSet(*arrays, lattice)
+
+
+@lru_cache(maxsize=64)
+def _column_edges(moves_key) -> tuple[np.ndarray, np.ndarray]:
+    off, cost, guards, gstart = (np.frombuffer(b, dt).reshape(shape) for b, dt, shape in moves_key)
+    unit = {}  # the in-plane unit steps of the moves, at their least cost
+    for m in range(len(off)):
+        o = (int(off[m, 0]), int(off[m, 1]))
+        if max(abs(o[0]), abs(o[1])) == 1 and off[m, 2] == 0:
+            unit[o] = min(unit.get(o, math.inf), float(cost[m]))
+    edges = dict(unit)
+    for m in range(len(off)):
+        o = (int(off[m, 0]), int(off[m, 1]))
+        if o == (0, 0) or o in unit and off[m, 2] == 0:
+            continue
+        # the cheapest way over unit steps through the columns the move's cells lie in (which
+        # it needs free, on its own levels): if no dearer than the move, the move adds no edge
+        cols = {(int(g[0]), int(g[1])) for g in guards[gstart[m]:gstart[m + 1]]} | {(0, 0)}
+        best, todo = {(0, 0): 0.0}, [(0.0, (0, 0))]
+        while todo:
+            d, c = heapq.heappop(todo)
+            if d > best.get(c, math.inf):
+                continue
+            for (dx, dy), w in unit.items():
+                n = (c[0] + dx, c[1] + dy)
+                if n in cols and d + w < best.get(n, math.inf):
+                    best[n] = d + w
+                    heapq.heappush(todo, (d + w, n))
+        if best.get(o, math.inf) > cost[m] + 1e-12:
+            edges[o] = min(edges.get(o, math.inf), float(cost[m]))
+    out_off = np.array(sorted(edges), np.int64).reshape(-1, 2)
+    out_w = np.array([edges[tuple(o)] for o in out_off.tolist()], np.float64)
+    for a in (out_off, out_w):
+        a.setflags(write=False)
+    return out_off, out_w
+
+
+def column_edges(moves: MoveSet) -> tuple[np.ndarray, np.ndarray]:
+    """The moves projected onto the map's columns (x, y): offsets (E, 2) int64 and costs (E,)
+    cells, such that every move from a cell to another costs at least the shortest way between
+    their columns over these edges, through columns free at some level the move uses. Each
+    in-plane unit step is an edge at its least cost; any other move is an edge (at its cost)
+    unless unit steps through the columns its cells lie in reach its offset as cheaply (a climb
+    (2, 1, 1) of sqrt 6 over the unit steps (1, 0) and (1, 1), 2.41, through cells it needs
+    free). The shortest way to the goal's column over them is a consistent heuristic for the
+    turn-penalty search (:func:`search.improved_astar.turn_astar_cells`)."""
+    key = tuple((a.tobytes(), a.dtype.str, a.shape) for a in (moves.offsets, moves.cost, moves.guards, moves.guard_start))
+    return _column_edges(key)
 
 
 def _cosine(theta):

@@ -14,8 +14,19 @@ from search.moves import move_set, turn_costs
 from .checks import assert_collision_free, turn_objective
 
 
+@pytest.fixture(params=["default", "switched at once"])
+def column_switch(request, monkeypatch):
+    """The exact search as configured, and with the columns' distances in its heuristic from
+    its first expansion (what a long search switches to)."""
+    import search.improved_astar as ia
+
+    if request.param != "default":
+        monkeypatch.setattr(ia, "COLUMN_SWITCH", 1e-9)
+    return request.param
+
+
 @pytest.mark.parametrize("seed", range(36))
-def test_exact_mode_equals_dijkstra_over_direction_states(seed):
+def test_exact_mode_equals_dijkstra_over_direction_states(seed, column_switch):
     rng = np.random.default_rng(100 + seed)
     is_2d = seed % 2 == 0
     shape = (13, 11, 1) if is_2d else (8, 7, 4)
@@ -37,6 +48,59 @@ def test_exact_mode_equals_dijkstra_over_direction_states(seed):
     length = moves.cost[idx].sum()
     pen = sum(turn[a, b] for a, b in zip([len(moves)] + idx[:-1], idx))
     assert length + pen == pytest.approx(obj, rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_columns_distances_are_a_consistent_heuristic(seed):
+    """For every legal move between cells of the band, the columns' distance to the goal falls
+    by at most the move's cost (so the exact search stays exact when it takes them in), on
+    seeded grids, under climb bounds down to 10 deg, with and without corner cutting."""
+    from search.improved_astar import _column_distances
+    from search.moves import column_edges, move_free
+
+    rng = np.random.default_rng(300 + seed)
+    shape = (12, 10, 4)
+    occ = rng.random(shape) < rng.uniform(0.15, 0.4)
+    allowed = np.ones(shape[2], bool)
+    allowed[rng.integers(shape[2])] = seed % 3 != 0  # sometimes a level outside the band
+    moves = move_set(False, bool(seed % 2), None, math.radians([30, 15, 10, 45, 90, 20][seed % 6]))
+    col_off, col_w = column_edges(moves)
+    free2 = (~occ[:, :, allowed]).any(axis=2)
+    free = np.argwhere(~occ & allowed[None, None, :])
+    t = free[rng.integers(len(free))]
+    h = _column_distances(free2, t[0], t[1], col_off, col_w).reshape(shape[:2])
+    checked = 0
+    for i, j, k in free:
+        for m in range(len(moves)):
+            i2, j2, k2 = np.array([i, j, k]) + moves.offsets[m]
+            if not (0 <= i2 < shape[0] and 0 <= j2 < shape[1] and 0 <= k2 < shape[2] and allowed[k2]):
+                continue
+            if move_free(occ, i, j, k, m, moves.guards, moves.guard_start):
+                assert h[i, j] <= moves.cost[m] + h[i2, j2] + 1e-12, (seed, m)
+                checked += 1
+    assert checked > 100
+
+
+def test_the_columns_heuristic_cuts_the_states_a_search_out_of_a_cup_expands():
+    """From inside a cup whose bottom faces the goal the octile heuristic floods the cup before
+    the way round: switched to the columns' distances, the search expands fewer states for
+    the same objective."""
+    import search.improved_astar as ia
+
+    occ = np.zeros((60, 60, 1), bool)
+    occ[40, 10:51] = occ[20:41, 10] = occ[20:41, 50] = True  # the cup, open to -x
+    moves = move_set(True)
+    turn = turn_costs(moves, 1.0, 0.5)
+    old = ia.COLUMN_SWITCH
+    try:
+        ia.COLUMN_SWITCH = 1e9
+        never = ia.turn_astar_cells(occ, (30, 30, 0), (55, 30, 0), moves, turn)
+        ia.COLUMN_SWITCH = 1e-9
+        switched = ia.turn_astar_cells(occ, (30, 30, 0), (55, 30, 0), moves, turn)
+    finally:
+        ia.COLUMN_SWITCH = old
+    assert switched[1] == pytest.approx(never[1], rel=1e-12)
+    assert switched[2] < 0.6 * never[2], (switched[2], never[2])
 
 
 def test_move_set_under_the_paper_climb_bound():
