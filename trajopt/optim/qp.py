@@ -34,29 +34,6 @@ __all__ = ["qp", "qp_cvxpy", "qp_matrices", "qp_problem", "CorridorQP", "to_traj
 log = logging.getLogger(__name__)
 
 
-class _Rows:
-    """Sparse rows collected in blocks: add(rows, cols, vals, rhs) with row numbers local to the
-    block (0 .. len(rhs) - 1); matrix() stacks the blocks in order."""
-
-    def __init__(self):
-        self.r, self.c, self.v, self.rhs = [], [], [], []
-        self.n = 0
-
-    def add(self, rows, cols, vals, rhs):
-        rhs = np.atleast_1d(np.asarray(rhs, float))
-        self.r.append(np.asarray(rows, np.int64) + self.n)
-        self.c.append(np.asarray(cols, np.int64))
-        self.v.append(np.asarray(vals, float))
-        self.rhs.append(rhs)
-        self.n += len(rhs)
-
-    def matrix(self, ncols):
-        if not self.rhs:
-            return None, None
-        r, c, v = (np.concatenate(x) for x in (self.r, self.c, self.v))
-        return sp.csc_matrix((v, (r, c)), shape=(self.n, ncols)), np.concatenate(self.rhs)
-
-
 @lru_cache(maxsize=None)
 def _derivative_rows() -> tuple:
     """For d = 0..4: (kk, vals), the coefficients k >= d and the factors k!/(k-d)! by which
@@ -71,51 +48,57 @@ def _derivative_rows() -> tuple:
     return tuple(out)
 
 
-def _equality_rows(w, T, fixed, start, end) -> _Rows:
-    """Boundary states, interior knots (at their waypoint or merely continuous) and continuity
-    up to snap, over x ordered (segment, axis, coefficient); vectorised over the knots and axes
-    (the rows come in the order: per axis the boundary rows, then per axis the knot rows)."""
+def _equality_rows(w, T, fixed, start, end):
+    """(A (me, N * 3 * 8) CSC, b (me,)): boundary states, interior knots (at their waypoint or
+    merely continuous) and continuity up to snap, over x ordered (segment, axis, coefficient).
+    Rows in the order: per axis the boundary rows (per derivative d the start's, then the
+    end's), then per axis the knot rows (the fixed knots' left ends, their right starts, the
+    free knots' junctions, then continuity d = 1..4 scaled by (T_i / T_{i-1}) ** (d / 2));
+    each block made for all knots and axes at once."""
     N = len(T)
-    eqs = _Rows()
-    k = np.arange(NC)
+    nx = N * 3 * NC
     D = _derivative_rows()
-    for a in range(3):
-        for d in range(4):
-            eqs.add([0], [(0 * 3 + a) * NC + d], [float(math.factorial(d))], start[d, a])
-            kk, vals = D[d]
-            eqs.add(np.zeros(len(kk), int), ((N - 1) * 3 + a) * NC + kk, vals, end[d, a])
-    if N == 1:
-        return eqs
-    knots = np.arange(1, N)
-    is_fixed = np.zeros(N - 1, bool)
-    is_fixed[[i - 1 for i in fixed if 0 < i < N]] = True
-    free = ~is_fixed
-    fk = knots[is_fixed]
-    m = N - 1
-    # per knot i and axis a: rows (left end, right start) when fixed, else one junction row;
-    # then 4 continuity rows (d = 1..4) scaled by (T_i / T_{i-1}) ** (d / 2)
-    scales = [((T[1:] / T[:-1]) ** (d / 2), (T[:-1] / T[1:]) ** (d / 2)) for d in range(1, 5)]
-    for a in range(3):
-        left = ((knots - 1) * 3 + a) * NC  # first column of segment i - 1, axis a
-        right = (knots * 3 + a) * NC
-        if len(fk):
-            mf = len(fk)
-            eqs.add(np.repeat(np.arange(mf), NC), (left[is_fixed][:, None] + k).ravel(), np.ones(mf * NC), w[fk, a])
-            eqs.add(np.arange(mf), right[is_fixed], np.ones(mf), w[fk, a])
-        if free.any():
-            mfree = int(free.sum())
-            rows = np.repeat(np.arange(mfree), NC + 1)
-            cols = np.hstack([left[free][:, None] + k, right[free][:, None]]).ravel()
-            vals = np.tile(np.r_[np.ones(NC), -1.0], mfree)
-            eqs.add(rows, cols, vals, np.zeros(mfree))
+    a3 = np.arange(3)
+    rows, cols, vals = [], [], []
+    for d in range(4):  # the boundary rows: axis a, derivative d -> rows 8 a + 2 d (start), + 1 (end)
+        kk, fac = D[d]
+        rows += [8 * a3 + 2 * d, np.repeat(8 * a3 + 2 * d + 1, len(kk))]
+        cols += [a3 * NC + d, (((N - 1) * 3 + a3) * NC)[:, None] + kk]
+        vals += [np.full(3, float(math.factorial(d))), np.tile(fac, 3)]
+    b = np.empty(24)
+    b[0::2] = np.asarray(start, float)[:4].T.ravel()
+    b[1::2] = np.asarray(end, float)[:4].T.ravel()
+    if N > 1:
+        knots = np.arange(1, N)
+        is_fixed = np.zeros(N - 1, bool)
+        is_fixed[[i - 1 for i in fixed if 0 < i < N]] = True
+        fk, m = knots[is_fixed], N - 1
+        mf, mfree = len(fk), m - len(fk)
+        per_axis = 2 * mf + mfree + 4 * m
+        base = 24 + per_axis * a3[:, None]  # (3, 1): the first knot row of each axis
+        left = ((knots - 1)[None, :] * 3 + a3[:, None]) * NC  # (3, m) first column of segment i - 1
+        right = (knots[None, :] * 3 + a3[:, None]) * NC
+        k = np.arange(NC)
+        if mf:
+            rows += [np.repeat(base + np.arange(mf), NC, axis=1), base + mf + np.arange(mf)]
+            cols += [left[:, is_fixed][:, :, None] + k, right[:, is_fixed]]
+            vals += [np.ones(3 * mf * NC), np.ones(3 * mf)]
+        if mfree:
+            rows += [np.repeat(base + 2 * mf + np.arange(mfree), NC + 1, axis=1)]
+            cols += [np.concatenate([left[:, ~is_fixed][:, :, None] + k, right[:, ~is_fixed][:, :, None]], axis=2)]
+            vals += [np.tile(np.r_[np.ones(NC), -1.0], 3 * mfree)]
         for d in range(1, 5):
             kk, fac = D[d]
-            lf, rf = scales[d - 1]
-            rows = np.repeat(np.arange(m), len(kk) + 1)
-            cols = np.hstack([left[:, None] + kk, right[:, None] + d]).ravel()
-            vals = np.hstack([lf[:, None] * fac[None, :], (-math.factorial(d) * rf)[:, None]]).ravel()
-            eqs.add(rows, cols, vals, np.zeros(m))
-    return eqs
+            lf, rf = (T[1:] / T[:-1]) ** (d / 2), (T[:-1] / T[1:]) ** (d / 2)
+            rows += [np.repeat(base + 2 * mf + mfree + (d - 1) * m + np.arange(m), len(kk) + 1, axis=1)]
+            cols += [np.concatenate([left[:, :, None] + kk, (right + d)[:, :, None]], axis=2)]
+            vals += [np.tile(np.hstack([lf[:, None] * fac[None, :], (-math.factorial(d) * rf)[:, None]]).ravel(), 3)]
+        rhs = np.zeros((3, per_axis))
+        if mf:
+            rhs[:, :mf] = rhs[:, mf:2 * mf] = w[fk].T
+        b = np.concatenate([b, rhs.ravel()])
+    r, c, v = (np.concatenate([np.ravel(x) for x in xs]) for xs in (rows, cols, vals))
+    return sp.csc_matrix((v, (r, c)), shape=(len(b), nx)), b
 
 
 def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
@@ -168,7 +151,7 @@ def _qp_parts(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, cli
     q = np.zeros(nx)
     start = boundary_state([w[0], v0, a0, j0], T[0], "start")
     end = boundary_state([w[-1], vT, aT, jT], T[-1], "end")
-    A, b = _equality_rows(w, T, fixed, start, end).matrix(nx)
+    A, b = _equality_rows(w, T, fixed, start, end)
 
     # the inequality faces: each constraint object emits its rows for each piece
     faces = []
