@@ -31,23 +31,34 @@ def _horner(coeffs, durations, seg, s, derivs):
     # position to snap in one pass (Horner's scheme for the Taylor coefficients:
     # b_j = p^(j)(x) / j!): five short independent chains per axis instead of one
     # dependent chain per derivative (3.5x faster on 10^4 samples)
+    # only the chains up to the highest derivative asked for (positions alone: one chain of five)
     n = coeffs.shape[2] - 1
     out = np.zeros((len(derivs), len(s), 3))
     fact = np.array([1.0, 1.0, 2.0, 6.0, 24.0])
     bs = np.empty(5)
     scale = np.empty(len(derivs))
+    top = 0
+    for q in range(len(derivs)):
+        top = max(top, derivs[q])
+    last = -1
     for m in range(len(s)):
         i, x = seg[m], s[m]
-        inv = 1.0 / durations[i]
-        for q in range(len(derivs)):
-            scale[q] = fact[derivs[q]] * inv ** derivs[q] if derivs[q] <= n else 0.0
+        if i != last:  # the samples come segment by segment: the scales once per segment
+            inv = 1.0 / durations[i]
+            for q in range(len(derivs)):
+                scale[q] = fact[derivs[q]] * inv ** derivs[q] if derivs[q] <= n else 0.0
+            last = i
         for a in range(3):
             b0, b1, b2, b3, b4 = coeffs[i, a, n], 0.0, 0.0, 0.0, 0.0
             for k in range(n - 1, -1, -1):
-                b4 = b4 * x + b3
-                b3 = b3 * x + b2
-                b2 = b2 * x + b1
-                b1 = b1 * x + b0
+                if top >= 4:
+                    b4 = b4 * x + b3
+                if top >= 3:
+                    b3 = b3 * x + b2
+                if top >= 2:
+                    b2 = b2 * x + b1
+                if top >= 1:
+                    b1 = b1 * x + b0
                 b0 = b0 * x + coeffs[i, a, k]
             bs[0], bs[1], bs[2], bs[3], bs[4] = b0, b1, b2, b3, b4
             for q in range(len(derivs)):
