@@ -284,10 +284,10 @@ def qp(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exem
     that backend (for instance a time or iteration limit), over :data:`FAST_OPTIONS`. An option
     the backend does not have is an error when the backend is named, else left out (logged)."""
     check_memory(QP_BYTES_PER_PIECE * len(durations), f"the corridor QP of {len(durations)} pieces", "waypoints")
+    t0 = time.perf_counter()  # the QP's time: its matrices and the solve (the summary's qp stage)
     forms = _Forms(*_qp_parts(waypoints, durations, boxes, z_band, tan_gamma, climb_exempt, **boundary))
     name = solver or default_solver()
     given = dict(solver_options or {})
-    t0 = time.perf_counter()
     x, status, detail, used = None, SolveStatus.NOT_SOLVED, "", name
     for used, options in _attempts(name, given, named=bool(solver)):
         x, status, detail = _solve(forms, used, _within_time_limit(used, options), named=bool(solver))
