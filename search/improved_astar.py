@@ -32,8 +32,10 @@ many states as it costs (:data:`COLUMN_SWITCH`), it computes the exact distance 
 columns to the goal's (a Dijkstra over :func:`search.moves.column_edges`, through columns with
 a free cell in the band: turns and levels left out, so it never overestimates and is
 consistent) and takes the larger of the two from then on, its open states keyed anew. The
-result is as exact as before (8 562 states on those legs, the same paths); a search that ends
-sooner never pays for it. The paper's greedy and variable-step variants keep its heuristic.
+result is as exact as before (8 562 states on those legs, the same paths). A search that ends
+before its budget pays only for counting the free columns, and that only once it has expanded
+as many states as a pass over the cells costs (:data:`MASK_COST`). The paper's greedy and
+variable-step variants keep its heuristic.
 """
 
 from __future__ import annotations
@@ -76,9 +78,10 @@ class TurnQuery(NamedTuple):
     after each move (row K: from the start); dom (K + 1, K + 1) the dominance margins;
     h_weight: the heuristic's weight (1 - P, Eq. 23); lattice: the moves are the full lattice;
     exact: search (cell, incoming move) states; step_div: the variable step's divisor (0: off);
-    free2 (nx, ny) bool: the columns with a free cell in the band, col_off (E, 2), col_w (E,):
-    the moves' column edges (:func:`search.moves.column_edges`); switch_after: after this many
-    expansions the heuristic takes the columns' distances to the goal too (-1: never)."""
+    col_off (E, 2), col_w (E,): the moves' column edges (:func:`search.moves.column_edges`);
+    mask_after: after this many expansions the columns with a free cell in the band are found
+    and counted (-1: never), and after column_switch * (free columns) * E / K expansions the
+    heuristic takes their distances to the goal too (:data:`COLUMN_SWITCH`, :data:`MASK_COST`)."""
 
     occ: np.ndarray
     allowed_z: np.ndarray
@@ -94,10 +97,10 @@ class TurnQuery(NamedTuple):
     lattice: bool
     exact: bool
     step_div: int
-    free2: np.ndarray
     col_off: np.ndarray
     col_w: np.ndarray
-    switch_after: int
+    mask_after: int
+    column_switch: float
 
 
 class TurnBuffers(NamedTuple):
@@ -145,6 +148,22 @@ def _column_distances(free2, t0, t1, col_off, col_w):
     return dist
 
 
+@njit(cache=True, nogil=True)
+def _free_columns(occ, allowed_z):
+    """(nx, ny) bool: the columns with a free cell on an allowed level, and how many."""
+    nx, ny, nz = occ.shape
+    free2 = np.zeros((nx, ny), np.bool_)
+    count = 0
+    for i in range(nx):
+        for j in range(ny):
+            for k in range(nz):
+                if allowed_z[k] and not occ[i, j, k]:
+                    free2[i, j] = True
+                    count += 1
+                    break
+    return free2, count
+
+
 @njit(cache=True, inline="always")
 def _geometric(i, j, k, t, lattice, climb, rho):
     if lattice:
@@ -154,8 +173,8 @@ def _geometric(i, j, k, t, lattice, climb, rho):
 
 @njit(cache=True, nogil=True)
 def _turn_astar(query, buffers):
-    (occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_weight, lattice, exact, step_div, free2, col_off,
-     col_w, switch_after) = query
+    (occ, allowed_z, s, t, off, cost, guards, gstart, turn, dom, h_weight, lattice, exact, step_div, col_off, col_w,
+     mask_after, column_switch) = query
     mark, base, g_arr, par, dir_of, rep, vmask = buffers
     nx, ny, nz = occ.shape
     K = off.shape[0]
@@ -191,9 +210,13 @@ def _turn_astar(query, buffers):
     # a search that has expanded as many states as the columns' distances cost (switch_after)
     # takes them into the heuristic from then on: exact over the columns (turns and levels
     # left out), so consistent, and much tighter where the way winds between obstacles;
-    # the open states are keyed anew (closed states keep their optimal g: the search stays exact)
+    # the open states are keyed anew (closed states keep their optimal g: the search stays
+    # exact). What they cost is known once the free columns are counted, which is itself
+    # worth doing only after as many expansions as a pass over the cells (mask_after)
     to_goal = np.zeros(1)
+    free2 = np.zeros((1, 1), np.bool_)
     switched = False
+    switch_after = -1
     while size > 0:
         st, size = heap_pop(H, size)
         if mark[st] == base + 1:
@@ -214,6 +237,9 @@ def _turn_astar(query, buffers):
         if c == goal_cell:
             found = st
             break
+        if expanded == mask_after:
+            free2, n_free = _free_columns(occ, allowed_z)
+            switch_after = max(expanded, int(math.ceil(column_switch * n_free * col_off.shape[0] / K)))
         if expanded == switch_after:
             to_goal = _column_distances(free2, t[0], t[1], col_off, col_w)
             switched = True
@@ -334,6 +360,11 @@ def state_bytes(n_cells: int, n_moves: int, exact: bool) -> int:
 #: (476 072 against 571 000) and the benchmarks' 2-D maps never do
 COLUMN_SWITCH = 2.25
 
+#: the free columns are found after n_cells * MASK_COST / K expansions: a pass over the cells
+#: (about 1.5 ns a cell) against a search's 18 ns a move tried, so a short search on a large
+#: map never pays for it (the mission's indoor legs: after 104 expansions, 0.05 ms)
+MASK_COST = 1.0 / 12.0
+
 #: bytes per search state: int32 mark, float64 g, int64 parent
 STATE_BYTES = 20
 
@@ -372,9 +403,10 @@ def turn_astar_cells(occ, start_cell, goal_cell, moves, turn, allowed_z=None, h_
     K = len(moves)
     S = K + 1 if exact else 1
     allowed = np.ones(occ.shape[2], np.bool_) if allowed_z is None else np.ascontiguousarray(allowed_z, np.bool_)
-    # a state per cell and incoming move: 20 B each (mark, g, parent), 10 B per cell besides
-    check_memory(n_cells * (S * STATE_BYTES + 10.0), f"improved A*'s {n_cells * S:.3g} search states ({n_cells:.3g} "
-                                                     f"cells x {S} incoming moves)", "world")
+    # a state per cell and incoming move: 20 B each (mark, g, parent), 10 B per cell besides,
+    # and 10 B per column for the columns' distances (mask, distance, done)
+    check_memory(n_cells * (S * STATE_BYTES + 10.0) + 10.0 * occ.shape[0] * occ.shape[1],
+                 f"improved A*'s {n_cells * S:.3g} search states ({n_cells:.3g} cells x {S} incoming moves)", "world")
     mark, base, g_arr, par = _state_arrays(n_cells * S)
     dir_of = np.empty(n_cells if not exact else 1, np.int16)
     vmask = np.zeros(n_cells if K < 64 else 1, np.uint64)  # per cell: legal unit moves, bit K = computed
@@ -384,12 +416,13 @@ def turn_astar_cells(occ, start_cell, goal_cell, moves, turn, allowed_z=None, h_
     padded = np.vstack([turn[:K], turn[K:K + 1]])
     dom = (padded[:, None, :] - padded[None, :, :]).max(axis=2)
     col_off, col_w = column_edges(moves)
-    free2 = np.ascontiguousarray((~occ[:, :, allowed]).any(axis=2))
-    # the exact search only (the paper's greedy and variable-step variants keep its heuristic)
-    switch_after = int(math.ceil(COLUMN_SWITCH * free2.sum() * len(col_w) / K)) if exact and step_divisor <= 0 else -1
+    # the exact search only (the paper's greedy and variable-step variants keep its heuristic),
+    # and only where the heuristic counts (h_weight 0: uniform-cost search)
+    use_columns = exact and step_divisor <= 0 and h_weight > 0
+    mask_after = max(1, int(math.ceil(n_cells * MASK_COST / K))) if use_columns else -1
     query = TurnQuery(occ, allowed, np.asarray(start_cell, np.int64), np.asarray(goal_cell, np.int64),
                       moves.offsets, moves.cost, moves.guards, moves.guard_start, turn, dom,
-                      float(h_weight), bool(moves.lattice), bool(exact), int(step_divisor), free2,
-                      np.ascontiguousarray(col_off), np.ascontiguousarray(col_w), max(switch_after, -1))
+                      float(h_weight), bool(moves.lattice), bool(exact), int(step_divisor),
+                      np.ascontiguousarray(col_off), np.ascontiguousarray(col_w), mask_after, float(COLUMN_SWITCH))
     cells, obj, expanded = _turn_astar(query, TurnBuffers(mark, base, g_arr, par, dir_of, rep, vmask))
     return cells, float(obj), int(expanded)

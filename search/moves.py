@@ -149,7 +149,7 @@ def _column_edges(moves_key) -> tuple[np.ndarray, np.ndarray]:
                 if n in cols and d + w < best.get(n, math.inf):
                     best[n] = d + w
                     heapq.heappush(todo, (d + w, n))
-        if best.get(o, math.inf) > cost[m] + 1e-12:
+        if best.get(o, math.inf) > cost[m] - 1e-12:  # kept unless the unit steps are clearly no dearer
             edges[o] = min(edges.get(o, math.inf), float(cost[m]))
     out_off = np.array(sorted(edges), np.int64).reshape(-1, 2)
     out_w = np.array([edges[tuple(o)] for o in out_off.tolist()], np.float64)

@@ -21,6 +21,7 @@ def column_switch(request, monkeypatch):
     import search.improved_astar as ia
 
     if request.param != "default":
+        monkeypatch.setattr(ia, "MASK_COST", 1e-9)
         monkeypatch.setattr(ia, "COLUMN_SWITCH", 1e-9)
     return request.param
 
@@ -91,16 +92,46 @@ def test_the_columns_heuristic_cuts_the_states_a_search_out_of_a_cup_expands():
     occ[40, 10:51] = occ[20:41, 10] = occ[20:41, 50] = True  # the cup, open to -x
     moves = move_set(True)
     turn = turn_costs(moves, 1.0, 0.5)
-    old = ia.COLUMN_SWITCH
+    old = ia.COLUMN_SWITCH, ia.MASK_COST
     try:
         ia.COLUMN_SWITCH = 1e9
         never = ia.turn_astar_cells(occ, (30, 30, 0), (55, 30, 0), moves, turn)
-        ia.COLUMN_SWITCH = 1e-9
+        ia.COLUMN_SWITCH, ia.MASK_COST = 1e-9, 1e-9
         switched = ia.turn_astar_cells(occ, (30, 30, 0), (55, 30, 0), moves, turn)
     finally:
-        ia.COLUMN_SWITCH = old
+        ia.COLUMN_SWITCH, ia.MASK_COST = old
     assert switched[1] == pytest.approx(never[1], rel=1e-12)
     assert switched[2] < 0.6 * never[2], (switched[2], never[2])
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_switching_at_any_expansion_keeps_the_search_exact(seed, monkeypatch):
+    """The columns' distances taken in after a seeded number of expansions (the open states
+    keyed anew there) give the objective of the search that never takes them, on seeded 3-D
+    grids with bands, climb bounds and corner cutting."""
+    import search.improved_astar as ia
+
+    rng = np.random.default_rng(700 + seed)
+    shape = tuple(int(v) for v in rng.integers(6, 14, 2)) + (int(rng.integers(2, 5)),)
+    occ = rng.random(shape) < rng.uniform(0.1, 0.4)
+    allowed = rng.random(shape[2]) < 0.8
+    allowed[rng.integers(shape[2])] = True
+    free = np.argwhere(~occ & allowed[None, None, :])
+    if len(free) < 2:
+        return
+    s, t = free[rng.integers(len(free))], free[rng.integers(len(free))]
+    moves = move_set(False, bool(rng.integers(2)), None, math.radians(float(rng.choice([10, 20, 30, 45, 90]))))
+    turn = turn_costs(moves, float(rng.uniform(0, 5)), 0.5)
+    monkeypatch.setattr(ia, "COLUMN_SWITCH", 1e9)
+    never = turn_astar_cells(occ, s, t, moves, turn, allowed)
+    monkeypatch.setattr(ia, "MASK_COST", 1e-9)  # the columns counted at the first expansion
+    n_free = int((~occ & allowed[None, None, :]).any(axis=2).sum())
+    at = int(rng.integers(1, max(2, never[2])))  # switch after this many expansions
+    monkeypatch.setattr(ia, "COLUMN_SWITCH", (at - 0.5) * len(moves) / (n_free * len(ia.column_edges(moves)[1])))
+    switched = turn_astar_cells(occ, s, t, moves, turn, allowed)
+    assert np.isinf(never[1]) == np.isinf(switched[1])
+    if np.isfinite(never[1]):
+        assert switched[1] == pytest.approx(never[1], rel=1e-12, abs=1e-12)
 
 
 def test_move_set_under_the_paper_climb_bound():
