@@ -11,7 +11,11 @@ Operations that change the map (``inflate``, ``layer``) return a new grid.
 
 from __future__ import annotations
 
+import hashlib
 import logging
+import threading
+from collections import OrderedDict
+
 import numpy as np
 
 from constraints.budget import check_memory, check_time
@@ -38,6 +42,34 @@ MAX_EXTENT_M = 1e7
 #: Theta* and JPS): the memory cap is checked against this. Improved A*'s states (a cell per
 #: incoming move, 20 B each) are checked on their own when it starts
 BYTES_PER_CELL = 24
+
+
+#: the most bytes of derived arrays (:meth:`OccupancyGrid.cached`) kept by grid content
+#: across grids, the least recently used dropped first: a replan on the same map skips the
+#: nearest-obstacle transform, the density filter and the padded and summed copies (17 ms
+#: of the delivery mission's 0.24 s warm plan)
+SHARED_BYTES = 256 * 2**20
+_SHARED: OrderedDict = OrderedDict()  # (content key, key) -> array
+_SHARED_LOCK = threading.Lock()
+
+
+def _shared(content: tuple, key, build):
+    """The array build() makes for a grid of this content, built once while it is kept."""
+    with _SHARED_LOCK:
+        hit = _SHARED.get((content, key))
+        if hit is not None:
+            _SHARED.move_to_end((content, key))
+            return hit
+    value = build()
+    size = int(getattr(value, "nbytes", 0))
+    if size <= SHARED_BYTES:
+        with _SHARED_LOCK:
+            _SHARED[(content, key)] = value
+            total = sum(int(getattr(v, "nbytes", 0)) for v in _SHARED.values())
+            while total > SHARED_BYTES:
+                _, old = _SHARED.popitem(last=False)
+                total -= int(getattr(old, "nbytes", 0))
+    return value
 
 
 def _snap_tol(abs_coord, resolution: float):
@@ -389,10 +421,20 @@ class OccupancyGrid:
 
     def cached(self, key, build):
         """A derived array of this (immutable) grid, built by ``build()`` on first use and kept
-        with the grid: planners share the padded copy, the nearest-obstacle map, densities."""
+        with the grid: planners share the padded copy, the nearest-obstacle map, densities.
+        ``build`` must depend on nothing but the grid's cells, resolution and origin: the
+        array is also kept by the grid's content (:data:`SHARED_BYTES`), so another grid with
+        the same content (a replan on the same map, whose world and inflated grids are made
+        anew) finds it built."""
         if key not in self._cache:
-            self._cache[key] = build()
+            self._cache[key] = _shared(self._content_key(), key, build)
         return self._cache[key]
+
+    def _content_key(self) -> tuple:
+        if "content" not in self._cache:  # 0.02-0.1 ms on the mission's 50 000-cell grids
+            digest = hashlib.blake2b(np.packbits(self._occ).data, digest_size=16).digest()
+            self._cache["content"] = (self._occ.shape, self._res, tuple(self._origin.tolist()), digest)
+        return self._cache["content"]
 
     def _integral(self) -> np.ndarray:
         def build():

@@ -277,3 +277,37 @@ def test_xy_points_need_a_2d_map():
         g.world_to_cell([1.0, 1.0])
     with pytest.raises(ValueError, match=r"point \[1.0, nan, 1.0\]: coordinates must be finite"):
         g.world_to_cell([1.0, float("nan"), 1.0])
+
+
+def test_derived_arrays_are_shared_by_content_only(monkeypatch):
+    import search.grid as grid_module
+
+    monkeypatch.setattr(grid_module, "_SHARED", grid_module.OrderedDict())
+    rng = np.random.default_rng(3)
+    occ = rng.random((12, 9, 4)) < 0.2
+    a, b = OccupancyGrid(occ, 0.5), OccupancyGrid(occ.copy(), 0.5)  # the same map, made twice
+    assert b.clearance_map() is a.clearance_map()
+    for other in (OccupancyGrid(occ, 0.25), OccupancyGrid(occ, 0.5, origin=(1.0, 0.0, 0.0)),
+                  OccupancyGrid(~occ, 0.5)):  # another resolution, origin or content
+        assert other.clearance_map() is not a.clearance_map()
+    # what is shared is what the grid would build itself
+    flipped = occ.copy()
+    flipped[0, 0, 0] = not flipped[0, 0, 0]
+    c = OccupancyGrid(flipped, 0.5)
+    assert not np.array_equal(c.clearance_map(), a.clearance_map())
+    assert np.array_equal(c.clearance_map(), OccupancyGrid(flipped, 0.5).clearance_map())
+
+
+def test_shared_derived_arrays_stay_within_their_bytes(monkeypatch):
+    import search.grid as grid_module
+
+    monkeypatch.setattr(grid_module, "_SHARED", grid_module.OrderedDict())
+    monkeypatch.setattr(grid_module, "SHARED_BYTES", 3 * 10 * 10 * 8)  # three 10 x 10 clearance maps
+    grids = [OccupancyGrid(np.eye(10, dtype=bool)[:, np.roll(np.arange(10), k)], 1.0) for k in range(5)]
+    for g in grids:
+        g.clearance_map()
+    assert len(grid_module._SHARED) == 3
+    assert sum(v.nbytes for v in grid_module._SHARED.values()) <= grid_module.SHARED_BYTES
+    # the oldest went first; a grid keeps its own arrays whatever the shared store dropped
+    assert all(key[0] != grids[0]._content_key() for key in grid_module._SHARED)
+    assert grids[0].clearance_map() is grids[0].clearance_map()
