@@ -22,11 +22,13 @@ Thresholds:
 
 from __future__ import annotations
 
+import math
 from functools import cached_property
 
 import numpy as np
 
 from .errors import InputError
+from .jit import lazy_kernel
 
 __all__ = ["JUDGING_SPEED", "SLOW_FACTOR", "CORNER_PACE_FACTOR", "G", "Kinematics", "slow_speed", "corner_pace",
            "squared_parts", "row_norm", "SharedSamples", "kinematics_of"]
@@ -70,9 +72,57 @@ def corner_pace(judging_speed: float = JUDGING_SPEED) -> float:
     return CORNER_PACE_FACTOR * judging_speed
 
 
+#: the rows of :func:`_kinematics_pass`'s output
+(_SPEED, _HSPEED, _CLIMB, _CROSS0, _CROSS1, _CROSS2, _CROSS_NORM, _ALONG, _TANGENTIAL, _LATERAL, _CURVATURE,
+ _HEADING_Z, _HEADING) = range(13)
+_ROWS_V, _ROWS = _CLIMB + 1, _HEADING + 1  # the rows from v alone, all rows
+
+
+def _kinematics_pass(v, a, with_a, out):
+    """Every quantity of :class:`Kinematics` for each sample in one pass (compiled by numba on
+    first use: 5-10x faster than the numpy expressions, each of which made a pass over the
+    samples and a temporary): v, a (M, 3) C-contiguous; out (13, M). Without a (with_a False)
+    only the rows of v are written. The formulas of trajopt's kinematics: written here once."""
+    for m in range(v.shape[0]):
+        v0, v1, v2 = v[m, 0], v[m, 1], v[m, 2]
+        speed = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        hspeed = math.sqrt(v0 * v0 + v1 * v1)
+        out[_SPEED, m] = speed
+        out[_HSPEED, m] = hspeed
+        out[_CLIMB, m] = math.atan2(abs(v2), max(hspeed, 1e-300))  # gamma, Eq. 12
+        if not with_a:
+            continue
+        a0, a1, a2 = a[m, 0], a[m, 1], a[m, 2]
+        c0, c1, c2 = v1 * a2 - v2 * a1, v2 * a0 - v0 * a2, v0 * a1 - v1 * a0  # v x a
+        cross_norm = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+        safe = max(speed, 1e-12)
+        moving = speed > _AT_REST
+        along = (a0 * v0 + a1 * v1 + a2 * v2) / safe if moving else 0.0
+        out[_CROSS0, m], out[_CROSS1, m], out[_CROSS2, m] = c0, c1, c2
+        out[_CROSS_NORM, m] = cross_norm
+        out[_ALONG, m] = along
+        out[_TANGENTIAL, m] = abs(along) if moving else math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        out[_LATERAL, m] = cross_norm / safe if moving else 0.0  # v^2 kappa, Eq. 2-3
+        out[_CURVATURE, m] = cross_norm / (safe * safe * safe)  # Eq. 38
+        hsafe = max(hspeed, 1e-12)
+        out[_HEADING_Z, m] = c2
+        out[_HEADING, m] = abs(c2) / (hsafe * hsafe)  # |d psi / dt|, Eq. 4, 9
+
+
+_kinematics_kernel = lazy_kernel(_kinematics_pass)
+
+
+def _kernel_input(x) -> np.ndarray:
+    """x as the kernel takes it (C-contiguous, writeable float64: another layout would compile
+    another version of it on the spot)."""
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    return x if x.flags.writeable else x.copy()
+
+
 class Kinematics:
     """The kinematic quantities of samples (v (M, 3), a (M, 3); a may be left out for speeds
-    and the climb angle), each computed once on first use, as (M,) arrays in SI units (radians for angles). Every value is defined everywhere
+    and the climb angle), computed together on first use (:func:`_kinematics_pass`), as (M,)
+    arrays in SI units (radians for angles). Every value is defined everywhere
     (safe denominators); where a quantity is judged is the caller's mask (``moving``,
     ``judged``)."""
 
@@ -87,82 +137,88 @@ class Kinematics:
         return self._a
 
     @cached_property
+    def _rows(self) -> np.ndarray:
+        v = self.v
+        if v.ndim != 2 or v.shape[1] != 3:
+            raise InputError("v", f"expected velocities of shape (M, 3), got {v.shape}")
+        with_a = self._a is not None
+        a = v
+        if with_a:
+            v, a = np.broadcast_arrays(v, self._a)
+        out = np.empty((_ROWS if with_a else _ROWS_V, len(v)))
+        _kinematics_kernel()(_kernel_input(v), _kernel_input(a), with_a, out)
+        return out
+
+    def _row(self, k: int) -> np.ndarray:
+        if k >= _ROWS_V:
+            _ = self.a  # InputError without the accelerations
+        return self._rows[k]
+
+    @property
     def speed(self) -> np.ndarray:
         """|v|, m/s."""
-        return row_norm(self.v)
+        return self._rows[_SPEED]
 
-    @cached_property
+    @property
     def horizontal_speed(self) -> np.ndarray:
-        """|v_xy|, m/s (a root of the sum of squares: np.hypot's care against overflow costs
-        seven times as long, and speeds are far from it)."""
-        vx, vy = self.v[:, 0], self.v[:, 1]
-        return np.sqrt(vx * vx + vy * vy)
+        """|v_xy|, m/s."""
+        return self._rows[_HSPEED]
 
     @cached_property
     def moving(self) -> np.ndarray:
         """bool (M,): a direction of travel exists."""
         return self.speed > _AT_REST
 
-    @cached_property
-    def _safe_speed(self) -> np.ndarray:
-        return np.maximum(self.speed, 1e-12)
-
-    @cached_property
+    @property
     def cross(self) -> np.ndarray:
-        """v x a, (M, 3) (written out: np.cross takes five times as long on (M, 3) rows)."""
-        v, a = self.v, self.a
-        out = np.empty(np.broadcast_shapes(v.shape, a.shape))
-        np.subtract(v[:, 1] * a[:, 2], v[:, 2] * a[:, 1], out=out[:, 0])
-        np.subtract(v[:, 2] * a[:, 0], v[:, 0] * a[:, 2], out=out[:, 1])
-        np.subtract(v[:, 0] * a[:, 1], v[:, 1] * a[:, 0], out=out[:, 2])
-        return out
+        """v x a, (M, 3) (a view of the rows)."""
+        self._row(_CROSS0)  # InputError without the accelerations
+        return self._rows[_CROSS0:_CROSS2 + 1].T
 
-    @cached_property
+    @property
     def cross_norm(self) -> np.ndarray:
         """|v x a|."""
-        return row_norm(self.cross)
+        return self._row(_CROSS_NORM)
 
-    @cached_property
+    @property
     def along_path_acceleration(self) -> np.ndarray:
         """a . v / |v|, m/s^2, signed (speeding up > 0); 0 at rest."""
-        return np.where(self.moving, np.einsum("ij,ij->i", self.a, self.v) / self._safe_speed, 0.0)
+        return self._row(_ALONG)
 
-    @cached_property
+    @property
     def tangential_acceleration(self) -> np.ndarray:
         """|a . v| / |v|, m/s^2, the acceleration along the path (|a| at rest)."""
-        return np.where(self.moving, np.abs(self.along_path_acceleration), row_norm(self.a))
+        return self._row(_TANGENTIAL)
 
-    @cached_property
+    @property
     def lateral_acceleration(self) -> np.ndarray:
         """|v x a| / |v| = v^2 kappa, m/s^2, the acceleration normal to the path (Eq. 2-3); 0 at rest."""
-        return np.where(self.moving, self.cross_norm / self._safe_speed, 0.0)
+        return self._row(_LATERAL)
 
-    @cached_property
+    @property
     def curvature(self) -> np.ndarray:
         """kappa = |v x a| / |v|^3, 1/m (Eq. 38)."""
-        return self.cross_norm / self._safe_speed**3
+        return self._row(_CURVATURE)
 
-    @cached_property
+    @property
     def heading_rate(self) -> np.ndarray:
         """|d psi / dt| = |v_x a_y - v_y a_x| / |v_xy|^2, rad/s (Eq. 4, 9)."""
-        v, a = self.v, self.a
-        return np.abs(v[:, 0] * a[:, 1] - v[:, 1] * a[:, 0]) / np.maximum(self.horizontal_speed, 1e-12) ** 2
+        return self._row(_HEADING)
 
     @cached_property
     def heading_rate_signed(self) -> np.ndarray:
         """d psi / dt with its sign (turning left > 0), rad/s."""
-        v, a = self.v, self.a
-        return np.copysign(self.heading_rate, v[:, 0] * a[:, 1] - v[:, 1] * a[:, 0])
+        return np.copysign(self.heading_rate, self._row(_HEADING_Z))
 
     @cached_property
     def climb_angle_signed(self) -> np.ndarray:
         """The climb angle with its sign (climbing > 0), rad."""
         return np.copysign(self.climb_angle, self.v[:, 2])
 
-    @cached_property
+    @property
     def climb_angle(self) -> np.ndarray:
         """gamma = atan(|v_z| / |v_xy|), rad (Eq. 12)."""
-        return np.arctan2(np.abs(self.v[:, 2]), np.maximum(self.horizontal_speed, 1e-300))
+        return self._rows[_CLIMB]
 
     def swing_angle(self, g: float = G) -> np.ndarray:
         """atan(|v_xy| |d psi / dt| / g), rad: the sideways pull a turn puts on a slung load (a

@@ -48,11 +48,13 @@ def test_the_thresholds_keep_their_order():
     ("the slow-sample factor", r"^SLOW_FACTOR\s*="),
     ("the corner pace", r"^CORNER_PACE_FACTOR\s*="),
     ("standard gravity", r"9\.80665"),
-    ("the heading rate", r"\w+\[:, 0\] \* \w+\[:, 1\] - \w+\[:, 1\] \* \w+\[:, 0\]"),
-    ("the climb angle", r"arctan2\(np\.abs\("),
-    ("the tangential acceleration", r"(\([\w.]+ \* [\w.]+\)\.sum\(axis=1\)|einsum\(\"ij,ij->i\", [\w.]+, [\w.]+\)) /"),
+    # each in numpy's form over columns and in the compiled pass's over a sample's components
+    ("the heading rate", r"\w+\[:, 0\] \* \w+\[:, 1\] - \w+\[:, 1\] \* \w+\[:, 0\]|\bv0 \* a1 - v1 \* a0\b"),
+    ("the climb angle", r"arctan2\(np\.abs\(|atan2\(abs\("),
+    ("the tangential acceleration", r"(\([\w.]+ \* [\w.]+\)\.sum\(axis=1\)|einsum\(\"ij,ij->i\", [\w.]+, [\w.]+\)) /"
+                                    r"|\(a0 \* v0 \+ a1 \* v1 \+ a2 \* v2\) /"),
     ("the cross product v x a (lateral acceleration, curvature)",
-     r"np\.cross\(|\w+\[:, 1\] \* \w+\[:, 2\], \w+\[:, 2\] \* \w+\[:, 1\]"),
+     r"np\.cross\(|\w+\[:, 1\] \* \w+\[:, 2\], \w+\[:, 2\] \* \w+\[:, 1\]|\bv1 \* a2 - v2 \* a1\b"),
 ])
 def test_each_formula_and_threshold_is_written_once(what, pattern):
     where = [f for f, text in SOURCES.items() if re.search(pattern, text, re.M)]
@@ -92,3 +94,30 @@ def test_payload_metrics_judge_directions_at_the_judging_speed():
     assert m["heading_rate_max"] == 0 and m["swing_angle_max"] == 0 and m["climb_angle_max"] == 0
     m = payload_metrics({"p": np.zeros((2, 3)), "v": 10 * v, "a": a})
     assert m["heading_rate_max"] == pytest.approx(1.0) and m["climb_angle_max"] == pytest.approx(math.atan(0.5))
+
+
+def test_the_compiled_pass_against_numpy_on_random_samples():
+    rng = np.random.default_rng(11)
+    v, a = rng.normal(size=(500, 3)), rng.normal(size=(500, 3))
+    v[:5] = 0.0  # at rest
+    v[5:10, :2] = 0.0  # straight up or down
+    a_view = np.asfortranarray(a)  # another layout, and read-only, come in as well
+    a_view.flags.writeable = False
+    k = Kinematics(v[:, :], a_view)
+    cross = np.cross(v, a)
+    speed = np.linalg.norm(v, axis=1)
+    hs = np.linalg.norm(v[:, :2], axis=1)
+    moving = speed > 1e-9
+    safe = np.maximum(speed, 1e-12)
+    assert np.allclose(k.cross, cross, rtol=1e-14, atol=1e-14)
+    assert np.allclose(k.speed, speed, rtol=1e-15) and np.allclose(k.horizontal_speed, hs, rtol=1e-15)
+    assert np.allclose(k.curvature[moving], np.linalg.norm(cross, axis=1)[moving] / speed[moving] ** 3, rtol=1e-13)
+    assert np.allclose(k.lateral_acceleration, np.where(moving, np.linalg.norm(cross, axis=1) / safe, 0), rtol=1e-13)
+    along = np.where(moving, (a * v).sum(axis=1) / safe, 0)
+    assert np.allclose(k.along_path_acceleration, along, rtol=1e-13, atol=1e-15)
+    assert np.allclose(k.tangential_acceleration, np.where(moving, np.abs(along), np.linalg.norm(a, axis=1)), rtol=1e-13)
+    assert np.allclose(k.heading_rate, np.abs(cross[:, 2]) / np.maximum(hs, 1e-12) ** 2, rtol=1e-13)
+    assert np.allclose(k.climb_angle, np.arctan2(np.abs(v[:, 2]), np.maximum(hs, 1e-300)), rtol=1e-15)
+    with pytest.raises(Exception, match="accelerations"):
+        _ = Kinematics(v).curvature
+    assert np.allclose(Kinematics(v).climb_angle, k.climb_angle)

@@ -143,8 +143,11 @@ def _jerk_ramp(x, J, A):
     """Speed (m/s) at distance x (m) from rest of a ramp at jerk J until the acceleration is A
     (v = J t^2 / 2, x = J t^3 / 6), then unbounded (the acceleration passes take over)."""
     x1 = A**3 / (6.0 * J**2)  # where the jerk phase ends
-    t = np.cbrt(6.0 * np.maximum(x, 0.0) / J)
-    return np.where(x < x1, 0.5 * J * t**2, 1e6)
+    out = np.full(np.shape(x), 1e6)
+    near = x < x1  # the few metres from rest (the cube root over every point cost 2 ms a flight)
+    t = np.cbrt(6.0 * np.maximum(x[near], 0.0) / J)
+    out[near] = 0.5 * J * t**2
+    return out
 
 
 def _passes(G_cap, tau, sp, c, a_t, G0, G1):
