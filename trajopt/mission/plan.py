@@ -437,10 +437,11 @@ def _stage_times(stages: dict, trajs: list, planning_s: float, jobs):
 
 def _band_windows(seg_bands, knots) -> list:
     """The altitude band in force over time, merged where it does not change."""
-    windows = []
-    for (lo, hi), a, b in zip(seg_bands, knots[:-1], knots[1:]):
-        if windows and (windows[-1].low, windows[-1].high) == (float(lo), float(hi)):
-            windows[-1] = BandWindow(windows[-1].t_start, float(b), windows[-1].low, windows[-1].high)
-        else:
-            windows.append(BandWindow(float(a), float(b), float(lo), float(hi)))
-    return windows
+    bands = np.asarray(seg_bands, float).reshape(-1, 2)
+    if not len(bands):
+        return []
+    knots = np.asarray(knots, float)
+    starts = np.flatnonzero(np.concatenate([[True], (bands[1:] != bands[:-1]).any(axis=1)]))
+    ends = np.append(starts[1:], len(bands))
+    return [BandWindow(float(knots[a]), float(knots[b]), float(bands[a, 0]), float(bands[a, 1]))
+            for a, b in zip(starts, ends)]
