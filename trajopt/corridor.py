@@ -16,7 +16,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from constraints.errors import InfeasibleError, InputError
-from constraints.jit import lazy_kernel
 from search import plan
 
 __all__ = ["Corridor", "build_corridor", "repair_path"]
@@ -36,64 +35,16 @@ class Corridor:
         return np.all((p >= b[:3] - tol) & (p <= b[3:] + tol), axis=1)
 
 
-def _cell_range(grid, a, b):
-    """Inclusive cell index ranges (3, 2) of the bounding box of the cells segment a-b meets,
-    or None when one of those cells is occupied (no line of sight: the supercover
-    :meth:`search.OccupancyGrid.line_of_sight` checks)."""
-    cells = grid.segment_cells(a, b, unique=False)  # the bounds need no sorting
-    if grid.occupied[cells[:, 0], cells[:, 1], cells[:, 2]].any():
-        return None
-    return np.stack([cells.min(axis=0), cells.max(axis=0)], axis=1)
-
-
 def _free(occ, r):
     return not occ[r[0, 0]:r[0, 1] + 1, r[1, 0]:r[1, 1] + 1, r[2, 0]:r[2, 1] + 1].any()
 
 
 def _grow(occ, r, kz_lo, kz_hi, max_cells):
-    """Grow the index box r (3, 2) one cell layer at a time on every face that stays free (each
-    face in turn, x low, x high, y low, ..., until none can grow), at most max_cells beyond r on
-    each side and within [kz_lo, kz_hi] vertically. Compiled (:func:`_grow_kernel`)."""
-    return _grow_kernel()(occ, np.ascontiguousarray(r, np.int64), int(kz_lo), int(kz_hi), int(max_cells))
+    """Grow the index box r (3, 2) one cell layer at a time on every face that stays free
+    (:func:`search.free_boxes.grow_box`)."""
+    from search.free_boxes import grow_box  # numba: compiled on first use
 
-
-def _grow_cells(occ, r0, kz_lo, kz_hi, max_cells):
-    """The face-by-face growth, compiled by numba on first use (cached on disk)."""
-    r = r0.copy()
-    lo_limit = r[:, 0] - max_cells
-    hi_limit = r[:, 1] + max_cells
-    grown = True
-    while grown:
-        grown = False
-        for axis in range(3):
-            for side in range(2):
-                c = r[axis, side] + (1 if side else -1)
-                lo_bound = kz_lo if axis == 2 else 0
-                hi_bound = kz_hi if axis == 2 else occ.shape[axis] - 1
-                if c < lo_bound or c > hi_bound or c < lo_limit[axis] or c > hi_limit[axis]:
-                    continue
-                # the slab of cells the face would take in
-                i0, i1 = (c, c) if axis == 0 else (r[0, 0], r[0, 1])
-                j0, j1 = (c, c) if axis == 1 else (r[1, 0], r[1, 1])
-                k0, k1 = (c, c) if axis == 2 else (r[2, 0], r[2, 1])
-                free = True
-                for i in range(i0, i1 + 1):
-                    for j in range(j0, j1 + 1):
-                        for k in range(k0, k1 + 1):
-                            if occ[i, j, k]:
-                                free = False
-                                break
-                        if not free:
-                            break
-                    if not free:
-                        break
-                if free:
-                    r[axis, side] = c
-                    grown = True
-    return r
-
-
-_grow_kernel = lazy_kernel(_grow_cells)
+    return grow_box(occ, np.ascontiguousarray(r, np.int64), int(kz_lo), int(kz_hi), int(max_cells))
 
 
 def build_corridor(grid, path, z_band=None, max_growth: float = 10.0) -> Corridor:
@@ -122,31 +73,32 @@ def build_corridor(grid, path, z_band=None, max_growth: float = 10.0) -> Corrido
         z = grid.origin[2] + (np.arange(nz) + 0.5) * res
         inside = np.flatnonzero((z >= z_band[0] - 0.5 * res) & (z <= z_band[1] + 0.5 * res))
         kz_lo, kz_hi = (int(inside[0]), int(inside[-1])) if len(inside) else (0, -1)
-    pts, boxes = [path[0]], []
-    stack = [(path[i], path[i + 1]) for i in range(len(path) - 1)][::-1]
-    while stack:
-        a, b = stack.pop()
-        r = _cell_range(grid, a, b)
-        if r is None:
-            raise InputError("path", f"segment {a.tolist()} -> {b.tolist()} is not in free space on the grid")
-        if not _free(occ, r):
-            if np.linalg.norm(b - a) < 1e-9:
-                raise InputError("path", f"point {a.tolist()} has no free cell around it")
-            m = 0.5 * (a + b)
-            stack.append((m, b))
-            stack.append((a, m))
-            continue
-        r = _grow(occ, r, min(kz_lo, r[2, 0]), max(kz_hi, r[2, 1]), max_cells)
-        lo = grid.origin + r[:, 0] * res
-        hi = grid.origin + (r[:, 1] + 1) * res
-        if grid.is_2d:
-            lo[2] = hi[2] = a[2]  # a 2-D map: the flight stays on its layer
-        elif z_band is not None:
-            lo[2] = max(lo[2], min(z_band[0], a[2], b[2]))
-            hi[2] = min(hi[2], max(z_band[1], a[2], b[2]))
-        boxes.append(np.concatenate([lo, hi]))
-        pts.append(b)
-    corridor = Corridor(np.array(pts), np.array(boxes))
+    from search.free_boxes import BLOCKED, FREE, free_boxes  # numba: compiled on first use
+
+    outside = np.flatnonzero(~grid.contains(path))
+    # the boxes of the segments before the first end outside the grid (that segment's error
+    # comes after theirs, as the segments are taken in order)
+    n_ok = len(path) if not len(outside) else max(int(outside[0]), 1)
+    status, ends, ranges, failing = free_boxes(occ, np.ascontiguousarray(path[:n_ok]), grid.origin.astype(float),
+                                               float(res), int(kz_lo), int(kz_hi), int(max_cells))
+    if status == BLOCKED:
+        raise InputError("path", f"segment {failing[0].tolist()} -> {failing[1].tolist()} is not in free space on the grid")
+    if status != FREE:
+        raise InputError("path", f"point {failing[0].tolist()} has no free cell around it")
+    if len(outside):
+        i = int(outside[0])
+        grid.world_to_cell(path[i], name=f"segment end {'p' if i == 0 else 'q'}")
+    pts = np.vstack([path[:1], ends])
+    lo = grid.origin + ranges[:, :, 0] * res
+    hi = grid.origin + (ranges[:, :, 1] + 1) * res
+    a, b = pts[:-1], pts[1:]
+    if grid.is_2d:
+        lo[:, 2] = hi[:, 2] = a[:, 2]  # a 2-D map: the flight stays on its layer
+    elif z_band is not None:
+        lo[:, 2] = np.maximum(lo[:, 2], np.minimum(np.minimum(z_band[0], a[:, 2]), b[:, 2]))
+        hi[:, 2] = np.minimum(hi[:, 2], np.maximum(np.maximum(z_band[1], a[:, 2]), b[:, 2]))
+    boxes = np.concatenate([lo, hi], axis=1)
+    corridor = Corridor(pts, boxes.reshape(-1, 6))
     _verify(grid, corridor)
     return corridor
 

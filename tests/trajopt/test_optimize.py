@@ -145,6 +145,74 @@ def test_the_pieces_of_a_long_tube_keep_their_stretch_and_the_flight_never_idles
     assert np.all(np.diff(first_leg) < 0)  # the knots run along the tube in order
 
 
+def _corridor_by_the_loop(grid, path, z_band, max_growth=10.0):
+    """The corridor the way docs/trajectories.md describes it, segment by segment in Python
+    (the supercover's cells, the split at the middle, the growth): the oracle of the compiled pass."""
+    from trajopt.corridor import _free, _grow
+
+    occ, res = grid.occupied, grid.resolution
+    z = grid.origin[2] + (np.arange(occ.shape[2]) + 0.5) * res
+    inside = np.flatnonzero((z >= z_band[0] - 0.5 * res) & (z <= z_band[1] + 0.5 * res))
+    kz_lo, kz_hi = int(inside[0]), int(inside[-1])
+    pts, boxes = [path[0]], []
+    stack = [(path[i], path[i + 1]) for i in range(len(path) - 1)][::-1]
+    while stack:
+        a, b = stack.pop()
+        cells = grid.segment_cells(a, b)
+        if occ[cells[:, 0], cells[:, 1], cells[:, 2]].any():
+            return None
+        r = np.stack([cells.min(axis=0), cells.max(axis=0)], axis=1)
+        if not _free(occ, r):
+            m = 0.5 * (a + b)
+            stack += [(m, b), (a, m)]
+            continue
+        r = _grow(occ, r, min(kz_lo, r[2, 0]), max(kz_hi, r[2, 1]), int(np.floor(max_growth / res)))
+        lo, hi = grid.origin + r[:, 0] * res, grid.origin + (r[:, 1] + 1) * res
+        lo[2] = max(lo[2], min(z_band[0], a[2], b[2]))
+        hi[2] = min(hi[2], max(z_band[1], a[2], b[2]))
+        boxes.append(np.concatenate([lo, hi]))
+        pts.append(b)
+    return np.array(pts), np.array(boxes)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_compiled_corridor_is_the_segment_by_segment_one(seed):
+    from search import OccupancyGrid
+    from trajopt.corridor import build_corridor
+
+    rng = np.random.default_rng(seed)
+    grid = OccupancyGrid(rng.random((24, 20, 6)) < 0.03, 0.5, origin=(-3.0, 1.0, 0.0))
+    free = grid.cell_to_world(np.argwhere(~grid.occupied))
+    band = (0.4, 2.6)
+    for _ in range(20):
+        path = free[rng.choice(len(free), size=int(rng.integers(2, 6)), replace=False)]
+        path = path + rng.uniform(-0.2, 0.2, path.shape)  # off the cell centres (and onto faces: rounding)
+        if rng.random() < 0.3:
+            path = np.round(path * 2) / 2  # on cell faces and edges
+        want = _corridor_by_the_loop(grid, path, band)
+        if want is None:
+            with pytest.raises(ValueError, match="not in free space"):
+                build_corridor(grid, path, band)
+            continue
+        got = build_corridor(grid, path, band)
+        assert np.array_equal(got.waypoints, want[0]) and np.array_equal(got.boxes, want[1])
+
+
+def test_a_corridor_names_the_segment_end_outside_the_world():
+    from search import OccupancyGrid
+    from trajopt.corridor import build_corridor
+
+    grid = OccupancyGrid(np.zeros((10, 10, 4), bool), 1.0)
+    with pytest.raises(ValueError, match="segment end q"):
+        build_corridor(grid, np.array([[1.0, 1, 1], [5, 5, 1], [12, 5, 1]]))
+    with pytest.raises(ValueError, match="segment end p"):
+        build_corridor(grid, np.array([[-1.0, 1, 1], [5, 5, 1]]))
+    blocked = np.zeros((10, 10, 4), bool)
+    blocked[3, :, :] = True
+    with pytest.raises(ValueError, match="not in free space"):  # the blocked segment comes before the end outside
+        build_corridor(OccupancyGrid(blocked, 1.0), np.array([[1.0, 1, 1], [5, 5, 1], [12, 5, 1]]))
+
+
 @pytest.mark.parametrize("seed", range(6))
 def test_a_grown_corridor_box_is_free_and_cannot_grow_on_any_face(seed):
     # the compiled face-by-face growth: the box covers free cells only, holds the box it grew
