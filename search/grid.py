@@ -419,6 +419,16 @@ class OccupancyGrid:
             raise InputError("radius", f"expected a number > 0, got {radius!r}")
         return max(1, int(np.floor(radius / self._res + 0.5)))
 
+    def __getstate__(self) -> dict:
+        # a grid sent to another process goes without its derived arrays (several times its
+        # own size): they are made there again, or found by content (:data:`SHARED_BYTES`)
+        return {**self.__dict__, "_cache": {}}
+
+    def __setstate__(self, state: dict):
+        self.__dict__.update(state)
+        for arr in (self._occ, self._origin):  # read-only again (an unpickled array is writeable)
+            arr.flags.writeable = False
+
     def cached(self, key, build):
         """A derived array of this (immutable) grid, built by ``build()`` on first use and kept
         with the grid: planners share the padded copy, the nearest-obstacle map, densities.

@@ -109,14 +109,38 @@ def test_the_mission_on_two_workers_is_the_mission_in_one_process(delivery_world
     assert np.array_equal(one.trajectory.durations, two.trajectory.durations)
     assert one.report == two.report and one.arrivals == two.arrivals
     # the flights' wall time is what the flights took; in one process they follow the search,
-    # on two workers they fly while the later domains are searched (their named stages summed
-    # over the workers); the rest of the time is still accounted for
-    outside = {m.workers: sum(v for k, v in m.stages.items() if k in ("inflate_s", "search_s", "corridor_s",
-                                                                      "mission_check_s")) for m in (one, two)}
+    # on two workers the legs are searched and the flights flown there (their named stages
+    # summed over the workers); the rest of the time is still accounted for
+    own = {m.workers: sum(v for k, v in m.stages.items() if k in ("inflate_s", "corridor_s", "mission_check_s"))
+           for m in (one, two)}
     for m in (one, two):
         assert 0 < m.stages["flights_s"] <= m.planning_time_s and m.stages["other_s"] >= -1e-9
-    assert outside[1] + one.stages["flights_s"] <= one.planning_time_s + 1e-9
-    assert outside[2] + two.stages["other_s"] <= two.planning_time_s + 1e-9
+        assert m.stages["search_s"] > 0
+    assert own[1] + one.stages["search_s"] + one.stages["flights_s"] <= one.planning_time_s + 1e-9
+    assert own[2] + two.stages["other_s"] <= two.planning_time_s + 1e-9
+
+
+def test_on_workers_each_domains_legs_are_wrapped_in_order(delivery_world, monkeypatch):
+    # the legs come back from the workers in any order; each domain's pieces are handed on from
+    # its first leg, in order, each leg starting where the one before ended
+    import trajopt.mission.plan as plan
+
+    calls = []
+    original = plan._wrap
+
+    def wrap(m, grids, kind, names, route, out):
+        calls.append((kind.value, tuple(names)))
+        return original(m, grids, kind, names, route, out)
+
+    monkeypatch.setattr(plan, "_wrap", wrap)
+    two = plan_mission(delivery_world, workers=2)
+    outdoor = [c[1] for c in calls if c[0] == "outdoor"]
+    assert [n for n, _ in outdoor] == ["takeoff", *two.route] and outdoor[-1][1] == "takeoff"
+    assert [c[1] for c in calls if c[0] == "indoor"] in ([("start", "indoor_goal"), ("indoor_goal", "start")],
+                                                          [("indoor_goal", "start"), ("start", "indoor_goal")])
+    legs = two.legs
+    for a, b in zip(legs[:-1], legs[1:]):
+        assert np.array_equal(a.path[-1], b.path[0])
 
 
 def test_each_flight_is_handed_over_as_soon_as_its_legs_are_searched(delivery_world):
@@ -144,3 +168,18 @@ def test_the_command_refuses_a_bad_worker_count(tmp_path):
     out = subprocess.run([sys.executable, "-m", "trajopt.solve", str(ROOT / "examples" / "delivery.json"), "--workers",
                           "0", "-o", str(tmp_path / "t.json")], capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 2 and "--workers" in out.stderr and not (tmp_path / "t.json").exists()
+
+
+def test_a_legs_search_error_on_the_workers_is_the_one_of_one_process(delivery_world):
+    # a delivery point inside a building: the outdoor leg's search fails on a worker, and the
+    # caller gets the same exception (class, message, the point it names) as in one process
+    boxes = delivery_world.domain("outdoor").boxes
+    inside = next(b for b in boxes if b[5] > 12.0)
+    centre = [float((inside[0] + inside[3]) / 2) + 1.0, float((inside[1] + inside[4]) / 2) + 1.0, 11.0]
+    errors = []
+    for workers in (1, 2):
+        with pytest.raises(Exception) as e:
+            plan_mission(delivery_world, deliveries=[centre], workers=workers)
+        errors.append(e.value)
+    assert type(errors[0]) is type(errors[1]) and str(errors[0]) == str(errors[1])
+    assert "inside an obstacle" in str(errors[1]) and "outdoor" in str(errors[1])

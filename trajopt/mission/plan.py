@@ -48,6 +48,7 @@ class _Mission:
     route: list
     obstacles: np.ndarray
     stages: dict = field(default_factory=dict)
+    search_wait_s: float = 0.0  # on workers: the time spent waiting for the legs' searches
 
     @property
     def bands(self) -> dict:
@@ -70,9 +71,9 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
     under 2 s).
     time_limit_s: stop cleanly (``constraints.TimeLimitError``, naming the stage) once planning
     has taken that long.
-    workers: the rest-to-rest flights are planned on this many worker processes
-    (:mod:`trajopt.mission.workers`; an int, or "auto" for one per CPU); 1, the default, plans
-    them in this process. The result is the same for any number of workers.
+    workers: the legs are searched and the rest-to-rest flights planned on this many worker
+    processes (:mod:`trajopt.mission.workers`; an int, or "auto" for one per CPU); 1, the
+    default, plans them in this process. The result is the same for any number of workers.
     Raises ``search.NoPathError`` or :class:`InfeasibleError` when the mission cannot be flown,
     :class:`InputError` for bad input.
     """
@@ -116,7 +117,10 @@ def _plan_mission(world, limits, options, planner, deliveries, dt_check, method,
                     cost=[sum(len(chain[i][0].boxes) for i in flights[f]) for f in ready])
 
     try:
-        search_legs(m, planner, searched)
+        if workers > 1:
+            _search_on_workers(m, planner, searched, workers)
+        else:
+            search_legs(m, planner, searched)
     except BaseException:
         jobs.cancel()
         raise
@@ -200,19 +204,17 @@ def search_legs(m: _Mission, planner, searched=None) -> tuple[list, list, list]:
     indoors out, outdoors (take-off -> the deliveries -> take-off), indoors back.
     searched(k, pieces): called for domain k (0, 1, 2) each time one more of its legs is
     searched, with its pieces so far (so a flight can start before its domain's last leg is)."""
-    t0 = time.perf_counter()
-    radius = m.limits.inflation_radius
-    grids = {d: m.world.domain(d).grid.inflate(radius) for d in ("indoor", "outdoor")}
-    m.stages.update(inflate_s=time.perf_counter() - t0, search_s=0.0, corridor_s=0.0)
-    outdoor_names = ["takeoff", *m.route_names, "takeoff"]
-    parts = [(LegKind.INDOOR, [m.start, m.indoor_goal], ["start", "indoor_goal"]),
-             (LegKind.OUTDOOR, [m.takeoff, *m.route, m.takeoff], outdoor_names),
-             (LegKind.INDOOR, [m.indoor_goal, m.start], ["indoor_goal", "start"])]
-    out = [None] * len(parts)
+    grids, parts = _search_setup(m)
+    out = [[] for _ in parts]
     for k in SEARCH_ORDER:
         kind, pts, names = parts[k]
-        on_leg = None if searched is None else (lambda pieces, k=k: searched(k, pieces))
-        out[k] = _search_domain(m, grids, kind, pts, names, planner, on_leg)
+        for i in range(len(pts) - 1):
+            route, seconds = search_leg(grids[kind.value], pts[i:i + 2], m.limits.with_band(m.bands[kind.value]),
+                                        planner, names[i:i + 2], kind.value)
+            m.stages["search_s"] += seconds
+            _wrap(m, grids, kind, names[i:i + 2], route, out[k])
+            if searched is not None:
+                searched(k, list(out[k]))
     return tuple(out)
 
 
@@ -222,35 +224,78 @@ def search_legs(m: _Mission, planner, searched=None) -> tuple[list, list, list]:
 SEARCH_ORDER = (0, 2, 1)
 
 
-def _search_domain(m: _Mission, grids, kind: LegKind, pts, names, planner, on_leg=None) -> list:
-    """The (Corridor, Leg) pieces of one domain's legs, searched one leg at a time (a leg's
-    search does not depend on the others'); on_leg(pieces so far) after each."""
-    domain = kind.value
-    band = m.bands[domain]
-    t_domain = time.perf_counter()
-    out = []
-    for k in range(len(pts) - 1):
-        ts = time.perf_counter()
-        try:
-            route = search_path(grids[domain], pts[k:k + 2], m.limits.with_band(band), planner, names=names[k:k + 2])
-        except NoPathError as e:
-            raise e.within(domain) from None
-        except (InputError, UnreachablePointError) as e:
-            raise e if e.path[:1] == ("planner",) else e.within(domain) from None
-        m.stages["search_s"] += time.perf_counter() - ts
-        tc = time.perf_counter()
-        path = route.path
-        if out:  # a leg starts exactly where the one before ended (the planner's own rounding of the point)
-            path = path.copy()
-            path[0] = out[-1][1].path[-1]
-        corridor = build_corridor(grids[domain], path, band)
-        leg = Leg(kind, names[k], names[k + 1], path, route.legs[0].time_s, route.legs[0].nodes_expanded)
-        out.append((corridor, leg))
-        m.stages["corridor_s"] += time.perf_counter() - tc
-        if on_leg is not None:
-            on_leg(list(out))
-    log.debug("mission: %s legs searched and wrapped in %.3f s", domain, time.perf_counter() - t_domain)
-    return out
+def _search_setup(m: _Mission):
+    """The domains' inflated grids and the legs' (kind, points, names) of each domain."""
+    t0 = time.perf_counter()
+    radius = m.limits.inflation_radius
+    grids = {d: m.world.domain(d).grid.inflate(radius) for d in ("indoor", "outdoor")}
+    m.stages.update(inflate_s=time.perf_counter() - t0, search_s=0.0, corridor_s=0.0)
+    outdoor_names = ["takeoff", *m.route_names, "takeoff"]
+    parts = [(LegKind.INDOOR, [m.start, m.indoor_goal], ["start", "indoor_goal"]),
+             (LegKind.OUTDOOR, [m.takeoff, *m.route, m.takeoff], outdoor_names),
+             (LegKind.INDOOR, [m.indoor_goal, m.start], ["indoor_goal", "start"])]
+    return grids, parts
+
+
+def search_leg(grid, pts, limits: Limits, planner, names, domain: str):
+    """One leg's search on its domain's inflated grid (a worker's job, or the loop's): (the
+    :class:`~trajopt.route.Route`, its seconds); errors name the domain."""
+    ts = time.perf_counter()
+    try:
+        route = search_path(grid, pts, limits, planner, names=names)
+    except NoPathError as e:
+        raise e.within(domain) from None
+    except (InputError, UnreachablePointError) as e:
+        raise e if e.path[:1] == ("planner",) else e.within(domain) from None
+    return route, time.perf_counter() - ts
+
+
+def _wrap(m: _Mission, grids, kind: LegKind, names, route, out: list):
+    """A searched leg as a (Corridor, Leg) piece after the domain's pieces so far (out), whose
+    last it starts exactly where it ends (the planner's own rounding of the point)."""
+    tc = time.perf_counter()
+    path = route.path
+    if out:
+        path = path.copy()
+        path[0] = out[-1][1].path[-1]
+    corridor = build_corridor(grids[kind.value], path, m.bands[kind.value])
+    out.append((corridor, Leg(kind, names[0], names[1], path, route.legs[0].time_s, route.legs[0].nodes_expanded)))
+    m.stages["corridor_s"] += time.perf_counter() - tc
+
+
+def _search_on_workers(m: _Mission, planner, searched, workers: int):
+    """The legs searched on the worker processes, every leg at once (each leg's search is
+    independent of the others'): as each comes back, the legs of its domain that are searched in
+    order from the first are wrapped in corridors here and handed to searched(k, pieces), which
+    starts their flights on the same workers."""
+    grids, parts = _search_setup(m)
+    calls, where = [], []
+    for k in SEARCH_ORDER:
+        kind, pts, names = parts[k]
+        for i in range(len(pts) - 1):
+            calls.append((grids[kind.value], pts[i:i + 2], m.limits.with_band(m.bands[kind.value]), planner,
+                          names[i:i + 2], kind.value))
+            where.append((k, i))
+    jobs = Jobs(search_leg, workers)
+    jobs.submit(calls)
+    searched(0, [])  # the columns' flights need no search: they start after the searches, at once
+    routes = [[None] * (len(p[1]) - 1) for p in parts]
+    out = [[] for _ in parts]
+    for j, (route, seconds) in jobs.completed():
+        k, i = where[j]
+        routes[k][i] = route
+        m.stages["search_s"] += seconds
+        kind, _, names = parts[k]
+        grown = False
+        while len(out[k]) < len(routes[k]) and routes[k][len(out[k])] is not None:
+            n = len(out[k])
+            _wrap(m, grids, kind, names[n:n + 2], routes[k][n], out[k])
+            grown = True
+        if grown:
+            searched(k, list(out[k]))
+    m.search_wait_s = jobs.wait_s
+    log.debug("mission: the legs searched on %d workers", workers)
+    return tuple(out)
 
 
 def boundary_pieces(m: _Mission) -> tuple:
@@ -387,7 +432,7 @@ def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0:
     m.stages["mission_check_s"] = time.perf_counter() - tc
     planning_s = time.perf_counter() - t0
     workers = 1 if jobs is None else jobs.workers
-    _stage_times(m.stages, [fl.trajectory for fl in flown], planning_s, jobs)
+    _stage_times(m.stages, [fl.trajectory for fl in flown], planning_s, jobs, m.search_wait_s)
     joined.timings = {"planning": planning_s}
     if not joined.report.ok:
         failed = joined.report.failed()
@@ -415,23 +460,25 @@ def mission_report(joined: Trajectory, reports: list, starts: list, cons: list, 
     return report
 
 
-def _stage_times(stages: dict, trajs: list, planning_s: float, jobs):
+def _stage_times(stages: dict, trajs: list, planning_s: float, jobs, search_wait_s: float = 0.0):
     """Where the planning time went, from what each flight's optimiser recorded (s);
     ``flights_s`` is the flights' wall time (from the first flight's start to the last one's
-    end). On more than one worker the flights fly while the later domains are searched, and
-    their stages (qp, toppra, time map, retime other) are summed over the workers, so they add
-    up to more than ``flights_s``; ``other_s`` is then the wall time outside the named stages
-    and the wait for the last flights."""
+    end). On more than one worker the legs are searched and the flights flown on the workers,
+    each flight as soon as its legs are searched, and the search's and the flights' stages
+    (search, qp, toppra, time map, retime other) are summed over the workers, so they add up to
+    more than the wall time; ``other_s`` is then the planning process's own time outside the
+    named stages and the waits for the searches (search_wait_s) and the last flights."""
     total = {k: sum(t.timings.get(k, 0.0) for t in trajs) for k in ("qp", "nlp", "toppra", "time_map", "retime")}
     outside = sum(stages.values())  # inflate, search, corridor, mission check
+    serial = jobs is None or jobs.workers <= 1
+    own = outside if serial else outside - stages.get("search_s", 0.0) + search_wait_s  # this process's wall time
     stages["qp_s"] = total["qp"]
     if total["toppra"]:  # only where a re-solve needed toppra's timing
         stages["toppra_s"] = total["toppra"]
     stages["time_map_s"] = total["time_map"]
     stages["retime_other_s"] = total["retime"] - total["toppra"] - total["time_map"]
     inside = sum(stages.values()) - outside
-    serial = jobs is None or jobs.workers <= 1
-    stages["other_s"] = planning_s - outside - (inside if serial else jobs.wait_s)
+    stages["other_s"] = planning_s - own - (inside if serial else jobs.wait_s)
     stages["flights_s"] = math.nan if jobs is None else jobs.span_s
 
 

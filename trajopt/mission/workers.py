@@ -1,7 +1,10 @@
-"""The flights of a mission planned in parallel: each rest-to-rest flight is independent of the
-others once its legs are searched, so they run on a persistent pool of worker processes, each
-started as soon as its legs are (:class:`Jobs`): the first flights fly while the planning
-process searches the next domain.
+"""The mission planned in parallel: each leg's search is independent of the others', and each
+rest-to-rest flight is independent of the others once its legs are searched, so both run on a
+persistent pool of worker processes (:class:`Jobs`): every leg's search is handed over at once,
+then each flight as soon as its legs are back (:meth:`Jobs.completed`), while the planning
+process only wraps the legs in corridors, hands the flights over and joins them. (Searching in
+the planning process beside two flying workers put three busy processes on two CPUs: the
+searches took 119 ms instead of 56 and the mission 0.145-0.167 s; on the workers, 0.125 s.)
 
 Processes, not threads: a flight is mostly short numpy calls and Clarabel's solve, which hold
 the GIL. The pool is made on first use and kept for the next plan (a fresh worker costs the
@@ -20,7 +23,7 @@ import multiprocessing
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 
 from constraints import InputError, check_time
@@ -126,6 +129,38 @@ class Jobs:
         for f in self.futures:
             if f is not None:
                 f.cancel()
+
+    def completed(self):
+        """(index, fn(*args)) for each call as it finishes, in the order they finish (on one
+        worker: in the order handed over, each run when it is asked for); a failed call raises
+        its exception here, the others cancelled."""
+        if self.t_first is None:
+            self.t_first = time.perf_counter()
+        if self.workers <= 1:
+            for i, args in enumerate(self.jobs):
+                yield i, self.fn(*args)
+            return
+        index = {f: i for i, f in enumerate(self.futures)}
+        try:
+            done = as_completed(self.futures)
+            while True:
+                t0 = time.perf_counter()
+                f = next(done, None)
+                self.wait_s += time.perf_counter() - t0  # the caller's wait, not its own work between
+                if f is None:
+                    break
+                res = f.result()
+                if res[0] == "error":
+                    self.cancel()
+                    _raise(*res)
+                yield index[f], res[1]
+        except BrokenProcessPool:
+            _POOL.pop(self.workers, None)
+            check_time()
+            raise RuntimeError(f"a worker process of the mission died ({self.workers} workers)") from None
+        except BaseException:
+            self.cancel()
+            raise
 
     def results(self) -> list:
         """[fn(*args) for every call, in the order handed over]; the first call to fail (in
