@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from constraints import (
-    Altitude, InfeasibleError, InputError, Kinematics, Limits, NoPathError, UnreachablePointError, check_time,
+    Altitude, InfeasibleError, InputError, Kinematics, Limits, NoPathError, Report, UnreachablePointError, check_time,
     from_limits, merged, time_limit,
 )
 
@@ -343,6 +343,8 @@ class _Flown:
     exempt: list
     visit: list
     pieces: list
+    band_checks: list = field(default_factory=list)  # each domain's altitude band on the flight's samples
+    band_s: float = 0.0  # the time that check took
 
 
 #: the joints at which a flight passes from one piece into the next without being held to the
@@ -386,7 +388,11 @@ def fly(m: _Mission, pieces: list, dt_check: float, method: str) -> _Flown:
         raise InfeasibleError(f"flight {name}: too long to check every {dt_check:g} s ({e}); check the limits "
                               "(a tiny speed bound, such as ascent_speed_max, makes a very long flight)",
                               failed=["duration"]) from None
-    return _Flown(name, traj, band_rows, kinds, exempt, visit, pieces)
+    tb = time.perf_counter()
+    # each domain's band on the flight's own samples (the flight was checked against their union)
+    piece_bands = np.repeat(np.array(band_rows, float).reshape(-1, 2), np.diff(np.asarray(traj.knot_map)), axis=0)
+    bands = Altitude(None, None, piece_bands, traj.knots).check(traj.sample_with_knots(dt_check, "p"))
+    return _Flown(name, traj, band_rows, kinds, exempt, visit, pieces, bands, time.perf_counter() - tb)
 
 
 def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0: float, hover_after: list,
@@ -426,13 +432,14 @@ def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0:
                        climb_exempt=columns, bands=np.array(seg_bands))
     check_time("mission check")
     tc = time.perf_counter()
-    joined.report = mission_report(joined, [fl.trajectory.report for fl in flown], [f.t_start for f in flight_rows],
-                                   cons, seg_bands, dt_check)
+    joined.report = mission_report([fl.trajectory.report for fl in flown], [fl.band_checks for fl in flown],
+                                   [f.t_start for f in flight_rows], cons)
     joined.corridor = np.array(seg_boxes)
-    m.stages["mission_check_s"] = time.perf_counter() - tc
+    m.stages["mission_check_s"] = time.perf_counter() - tc + sum(fl.band_s for fl in flown)
     planning_s = time.perf_counter() - t0
     workers = 1 if jobs is None else jobs.workers
-    _stage_times(m.stages, [fl.trajectory for fl in flown], planning_s, jobs, m.search_wait_s)
+    _stage_times(m.stages, [fl.trajectory for fl in flown], planning_s, jobs, m.search_wait_s,
+                 sum(fl.band_s for fl in flown))
     joined.timings = {"planning": planning_s}
     if not joined.report.ok:
         failed = joined.report.failed()
@@ -446,32 +453,37 @@ def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0:
                          m.options, m.wide, workers=workers)
 
 
-def mission_report(joined: Trajectory, reports: list, starts: list, cons: list, seg_bands: list, dt_check: float):
+def mission_report(reports: list, band_checks: list, starts: list, cons: list):
     """The report of every bound on the whole mission, checked once per flight: each flight was
     checked on its own dense samples (every dt_check s and every knot) against the same
     limits, obstacles, corridor and columns, so the mission's worst values are the flights'
     worst (:func:`constraints.merged`; the range adds up, the hovers are at rest at a flight's
-    end). What a flight was not checked against is checked here on the joined positions: the
-    altitude band of each domain (a flight is checked against their union)."""
+    end). A flight is checked against the union of the domains' altitude bands; the rows of
+    each domain's own band come from band_checks, each flight's :class:`~constraints.Altitude`
+    checks of its samples against the band of each of its segments (made by :func:`fly`, on
+    the worker that flew it)."""
     report = merged(reports, starts, cons)
-    bands = Altitude(None, None, np.array(seg_bands), joined.knots)
-    for c in bands.check(joined.sample_with_knots(dt_check, "p")):
+    bands = merged([Report(b) for b in band_checks], starts, [c for c in cons if isinstance(c, Altitude)])
+    for c in bands.values():
         report[c.name] = c
     return report
 
 
-def _stage_times(stages: dict, trajs: list, planning_s: float, jobs, search_wait_s: float = 0.0):
+def _stage_times(stages: dict, trajs: list, planning_s: float, jobs, search_wait_s: float = 0.0, band_s: float = 0.0):
     """Where the planning time went, from what each flight's optimiser recorded (s);
     ``flights_s`` is the flights' wall time (from the first flight's start to the last one's
     end). On more than one worker the legs are searched and the flights flown on the workers,
     each flight as soon as its legs are searched, and the search's and the flights' stages
     (search, qp, toppra, time map, retime other) are summed over the workers, so they add up to
     more than the wall time; ``other_s`` is then the planning process's own time outside the
-    named stages and the waits for the searches (search_wait_s) and the last flights."""
+    named stages and the waits for the searches (search_wait_s) and the last flights. The
+    mission check counts the flights' checks of their domains' bands (band_s, made where the
+    flight was flown)."""
     total = {k: sum(t.timings.get(k, 0.0) for t in trajs) for k in ("qp", "nlp", "toppra", "time_map", "retime")}
     outside = sum(stages.values())  # inflate, search, corridor, mission check
     serial = jobs is None or jobs.workers <= 1
-    own = outside if serial else outside - stages.get("search_s", 0.0) + search_wait_s  # this process's wall time
+    # this process's own wall time (on workers, the search and the flights' band checks ran there)
+    own = outside if serial else outside - stages.get("search_s", 0.0) - band_s + search_wait_s
     stages["qp_s"] = total["qp"]
     if total["toppra"]:  # only where a re-solve needed toppra's timing
         stages["toppra_s"] = total["toppra"]
