@@ -183,3 +183,43 @@ def test_a_legs_search_error_on_the_workers_is_the_one_of_one_process(delivery_w
         errors.append(e.value)
     assert type(errors[0]) is type(errors[1]) and str(errors[0]) == str(errors[1])
     assert "inside an obstacle" in str(errors[1]) and "outdoor" in str(errors[1])
+
+
+def _after(seconds, kind):
+    time.sleep(seconds)
+    return _fails(kind)
+
+
+def test_the_scheduler_starts_the_most_urgent_ready_call_first():
+    from trajopt.mission.workers import Scheduler
+
+    sched = Scheduler(2)
+    # two slow calls hold both workers (and the spare slot) while the rest wait in the scheduler
+    for k, pause in enumerate((0.3, 0.3, 0.3)):
+        sched.submit(("hold", k), _after, (pause, "fine"), priority=(0, k), order=(0, k))
+    for k, urgency in enumerate((5, 1, 3, 2, 4)):
+        sched.submit(("call", k), time.perf_counter, (), priority=(1, urgency), order=(1, k))
+    done = []
+    while (item := sched.next_done()) is not None:
+        done.append(item)
+    calls = sorted((t, tag[1]) for tag, t in done if tag[0] == "call")
+    # each call returns the time it ran at: the ready ones ran by urgency, not as handed over
+    assert [k for _, k in calls] == [1, 3, 2, 4, 0]
+    assert sched.span_s >= 0.3 and 0 <= sched.wait_s <= sched.span_s
+
+
+def test_the_scheduler_raises_the_first_failure_in_order_not_the_first_to_come():
+    from trajopt.mission.workers import Scheduler
+
+    sched = Scheduler(2)
+    sched.submit("slow failure", _after, (0.3, "input"), priority=0, order=1)
+    sched.submit("quick failure", _after, (0.0, "infeasible"), priority=0, order=2)
+    sched.submit("fine", _after, (0.0, "fine"), priority=1, order=0)
+    sched.submit("dropped", _after, (0.0, "fine"), priority=2, order=3)  # after a failure in order: not run
+    got = []
+    with pytest.raises(InputError, match="v_max"):
+        while (item := sched.next_done()) is not None:
+            got.append(item[0])
+    assert got == ["fine"]
+    sched.submit("late", _after, (0.0, "fine"), priority=0, order=5)  # nothing after the failure is taken
+    assert not sched.ready and not sched.running

@@ -24,7 +24,7 @@ from ..trajectory import Trajectory
 from .boundary import boundary_box
 from .options import MissionOptions
 from .result import BandWindow, Flight, Junction, Leg, LegKind, MissionResult
-from .workers import Jobs, resolve_workers
+from .workers import Jobs, Scheduler, resolve_workers
 
 __all__ = ["plan_mission", "validate", "search_legs", "boundary_pieces", "split_flights", "fly", "join_and_check"]
 
@@ -48,7 +48,6 @@ class _Mission:
     route: list
     obstacles: np.ndarray
     stages: dict = field(default_factory=dict)
-    search_wait_s: float = 0.0  # on workers: the time spent waiting for the legs' searches
 
     @property
     def bands(self) -> dict:
@@ -101,32 +100,23 @@ def _plan_mission(world, limits, options, planner, deliveries, dt_check, method,
     columns = {i_exit, i_exit + 1, i_descent - 1, i_descent} if m.options.vertical_columns else set()
     flights = split_flights(list(range(len(chain))), at_delivery | columns)  # of chain indices
     hover_after = [k < len(flights) - 1 and flights[k][-1] in at_delivery for k in range(len(flights))]
-    # a worker needs what a flight reads, not the world's grids
-    carried = m if workers <= 1 else replace(m, world=None, stages={})
-    jobs, submitted = Jobs(fly, workers), []  # flight indices in the order handed over
-
     firsts = (0, i_exit + 2, i_descent + 2)  # where each domain's pieces sit in the chain
+    if workers > 1:
+        flown, jobs = _on_workers(m, planner, chain, flights, firsts, dt_check, method, workers)
+    else:
+        jobs, submitted = Jobs(fly, workers), []  # flight indices in the order handed over
 
-    def searched(k: int, pieces: list):
-        # each flight starts as soon as its pieces are searched: on more than one worker the
-        # flights fly while the next domain is searched
-        chain[firsts[k]:firsts[k] + len(pieces)] = pieces
-        ready = [f for f in range(len(flights)) if f not in submitted and all(chain[i] is not None for i in flights[f])]
-        submitted.extend(ready)
-        jobs.submit([(carried, [chain[i] for i in flights[f]], dt_check, method) for f in ready],
-                    cost=[sum(len(chain[i][0].boxes) for i in flights[f]) for f in ready])
+        def searched(k: int, pieces: list):
+            # each flight is handed over as soon as its pieces are searched
+            chain[firsts[k]:firsts[k] + len(pieces)] = pieces
+            ready = [f for f in range(len(flights)) if f not in submitted and all(chain[i] is not None for i in flights[f])]
+            submitted.extend(ready)
+            jobs.submit([(m, [chain[i] for i in flights[f]], dt_check, method) for f in ready])
 
-    try:
-        if workers > 1:
-            _search_on_workers(m, planner, searched, workers)
-        else:
-            search_legs(m, planner, searched)
-    except BaseException:
-        jobs.cancel()
-        raise
-    # the flights were handed over in the order their pieces were searched; back to the chain's
-    flown = dict(zip(submitted, jobs.results()))
-    flown = [flown[f] for f in range(len(flights))]
+        search_legs(m, planner, searched)
+        # the flights were handed over in the order their pieces were searched; back to the chain's
+        flown = dict(zip(submitted, jobs.results()))
+        flown = [flown[f] for f in range(len(flights))]
     flights = [[chain[i] for i in fl] for fl in flights]
     return join_and_check(m, flights, flown, dt_check, t0, hover_after, jobs)
 
@@ -263,39 +253,69 @@ def _wrap(m: _Mission, grids, kind: LegKind, names, route, out: list):
     m.stages["corridor_s"] += time.perf_counter() - tc
 
 
-def _search_on_workers(m: _Mission, planner, searched, workers: int):
-    """The legs searched on the worker processes, every leg at once (each leg's search is
-    independent of the others'): as each comes back, the legs of its domain that are searched in
-    order from the first are wrapped in corridors here and handed to searched(k, pieces), which
-    starts their flights on the same workers."""
+def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple, dt_check: float, method: str,
+                workers: int):
+    """The legs searched and the flights flown on the worker processes
+    (:class:`~trajopt.mission.workers.Scheduler`): every leg's search at once (each is
+    independent of the others), then each flight as soon as its legs are back, the longest
+    first (:func:`_flight_cost`). This process only wraps the legs in corridors, in order within
+    each domain (each leg starts where the one before ended), and hands the flights over.
+    Returns (the flights' results in chain order, the scheduler)."""
     grids, parts = _search_setup(m)
-    calls, where = [], []
-    for k in SEARCH_ORDER:
+    carried = replace(m, world=None, stages={})  # a worker needs what a flight reads, not the world's grids
+    sched = Scheduler(workers)
+    where = []
+    for k in SEARCH_ORDER:  # the searches first: they unlock the flights
         kind, pts, names = parts[k]
         for i in range(len(pts) - 1):
-            calls.append((grids[kind.value], pts[i:i + 2], m.limits.with_band(m.bands[kind.value]), planner,
-                          names[i:i + 2], kind.value))
+            sched.submit(("search", len(where)), search_leg,
+                         (grids[kind.value], pts[i:i + 2], m.limits.with_band(m.bands[kind.value]), planner,
+                          names[i:i + 2], kind.value), priority=(0, len(where)), order=(0, len(where)))
             where.append((k, i))
-    jobs = Jobs(search_leg, workers)
-    jobs.submit(calls)
-    searched(0, [])  # the columns' flights need no search: they start after the searches, at once
     routes = [[None] * (len(p[1]) - 1) for p in parts]
     out = [[] for _ in parts]
-    for j, (route, seconds) in jobs.completed():
-        k, i = where[j]
-        routes[k][i] = route
-        m.stages["search_s"] += seconds
-        kind, _, names = parts[k]
-        grown = False
-        while len(out[k]) < len(routes[k]) and routes[k][len(out[k])] is not None:
-            n = len(out[k])
-            _wrap(m, grids, kind, names[n:n + 2], routes[k][n], out[k])
-            grown = True
-        if grown:
-            searched(k, list(out[k]))
-    m.search_wait_s = jobs.wait_s
-    log.debug("mission: the legs searched on %d workers", workers)
-    return tuple(out)
+    flown, started = {}, set()
+
+    def hand_over():  # every flight whose pieces are all searched (at first: the columns')
+        for f in range(len(flights)):
+            if f not in started and all(chain[i] is not None for i in flights[f]):
+                started.add(f)
+                pieces = [chain[i] for i in flights[f]]
+                sched.submit(("flight", f), fly, (carried, pieces, dt_check, method),
+                             priority=(1, -_flight_cost(pieces), f), order=(1, f))
+
+    try:
+        hand_over()
+        while (done := sched.next_done()) is not None:
+            (what, j), result = done
+            if what == "flight":
+                flown[j] = result
+                continue
+            k, i = where[j]
+            route, seconds = result
+            routes[k][i] = route
+            m.stages["search_s"] += seconds
+            kind, _, names = parts[k]
+            n0 = len(out[k])
+            while len(out[k]) < len(routes[k]) and routes[k][len(out[k])] is not None:
+                n = len(out[k])
+                _wrap(m, grids, kind, names[n:n + 2], routes[k][n], out[k])
+            if len(out[k]) > n0:
+                chain[firsts[k]:firsts[k] + len(out[k])] = out[k]
+                hand_over()
+    except BaseException:  # this process's own error (a corridor, the time limit): stop the workers' calls
+        sched.cancel()
+        raise
+    log.debug("mission: searched and flown on %d workers in %.3f s", workers, sched.span_s)
+    return [flown[f] for f in range(len(flights))], sched
+
+
+def _flight_cost(pieces: list) -> float:
+    """About the milliseconds a flight takes to plan (to start the longest first): its work grows
+    with its length (the time map and the checks read it every 0.02 s) and with its segments
+    (the QP's pieces): on the mission, 153 m and 36 segments 14 ms, 1374 m and 3 segments 24 ms."""
+    length = sum(float(np.linalg.norm(np.diff(leg.path, axis=0), axis=1).sum()) for _, leg in pieces)
+    return length / 60.0 + sum(len(c.boxes) for c, _ in pieces) / 3.0
 
 
 def boundary_pieces(m: _Mission) -> tuple:
@@ -438,8 +458,7 @@ def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0:
     m.stages["mission_check_s"] = time.perf_counter() - tc + sum(fl.band_s for fl in flown)
     planning_s = time.perf_counter() - t0
     workers = 1 if jobs is None else jobs.workers
-    _stage_times(m.stages, [fl.trajectory for fl in flown], planning_s, jobs, m.search_wait_s,
-                 sum(fl.band_s for fl in flown))
+    _stage_times(m.stages, [fl.trajectory for fl in flown], planning_s, jobs, sum(fl.band_s for fl in flown))
     joined.timings = {"planning": planning_s}
     if not joined.report.ok:
         failed = joined.report.failed()
@@ -469,21 +488,21 @@ def mission_report(reports: list, band_checks: list, starts: list, cons: list):
     return report
 
 
-def _stage_times(stages: dict, trajs: list, planning_s: float, jobs, search_wait_s: float = 0.0, band_s: float = 0.0):
+def _stage_times(stages: dict, trajs: list, planning_s: float, jobs, band_s: float = 0.0):
     """Where the planning time went, from what each flight's optimiser recorded (s);
     ``flights_s`` is the flights' wall time (from the first flight's start to the last one's
     end). On more than one worker the legs are searched and the flights flown on the workers,
     each flight as soon as its legs are searched, and the search's and the flights' stages
     (search, qp, toppra, time map, retime other) are summed over the workers, so they add up to
     more than the wall time; ``other_s`` is then the planning process's own time outside the
-    named stages and the waits for the searches (search_wait_s) and the last flights. The
+    named stages and its waits for the workers (``jobs.wait_s``). The
     mission check counts the flights' checks of their domains' bands (band_s, made where the
     flight was flown)."""
     total = {k: sum(t.timings.get(k, 0.0) for t in trajs) for k in ("qp", "nlp", "toppra", "time_map", "retime")}
     outside = sum(stages.values())  # inflate, search, corridor, mission check
     serial = jobs is None or jobs.workers <= 1
     # this process's own wall time (on workers, the search and the flights' band checks ran there)
-    own = outside if serial else outside - stages.get("search_s", 0.0) - band_s + search_wait_s
+    own = outside if serial else outside - stages.get("search_s", 0.0) - band_s
     stages["qp_s"] = total["qp"]
     if total["toppra"]:  # only where a re-solve needed toppra's timing
         stages["toppra_s"] = total["toppra"]

@@ -1,8 +1,8 @@
 """The mission planned in parallel: each leg's search is independent of the others', and each
 rest-to-rest flight is independent of the others once its legs are searched, so both run on a
-persistent pool of worker processes (:class:`Jobs`): every leg's search is handed over at once,
-then each flight as soon as its legs are back (:meth:`Jobs.completed`), while the planning
-process only wraps the legs in corridors, hands the flights over and joins them. (Searching in
+persistent pool of worker processes (:class:`Scheduler`): every leg's search is handed over at
+once, then each flight as soon as its legs are back, the longest ready one first, while the
+planning process only wraps the legs in corridors, hands the flights over and joins them. (Searching in
 the planning process beside two flying workers put three busy processes on two CPUs: the
 searches took 119 ms instead of 56 and the mission 0.145-0.167 s; on the workers, 0.125 s.)
 
@@ -18,18 +18,19 @@ same numbers wherever it runs, so the result does not depend on the number of wo
 from __future__ import annotations
 
 import atexit
+import heapq
 import logging
 import multiprocessing
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
 from constraints import InputError, check_time
 from constraints.budget import CAPS, budget_state, within_budget
 
-__all__ = ["resolve_workers", "run_all", "Jobs", "shutdown"]
+__all__ = ["resolve_workers", "run_all", "Jobs", "Scheduler", "shutdown"]
 
 log = logging.getLogger(__name__)
 
@@ -130,38 +131,6 @@ class Jobs:
             if f is not None:
                 f.cancel()
 
-    def completed(self):
-        """(index, fn(*args)) for each call as it finishes, in the order they finish (on one
-        worker: in the order handed over, each run when it is asked for); a failed call raises
-        its exception here, the others cancelled."""
-        if self.t_first is None:
-            self.t_first = time.perf_counter()
-        if self.workers <= 1:
-            for i, args in enumerate(self.jobs):
-                yield i, self.fn(*args)
-            return
-        index = {f: i for i, f in enumerate(self.futures)}
-        try:
-            done = as_completed(self.futures)
-            while True:
-                t0 = time.perf_counter()
-                f = next(done, None)
-                self.wait_s += time.perf_counter() - t0  # the caller's wait, not its own work between
-                if f is None:
-                    break
-                res = f.result()
-                if res[0] == "error":
-                    self.cancel()
-                    _raise(*res)
-                yield index[f], res[1]
-        except BrokenProcessPool:
-            _POOL.pop(self.workers, None)
-            check_time()
-            raise RuntimeError(f"a worker process of the mission died ({self.workers} workers)") from None
-        except BaseException:
-            self.cancel()
-            raise
-
     def results(self) -> list:
         """[fn(*args) for every call, in the order handed over]; the first call to fail (in
         that order) raises its exception here, the others finished or cancelled."""
@@ -188,6 +157,87 @@ class Jobs:
                 self.cancel()
                 _raise(*res)
         return [res[1] for res in out]
+
+
+#: calls handed to the pool beyond one per worker: the pool starts calls in the order it gets
+#: them, so the scheduler keeps the rest and hands over the most costly ready one when a worker
+#: frees up; one spare, so that a worker does not wait for this process between two calls
+SPARE_CALLS = 1
+
+
+class Scheduler:
+    """Calls of several functions on the worker pool, the most urgent ready call first.
+
+    :meth:`submit` takes a call with its ``priority`` (the smallest first: what unlocks more
+    work, then the longest) and its ``order`` (where it stands in the loop the calls replace);
+    :meth:`next_done` returns (tag, result) of each call as it finishes, handing the pool the
+    next calls as workers free up. When calls fail, the calls after the first failure in
+    ``order`` are dropped, the ones before it run on, and the first failure in ``order`` is
+    raised once nothing else runs: the error a loop over the calls in that order would raise.
+    ``span_s`` is the wall time from the first call's start to the last result, ``wait_s``
+    the part of it :meth:`next_done` waited."""
+
+    def __init__(self, workers: int):
+        self.workers = workers
+        self.state = budget_state()
+        self.ready: list = []  # heap of (priority, count, order, tag, fn, args)
+        self.running: dict = {}  # future -> (order, tag)
+        self.failure = None  # (order, error record) of the first failure in order
+        self.count = 0
+        self.t_first = None
+        self.span_s = self.wait_s = 0.0
+
+    def submit(self, tag, fn, args: tuple, priority, order):
+        if self.failure is not None and order > self.failure[0]:
+            return  # after the first failure in order: a loop would not have come to it
+        if self.t_first is None:
+            self.t_first = time.perf_counter()
+        heapq.heappush(self.ready, (priority, self.count, order, tag, fn, args))
+        self.count += 1
+        self._fill()
+
+    def _fill(self):
+        pool = _pool(self.workers)
+        while self.ready and len(self.running) < self.workers + SPARE_CALLS:
+            _, _, order, tag, fn, args = heapq.heappop(self.ready)
+            self.running[pool.submit(_call, fn, args, self.state)] = (order, tag)
+
+    def cancel(self):
+        """Drop the calls not yet started (after an error of the caller's own)."""
+        self.ready.clear()
+        for f in self.running:
+            f.cancel()
+
+    def next_done(self):
+        """(tag, result) of the next call to finish, or None when every call has (then the
+        first failure in order, if any, is raised)."""
+        try:
+            while self.running:
+                t0 = time.perf_counter()
+                done, _ = wait(list(self.running), return_when=FIRST_COMPLETED)
+                self.wait_s += time.perf_counter() - t0
+                f = min(done, key=lambda g: self.running[g][0])  # of several, the first in order
+                order, tag = self.running.pop(f)
+                res = f.result()
+                if res[0] == "error":
+                    if self.failure is None or order < self.failure[0]:
+                        self.failure = (order, res)
+                    self.ready = [r for r in self.ready if r[2] < order]
+                    heapq.heapify(self.ready)
+                self._fill()
+                if res[0] == "ok":
+                    self.span_s = time.perf_counter() - self.t_first
+                    return tag, res[1]
+        except BrokenProcessPool:  # a worker died (killed, out of memory): a new pool next time
+            _POOL.pop(self.workers, None)
+            check_time()
+            raise RuntimeError(f"a worker process of the mission died ({self.workers} workers)") from None
+        except BaseException:  # an interrupt or the time limit's timer in this process: stop the rest
+            self.cancel()
+            raise
+        if self.failure is not None:
+            _raise(*self.failure[1])
+        return None
 
 
 def run_all(fn, jobs: list, workers: int = 1, cost=None) -> list:
