@@ -178,3 +178,38 @@ def test_the_smoothing_near_the_ends_is_the_whole_flights_arc_length_average(n, 
     b = b * b * (3.0 - 2.0 * b)
     whole = np.minimum((b * S_t + (1.0 - b) * S_x) / w, G)
     assert np.allclose(_smooth(G, tau, sp, smooth_s, ramp_m), whole, rtol=1e-12, atol=0.0)
+
+
+@pytest.mark.parametrize("alpha", [0.93, 0.999, 1.0])
+def test_stretched_samples_are_the_stretched_trajectorys_own(alpha):
+    # the report after a shrink reads the time map's samples, scaled: they must be what the
+    # shrunk trajectory gives at those times, every knot at its own knot time
+    from trajopt.timing.stretch import stretched_samples
+
+    tr = _base([[0, 0, 5], [30, 10, 8], [45, 40, 12], [20, 60, 12]])
+    s = tr.sample_with_knots(0.02)
+    out = tr.retimed(tr.durations * alpha)
+    got = stretched_samples(s, alpha, tr.knots, out.knots)
+    assert np.all(np.isin(out.knots, got["t"])) and np.all(np.diff(got["t"]) > 0)
+    assert np.diff(got["t"]).max() <= 0.02 + 1e-12
+    for k, d in zip("pvaj", range(4)):
+        want = out.evaluate(got["t"], d)
+        assert np.allclose(got[k], want, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(want).max())), k
+
+
+def test_a_shrunk_time_map_is_reported_on_its_own_samples_as_on_fresh_ones():
+    from trajopt.timing.stretch import BETWEEN_SAMPLES, fit_time, report_of, stretch_need
+
+    tr = _base([[0, 0, 5], [40, 0, 5], [40, 40, 12], [80, 40, 12]])
+    tm = time_map(tr, LIM)
+    s = tm.trajectory.sample_with_knots(0.02)
+    worst = float(stretch_need(s, LIM).max())
+    assert worst < 1.0  # the map leaves its margin: the stretch shrinks it
+    reused = fit_time(tm.trajectory, LIM, None, None, (), 0.02, worst_need=worst, samples=s)
+    fresh = fit_time(tm.trajectory, LIM, None, None, (), 0.02, worst_need=worst)
+    assert reused[2] == fresh[2] and np.array_equal(reused[0].durations, fresh[0].durations)
+    again = report_of(reused[0], LIM, None, None, (), 0.02)[0]
+    assert list(reused[1]) == list(again)
+    for name, c in again.items():
+        assert reused[1][name].ok == c.ok
+        assert reused[1][name].worst == pytest.approx(c.worst, rel=BETWEEN_SAMPLES, abs=1e-9), name

@@ -137,8 +137,9 @@ class _Fitter:
         self.limits, self.obstacles, self.dt_check, self.stretch = limits, obstacles, dt_check, stretch
         self.dropped: list[str] = []  # candidates whose stretch made them too long to check
 
-    def __call__(self, tr, corridor, exempt, knot_map, retiming, worst_need=None) -> Candidate:
-        fitted = fit_time(tr, self.limits, self.obstacles, corridor, exempt, self.dt_check, self.stretch, worst_need)
+    def __call__(self, tr, corridor, exempt, knot_map, retiming, worst_need=None, samples=None) -> Candidate:
+        fitted = fit_time(tr, self.limits, self.obstacles, corridor, exempt, self.dt_check, self.stretch, worst_need,
+                          samples)
         if fitted is None:
             self.dropped.append(retiming.value)
             return None
@@ -154,8 +155,10 @@ def _time_mapped(traj, limits, corridor, climb_exempt, z_band, dt_check, fit, no
         notes.append("time map: no result (a piece leaves its box, or the map folds)")
         return None
     out = tm.trajectory
-    # the time map checked its result on the same samples: its worst need is the stretch's
-    c = fit(out, out.corridor, out.climb_exempt, out.knot_map, Retiming.TIME_MAP, tm.worst_need)
+    # the time map checked its result on the same samples: its worst need is the stretch's, and
+    # its samples, scaled, the report's
+    c = fit(out, out.corridor, out.climb_exempt, out.knot_map, Retiming.TIME_MAP, tm.worst_need, tm.samples)
+    tm.samples = None  # not kept with the result
     if c is None:
         return None
     c.trajectory.timings["time_map"] = tm.time_s

@@ -18,7 +18,8 @@ from constraints.kinematics import slow_speed
 
 from ..trajectory import MAX_SAMPLES, Trajectory
 
-__all__ = ["BETWEEN_SAMPLES", "stretch_need", "stretch_bounds", "required_stretch", "stretch_of", "segment_need", "report_of", "fit_time"]
+__all__ = ["BETWEEN_SAMPLES", "stretch_need", "stretch_bounds", "required_stretch", "stretch_of", "segment_need", "report_of",
+           "stretched_samples", "fit_time"]
 
 
 def stretch_need(s, limits, climb_exempt_times=()) -> np.ndarray:
@@ -78,23 +79,40 @@ def segment_need(traj: Trajectory, limits, climb_exempt=(), dt: float = 0.02) ->
     return np.maximum.reduceat(need, np.concatenate([[0], np.cumsum(n)[:-1]]))
 
 
-def report_of(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: float):
+def report_of(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: float, samples=None):
     """The report of traj under every bound of the limits (corridor boxes per segment,
-    exempt segments of an ascent column), on samples every dt_check s with every knot."""
+    exempt segments of an ascent column), on samples every dt_check s with every knot (or on
+    ``samples`` of traj, at most dt_check s apart with every knot, when given)."""
     times = [(traj.knots[i], traj.knots[i + 1]) for i in exempt]
     cons = from_limits(limits, boxes=obstacles, corridor=corridor, knots=traj.knots, climb_exempt=times)
-    return check(traj.sample_with_knots(dt_check), cons), cons
+    return check(traj.sample_with_knots(dt_check) if samples is None else samples, cons), cons
+
+
+def stretched_samples(samples: dict, alpha: float, knots, stretched_knots) -> dict:
+    """The samples (t, p, v, a, j) of a trajectory with these knots (each one of the samples'
+    times), as those of the same trajectory stretched uniformly by alpha (whose knots are
+    stretched_knots): times alpha t (each knot at its stretched knot time exactly),
+    velocities / alpha, accelerations / alpha^2, jerks / alpha^3, positions the same."""
+    at_knot = np.searchsorted(samples["t"], knots)
+    t = samples["t"] * alpha
+    t[at_knot] = stretched_knots
+    return {"t": t, "p": samples["p"], "v": samples["v"] / alpha, "a": samples["a"] / alpha**2,
+            "j": samples["j"] / alpha**3}
 
 
 def fit_time(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: float, stretch: bool = True,
-             worst_need: float | None = None):
+             worst_need: float | None = None, samples: dict | None = None):
     """traj stretched (or shrunk) uniformly just enough for its samples, a little more while a
     bound a stretch can help still fails (the samples moved): (trajectory, report, alpha);
     None when the stretch would make a flight too long to check (more than MAX_SAMPLES samples).
     stretch=False: traj as it is (alpha 1), checked; a flight from a moving state keeps its
     timing at that end. worst_need: the worst :func:`stretch_need` of traj's samples every
     dt_check s with every knot (exempt as here), when the caller has it (the time map computes
-    it for the trajectory it returns); otherwise it is computed."""
+    it for the trajectory it returns); otherwise it is computed. samples: those samples
+    (t, p, v, a, j), when the caller has them: where the stretch shrinks (alpha <= 1), the
+    report is read on them, stretched (:func:`stretched_samples`: at most dt_check s apart, with
+    every knot), instead of sampling the result again; a stretch that lengthens would space
+    them wider than dt_check, so it samples anew."""
     if not stretch:
         out = traj.retimed(traj.durations)
         return out, report_of(out, limits, obstacles, corridor, exempt, dt_check)[0], 1.0
@@ -109,7 +127,9 @@ def fit_time(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: fl
         if traj.duration * alpha / dt_check > MAX_SAMPLES:  # slower than any flight that can be checked
             return None
         out = traj.retimed(traj.durations * alpha)
-        rep, cons = report_of(out, limits, obstacles, corridor, exempt, dt_check)
+        reuse = samples is not None and alpha <= 1.0
+        rep, cons = report_of(out, limits, obstacles, corridor, exempt, dt_check,
+                              stretched_samples(samples, alpha, traj.knots, out.knots) if reuse else None)
         helped = set(time_dependent(cons)) | {"curvature", "climb_angle"}
         if not helped & set(rep.failed()):
             break

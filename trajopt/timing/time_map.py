@@ -95,6 +95,7 @@ class TimeMapResult:
     worst_need: float
     time_s: float
     unsmoothed_s: float  # the profile's duration before smoothing
+    samples: dict | None = None  # the trajectory's samples its worst need was read on (every dt_check s, every knot)
 
     def summary(self) -> dict:
         return {"pieces": self.trajectory.n_segments, "rounds": self.rounds, "worst_need": self.worst_need,
@@ -314,10 +315,10 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
             return best
         out, t_of = built
         times = [(out.knots[i], out.knots[i + 1]) for i in out.climb_exempt]
-        s = out.sample_with_knots(dt_check, "vaj")  # what the stretch needs read
+        s = out.sample_with_knots(dt_check)  # what the stretch needs read (and the report, after the stretch)
         need = stretch_need(s, limits, times)
         worst = float(need.max())
-        result = TimeMapResult(out, k - discarded, worst, time.perf_counter() - t_start, unsmoothed)
+        result = TimeMapResult(out, k - discarded, worst, time.perf_counter() - t_start, unsmoothed, s)
         if best is None or _better(out.duration, worst, best, any(moving)):
             best = result
         improved = mode_best is None or _better(out.duration, worst, mode_best, any(moving))
