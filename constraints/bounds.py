@@ -77,7 +77,7 @@ def time_dependent(constraints) -> list[str]:
 
 def check(samples, constraints) -> Report:
     """Run every constraint's check over the samples into one :class:`Report`."""
-    rows, shared = [], SharedSamples(samples)
+    rows, shared = [], samples if isinstance(samples, SharedSamples) else SharedSamples(samples)
     for c in constraints:
         rows.extend(c.check(shared))
     return Report(rows)

@@ -76,6 +76,8 @@ def corner_pace(judging_speed: float = JUDGING_SPEED) -> float:
 (_SPEED, _HSPEED, _CLIMB, _CROSS0, _CROSS1, _CROSS2, _CROSS_NORM, _ALONG, _TANGENTIAL, _LATERAL, _CURVATURE,
  _HEADING_Z, _HEADING) = range(13)
 _ROWS_V, _ROWS = _CLIMB + 1, _HEADING + 1  # the rows from v alone, all rows
+#: each row's power of 1 / alpha under a uniform time stretch by alpha (v / alpha, a / alpha^2)
+_STRETCH_POWERS = np.array([1, 1, 0, 3, 3, 3, 3, 2, 2, 2, 0, 3, 1], float)
 
 
 def _kinematics_pass(v, a, with_a, out):
@@ -219,6 +221,21 @@ class Kinematics:
     def climb_angle(self) -> np.ndarray:
         """gamma = atan(|v_z| / |v_xy|), rad (Eq. 12)."""
         return self._rows[_CLIMB]
+
+    def stretched(self, alpha: float, v=None, a=None) -> "Kinematics":
+        """The kinematics of the same samples after a uniform time stretch by alpha (velocities
+        / alpha, accelerations / alpha^2): each quantity scaled by its power of alpha (speeds
+        alpha^-1, v x a alpha^-3, accelerations alpha^-2, heading rate alpha^-1; the curvature and
+        the climb angle do not change), not computed again. At a standstill (|v| <= 1e-9 m/s,
+        where nothing is judged) the branch taken is the unstretched one's. v, a: the stretched
+        samples, when the caller has them."""
+        if v is None:
+            v, a = self.v / alpha, None if self._a is None else self._a / alpha**2
+        out = Kinematics(v, a)
+        rows = self._rows
+        powers = _STRETCH_POWERS[:len(rows)]
+        out.__dict__["_rows"] = rows * (float(alpha) ** -powers)[:, None]
+        return out
 
     def swing_angle(self, g: float = G) -> np.ndarray:
         """atan(|v_xy| |d psi / dt| / g), rad: the sideways pull a turn puts on a slung load (a

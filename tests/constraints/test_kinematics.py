@@ -121,3 +121,17 @@ def test_the_compiled_pass_against_numpy_on_random_samples():
     with pytest.raises(Exception, match="accelerations"):
         _ = Kinematics(v).curvature
     assert np.allclose(Kinematics(v).climb_angle, k.climb_angle)
+
+
+@pytest.mark.parametrize("alpha", [0.9, 1.0, 1.3])
+def test_stretched_kinematics_are_those_of_the_stretched_samples(alpha):
+    rng = np.random.default_rng(4)
+    v, a = rng.normal(size=(300, 3)), rng.normal(size=(300, 3))
+    k = Kinematics(v, a)
+    _ = k.speed  # computed, then scaled
+    got, want = k.stretched(alpha), Kinematics(v / alpha, a / alpha**2)
+    for name in ("speed", "horizontal_speed", "climb_angle", "cross_norm", "along_path_acceleration",
+                 "tangential_acceleration", "lateral_acceleration", "curvature", "heading_rate", "heading_rate_signed"):
+        assert np.allclose(getattr(got, name), getattr(want, name), rtol=1e-12, atol=1e-14), name
+    assert np.allclose(got.cross, want.cross, rtol=1e-12, atol=1e-14)
+    assert np.array_equal(got.moving, want.moving)

@@ -11,10 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 from constraints import (
-    Acceleration, AscentAcceleration, AscentSpeed, ClimbAngle, Curvature, HeadingRate, Jerk, Kinematics,
-    LateralAcceleration, Speed, check, from_limits, time_dependent,
+    Acceleration, AscentAcceleration, AscentSpeed, ClimbAngle, Curvature, HeadingRate, Jerk, LateralAcceleration, Speed, check, from_limits, time_dependent,
 )
-from constraints.kinematics import slow_speed
+from constraints.kinematics import SharedSamples, kinematics_of, slow_speed
 
 from ..trajectory import MAX_SAMPLES, Trajectory
 
@@ -26,7 +25,7 @@ def stretch_need(s, limits, climb_exempt_times=()) -> np.ndarray:
     """(n,) per sample: the uniform stretch alpha that sample needs (see
     :func:`required_stretch`); below 1 where it has room to spare. Each bound says what it
     needs (``bound.stretch_need``)."""
-    kin = Kinematics(s["v"], s["a"])
+    kin = kinematics_of(s)
     slow = slow_speed()
     needs = [b.stretch_need(s, kin, slow) for b in stretch_bounds(limits, climb_exempt_times)]
     return np.maximum.reduce([n for n in needs if n is not None])
@@ -96,8 +95,10 @@ def stretched_samples(samples: dict, alpha: float, knots, stretched_knots) -> di
     at_knot = np.searchsorted(samples["t"], knots)
     t = samples["t"] * alpha
     t[at_knot] = stretched_knots
-    return {"t": t, "p": samples["p"], "v": samples["v"] / alpha, "a": samples["a"] / alpha**2,
-            "j": samples["j"] / alpha**3}
+    out = SharedSamples(t=t, p=samples["p"], v=samples["v"] / alpha, a=samples["a"] / alpha**2, j=samples["j"] / alpha**3)
+    if isinstance(samples, SharedSamples) and "kinematics" in samples.__dict__:  # read already: scaled, not computed
+        out.__dict__["kinematics"] = samples.kinematics.stretched(alpha, out["v"], out["a"])
+    return out
 
 
 def fit_time(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: float, stretch: bool = True,

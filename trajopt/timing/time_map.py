@@ -44,7 +44,7 @@ from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
 
 from constraints import InfeasibleError, Kinematics, check_time
 from constraints.jit import lazy_kernel
-from constraints.kinematics import corner_pace
+from constraints.kinematics import SharedSamples, corner_pace
 
 from ..corridor import hull_inside
 from ..trajectory import MAX_SAMPLES, Method, Trajectory, falling_factorial
@@ -315,7 +315,8 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
             return best
         out, t_of = built
         times = [(out.knots[i], out.knots[i + 1]) for i in out.climb_exempt]
-        s = out.sample_with_knots(dt_check)  # what the stretch needs read (and the report, after the stretch)
+        # what the stretch needs read (and the report, after the stretch: with their kinematics)
+        s = SharedSamples(out.sample_with_knots(dt_check))
         need = stretch_need(s, limits, times)
         worst = float(need.max())
         result = TimeMapResult(out, k - discarded, worst, time.perf_counter() - t_start, unsmoothed, s)
