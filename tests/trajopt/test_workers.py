@@ -116,7 +116,9 @@ def test_the_mission_on_two_workers_is_the_mission_in_one_process(delivery_world
     for m in (one, two):
         assert 0 < m.stages["flights_s"] <= m.planning_time_s and m.stages["other_s"] >= -1e-9
         assert m.stages["search_s"] > 0
-    assert own[1] + one.stages["search_s"] + one.stages["flights_s"] <= one.planning_time_s + 1e-9
+    # (in one process the flights' span holds their band checks, a part of the mission check)
+    assert one.stages["inflate_s"] + one.stages["corridor_s"] + one.stages["search_s"] + one.stages["flights_s"] \
+        <= one.planning_time_s + 1e-9
     assert own[2] + two.stages["other_s"] <= two.planning_time_s + 1e-9
 
 

@@ -434,7 +434,7 @@ def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0:
             if prev_kind is not None and fl.kinds[i] != prev_kind:  # within a flight or where one meets the next
                 junctions.append(Junction(f"{prev_kind} -> {fl.kinds[i]}", float(knots[km[i]])))
             prev_kind = fl.kinds[i]
-        seg_boxes.extend(traj.corridor)
+        seg_boxes.append(np.asarray(traj.corridor, float).reshape(-1, 6))
         for (_, leg), k in zip(fl.pieces, fl.visit[1:]):
             arrivals.setdefault(leg.end, []).append(float(knots[km[k]]))
         trajs.append(traj)
@@ -444,17 +444,18 @@ def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0:
             trajs.append(Trajectory.hover(traj.position([traj.duration])[0], m.options.hover_s))
             p = trajs[-1].waypoints[0]
             seg_bands.append(m.options.outdoor_band)
-            seg_boxes.append(np.concatenate([p, p]))
+            seg_boxes.append(np.concatenate([p, p])[None])
             t_offset += m.options.hover_s
     arrivals.setdefault("start", []).insert(0, 0.0)
     joined = Trajectory.joined(trajs)
-    cons = from_limits(m.wide, boxes=m.obstacles, corridor=np.array(seg_boxes), knots=joined.knots,
+    seg_boxes = np.concatenate(seg_boxes)
+    cons = from_limits(m.wide, boxes=m.obstacles, corridor=seg_boxes, knots=joined.knots,
                        climb_exempt=columns, bands=np.array(seg_bands))
     check_time("mission check")
     tc = time.perf_counter()
     joined.report = mission_report([fl.trajectory.report for fl in flown], [fl.band_checks for fl in flown],
                                    [f.t_start for f in flight_rows], cons)
-    joined.corridor = np.array(seg_boxes)
+    joined.corridor = seg_boxes.copy()
     m.stages["mission_check_s"] = time.perf_counter() - tc + sum(fl.band_s for fl in flown)
     planning_s = time.perf_counter() - t0
     workers = 1 if jobs is None else jobs.workers

@@ -104,13 +104,12 @@ class TimeMapResult:
 
 def _grid(traj, dtau):
     """Dense parameter values (every knot included) and each one's segment."""
-    parts, seg = [], []
-    for i in range(traj.n_segments):
-        n = max(8, int(math.ceil(traj.durations[i] / dtau)))
-        parts.append(traj.knots[i] + np.arange(n) / n * traj.durations[i])
-        seg.append(np.full(n, i))
-    tau = np.concatenate(parts + [[traj.duration]])
-    seg = np.concatenate(seg + [[traj.n_segments - 1]])
+    T, knots = traj.durations, traj.knots
+    n = np.maximum(8, np.ceil(T / dtau).astype(np.int64))
+    seg = np.repeat(np.arange(traj.n_segments), n)
+    j = np.arange(len(seg)) - np.repeat(np.cumsum(n) - n, n)  # 0 .. n - 1 within each segment
+    tau = np.append(knots[seg] + j / n[seg] * T[seg], traj.duration)
+    seg = np.append(seg, traj.n_segments - 1)
     keep = np.concatenate([[True], np.diff(tau) > 1e-12 * max(1.0, traj.duration)])  # a tiny segment
     return tau[keep], seg[keep]
 
