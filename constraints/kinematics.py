@@ -222,19 +222,24 @@ class Kinematics:
         """gamma = atan(|v_z| / |v_xy|), rad (Eq. 12)."""
         return self._rows[_CLIMB]
 
-    def stretched(self, alpha: float, v=None, a=None) -> "Kinematics":
+    def stretched(self, alpha: float, v=None, a=None, in_place: bool = False) -> "Kinematics":
         """The kinematics of the same samples after a uniform time stretch by alpha (velocities
         / alpha, accelerations / alpha^2): each quantity scaled by its power of alpha (speeds
         alpha^-1, v x a alpha^-3, accelerations alpha^-2, heading rate alpha^-1; the curvature and
         the climb angle do not change), not computed again. At a standstill (|v| <= 1e-9 m/s,
         where nothing is judged) the branch taken is the unstretched one's. v, a: the stretched
-        samples, when the caller has them."""
+        samples, when the caller has them; in_place: scale this one's quantities themselves (it
+        is not to be read again)."""
         if v is None:
             v, a = self.v / alpha, None if self._a is None else self._a / alpha**2
         out = Kinematics(v, a)
         rows = self._rows
-        powers = _STRETCH_POWERS[:len(rows)]
-        out.__dict__["_rows"] = rows * (float(alpha) ** -powers)[:, None]
+        factors = (float(alpha) ** -_STRETCH_POWERS[:len(rows)])[:, None]
+        if in_place:
+            rows *= factors
+        else:
+            rows = rows * factors
+        out.__dict__["_rows"] = rows
         return out
 
     def swing_angle(self, g: float = G) -> np.ndarray:

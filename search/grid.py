@@ -48,9 +48,16 @@ BYTES_PER_CELL = 24
 #: across grids, the least recently used dropped first: a replan on the same map skips the
 #: nearest-obstacle transform, the density filter and the padded and summed copies (17 ms
 #: of the delivery mission's 0.24 s warm plan)
-SHARED_BYTES = 256 * 2**20
-_SHARED: OrderedDict = OrderedDict()  # (content key, key) -> array
+SHARED_BYTES = 64 * 2**20
+_SHARED: OrderedDict = OrderedDict()  # (content key, key) -> array (or a tuple of arrays)
 _SHARED_LOCK = threading.Lock()
+
+
+def _nbytes(value) -> int:
+    """The bytes of an array, or of the arrays in a tuple or list (the padded copy's three)."""
+    if isinstance(value, (tuple, list)):
+        return sum(_nbytes(v) for v in value)
+    return int(getattr(value, "nbytes", 0))
 
 
 def _shared(content: tuple, key, build):
@@ -61,14 +68,13 @@ def _shared(content: tuple, key, build):
             _SHARED.move_to_end((content, key))
             return hit
     value = build()
-    size = int(getattr(value, "nbytes", 0))
-    if size <= SHARED_BYTES:
+    if _nbytes(value) <= SHARED_BYTES:
         with _SHARED_LOCK:
             _SHARED[(content, key)] = value
-            total = sum(int(getattr(v, "nbytes", 0)) for v in _SHARED.values())
+            total = sum(_nbytes(v) for v in _SHARED.values())
             while total > SHARED_BYTES:
                 _, old = _SHARED.popitem(last=False)
-                total -= int(getattr(old, "nbytes", 0))
+                total -= _nbytes(old)
     return value
 
 
@@ -137,6 +143,7 @@ class OccupancyGrid:
         self._boxes: np.ndarray | None = None
         self._inflation = 0.0
         self._cache: dict = {}
+        self._content: tuple | None = None  # the key of its derived arrays by content
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -426,8 +433,10 @@ class OccupancyGrid:
 
     def __setstate__(self, state: dict):
         self.__dict__.update(state)
-        for arr in (self._occ, self._origin):  # read-only again (an unpickled array is writeable)
-            arr.flags.writeable = False
+        self.__dict__.setdefault("_content", None)
+        for arr in (self._occ, self._origin, self._boxes):  # read-only again (an unpickled array is writeable)
+            if arr is not None:
+                arr.flags.writeable = False
 
     def cached(self, key, build):
         """A derived array of this (immutable) grid, built by ``build()`` on first use and kept
@@ -441,10 +450,10 @@ class OccupancyGrid:
         return self._cache[key]
 
     def _content_key(self) -> tuple:
-        if "content" not in self._cache:  # 0.02-0.1 ms on the mission's 50 000-cell grids
+        if self._content is None:  # 0.02-0.1 ms on the mission's 50 000-cell grids
             digest = hashlib.blake2b(np.packbits(self._occ).data, digest_size=16).digest()
-            self._cache["content"] = (self._occ.shape, self._res, tuple(self._origin.tolist()), digest)
-        return self._cache["content"]
+            self._content = (self._occ.shape, self._res, tuple(self._origin.tolist()), digest)
+        return self._content
 
     def _integral(self) -> np.ndarray:
         def build():

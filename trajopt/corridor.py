@@ -75,7 +75,9 @@ def build_corridor(grid, path, z_band=None, max_growth: float = 10.0) -> Corrido
         kz_lo, kz_hi = (int(inside[0]), int(inside[-1])) if len(inside) else (0, -1)
     from search.free_boxes import BLOCKED, FREE, free_boxes  # numba: compiled on first use
 
-    outside = np.flatnonzero(~grid.contains(path))
+    inside = np.isfinite(path).all(axis=1)
+    inside[inside] = grid.contains(path[inside])
+    outside = np.flatnonzero(~inside)
     # the boxes of the segments before the first end outside the grid (that segment's error
     # comes after theirs, as the segments are taken in order)
     n_ok = len(path) if not len(outside) else max(int(outside[0]), 1)
@@ -85,9 +87,12 @@ def build_corridor(grid, path, z_band=None, max_growth: float = 10.0) -> Corrido
         raise InputError("path", f"segment {failing[0].tolist()} -> {failing[1].tolist()} is not in free space on the grid")
     if status != FREE:
         raise InputError("path", f"point {failing[0].tolist()} has no free cell around it")
-    if len(outside):
+    if len(outside):  # named as the grid names a segment's end (on a 2-D map at its layer's height)
         i = int(outside[0])
-        grid.world_to_cell(path[i], name=f"segment end {'p' if i == 0 else 'q'}")
+        end = path[i].copy()
+        if grid.is_2d and np.isfinite(end[2]):
+            end[2] = grid.origin[2] + 0.5 * res
+        grid.world_to_cell(end, name=f"segment end {'p' if i == 0 else 'q'}")
     pts = np.vstack([path[:1], ends])
     lo = grid.origin + ranges[:, :, 0] * res
     hi = grid.origin + (ranges[:, :, 1] + 1) * res

@@ -135,3 +135,14 @@ def test_stretched_kinematics_are_those_of_the_stretched_samples(alpha):
         assert np.allclose(getattr(got, name), getattr(want, name), rtol=1e-12, atol=1e-14), name
     assert np.allclose(got.cross, want.cross, rtol=1e-12, atol=1e-14)
     assert np.array_equal(got.moving, want.moving)
+
+
+def test_the_stretch_powers_are_the_bounds_time_powers():
+    # one rule: a bound's value scales under a uniform stretch as alpha^-time_power
+    from constraints import Acceleration, HeadingRate, LateralAcceleration, Speed
+    from constraints import kinematics as K
+
+    for bound, row in ((Speed(1), K._SPEED), (Acceleration(1), K._TANGENTIAL), (LateralAcceleration(1), K._LATERAL),
+                       (HeadingRate(1), K._HEADING)):
+        assert K._STRETCH_POWERS[row] == bound.time_power, type(bound).__name__
+    assert K._STRETCH_POWERS[K._CURVATURE] == K._STRETCH_POWERS[K._CLIMB] == 0  # properties of the curve

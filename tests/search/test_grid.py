@@ -311,3 +311,32 @@ def test_shared_derived_arrays_stay_within_their_bytes(monkeypatch):
     # the oldest went first; a grid keeps its own arrays whatever the shared store dropped
     assert all(key[0] != grids[0]._content_key() for key in grid_module._SHARED)
     assert grids[0].clearance_map() is grids[0].clearance_map()
+
+
+def test_the_shared_store_counts_the_arrays_of_a_tuple(monkeypatch):
+    # the padded copy the A* kernels read is a tuple of three arrays: it counts in full
+    import search.grid as grid_module
+    from search.astar import padded
+
+    monkeypatch.setattr(grid_module, "_SHARED", grid_module.OrderedDict())
+    g = OccupancyGrid(np.zeros((30, 30, 3), bool), 1.0)
+    value = g.cached("padded", lambda: padded(g.occupied))
+    assert grid_module._nbytes(value) == sum(v.nbytes for v in value) > 32 * 32 * 5
+    monkeypatch.setattr(grid_module, "SHARED_BYTES", grid_module._nbytes(value) + 10)
+    for k in range(3):  # other maps' padded copies push the oldest out
+        other = OccupancyGrid(np.eye(30, dtype=bool)[:, :, None].repeat(3, axis=2) & (k >= 0), 1.0, origin=(k, 0, 0))
+        other.cached("padded", lambda: padded(other.occupied))
+    assert sum(grid_module._nbytes(v) for v in grid_module._SHARED.values()) <= grid_module.SHARED_BYTES
+    assert len(grid_module._SHARED) == 1
+
+
+def test_a_pickled_grid_is_read_only_and_leaves_its_derived_arrays_behind():
+    import pickle
+
+    g = OccupancyGrid.from_boxes((10, 10, 4), 1.0, [[2, 2, 0, 4, 4, 3]])
+    g.clearance_map()
+    h = pickle.loads(pickle.dumps(g))
+    assert h._cache == {} and np.array_equal(h.occupied, g.occupied)
+    for arr in (h.occupied, h.origin, h.boxes):
+        assert not arr.flags.writeable
+    assert np.array_equal(h.clearance_map(), g.clearance_map())

@@ -351,3 +351,24 @@ def test_the_mission_flies_a_sampling_planners_legs(delivery_world):
     m = plan_mission(delivery_world, planner={"algorithm": "rrt_star", "iterations": 1500, "seed": 0})
     assert m.report.ok, m.report
     assert all(leg.search_s >= 0 for leg in m.legs) and {leg.kind.value for leg in m.legs} >= {"indoor", "outdoor"}
+
+
+def test_a_flight_below_its_own_band_fails_the_mission_whatever_the_others_margins():
+    # each flight checks its domains' bands against its own baseline; the mission compares the
+    # margins on its own: 0.2 m under the outdoor floor is not hidden by an indoor flight that
+    # keeps 3 mm above the indoor floor
+    from constraints import Altitude, Report
+    from trajopt.mission.plan import mission_report
+
+    t = np.linspace(0.0, 1.0, 11)
+    indoor = Altitude(None, None, [[0.5, 4.5]], [0.0, 1.0]).check({"t": t, "p": np.column_stack([t, t, 0.503 + t])})
+    outdoor = Altitude(None, None, [[10.0, 95.0]], [0.0, 1.0]).check({"t": t, "p": np.column_stack([t, t, 9.8 + t])})
+    mission = Altitude(None, None, [[0.5, 4.5], [10.0, 95.0]], [0.0, 1.0, 2.0])
+    rep = mission_report([Report(), Report()], [indoor, outdoor], [0.0, 1.0], [mission])
+    low = rep["altitude_min"]
+    assert not low.ok and low.worst == pytest.approx(0.5 - 0.2) and low.at_t == pytest.approx(1.0)
+    # the same as one check of the joined samples (the first flight's last one, at the knot,
+    # belongs to the second's segment there)
+    joined = mission.check({"t": np.r_[t[:-1], 1.0 + t], "p": np.vstack([np.column_stack([t, t, 0.503 + t])[:-1],
+                                                                           np.column_stack([t, t, 9.8 + t])])})
+    assert joined[0].name == "altitude_min" and joined[0].worst == pytest.approx(low.worst)

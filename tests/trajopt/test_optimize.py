@@ -145,15 +145,37 @@ def test_the_pieces_of_a_long_tube_keep_their_stretch_and_the_flight_never_idles
     assert np.all(np.diff(first_leg) < 0)  # the knots run along the tube in order
 
 
+def _grow_by_hand(occ, r0, kz_lo, kz_hi, max_cells):
+    """The face-by-face growth written out in Python (independent of the compiled one)."""
+    r = r0.copy()
+    grown = True
+    while grown:
+        grown = False
+        for axis in range(3):
+            for side, step in ((0, -1), (1, 1)):
+                c = r[axis, side] + step
+                lo_b, hi_b = (kz_lo, kz_hi) if axis == 2 else (0, occ.shape[axis] - 1)
+                if not lo_b <= c <= hi_b or abs(c - r0[axis, side]) > max_cells:
+                    continue
+                slab = r.copy()
+                slab[axis] = (c, c)
+                if not occ[slab[0, 0]:slab[0, 1] + 1, slab[1, 0]:slab[1, 1] + 1, slab[2, 0]:slab[2, 1] + 1].any():
+                    r[axis, side] = c
+                    grown = True
+    return r
+
+
 def _corridor_by_the_loop(grid, path, z_band, max_growth=10.0):
     """The corridor the way docs/trajectories.md describes it, segment by segment in Python
-    (the supercover's cells, the split at the middle, the growth): the oracle of the compiled pass."""
-    from trajopt.corridor import _free, _grow
-
+    (the supercover's cells, the split at the middle, the growth): the oracle of the compiled
+    pass. None where a segment is blocked."""
     occ, res = grid.occupied, grid.resolution
-    z = grid.origin[2] + (np.arange(occ.shape[2]) + 0.5) * res
-    inside = np.flatnonzero((z >= z_band[0] - 0.5 * res) & (z <= z_band[1] + 0.5 * res))
-    kz_lo, kz_hi = int(inside[0]), int(inside[-1])
+    if z_band is None or grid.is_2d:
+        kz_lo, kz_hi = 0, occ.shape[2] - 1
+    else:
+        z = grid.origin[2] + (np.arange(occ.shape[2]) + 0.5) * res
+        inside = np.flatnonzero((z >= z_band[0] - 0.5 * res) & (z <= z_band[1] + 0.5 * res))
+        kz_lo, kz_hi = int(inside[0]), int(inside[-1])
     pts, boxes = [path[0]], []
     stack = [(path[i], path[i + 1]) for i in range(len(path) - 1)][::-1]
     while stack:
@@ -162,14 +184,17 @@ def _corridor_by_the_loop(grid, path, z_band, max_growth=10.0):
         if occ[cells[:, 0], cells[:, 1], cells[:, 2]].any():
             return None
         r = np.stack([cells.min(axis=0), cells.max(axis=0)], axis=1)
-        if not _free(occ, r):
+        if occ[r[0, 0]:r[0, 1] + 1, r[1, 0]:r[1, 1] + 1, r[2, 0]:r[2, 1] + 1].any():
             m = 0.5 * (a + b)
             stack += [(m, b), (a, m)]
             continue
-        r = _grow(occ, r, min(kz_lo, r[2, 0]), max(kz_hi, r[2, 1]), int(np.floor(max_growth / res)))
+        r = _grow_by_hand(occ, r, min(kz_lo, r[2, 0]), max(kz_hi, r[2, 1]), int(np.floor(max_growth / res)))
         lo, hi = grid.origin + r[:, 0] * res, grid.origin + (r[:, 1] + 1) * res
-        lo[2] = max(lo[2], min(z_band[0], a[2], b[2]))
-        hi[2] = min(hi[2], max(z_band[1], a[2], b[2]))
+        if grid.is_2d:
+            lo[2] = hi[2] = a[2]
+        elif z_band is not None:
+            lo[2] = max(lo[2], min(z_band[0], a[2], b[2]))
+            hi[2] = min(hi[2], max(z_band[1], a[2], b[2]))
         boxes.append(np.concatenate([lo, hi]))
         pts.append(b)
     return np.array(pts), np.array(boxes)
@@ -181,14 +206,18 @@ def test_the_compiled_corridor_is_the_segment_by_segment_one(seed):
     from trajopt.corridor import build_corridor
 
     rng = np.random.default_rng(seed)
-    grid = OccupancyGrid(rng.random((24, 20, 6)) < 0.03, 0.5, origin=(-3.0, 1.0, 0.0))
+    flat = seed % 3 == 2  # a 2-D map (one layer) for every third seed
+    shape = (24, 20, 1) if flat else (24, 20, 6)
+    grid = OccupancyGrid(rng.random(shape) < 0.03, 0.5, origin=(-3.0, 1.0, 0.0))
     free = grid.cell_to_world(np.argwhere(~grid.occupied))
-    band = (0.4, 2.6)
+    band = None if seed % 3 == 1 or flat else (0.4, 2.6)
     for _ in range(20):
         path = free[rng.choice(len(free), size=int(rng.integers(2, 6)), replace=False)]
         path = path + rng.uniform(-0.2, 0.2, path.shape)  # off the cell centres (and onto faces: rounding)
         if rng.random() < 0.3:
             path = np.round(path * 2) / 2  # on cell faces and edges
+        if flat:
+            path[:, 2] = path[0, 2]
         want = _corridor_by_the_loop(grid, path, band)
         if want is None:
             with pytest.raises(ValueError, match="not in free space"):
@@ -211,6 +240,13 @@ def test_a_corridor_names_the_segment_end_outside_the_world():
     blocked[3, :, :] = True
     with pytest.raises(ValueError, match="not in free space"):  # the blocked segment comes before the end outside
         build_corridor(OccupancyGrid(blocked, 1.0), np.array([[1.0, 1, 1], [5, 5, 1], [12, 5, 1]]))
+    with pytest.raises(ValueError, match=r"segment end q.*finite"):  # a NaN: named as an end, after what comes before it
+        build_corridor(grid, np.array([[1.0, 1, 1], [5, 5, 1], [np.nan, 5, 1]]))
+    with pytest.raises(ValueError, match="not in free space"):
+        build_corridor(OccupancyGrid(blocked, 1.0), np.array([[1.0, 1, 1], [5, 5, 1], [np.nan, 5, 1]]))
+    flat = OccupancyGrid(np.zeros((10, 10), bool), 1.0)  # a 2-D map names the end at its layer's height
+    with pytest.raises(ValueError, match=r"segment end q \[12\.0, 5\.0, 0\.5\]"):
+        build_corridor(flat, np.array([[1.0, 1, 3], [12, 5, 3]]))
 
 
 @pytest.mark.parametrize("seed", range(6))

@@ -13,6 +13,7 @@ import pytest
 from constraints import InfeasibleError, InputError, TimeLimitError, check_time, time_limit
 from constraints.budget import check_memory, memory_cap, set_memory_cap
 from trajopt.mission import plan_mission
+from trajopt.mission import plan as mission_plan
 from trajopt.mission.workers import resolve_workers, run_all, shutdown
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -147,7 +148,7 @@ def test_on_workers_each_domains_legs_are_wrapped_in_order(delivery_world, monke
 
 def test_each_flight_is_handed_over_as_soon_as_its_legs_are_searched(delivery_world):
     # the indoor legs first (their flights are the longest), then each outdoor leg on its own:
-    # a flight can start on a worker while the next leg is searched
+    # a flight is handed over as soon as its legs are searched (in one process, run after the searches)
     from constraints import Limits
     from trajopt.mission import MissionOptions
     from trajopt.mission.plan import search_legs, validate
@@ -225,3 +226,53 @@ def test_the_scheduler_raises_the_first_failure_in_order_not_the_first_to_come()
     assert got == ["fine"]
     sched.submit("late", _after, (0.0, "fine"), priority=0, order=5)  # nothing after the failure is taken
     assert not sched.ready and not sched.running
+
+
+_FLY, _SEARCH_LEG = mission_plan.fly, mission_plan.search_leg  # as imported, before any test patches them
+
+
+def _fly_failing(m, pieces, dt_check, method):
+    name = f"{pieces[0][1].start} -> {pieces[-1][1].end}"
+    if name in ("takeoff -> D1", "transition -> start"):
+        raise InfeasibleError(f"flight {name}: made to fail", failed=["curvature"])
+    return _FLY(m, pieces, dt_check, method)
+
+
+def _search_failing_slowly(grid, pts, limits, planner, names, domain):
+    if list(names) == ["indoor_goal", "start"]:
+        time.sleep(0.5)  # the outdoor legs come back first
+        raise InfeasibleError("indoor_goal -> start: made to fail", failed=["search"])
+    return _SEARCH_LEG(grid, pts, limits, planner, names, domain)
+
+
+def _wrap_failing(m, grids, kind, names, route, out):
+    if kind.value == "outdoor":
+        raise InputError("path", "an outdoor corridor made to fail")
+    return mission_plan.__dict__["_WRAP"](m, grids, kind, names, route, out)
+
+
+@pytest.mark.parametrize("case", ["two flights fail", "a slow search fails before a corridor does"])
+def test_the_error_on_workers_is_the_one_of_one_process(delivery_world, monkeypatch, case):
+    # which of several failures is raised does not depend on the number of workers: the first
+    # in the order of the one-process loop (searches in their order, each leg's corridor after
+    # it, then the flights in the order they are handed over)
+    shutdown()  # the workers are forked with the patches below
+    if case == "two flights fail":
+        monkeypatch.setattr(mission_plan, "fly", _fly_failing)
+    else:
+        monkeypatch.setattr(mission_plan, "search_leg", _search_failing_slowly)
+        monkeypatch.setitem(mission_plan.__dict__, "_WRAP", mission_plan._wrap)
+        monkeypatch.setattr(mission_plan, "_wrap", _wrap_failing)
+    errors = []
+    try:
+        for workers in (1, 2):
+            with pytest.raises(Exception) as e:
+                plan_mission(delivery_world, workers=workers)
+            errors.append(e.value)
+    finally:
+        shutdown()
+    assert type(errors[0]) is type(errors[1]) and str(errors[0]) == str(errors[1]), errors
+    if case == "two flights fail":
+        assert "transition -> start" in str(errors[0])  # handed over after the first search: first in the loop
+    else:
+        assert "indoor_goal -> start" in str(errors[0])

@@ -110,8 +110,9 @@ def add_solve_arguments(ap: argparse.ArgumentParser):
                                                            "into --out: OUTDIR/<name>.json each, OUTDIR/batch.jsonl a "
                                                            "line per task; a rerun skips the tasks already done")
     ap.add_argument("--out", metavar="OUTDIR", help="the folder of a --batch")
-    ap.add_argument("--workers", type=int, default=1, help="processes for a --batch, or for the flights of the delivery "
-                                                           "mission (default 1; with --scheduler, ignored: the "
+    ap.add_argument("--workers", type=int, default=1, help="processes for a --batch, or for the searches and "
+                                                           "flights of the delivery mission (default 1; with "
+                                                           "--scheduler, ignored: the "
                                                            "cluster's workers)")
     ap.add_argument("--scheduler", metavar="ADDRESS", help="run a --batch's tasks on the Dask cluster at ADDRESS "
                                                            "(tcp://host:8786), as the evaluation does")

@@ -275,14 +275,19 @@ def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple,
     routes = [[None] * (len(p[1]) - 1) for p in parts]
     out = [[] for _ in parts]
     flown, started = {}, set()
+    step = {kj: j for j, kj in enumerate(where)}  # the loop's order of the legs' searches
+    legs_at = {firsts[k] + i: (k, i) for k, i in where}  # chain index -> leg
 
     def hand_over():  # every flight whose pieces are all searched (at first: the columns')
         for f in range(len(flights)):
             if f not in started and all(chain[i] is not None for i in flights[f]):
                 started.add(f)
                 pieces = [chain[i] for i in flights[f]]
+                # the loop hands a flight over after its last leg's search (the columns' after
+                # the first search) and flies them in that order after every search
+                after = max([step[legs_at[i]] for i in flights[f] if i in legs_at], default=0)
                 sched.submit(("flight", f), fly, (carried, pieces, dt_check, method),
-                             priority=(1, -_flight_cost(pieces), f), order=(1, f))
+                             priority=(1, -_flight_cost(pieces), f), order=(1, after, f))
 
     try:
         hand_over()
@@ -299,11 +304,17 @@ def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple,
             n0 = len(out[k])
             while len(out[k]) < len(routes[k]) and routes[k][len(out[k])] is not None:
                 n = len(out[k])
-                _wrap(m, grids, kind, names[n:n + 2], routes[k][n], out[k])
+                if sched.stopped((0, step[(k, n)])):
+                    break
+                try:
+                    _wrap(m, grids, kind, names[n:n + 2], routes[k][n], out[k])
+                except Exception as e:  # raised in its turn: after what the loop would have raised before it
+                    sched.fail((0, step[(k, n)]), e)
+                    break
             if len(out[k]) > n0:
                 chain[firsts[k]:firsts[k] + len(out[k])] = out[k]
                 hand_over()
-    except BaseException:  # this process's own error (a corridor, the time limit): stop the workers' calls
+    except BaseException:  # this process's own error (the time limit, an interrupt): stop the workers' calls
         sched.cancel()
         raise
     log.debug("mission: searched and flown on %d workers in %.3f s", workers, sched.span_s)
@@ -416,11 +427,12 @@ def fly(m: _Mission, pieces: list, dt_check: float, method: str) -> _Flown:
 
 
 def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0: float, hover_after: list,
-                   jobs: Jobs | None = None) -> MissionResult:
+                   jobs: Jobs | Scheduler | None = None) -> MissionResult:
     """The flights (and hovers, after the flights that end at a delivery point: hover_after
-    (F,) bool; jobs: the :class:`~trajopt.mission.workers.Jobs` that flew them, for their wall
-    time) stacked into one trajectory, the arrivals, junctions, columns and bands in the
-    joined time, and the report of every bound on the whole mission."""
+    (F,) bool; jobs: the :class:`~trajopt.mission.workers.Jobs` or
+    :class:`~trajopt.mission.workers.Scheduler` that flew them, for their wall time) stacked
+    into one trajectory, the arrivals, junctions, columns and bands in the joined time, and the
+    report of every bound on the whole mission."""
     trajs, flight_rows, seg_bands, seg_boxes, columns, junctions, arrivals = [], [], [], [], [], [], {}
     t_offset, prev_kind = 0.0, None
     for f, fl in enumerate(flown):
@@ -483,16 +495,21 @@ def mission_report(reports: list, band_checks: list, starts: list, cons: list):
     checks of its samples against the band of each of its segments (made by :func:`fly`, on
     the worker that flew it)."""
     report = merged(reports, starts, cons)
-    bands = merged([Report(b) for b in band_checks], starts, [c for c in cons if isinstance(c, Altitude)])
-    for c in bands.values():
+    mission_band = next(c for c in cons if isinstance(c, Altitude))
+    # each flight's rows report its worst margin on its own baseline (the lowest low and the
+    # highest high of its own segments' bands): on the mission's, before they are compared
+    base = {"altitude_min": mission_band.h_min, "altitude_max": mission_band.h_max}
+    rebased = [Report([replace(c, worst=base[c.name] + (c.worst - c.limit), limit=base[c.name]) for c in checks])
+               for checks in band_checks]
+    for c in merged(rebased, starts, [mission_band]).values():
         report[c.name] = c
     return report
 
 
 def _stage_times(stages: dict, trajs: list, planning_s: float, jobs, band_s: float = 0.0):
     """Where the planning time went, from what each flight's optimiser recorded (s);
-    ``flights_s`` is the flights' wall time (from the first flight's start to the last one's
-    end). On more than one worker the legs are searched and the flights flown on the workers,
+    ``flights_s`` is the flights' wall time (from the first flight's hand-over to the last
+    one's end). On more than one worker the legs are searched and the flights flown on the workers,
     each flight as soon as its legs are searched, and the search's and the flights' stages
     (search, qp, toppra, time map, retime other) are summed over the workers, so they add up to
     more than the wall time; ``other_s`` is then the planning process's own time outside the
@@ -511,7 +528,11 @@ def _stage_times(stages: dict, trajs: list, planning_s: float, jobs, band_s: flo
     stages["retime_other_s"] = total["retime"] - total["toppra"] - total["time_map"]
     inside = sum(stages.values()) - outside
     stages["other_s"] = planning_s - own - (inside if serial else jobs.wait_s)
-    stages["flights_s"] = math.nan if jobs is None else jobs.span_s
+    # the flights' span: from the first one handed over to the last one's end
+    if jobs is None:
+        stages["flights_s"] = math.nan
+    else:
+        stages["flights_s"] = jobs.spans["flight"] if isinstance(jobs, Scheduler) else jobs.span_s
 
 
 def _band_windows(seg_bands, knots) -> list:

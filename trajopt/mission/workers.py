@@ -98,10 +98,10 @@ class Jobs:
     """Calls of one function, started as they are handed over and collected in order.
 
     On one worker nothing runs until :meth:`results` (which then runs the calls in order, as a
-    loop would); on more, :meth:`submit` starts each call on the pool at once, so the caller
-    can go on (the mission searches its next domain while the first flights are flown).
-    ``span_s`` is the wall time from the first call's start to the last result, ``wait_s`` the
-    part of it :meth:`results` waited."""
+    loop would: the mission's flights on one worker; on more it uses :class:`Scheduler`); on
+    more, :meth:`submit` starts each call on the pool at once, so the caller can go on
+    (:func:`run_all`). ``span_s`` is the wall time from the first call's start to the last
+    result, ``wait_s`` the part of it :meth:`results` waited."""
 
     def __init__(self, fn, workers: int = 1):
         self.fn, self.workers = fn, workers
@@ -171,42 +171,70 @@ class Scheduler:
     :meth:`submit` takes a call with its ``priority`` (the smallest first: what unlocks more
     work, then the longest) and its ``order`` (where it stands in the loop the calls replace);
     :meth:`next_done` returns (tag, result) of each call as it finishes, handing the pool the
-    next calls as workers free up. When calls fail, the calls after the first failure in
-    ``order`` are dropped, the ones before it run on, and the first failure in ``order`` is
-    raised once nothing else runs: the error a loop over the calls in that order would raise.
-    ``span_s`` is the wall time from the first call's start to the last result, ``wait_s``
-    the part of it :meth:`next_done` waited."""
+    next calls as workers free up. A failure (a call's, or one of the caller's own that it
+    reports with :meth:`fail`) stops everything after it in ``order``: those calls are dropped
+    or, if already running, their results discarded, while the calls before it run on; once
+    nothing else runs, the first failure in ``order`` is raised: the error a loop over the
+    calls in that order would raise. ``span_s`` is the wall time from the first call's start
+    to the last result, ``wait_s`` the part of it :meth:`next_done` waited, ``spans[kind]``
+    the same span for the calls whose tag starts with ``kind``."""
 
     def __init__(self, workers: int):
         self.workers = workers
         self.state = budget_state()
         self.ready: list = []  # heap of (priority, count, order, tag, fn, args)
         self.running: dict = {}  # future -> (order, tag)
-        self.failure = None  # (order, error record) of the first failure in order
+        self.failure = None  # (order, ("error", ...) of a call, or ("raise", exception) of the caller)
         self.count = 0
         self.t_first = None
         self.span_s = self.wait_s = 0.0
+        self._spans: dict = {}  # kind -> [first hand-over, last result]
+
+    @property
+    def spans(self) -> dict:
+        return {k: b - a for k, (a, b) in self._spans.items()}
+
+    def stopped(self, order) -> bool:
+        """Whether a failure comes before ``order`` (what stands after it is not to be done)."""
+        return self.failure is not None and order > self.failure[0]
 
     def submit(self, tag, fn, args: tuple, priority, order):
-        if self.failure is not None and order > self.failure[0]:
+        if self.stopped(order):
             return  # after the first failure in order: a loop would not have come to it
+        now = time.perf_counter()
         if self.t_first is None:
-            self.t_first = time.perf_counter()
+            self.t_first = now
+        self._spans.setdefault(tag[0] if isinstance(tag, tuple) else tag, [now, now])
         heapq.heappush(self.ready, (priority, self.count, order, tag, fn, args))
         self.count += 1
         self._fill()
 
+    def fail(self, order, error: BaseException):
+        """The caller's own failure at ``order`` (raised in its turn, as a call's)."""
+        self._failed(order, ("raise", error))
+
+    def _failed(self, order, record):
+        if self.failure is None or order < self.failure[0]:
+            self.failure = (order, record)
+        self.ready = [r for r in self.ready if r[2] < order]
+        heapq.heapify(self.ready)
+
     def _fill(self):
-        pool = _pool(self.workers)
-        while self.ready and len(self.running) < self.workers + SPARE_CALLS:
-            _, _, order, tag, fn, args = heapq.heappop(self.ready)
-            self.running[pool.submit(_call, fn, args, self.state)] = (order, tag)
+        try:
+            pool = _pool(self.workers)
+            while self.ready and len(self.running) < self.workers + SPARE_CALLS:
+                _, _, order, tag, fn, args = heapq.heappop(self.ready)
+                self.running[pool.submit(_call, fn, args, self.state)] = (order, tag)
+        except BrokenProcessPool:  # a worker died between plans: a new pool next time
+            _POOL.pop(self.workers, None)
+            raise RuntimeError(f"a worker process of the mission died ({self.workers} workers)") from None
 
     def cancel(self):
         """Drop the calls not yet started (after an error of the caller's own)."""
         self.ready.clear()
-        for f in self.running:
-            f.cancel()
+        for f in list(self.running):
+            if f.cancel():
+                del self.running[f]
 
     def next_done(self):
         """(tag, result) of the next call to finish, or None when every call has (then the
@@ -219,14 +247,13 @@ class Scheduler:
                 f = min(done, key=lambda g: self.running[g][0])  # of several, the first in order
                 order, tag = self.running.pop(f)
                 res = f.result()
-                if res[0] == "error":
-                    if self.failure is None or order < self.failure[0]:
-                        self.failure = (order, res)
-                    self.ready = [r for r in self.ready if r[2] < order]
-                    heapq.heapify(self.ready)
+                if res[0] == "error" and not self.stopped(order):
+                    self._failed(order, res)
                 self._fill()
-                if res[0] == "ok":
-                    self.span_s = time.perf_counter() - self.t_first
+                if res[0] == "ok" and not self.stopped(order):
+                    end = time.perf_counter()
+                    self.span_s = end - self.t_first
+                    self._spans[tag[0] if isinstance(tag, tuple) else tag][1] = end
                     return tag, res[1]
         except BrokenProcessPool:  # a worker died (killed, out of memory): a new pool next time
             _POOL.pop(self.workers, None)
@@ -236,7 +263,10 @@ class Scheduler:
             self.cancel()
             raise
         if self.failure is not None:
-            _raise(*self.failure[1])
+            record = self.failure[1]
+            if record[0] == "raise":
+                raise record[1]
+            _raise(*record)
         return None
 
 

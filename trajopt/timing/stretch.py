@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from constraints import (
-    Acceleration, AscentAcceleration, AscentSpeed, ClimbAngle, Curvature, HeadingRate, Jerk, LateralAcceleration, Speed, check, from_limits, time_dependent,
+    Acceleration, AscentAcceleration, AscentSpeed, ClimbAngle, Curvature, HeadingRate, Jerk, LateralAcceleration, Speed,
+    check, from_limits, time_dependent,
 )
 from constraints.kinematics import SharedSamples, kinematics_of, slow_speed
 
@@ -87,17 +88,26 @@ def report_of(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: f
     return check(traj.sample_with_knots(dt_check) if samples is None else samples, cons), cons
 
 
-def stretched_samples(samples: dict, alpha: float, knots, stretched_knots) -> dict:
+def stretched_samples(samples: dict, alpha: float, knots, stretched_knots, in_place: bool = False) -> dict:
     """The samples (t, p, v, a, j) of a trajectory with these knots (each one of the samples'
     times), as those of the same trajectory stretched uniformly by alpha (whose knots are
     stretched_knots): times alpha t (each knot at its stretched knot time exactly),
-    velocities / alpha, accelerations / alpha^2, jerks / alpha^3, positions the same."""
+    velocities / alpha, accelerations / alpha^2, jerks / alpha^3, positions the same.
+    in_place: scale the arrays themselves (no copy; the samples given are then the stretched
+    ones: for a caller that has no more use for them, at up to 2 million samples 0.2 GB)."""
     at_knot = np.searchsorted(samples["t"], knots)
-    t = samples["t"] * alpha
+    if in_place:
+        t, v, a, j = samples["t"], samples["v"], samples["a"], samples["j"]
+        t *= alpha
+        v /= alpha
+        a /= alpha**2
+        j /= alpha**3
+    else:
+        t, v, a, j = samples["t"] * alpha, samples["v"] / alpha, samples["a"] / alpha**2, samples["j"] / alpha**3
     t[at_knot] = stretched_knots
-    out = SharedSamples(t=t, p=samples["p"], v=samples["v"] / alpha, a=samples["a"] / alpha**2, j=samples["j"] / alpha**3)
+    out = SharedSamples(t=t, p=samples["p"], v=v, a=a, j=j)
     if isinstance(samples, SharedSamples) and "kinematics" in samples.__dict__:  # read already: scaled, not computed
-        out.__dict__["kinematics"] = samples.kinematics.stretched(alpha, out["v"], out["a"])
+        out.__dict__["kinematics"] = samples.kinematics.stretched(alpha, v, a, in_place=in_place)
     return out
 
 
@@ -112,8 +122,9 @@ def fit_time(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: fl
     it for the trajectory it returns); otherwise it is computed. samples: those samples
     (t, p, v, a, j), when the caller has them: where the stretch shrinks (alpha <= 1), the
     report is read on them, stretched (:func:`stretched_samples`: at most dt_check s apart, with
-    every knot), instead of sampling the result again; a stretch that lengthens would space
-    them wider than dt_check, so it samples anew."""
+    every knot; in place, so the caller is not to read them again), instead of sampling the
+    result again; a stretch that lengthens would space them wider than dt_check, so it
+    samples anew, as does a further stretch after the first."""
     if not stretch:
         out = traj.retimed(traj.durations)
         return out, report_of(out, limits, obstacles, corridor, exempt, dt_check)[0], 1.0
@@ -128,9 +139,9 @@ def fit_time(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: fl
         if traj.duration * alpha / dt_check > MAX_SAMPLES:  # slower than any flight that can be checked
             return None
         out = traj.retimed(traj.durations * alpha)
-        reuse = samples is not None and alpha <= 1.0
+        reuse = samples is not None and attempt == 0 and alpha <= 1.0  # read once: scaled in place
         rep, cons = report_of(out, limits, obstacles, corridor, exempt, dt_check,
-                              stretched_samples(samples, alpha, traj.knots, out.knots) if reuse else None)
+                              stretched_samples(samples, alpha, traj.knots, out.knots, in_place=True) if reuse else None)
         helped = set(time_dependent(cons)) | {"curvature", "climb_angle"}
         if not helped & set(rep.failed()):
             break

@@ -320,7 +320,11 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
         worst = float(need.max())
         result = TimeMapResult(out, k - discarded, worst, time.perf_counter() - t_start, unsmoothed, s)
         if best is None or _better(out.duration, worst, best, any(moving)):
+            if best is not None:
+                best.samples = None  # only the result's samples are kept
             best = result
+        else:
+            result.samples = None
         improved = mode_best is None or _better(out.duration, worst, mode_best, any(moving))
         if improved:
             mode_best = result
