@@ -34,7 +34,12 @@ The reference is remade only for a change of the numbers that is meant, named he
   instead of 23); then PIQP gets the corridor's and the altitude band's rows with both sides
   in one row (``trajopt.optim.qp.qp_problem``, the faces' ``qp_interval_rows``): the same
   optima to the solver's tolerance, which moved the samples by 2e-9 (free space) to 2e-4
-  (the delivery mission, 2.2e-5 s in its duration)."""
+  (the delivery mission, 2.2e-5 s in its duration); then the kinematics are computed in one
+  compiled pass (``constraints.kinematics._kinematics_pass``): the formulas' last-bit rounding,
+  through the time map's caps and the uniform shrink, moved the samples by 2e-8 (free space,
+  the city) to 2e-6 m (the warehouse) and 1e-4 m (the delivery mission, 2.1e-5 s in its
+  duration). The mission's report reading the time map's own samples, the compiled corridor
+  and the parallel search changed no trajectory."""
 
 from pathlib import Path
 
