@@ -238,11 +238,14 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
         "",
         f"- warm (the fastest of {WARM_RUNS} plans after the first in the same process): **{doc['planning_time_s']:.3f} s** "
         "(target 0.10 s; the paper: 1.409 s in MATLAB)",
-        *([f"- warm, the {mi['parallel']['workers']} flights' worker processes (`trajopt solve --workers "
+        *([f"- warm, on {mi['parallel']['workers']} worker processes (`trajopt solve --workers "
            f"{mi['parallel']['workers']}`, `plan_mission(..., workers={mi['parallel']['workers']})`, one per CPU of this "
-           f"machine; the same trajectory): **{mi['parallel']['planning_time_s']:.3f} s**, the flights "
-           f"{mi['parallel']['stages_s']['flights_s']:.3f} s of it (in one process "
-           f"{mi['stages_s']['flights_s']:.3f} s)"] if mi.get("parallel") else []),
+           f"machine; the legs searched and the flights flown there, the same trajectory): "
+           f"**{mi['parallel']['planning_time_s']:.3f} s**; the legs' searches "
+           f"{mi['parallel']['stages_s']['search_s']:.3f} s and the flights' stages "
+           f"{sum(mi['parallel']['stages_s'][k] for k in ('qp_s', 'time_map_s', 'retime_other_s')):.3f} s summed over "
+           f"the workers, the flights {mi['parallel']['stages_s']['flights_s']:.3f} s from the first one handed over to "
+           "the last one's end"] if mi.get("parallel") else []),
         f"- first plan in a fresh process (kernel cache, solver imports): {cold_s:.3f} s",
         f"- the cold command `{command}`: {command_s:.2f} s wall (the fastest of {WARM_RUNS} fresh processes; "
         "target 2.0 s)" if command else "",
