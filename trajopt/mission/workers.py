@@ -76,6 +76,14 @@ def shutdown():
 atexit.register(shutdown)
 
 
+def _pool_died(workers: int):
+    """A worker died (killed, out of memory): the pool is made anew next time; the time limit's
+    error if that is what killed it, else RuntimeError."""
+    _POOL.pop(workers, None)
+    check_time()
+    raise RuntimeError(f"a worker process of the mission died ({workers} workers)") from None
+
+
 def _call(fn, args, state):
     """In a worker: fn(*args) under the caller's budget; ("ok", result) or ("error", the
     exception's class, args and attributes), which every exception of ours survives (their
@@ -142,10 +150,8 @@ class Jobs:
                 out = [("ok", self.fn(*args)) for args in self.jobs]
             else:
                 out = [f.result() for f in self.futures]
-        except BrokenProcessPool:  # a worker died (killed, out of memory): a new pool next time
-            _POOL.pop(self.workers, None)
-            check_time()
-            raise RuntimeError(f"a worker process of the mission's flights died ({self.workers} workers)") from None
+        except BrokenProcessPool:
+            _pool_died(self.workers)
         except BaseException:  # an interrupt or the time limit's timer in this process: stop the rest
             self.cancel()
             raise
@@ -225,9 +231,8 @@ class Scheduler:
             while self.ready and len(self.running) < self.workers + SPARE_CALLS:
                 _, _, order, tag, fn, args = heapq.heappop(self.ready)
                 self.running[pool.submit(_call, fn, args, self.state)] = (order, tag)
-        except BrokenProcessPool:  # a worker died between plans: a new pool next time
-            _POOL.pop(self.workers, None)
-            raise RuntimeError(f"a worker process of the mission died ({self.workers} workers)") from None
+        except BrokenProcessPool:  # a worker died between plans
+            _pool_died(self.workers)
 
     def cancel(self):
         """Drop the calls not yet started (after an error of the caller's own)."""
@@ -255,10 +260,8 @@ class Scheduler:
                     self.span_s = end - self.t_first
                     self._spans[tag[0] if isinstance(tag, tuple) else tag][1] = end
                     return tag, res[1]
-        except BrokenProcessPool:  # a worker died (killed, out of memory): a new pool next time
-            _POOL.pop(self.workers, None)
-            check_time()
-            raise RuntimeError(f"a worker process of the mission died ({self.workers} workers)") from None
+        except BrokenProcessPool:
+            _pool_died(self.workers)
         except BaseException:  # an interrupt or the time limit's timer in this process: stop the rest
             self.cancel()
             raise
