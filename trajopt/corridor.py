@@ -35,18 +35,6 @@ class Corridor:
         return np.all((p >= b[:3] - tol) & (p <= b[3:] + tol), axis=1)
 
 
-def _free(occ, r):
-    return not occ[r[0, 0]:r[0, 1] + 1, r[1, 0]:r[1, 1] + 1, r[2, 0]:r[2, 1] + 1].any()
-
-
-def _grow(occ, r, kz_lo, kz_hi, max_cells):
-    """Grow the index box r (3, 2) one cell layer at a time on every face that stays free
-    (:func:`search.free_boxes.grow_box`)."""
-    from search.free_boxes import grow_box  # numba: compiled on first use
-
-    return grow_box(occ, np.ascontiguousarray(r, np.int64), int(kz_lo), int(kz_hi), int(max_cells))
-
-
 def build_corridor(grid, path, z_band=None, max_growth: float = 10.0) -> Corridor:
     """The corridor of a path (M, 3) metres on an inflated grid.
 

@@ -253,7 +253,13 @@ def test_a_corridor_names_the_segment_end_outside_the_world():
 def test_a_grown_corridor_box_is_free_and_cannot_grow_on_any_face(seed):
     # the compiled face-by-face growth: the box covers free cells only, holds the box it grew
     # from, and every face sits at a bound or against an occupied cell of the next layer
-    from trajopt.corridor import _free, _grow
+    from search.free_boxes import grow_box
+
+    def _free(occ, r):
+        return not occ[r[0, 0]:r[0, 1] + 1, r[1, 0]:r[1, 1] + 1, r[2, 0]:r[2, 1] + 1].any()
+
+    def _grow(occ, r, kz_lo, kz_hi, max_cells):
+        return grow_box(occ, np.ascontiguousarray(r, np.int64), int(kz_lo), int(kz_hi), int(max_cells))
 
     rng = np.random.default_rng(seed)
     occ = rng.random((14, 12, 6)) < 0.12
