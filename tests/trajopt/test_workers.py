@@ -46,6 +46,29 @@ def _memory(nbytes):
     return nbytes
 
 
+def _refaults(nbytes):
+    """Minor page faults of a block of nbytes zeroed by malloc's caller (every page touched; not
+    numpy's, which asks for huge pages), after one as large was freed."""
+    import ctypes
+    import resource
+
+    ctypes.create_string_buffer(nbytes)  # touched, then freed
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    ctypes.create_string_buffer(nbytes)
+    return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's mallopt: Linux only")
+def test_a_worker_keeps_freed_memory_for_the_next_flight():
+    # 64 MB is above glibc's largest own mapping threshold (32 MB): by default it is mapped,
+    # unmapped when freed and faulted in anew (16 000 pages) each time
+    nbytes = 64 * 2**20
+    assert run_all(_refaults, [(nbytes,)] * 2, workers=2)[0] < 200
+    fresh = subprocess.run([sys.executable, "-c", "import tests.trajopt.test_workers as t; print(t._refaults(%d))" % nbytes],
+                           capture_output=True, text=True, cwd=ROOT, check=True)
+    assert int(fresh.stdout) > nbytes // 4096 // 2  # the system's default, which the test tells apart
+
+
 def test_results_come_back_in_the_jobs_order_whatever_the_cost_order():
     jobs = [(k,) for k in range(9)]
     assert run_all(_square, jobs, workers=2, cost=[k % 4 for k in range(9)]) == [k * k for k in range(9)]

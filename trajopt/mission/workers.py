@@ -62,8 +62,36 @@ def _context():
 def _pool(workers: int):
     pool = _POOL.get(workers)
     if pool is None:
-        pool = _POOL[workers] = ProcessPoolExecutor(max_workers=workers, mp_context=_context())
+        pool = _POOL[workers] = ProcessPoolExecutor(max_workers=workers, mp_context=_context(),
+                                                    initializer=keep_freed_memory)
     return pool
+
+
+#: glibc's mallopt parameters: the size above which a block is mapped on its own (and unmapped
+#: when freed), and the free space at the heap's top above which it is given back to the system
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+#: what a worker keeps: a flight allocates and frees arrays of up to ~10 MB (its samples every
+#: 0.02 s), which glibc by default maps and unmaps, or trims off the heap, and the next flight
+#: faults back in page by page (3 000 to 8 000 page faults a mission; on this machine about a
+#: tenth of a one-process plan, 0.19-0.21 -> 0.17-0.18 s)
+KEEP_FREED_BYTES = 256 * 2**20
+
+
+def keep_freed_memory() -> bool:
+    """In a worker process (the pool's initializer; never in the caller's process, whose
+    allocator is its own): freed memory up to :data:`KEEP_FREED_BYTES` stays with the process
+    for the next flight instead of going back to the system. glibc only (``mallopt``);
+    elsewhere nothing changes. Returns whether it was set."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None)
+        return bool(libc.mallopt(_M_MMAP_THRESHOLD, KEEP_FREED_BYTES)) & bool(
+            libc.mallopt(_M_TRIM_THRESHOLD, 2 * KEEP_FREED_BYTES))
+    except (OSError, AttributeError):  # not glibc (musl has no mallopt)
+        return False
 
 
 def shutdown():
