@@ -52,8 +52,9 @@ class Altitude:
         z, t = s["p"][:, 2], s["t"]
         if self.bands is not None:
             i = np.clip(np.searchsorted(self.knots, t, side="right") - 1, 0, len(self.bands) - 1)
-            lo, tlo = worst(self.h_min + z - self.bands[i, 0], t, upper=False)
-            hi, thi = worst(self.h_max + z - self.bands[i, 1], t, upper=True)
+            b = np.take(self.bands, i, axis=0)  # whole rows (bands[i, 0] gathers slower)
+            lo, tlo = worst(self.h_min + z - b[:, 0], t, upper=False)
+            hi, thi = worst(self.h_max + z - b[:, 1], t, upper=True)
             return [Check("altitude_min", lo, self.h_min, False, "m", tlo, "worst margin over the segment bands"),
                     Check("altitude_max", hi, self.h_max, True, "m", thi, "worst margin over the segment bands")]
         lo, tlo = worst(z, t, upper=False)
@@ -111,8 +112,8 @@ class CorridorContainment(Bound):
     def values(self, s):
         t, p = s["t"], s["p"]
         i = np.clip(np.searchsorted(self.knots, t, side="right") - 1, 0, len(self.boxes) - 1)
-        lo, hi = self.boxes[i, :3], self.boxes[i, 3:]
-        out = np.maximum(np.maximum(lo - p, p - hi), 0.0)
+        b = np.take(self.boxes, i, axis=0)  # whole rows: boxes[i, :3] gathered 10x slower
+        out = np.maximum(np.maximum(b[:, :3] - p, p - b[:, 3:]), 0.0)
         return norm(out), t
 
 
