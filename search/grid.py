@@ -40,7 +40,7 @@ MAX_EXTENT_M = 1e7
 #: what planning on a grid holds per cell (the grid, its inflated copy, the padded copy and the
 #: searches' g, parent and closed arrays; measured 12-21 B on 0.8M-cell 3-D grids with A*,
 #: Theta* and JPS): the memory cap is checked against this. Improved A*'s states (a cell per
-#: incoming move, 20 B each) are checked on their own when it starts
+#: incoming move, 16 B each) are checked on their own when it starts
 BYTES_PER_CELL = 24
 
 
