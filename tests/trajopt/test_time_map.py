@@ -213,3 +213,42 @@ def test_a_shrunk_time_map_is_reported_on_its_own_samples_as_on_fresh_ones():
     for name, c in again.items():
         assert reused[1][name].ok == c.ok
         assert reused[1][name].worst == pytest.approx(c.worst, rel=BETWEEN_SAMPLES, abs=1e-9), name
+
+
+def _caps_by_numpy(k, seg, limits, exempt, slow):
+    """The caps as numpy expressions over the grid (the oracle of the compiled pass)."""
+    sp, moving, vh = k.speed, k.moving, k.horizontal_speed
+    big = 1e6
+
+    def cap(num, den, on):
+        ok = on & (den > 1e-12)
+        return np.where(ok, np.minimum(num / np.where(ok, den, 1.0), big), big)
+
+    F = np.minimum(np.full(len(sp), big), cap(limits.v_max, sp, moving))
+    F = np.minimum(F, np.sqrt(cap(limits.a_lat_max, k.lateral_acceleration, moving)))
+    F = np.minimum(F, np.maximum(cap(limits.yaw_rate_max, k.heading_rate, vh > 1e-9), cap(slow, sp, moving)))
+    col = np.isin(seg, list(exempt))
+    bad = moving & ((k.curvature > limits.kappa_max) | ((k.climb_angle > limits.gamma_max) & ~col))
+    F = np.where(bad, np.minimum(F, cap(slow, sp, moving)), F)
+    F = np.where(col, np.minimum(F, cap(limits.ascent_speed_max, np.abs(k.v[:, 2]), col)), F)
+    return F**2, np.where(col, min(limits.a_max, limits.ascent_accel_max), limits.a_max)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_compiled_caps_are_the_numpy_expressions(seed):
+    from constraints import Kinematics
+    from trajopt.timing.time_map import _caps
+
+    rng = np.random.default_rng(seed)
+    n = 400
+    v, a = rng.normal(0.0, 3.0, (n, 3)), rng.normal(0.0, 3.0, (n, 3))
+    v[:40] = 0.0  # at rest
+    v[40:80, :2] = 0.0  # straight up or down
+    v[80:120] *= 1e-10  # barely moving
+    a[120:160] = 0.0  # straight and steady
+    seg = rng.integers(0, 6, n)
+    for exempt in ((), (1, 4)):
+        k = Kinematics(v, a)
+        G, a_t = _caps(k, seg, LIM, exempt, 0.4)
+        G0, a0 = _caps_by_numpy(Kinematics(v, a), seg, LIM, exempt, 0.4)
+        assert np.array_equal(G, G0) and np.array_equal(a_t, a0)

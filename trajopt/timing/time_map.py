@@ -117,26 +117,42 @@ def _grid(traj, dtau):
 def _caps(k, seg, limits, exempt, slow):
     """(G_cap (N,), a_tangential (N,)): the bound on G = F^2 from every speed-type bound and
     the tangential acceleration limit at each grid point (k: the :class:`Kinematics` of the
-    curve's first two derivatives in its own time)."""
-    sp, moving, vh = k.speed, k.moving, k.horizontal_speed
+    curve's first two derivatives in its own time), in one compiled pass (:func:`_caps_pass`)."""
+    col = np.isin(seg, list(exempt))
+    G, a_t = np.empty(len(seg)), np.empty(len(seg))
+    _caps_kernel()(k.speed, k.moving, k.horizontal_speed, k.lateral_acceleration, k.heading_rate, k.curvature,
+                   k.climb_angle, np.ascontiguousarray(k.v[:, 2]), col, float(limits.v_max), float(limits.a_lat_max),
+                   float(limits.yaw_rate_max), float(limits.kappa_max), float(limits.gamma_max),
+                   float(limits.ascent_speed_max), float(slow), float(limits.a_max),
+                   float(min(limits.a_max, limits.ascent_accel_max)), G, a_t)
+    return G, a_t
+
+
+def _caps_pass(sp, moving, vh, lateral, heading, curvature, climb, vz, col, v_max, a_lat_max, yaw_rate_max, kappa_max,
+               gamma_max, ascent_speed_max, slow, a_max, a_column, G, a_t):
+    """The caps of :func:`_caps` for each grid point into G and a_t (N,): F = dtau/dt under
+    every bound, G = F^2 (compiled: a dozen numpy passes over ~10^4 points a flight before)."""
     big = 1e6  # a cap on F (G = F^2 <= 1e12) where a bound does not bind
 
     def cap(num, den, on):  # num / den where on and den > 0, else big (no overflow)
-        ok = on & (den > 1e-12)
-        return np.where(ok, np.minimum(num / np.where(ok, den, 1.0), big), big)
+        return min(num / den, big) if on and den > 1e-12 else big
 
-    F = np.full(len(sp), big)
-    F = np.minimum(F, cap(limits.v_max, sp, moving))
-    F = np.minimum(F, np.sqrt(cap(limits.a_lat_max, k.lateral_acceleration, moving)))
-    # heading rate is judged only above the judging speed (as in the report): below slow it never binds
-    F = np.minimum(F, np.maximum(cap(limits.yaw_rate_max, k.heading_rate, vh > 1e-9), cap(slow, sp, moving)))
-    col = np.isin(seg, list(exempt))
-    bad = moving & ((k.curvature > limits.kappa_max) | ((k.climb_angle > limits.gamma_max) & ~col))
-    F = np.where(bad, np.minimum(F, cap(slow, sp, moving)), F)
-    F = np.where(col, np.minimum(F, cap(limits.ascent_speed_max, np.abs(k.v[:, 2]), col)), F)
-    G = F**2
-    a_t = np.where(col, min(limits.a_max, limits.ascent_accel_max), limits.a_max)
-    return G, a_t
+    for m in range(len(sp)):
+        on = moving[m]
+        s = sp[m]
+        F = min(big, cap(v_max, s, on))
+        F = min(F, math.sqrt(cap(a_lat_max, lateral[m], on)))
+        # heading rate is judged only above the judging speed (as in the report): below slow it never binds
+        F = min(F, max(cap(yaw_rate_max, heading[m], vh[m] > 1e-9), cap(slow, s, on)))
+        if on and (curvature[m] > kappa_max or (climb[m] > gamma_max and not col[m])):
+            F = min(F, cap(slow, s, on))  # tighter than R_min, steeper than gamma_max: the corner pace
+        if col[m]:
+            F = min(F, cap(ascent_speed_max, abs(vz[m]), True))
+        G[m] = F * F
+        a_t[m] = a_column if col[m] else a_max
+
+
+_caps_kernel = lazy_kernel(_caps_pass)
 
 
 def _jerk_ramp(x, J, A):
