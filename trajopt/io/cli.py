@@ -32,6 +32,7 @@ from .signals import alarm, interrupts
 from .output import csv_text, document_text, figure_png, output_document
 from .batch import run_batch
 from .task import is_map, read_task, sample_estimate, solve
+from ..mission.workers import keep_freed_memory
 
 __all__ = ["main", "solve_main", "console", "exit_now", "exit_code", "EXIT_OK", "EXIT_INTERNAL", "EXIT_INPUT", "EXIT_INFEASIBLE"]
 
@@ -141,6 +142,7 @@ def add_solve_arguments(ap: argparse.ArgumentParser):
 def run_solve(args) -> int:
     """Solve the task of args and write its outputs (all or none); the exit status."""
     warnings.simplefilter("ignore")  # numerical warnings would add lines; errors say what went wrong
+    keep_freed_memory()  # this process is the command's own: its flights reuse what the last one freed
     with interrupts():
         return _run_solve(args)
 

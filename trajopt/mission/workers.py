@@ -18,6 +18,7 @@ same numbers wherever it runs, so the result does not depend on the number of wo
 from __future__ import annotations
 
 import atexit
+import ctypes
 import heapq
 import logging
 import multiprocessing
@@ -30,7 +31,7 @@ from concurrent.futures.process import BrokenProcessPool
 from constraints import InputError, check_time
 from constraints.budget import CAPS, budget_state, within_budget
 
-__all__ = ["resolve_workers", "run_all", "Jobs", "Scheduler", "shutdown"]
+__all__ = ["resolve_workers", "run_all", "Jobs", "Scheduler", "shutdown", "keep_freed_memory", "KEEP_FREED_BYTES"]
 
 log = logging.getLogger(__name__)
 
@@ -70,23 +71,24 @@ def _pool(workers: int):
 #: glibc's mallopt parameters: the size above which a block is mapped on its own (and unmapped
 #: when freed), and the free space at the heap's top above which it is given back to the system
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
-#: what a worker keeps: a flight allocates and frees arrays of up to ~10 MB (its samples every
-#: 0.02 s), which glibc by default maps and unmaps, or trims off the heap, and the next flight
-#: faults back in page by page (3 000 to 8 000 page faults a mission; on this machine about a
-#: tenth of a one-process plan, 0.19-0.21 -> 0.17-0.18 s)
+#: what a process keeps (:func:`keep_freed_memory`): a flight allocates and frees arrays of up
+#: to ~10 MB (its samples every 0.02 s), which glibc by default maps and unmaps, or trims off
+#: the heap, and the next flight faults back in page by page: 3 000 to 8 000 page faults a
+#: mission, about a tenth of its planning time on this machine
 KEEP_FREED_BYTES = 256 * 2**20
 
 
 def keep_freed_memory() -> bool:
-    """In a worker process (the pool's initializer; never in the caller's process, whose
-    allocator is its own): freed memory up to :data:`KEEP_FREED_BYTES` stays with the process
-    for the next flight instead of going back to the system. glibc only (``mallopt``);
-    elsewhere nothing changes. Returns whether it was set."""
+    """Freed memory up to :data:`KEEP_FREED_BYTES` stays with this process for the next flight
+    instead of going back to the system (glibc's ``mallopt``; elsewhere nothing changes).
+    Returns whether it was set. The worker processes do it (the pool's initializer), and so
+    does ``trajopt solve``; the library never does it in a caller's process, whose allocator
+    is the caller's: a program that plans again and again may call it itself (the mission's
+    warm plan in one process, on this machine: 0.19-0.21 -> 0.17-0.18 s). The memory a process
+    keeps is what it has used at its peak (no more than without it)."""
     if not sys.platform.startswith("linux"):
         return False
     try:
-        import ctypes
-
         libc = ctypes.CDLL(None)
         return bool(libc.mallopt(_M_MMAP_THRESHOLD, KEEP_FREED_BYTES)) & bool(
             libc.mallopt(_M_TRIM_THRESHOLD, 2 * KEEP_FREED_BYTES))
