@@ -251,8 +251,8 @@ def _obstacle_maps(grid, d_base_cells: float, need_density: bool):
 def apf_path(grid, start, goal, enhanced: bool, xi=1.0, eta=2.0, influence=3.0, step=0.5, patience=40,
              max_iter=None, memory_weight=1.0, turn_weight=0.2, seed=0, z_band=None, gamma_max=None,
              via=None, switch_radius=2.0):
-    """Run the field from start to goal (metres, (3,)); returns (path (M, 3) metres, status,
-    iterations, virtual targets used, random jumps).
+    """Run the field from start to goal (metres, (3,), points the caller has checked inside the
+    grid); returns (path (M, 3) metres, status, iterations, virtual targets used, random jumps).
 
     via: (W, 3) metres, intermediate targets pursued in turn before the goal, each handed over
     once within switch_radius (cells) of it (how the hybrid rounds a corner).
@@ -264,9 +264,12 @@ def apf_path(grid, start, goal, enhanced: bool, xi=1.0, eta=2.0, influence=3.0, 
     z_band: (z_lo, z_hi) metres; gamma_max: climb bound, radians.
     """
     occ = np.ascontiguousarray(grid.occupied)
-    s = grid.to_units(start)
-    t = grid.to_units(goal)
-    targets = t[None, :] if via is None or len(via) == 0 else np.vstack([grid.to_units(np.asarray(via, float)), t])
+    # the callers' points are checked already (the query's, or points between its waypoints):
+    # grid units without to_units' checks (0.4 ms of a corner's 0.6 on the mission)
+    origin, res = grid.origin, grid.resolution
+    s = (np.asarray(start, float).reshape(3) - origin) / res
+    t = (np.asarray(goal, float).reshape(3) - origin) / res
+    targets = t[None, :] if via is None or len(via) == 0 else np.vstack([(np.asarray(via, float).reshape(-1, 3) - origin) / res, t])
     if grid.is_2d:
         s[2] = 0.5
         targets[:, 2] = 0.5
