@@ -30,7 +30,7 @@ import numpy as np
 from .errors import InputError
 from .jit import lazy_kernel
 
-__all__ = ["JUDGING_SPEED", "SLOW_FACTOR", "CORNER_PACE_FACTOR", "G", "Kinematics", "slow_speed", "corner_pace",
+__all__ = ["JUDGING_SPEED", "SLOW_FACTOR", "CORNER_PACE_FACTOR", "G", "Kinematics", "slow_speed", "corner_pace", "climb_slope_of",
            "squared_parts", "row_norm", "SharedSamples", "kinematics_of"]
 
 JUDGING_SPEED = 0.5  # m/s
@@ -67,15 +67,21 @@ def slow_speed(judging_speed: float = JUDGING_SPEED) -> float:
     return SLOW_FACTOR * judging_speed
 
 
+def climb_slope_of(gamma: float) -> float:
+    """tan gamma for a climb bound gamma (rad); inf from pi / 2 on (no slope exceeds a vertical
+    bound, as no angle exceeds pi / 2)."""
+    return math.tan(gamma) if gamma < math.pi / 2 else math.inf
+
+
 def corner_pace(judging_speed: float = JUDGING_SPEED) -> float:
     """m/s: the pace at which a corner that no speed can make hold is flown."""
     return CORNER_PACE_FACTOR * judging_speed
 
 
 #: the rows of :func:`_kinematics_pass`'s output
-(_SPEED, _HSPEED, _CLIMB, _CROSS0, _CROSS1, _CROSS2, _CROSS_NORM, _ALONG, _TANGENTIAL, _LATERAL, _CURVATURE,
+(_SPEED, _HSPEED, _CLIMB_SLOPE, _CROSS0, _CROSS1, _CROSS2, _CROSS_NORM, _ALONG, _TANGENTIAL, _LATERAL, _CURVATURE,
  _HEADING_Z, _HEADING) = range(13)
-_ROWS_V, _ROWS = _CLIMB + 1, _HEADING + 1  # the rows from v alone, all rows
+_ROWS_V, _ROWS = _CLIMB_SLOPE + 1, _HEADING + 1  # the rows from v alone, all rows
 #: each row's power of 1 / alpha under a uniform time stretch by alpha (v / alpha, a / alpha^2)
 _STRETCH_POWERS = np.array([1, 1, 0, 3, 3, 3, 3, 2, 2, 2, 0, 3, 1], float)
 
@@ -91,7 +97,9 @@ def _kinematics_pass(v, a, with_a, out):
         hspeed = math.sqrt(v0 * v0 + v1 * v1)
         out[_SPEED, m] = speed
         out[_HSPEED, m] = hspeed
-        out[_CLIMB, m] = math.atan2(abs(v2), max(hspeed, 1e-300))  # gamma, Eq. 12
+        # tan gamma (Eq. 12): the angle itself only where it is read (atan2 took two thirds of this
+        # pass), the bound compared on the slope (:meth:`Kinematics.steeper_than`)
+        out[_CLIMB_SLOPE, m] = abs(v2) / max(hspeed, 1e-300)
         if not with_a:
             continue
         a0, a1, a2 = a[m, 0], a[m, 1], a[m, 2]
@@ -218,9 +226,18 @@ class Kinematics:
         return np.copysign(self.climb_angle, self.v[:, 2])
 
     @property
+    def climb_slope(self) -> np.ndarray:
+        """tan gamma = |v_z| / |v_xy| (very large, up to inf, where the horizontal speed is 0)."""
+        return self._rows[_CLIMB_SLOPE]
+
+    @cached_property
     def climb_angle(self) -> np.ndarray:
         """gamma = atan(|v_z| / |v_xy|), rad (Eq. 12)."""
-        return self._rows[_CLIMB]
+        return np.arctan(self.climb_slope)
+
+    def steeper_than(self, gamma: float) -> np.ndarray:
+        """bool (M,): climb angle > gamma (rad), compared on the slope (no arctangent)."""
+        return self.climb_slope > climb_slope_of(gamma)
 
     def stretched(self, alpha: float, v=None, a=None, in_place: bool = False) -> "Kinematics":
         """The kinematics of the same samples after a uniform time stretch by alpha (velocities

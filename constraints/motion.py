@@ -227,5 +227,5 @@ class ClimbAngle(Bound):
 
     def stretch_need(self, s, kin, slow):
         """A property of the curve: where it fails, only passing slower than ``slow`` helps."""
-        bad = (kin.climb_angle > self.limit) & kin.moving & ~in_windows(s["t"], self.exempt)
+        bad = kin.steeper_than(self.limit) & kin.moving & ~in_windows(s["t"], self.exempt)
         return np.where(bad, kin.speed / slow, 0.0)

@@ -50,7 +50,7 @@ def test_the_thresholds_keep_their_order():
     ("standard gravity", r"9\.80665"),
     # each in numpy's form over columns and in the compiled pass's over a sample's components
     ("the heading rate", r"\w+\[:, 0\] \* \w+\[:, 1\] - \w+\[:, 1\] \* \w+\[:, 0\]|\bv0 \* a1 - v1 \* a0\b"),
-    ("the climb angle", r"arctan2\(np\.abs\(|atan2\(abs\("),
+    ("the climb angle", r"arctan2\(np\.abs\(|atan2\(abs\(|\babs\(v2\) / max\(|\bnp\.arctan\(self\.climb_slope"),
     ("the tangential acceleration", r"(\([\w.]+ \* [\w.]+\)\.sum\(axis=1\)|einsum\(\"ij,ij->i\", [\w.]+, [\w.]+\)) /"
                                     r"|\(a0 \* v0 \+ a1 \* v1 \+ a2 \* v2\) /"),
     ("the cross product v x a (lateral acceleration, curvature)",
@@ -145,4 +145,20 @@ def test_the_stretch_powers_are_the_bounds_time_powers():
     for bound, row in ((Speed(1), K._SPEED), (Acceleration(1), K._TANGENTIAL), (LateralAcceleration(1), K._LATERAL),
                        (HeadingRate(1), K._HEADING)):
         assert K._STRETCH_POWERS[row] == bound.time_power, type(bound).__name__
-    assert K._STRETCH_POWERS[K._CURVATURE] == K._STRETCH_POWERS[K._CLIMB] == 0  # properties of the curve
+    assert K._STRETCH_POWERS[K._CURVATURE] == K._STRETCH_POWERS[K._CLIMB_SLOPE] == 0  # properties of the curve
+
+
+@pytest.mark.parametrize("gamma_deg", [5.0, 30.0, 45.0, 89.0, 90.0])
+def test_steeper_than_is_the_angle_compared_with_the_bound(gamma_deg):
+    rng = np.random.default_rng(int(gamma_deg))
+    v = rng.normal(size=(2000, 3))
+    v[:50, :2] = 0.0  # straight up or down: exactly pi / 2
+    v[50:100, 2] = 0.0  # level
+    k = Kinematics(v)
+    gamma = math.radians(gamma_deg)
+    angle = np.arctan2(np.abs(v[:, 2]), np.hypot(v[:, 0], v[:, 1]))  # the angle by another road
+    near = np.abs(angle - gamma) < 1e-12  # where rounding may decide either way
+    assert np.array_equal(k.steeper_than(gamma)[~near], (angle > gamma)[~near])
+    assert np.allclose(k.climb_angle, angle, rtol=0, atol=1e-15)
+    if gamma_deg == 90.0:  # nothing is steeper than vertical
+        assert not k.steeper_than(gamma).any()
