@@ -6,11 +6,13 @@ import math
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 from constraints import ClimbAngle, CorridorContainment, check
 from trajopt.optim.minsnap import allocate_times, closed_form, snap_cost, trapezoid_time
 from trajopt.optim.qp import qp, qp_cvxpy
-from trajopt.trajectory import Trajectory
+from trajopt.optim.minsnap import NC
+from trajopt.trajectory import Trajectory, falling_factorial
 
 
 def _walk(seed, n):
@@ -364,3 +366,70 @@ def test_rows_without_a_finite_side_are_left_out():
     assert len(two.lo) == 5 * 2 * 8 - 2 * 2
     tr, res = qp(w, allocate_times(w, 5.0, 2.5), boxes=boxes, pass_waypoints=False)
     assert res.status == "solved"
+
+
+def _equality_rows_by_numpy(w, T, fixed, start, end):
+    """The equality rows as numpy built them for all knots and axes at once, block by block
+    (the oracle of the compiled pass)."""
+    N = len(T)
+    nx = N * 3 * NC
+    D = [(np.arange(d, NC), np.array([falling_factorial(j, d) for j in range(d, NC)])) for d in range(5)]
+    a3 = np.arange(3)
+    rows, cols, vals = [], [], []
+    for d in range(4):  # the boundary rows: axis a, derivative d -> rows 8 a + 2 d (start), + 1 (end)
+        kk, fac = D[d]
+        rows += [8 * a3 + 2 * d, np.repeat(8 * a3 + 2 * d + 1, len(kk))]
+        cols += [a3 * NC + d, (((N - 1) * 3 + a3) * NC)[:, None] + kk]
+        vals += [np.full(3, float(math.factorial(d))), np.tile(fac, 3)]
+    b = np.empty(24)
+    b[0::2] = np.asarray(start, float)[:4].T.ravel()
+    b[1::2] = np.asarray(end, float)[:4].T.ravel()
+    if N > 1:
+        knots = np.arange(1, N)
+        is_fixed = np.zeros(N - 1, bool)
+        is_fixed[[i - 1 for i in fixed if 0 < i < N]] = True
+        fk, m = knots[is_fixed], N - 1
+        mf, mfree = len(fk), m - len(fk)
+        per_axis = 2 * mf + mfree + 4 * m
+        base = 24 + per_axis * a3[:, None]  # (3, 1): the first knot row of each axis
+        left = ((knots - 1)[None, :] * 3 + a3[:, None]) * NC  # (3, m) first column of segment i - 1
+        right = (knots[None, :] * 3 + a3[:, None]) * NC
+        k = np.arange(NC)
+        if mf:
+            rows += [np.repeat(base + np.arange(mf), NC, axis=1), base + mf + np.arange(mf)]
+            cols += [left[:, is_fixed][:, :, None] + k, right[:, is_fixed]]
+            vals += [np.ones(3 * mf * NC), np.ones(3 * mf)]
+        if mfree:
+            rows += [np.repeat(base + 2 * mf + np.arange(mfree), NC + 1, axis=1)]
+            cols += [np.concatenate([left[:, ~is_fixed][:, :, None] + k, right[:, ~is_fixed][:, :, None]], axis=2)]
+            vals += [np.tile(np.r_[np.ones(NC), -1.0], 3 * mfree)]
+        for d in range(1, 5):
+            kk, fac = D[d]
+            lf, rf = (T[1:] / T[:-1]) ** (d / 2), (T[:-1] / T[1:]) ** (d / 2)
+            rows += [np.repeat(base + 2 * mf + mfree + (d - 1) * m + np.arange(m), len(kk) + 1, axis=1)]
+            cols += [np.concatenate([left[:, :, None] + kk, (right + d)[:, :, None]], axis=2)]
+            vals += [np.tile(np.hstack([lf[:, None] * fac[None, :], (-math.factorial(d) * rf)[:, None]]).ravel(), 3)]
+        rhs = np.zeros((3, per_axis))
+        if mf:
+            rhs[:, :mf] = rhs[:, mf:2 * mf] = w[fk].T
+        b = np.concatenate([b, rhs.ravel()])
+    r, c, v = (np.concatenate([np.ravel(x) for x in xs]) for xs in (rows, cols, vals))
+    return sp.csc_matrix((v, (r, c)), shape=(len(b), nx)), b
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_compiled_equality_rows_are_the_numpy_blocks(seed):
+    from trajopt.optim.minsnap import boundary_state
+    from trajopt.optim.qp import _equality_rows
+
+    rng = np.random.default_rng(seed)
+    N = [1, 2, 3, 7, 20, 41][seed]
+    w = rng.normal(0.0, 20.0, (N + 1, 3))
+    T = rng.uniform(0.05, 40.0, N)
+    fixed = {int(i) for i in rng.choice(np.arange(0, N + 2), size=min(N + 2, 1 + seed), replace=False)}  # ends and outside too
+    start = boundary_state([w[0], rng.normal(size=3), rng.normal(size=3), rng.normal(size=3)], T[0], "start")
+    end = boundary_state([w[-1], None, rng.normal(size=3), None], T[-1], "end")
+    A, b = _equality_rows(w, T, fixed, start, end)
+    A0, b0 = _equality_rows_by_numpy(w, T, fixed, start, end)
+    assert A.shape == A0.shape and np.array_equal(b, b0)
+    assert np.array_equal(A.indptr, A0.indptr) and np.array_equal(A.indices, A0.indices) and np.array_equal(A.data, A0.data)

@@ -16,13 +16,13 @@ import re
 import time
 import warnings
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 import scipy.sparse as sp
 
 from constraints import Altitude, ClimbAngle, CorridorContainment, InputTypeError, Piece, QPFace, QPIntervalFace
 from constraints.budget import check_memory, check_time, time_left
+from constraints.jit import lazy_kernel
 
 from ..trajectory import Method, Trajectory, bernstein_matrix, falling_factorial
 from .minsnap import DEGREE, NC, boundary_state, snap_gram
@@ -34,71 +34,102 @@ __all__ = ["qp", "qp_cvxpy", "qp_matrices", "qp_problem", "CorridorQP", "to_traj
 log = logging.getLogger(__name__)
 
 
-@lru_cache(maxsize=None)
-def _derivative_rows() -> tuple:
-    """For d = 0..4: (kk, vals), the coefficients k >= d and the factors k!/(k-d)! by which
-    they enter the d-th derivative at s = 1 (normalised time). Cached, so read-only."""
-    out = []
-    for d in range(5):
-        kk = np.arange(d, NC)
-        vals = np.array([falling_factorial(j, d) for j in kk])
-        kk.setflags(write=False)
-        vals.setflags(write=False)
-        out.append((kk, vals))
-    return tuple(out)
-
-
 def _equality_rows(w, T, fixed, start, end):
     """(A (me, N * 3 * 8) CSC, b (me,)): boundary states, interior knots (at their waypoint or
     merely continuous) and continuity up to snap, over x ordered (segment, axis, coefficient).
     Rows in the order: per axis the boundary rows (per derivative d the start's, then the
     end's), then per axis the knot rows (the fixed knots' left ends, their right starts, the
     free knots' junctions, then continuity d = 1..4 scaled by (T_i / T_{i-1}) ** (d / 2));
-    each block made for all knots and axes at once."""
+    the entries written by one compiled pass (:func:`_equality_entries`: a hundred numpy calls
+    a QP before, half of its matrices' time)."""
+    T = np.ascontiguousarray(T, float)
     N = len(T)
-    nx = N * 3 * NC
-    D = _derivative_rows()
-    a3 = np.arange(3)
-    rows, cols, vals = [], [], []
-    for d in range(4):  # the boundary rows: axis a, derivative d -> rows 8 a + 2 d (start), + 1 (end)
-        kk, fac = D[d]
-        rows += [8 * a3 + 2 * d, np.repeat(8 * a3 + 2 * d + 1, len(kk))]
-        cols += [a3 * NC + d, (((N - 1) * 3 + a3) * NC)[:, None] + kk]
-        vals += [np.full(3, float(math.factorial(d))), np.tile(fac, 3)]
-    b = np.empty(24)
-    b[0::2] = np.asarray(start, float)[:4].T.ravel()
-    b[1::2] = np.asarray(end, float)[:4].T.ravel()
-    if N > 1:
-        knots = np.arange(1, N)
-        is_fixed = np.zeros(N - 1, bool)
-        is_fixed[[i - 1 for i in fixed if 0 < i < N]] = True
-        fk, m = knots[is_fixed], N - 1
-        mf, mfree = len(fk), m - len(fk)
-        per_axis = 2 * mf + mfree + 4 * m
-        base = 24 + per_axis * a3[:, None]  # (3, 1): the first knot row of each axis
-        left = ((knots - 1)[None, :] * 3 + a3[:, None]) * NC  # (3, m) first column of segment i - 1
-        right = (knots[None, :] * 3 + a3[:, None]) * NC
-        k = np.arange(NC)
-        if mf:
-            rows += [np.repeat(base + np.arange(mf), NC, axis=1), base + mf + np.arange(mf)]
-            cols += [left[:, is_fixed][:, :, None] + k, right[:, is_fixed]]
-            vals += [np.ones(3 * mf * NC), np.ones(3 * mf)]
-        if mfree:
-            rows += [np.repeat(base + 2 * mf + np.arange(mfree), NC + 1, axis=1)]
-            cols += [np.concatenate([left[:, ~is_fixed][:, :, None] + k, right[:, ~is_fixed][:, :, None]], axis=2)]
-            vals += [np.tile(np.r_[np.ones(NC), -1.0], 3 * mfree)]
-        for d in range(1, 5):
-            kk, fac = D[d]
-            lf, rf = (T[1:] / T[:-1]) ** (d / 2), (T[:-1] / T[1:]) ** (d / 2)
-            rows += [np.repeat(base + 2 * mf + mfree + (d - 1) * m + np.arange(m), len(kk) + 1, axis=1)]
-            cols += [np.concatenate([left[:, :, None] + kk, (right + d)[:, :, None]], axis=2)]
-            vals += [np.tile(np.hstack([lf[:, None] * fac[None, :], (-math.factorial(d) * rf)[:, None]]).ravel(), 3)]
-        rhs = np.zeros((3, per_axis))
-        if mf:
-            rhs[:, :mf] = rhs[:, mf:2 * mf] = w[fk].T
-        b = np.concatenate([b, rhs.ravel()])
-    r, c, v = (np.concatenate([np.ravel(x) for x in xs]) for xs in (rows, cols, vals))
-    return sp.csc_matrix((v, (r, c)), shape=(len(b), nx)), b
+    is_fixed = np.zeros(max(N - 1, 0), np.bool_)
+    is_fixed[[i - 1 for i in fixed if 0 < i < N]] = True
+    mf, m = int(is_fixed.sum()), N - 1
+    n_rows = 24 + (3 * (2 * mf + (m - mf) + 4 * m) if N > 1 else 0)
+    # entries: the boundary rows' 3 * (4 + 26), each fixed knot 3 * 9, each free knot 3 * 9, each knot's continuity 3 * 26
+    n_entries = 3 * 30 + 27 * mf + 27 * (m - mf) + 78 * m
+    r, c, v = np.empty(n_entries, np.int64), np.empty(n_entries, np.int64), np.empty(n_entries)
+    b = np.zeros(n_rows)
+    _equality_kernel()(T, is_fixed, np.ascontiguousarray(w, float), np.ascontiguousarray(np.asarray(start, float)[:4]),
+                       np.ascontiguousarray(np.asarray(end, float)[:4]), r, c, v, b)
+    return sp.csc_matrix((v, (r, c)), shape=(n_rows, N * 3 * NC)), b
+
+
+def _equality_entries(T, is_fixed, w, start, end, r, c, v, b):
+    """The entries (r, c, v) and right-hand side b of :func:`_equality_rows` (compiled by numba
+    on first use). The d-th derivative at s = 1 takes coefficient k times k! / (k - d)!; a
+    knot's continuity rows are scaled by (T_i / T_{i-1}) ** (d / 2) on the left and its inverse
+    on the right, so every row is O(1) whatever the durations."""
+    N = len(T)
+    fact = np.array([1.0, 1.0, 2.0, 6.0, 24.0])
+    q = 0
+    for a in range(3):  # the boundary rows: axis a, derivative d -> rows 8 a + 2 d (start), + 1 (end)
+        for d in range(4):
+            r[q], c[q], v[q] = 8 * a + 2 * d, a * 8 + d, fact[d]
+            q += 1
+            for k in range(d, 8):
+                ff = 1.0
+                for j in range(d):
+                    ff *= k - j
+                r[q], c[q], v[q] = 8 * a + 2 * d + 1, ((N - 1) * 3 + a) * 8 + k, ff
+                q += 1
+            b[8 * a + 2 * d] = start[d, a]
+            b[8 * a + 2 * d + 1] = end[d, a]
+    if N == 1:
+        return
+    m = N - 1
+    mf = 0
+    for i in range(m):
+        mf += is_fixed[i]
+    mfree = m - mf
+    per_axis = 2 * mf + mfree + 4 * m
+    for a in range(3):
+        base = 24 + per_axis * a
+        jf = jfree = 0
+        for i in range(m):  # knot i + 1, between segments i and i + 1
+            left = (i * 3 + a) * 8
+            right = ((i + 1) * 3 + a) * 8
+            if is_fixed[i]:  # p_i(1) = w = p_{i+1}(0)
+                for k in range(8):
+                    r[q], c[q], v[q] = base + jf, left + k, 1.0
+                    q += 1
+                r[q], c[q], v[q] = base + mf + jf, right, 1.0
+                q += 1
+                b[base + jf] = b[base + mf + jf] = w[i + 1, a]
+                jf += 1
+            else:  # p_i(1) = p_{i+1}(0)
+                for k in range(8):
+                    r[q], c[q], v[q] = base + 2 * mf + jfree, left + k, 1.0
+                    q += 1
+                r[q], c[q], v[q] = base + 2 * mf + jfree, right, -1.0
+                q += 1
+                jfree += 1
+            ratio, inverse = T[i + 1] / T[i], T[i] / T[i + 1]
+            for d in range(1, 5):
+                # (T_i / T_{i-1}) ** (d / 2) as numpy's power takes it: a square root, the ratio itself, the
+                # general power, a square
+                if d == 1:
+                    lf, rf = math.sqrt(ratio), math.sqrt(inverse)
+                elif d == 2:
+                    lf, rf = ratio, inverse
+                elif d == 3:
+                    lf, rf = ratio ** 1.5, inverse ** 1.5
+                else:
+                    lf, rf = ratio * ratio, inverse * inverse
+                row = base + 2 * mf + mfree + (d - 1) * m + i
+                for k in range(d, 8):
+                    ff = 1.0
+                    for j in range(d):
+                        ff *= k - j
+                    r[q], c[q], v[q] = row, left + k, lf * ff
+                    q += 1
+                r[q], c[q], v[q] = row, right + d, -fact[d] * rf
+                q += 1
+
+
+_equality_kernel = lazy_kernel(_equality_entries)
 
 
 def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
