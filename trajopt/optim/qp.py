@@ -24,7 +24,7 @@ from constraints import Altitude, ClimbAngle, CorridorContainment, InputTypeErro
 from constraints.budget import check_memory, check_time, time_left
 from constraints.jit import lazy_kernel
 
-from ..trajectory import Method, Trajectory, bernstein_matrix, falling_factorial
+from ..trajectory import Method, Trajectory, bernstein_matrix
 from .minsnap import DEGREE, NC, boundary_state, snap_gram
 from .result import SolverResult, SolveStatus
 
