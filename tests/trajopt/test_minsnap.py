@@ -433,3 +433,18 @@ def test_the_compiled_equality_rows_are_the_numpy_blocks(seed):
     A0, b0 = _equality_rows_by_numpy(w, T, fixed, start, end)
     assert A.shape == A0.shape and np.array_equal(b, b0)
     assert np.array_equal(A.indptr, A0.indptr) and np.array_equal(A.indices, A0.indices) and np.array_equal(A.data, A0.data)
+
+
+@pytest.mark.parametrize("n", [1, 2, 17, 111])
+def test_the_objectives_block_diagonal_is_the_kronecker_product(n):
+    from trajopt.optim.minsnap import snap_gram
+    from trajopt.optim.qp import _block_diagonal
+
+    scale = np.random.default_rng(n).uniform(0.01, 100.0, n)
+    got = _block_diagonal(scale, snap_gram())
+    want = sp.kron(sp.diags(scale), sp.csc_matrix(snap_gram())).tocsc()
+    want.eliminate_zeros()
+    want.sort_indices()
+    assert got.shape == want.shape
+    assert np.array_equal(got.indptr, want.indptr) and np.array_equal(got.indices, want.indices)
+    assert np.array_equal(got.data, want.data)

@@ -16,6 +16,7 @@ import re
 import time
 import warnings
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import scipy.sparse as sp
@@ -262,14 +263,28 @@ def _sparse_rows(R, own, nx):
 def _block_diagonal(scale, G) -> sp.csc_matrix:
     """The (n * 8, n * 8) CSC matrix diag(scale[0] G, scale[1] G, ...) (the value sparse.kron
     gives, built directly: G's nonzero pattern is the snap's 4 x 4 block)."""
-    rows, cols = np.nonzero(G.T)  # column by column, rows ascending within a column
-    cols, rows = rows, cols
+    rows, counts, values = _block_pattern(G.tobytes(), G.shape[0])
     nb, nc = len(scale), G.shape[0]
-    counts = np.bincount(cols, minlength=nc)
-    indptr = np.concatenate([[0], np.cumsum(np.tile(counts, nb))])
+    nnz = len(rows)
+    indptr = np.empty(nb * nc + 1, np.int64)
+    indptr[0] = 0
+    # each block's column pointers, offset by the blocks before it (np.cumsum of the tiled counts)
+    indptr[1:] = (np.arange(nb)[:, None] * nnz + np.cumsum(counts)[None, :]).ravel()
     indices = (np.arange(nb)[:, None] * nc + rows[None, :]).ravel()
-    data = (scale[:, None] * G[rows, cols][None, :]).ravel()
+    data = (scale[:, None] * values[None, :]).ravel()
     return sp.csc_matrix((data, indices, indptr), shape=(nb * nc, nb * nc))
+
+
+@lru_cache(maxsize=4)
+def _block_pattern(G_bytes: bytes, nc: int) -> tuple:
+    """(rows, counts per column, values) of G's nonzeros column by column, rows ascending
+    (G as bytes: the cache's key; read-only arrays, shared by every QP)."""
+    G = np.frombuffer(G_bytes).reshape(nc, nc)
+    cols, rows = np.nonzero(G.T)  # column by column, rows ascending within a column
+    out = rows, np.bincount(cols, minlength=nc), G[rows, cols]
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 def _not_implied(R, lo, hi, piece, w, known):
