@@ -9,6 +9,7 @@ import numpy as np
 
 from .bound import Bound, norm, one_sided, qp_rows_of, worst
 from .errors import InputError
+from .jit import lazy_kernel
 from .obstacles import Obstacles
 from .report import Check
 
@@ -112,9 +113,25 @@ class CorridorContainment(Bound):
     def values(self, s):
         t, p = s["t"], s["p"]
         i = np.clip(np.searchsorted(self.knots, t, side="right") - 1, 0, len(self.boxes) - 1)
-        b = np.take(self.boxes, i, axis=0)  # whole rows: boxes[i, :3] gathered 10x slower
-        out = np.maximum(np.maximum(b[:, :3] - p, p - b[:, 3:]), 0.0)
-        return norm(out), t
+        return _outside_kernel()(np.ascontiguousarray(p, float), i, self._boxes), t
+
+
+def _outside_boxes(p, box_of, boxes):
+    """(M,) m: how far each point p (M, 3) lies outside its box boxes[box_of] (0 inside),
+    compiled by numba on first use (five numpy passes and a gather of the boxes before: a
+    third of a flight's report)."""
+    out = np.empty(p.shape[0])
+    for m in range(p.shape[0]):
+        b = box_of[m]
+        d2 = 0.0
+        for a in range(3):
+            g = max(boxes[b, a] - p[m, a], p[m, a] - boxes[b, 3 + a], 0.0)
+            d2 += g * g
+        out[m] = math.sqrt(d2)
+    return out
+
+
+_outside_kernel = lazy_kernel(_outside_boxes)
 
 
 class Clearance(Bound):

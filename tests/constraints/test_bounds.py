@@ -148,3 +148,21 @@ def test_merged_reports_take_each_bounds_worst_and_add_up_the_range():
         assert got[name].worst == whole[name].worst and got[name].at_t == pytest.approx(whole[name].at_t, abs=1e-12)
     assert got["range"].worst == pytest.approx(whole["range"].worst, rel=1e-12)
     assert got["clearance"].upper is False and got.ok == whole.ok
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_corridor_distance_is_each_samples_distance_outside_its_segments_box(seed):
+    from constraints import CorridorContainment
+
+    rng = np.random.default_rng(seed)
+    lo = rng.uniform(-10.0, 10.0, (7, 3))
+    boxes = np.hstack([lo, lo + rng.uniform(0.5, 5.0, (7, 3))])
+    knots = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 3.0, 7))])
+    t = np.sort(rng.uniform(-1.0, knots[-1] + 1.0, 500))  # before the start and after the end too
+    seg = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, 6)
+    p = rng.uniform(-15.0, 15.0, (500, 3))
+    p[::2] = rng.uniform(boxes[seg[::2], :3], boxes[seg[::2], 3:])  # half of them inside their box
+    got, at = CorridorContainment(boxes, knots).values({"t": t, "p": p})
+    outside = np.maximum(np.maximum(boxes[seg, :3] - p, p - boxes[seg, 3:]), 0.0)
+    assert np.allclose(got, np.linalg.norm(outside, axis=1), rtol=1e-15, atol=0) and np.array_equal(at, t)
+    assert (got == 0).any() and (got > 0).any()
