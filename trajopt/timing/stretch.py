@@ -28,8 +28,14 @@ def stretch_need(s, limits, climb_exempt_times=()) -> np.ndarray:
     needs (``bound.stretch_need``)."""
     kin = kinematics_of(s)
     slow = slow_speed()
-    needs = [b.stretch_need(s, kin, slow) for b in stretch_bounds(limits, climb_exempt_times)]
-    return np.maximum.reduce([n for n in needs if n is not None])
+    worst = None
+    for b in stretch_bounds(limits, climb_exempt_times):
+        need = b.stretch_need(s, kin, slow)
+        if need is None:
+            continue
+        # the largest so far, in place (np.maximum.reduce over the list stacked them into a copy first)
+        worst = np.array(need, float) if worst is None else np.maximum(worst, need, out=worst)
+    return worst
 
 
 def stretch_bounds(limits, climb_exempt_times=()) -> list:
