@@ -217,12 +217,12 @@ def _after(seconds, kind):
 
 
 def test_the_scheduler_starts_the_most_urgent_ready_call_first():
-    from trajopt.mission.workers import Scheduler
+    from trajopt.mission.workers import SPARE_CALLS, Scheduler
 
     sched = Scheduler(2)
-    # two slow calls hold both workers (and the spare slot) while the rest wait in the scheduler
-    for k, pause in enumerate((0.3, 0.3, 0.3)):
-        sched.submit(("hold", k), _after, (pause, "fine"), priority=(0, k), order=(0, k))
+    # slow calls hold both workers (and the spare slots) while the rest wait in the scheduler
+    for k in range(2 + SPARE_CALLS):
+        sched.submit(("hold", k), _after, (0.3, "fine"), priority=(0, k), order=(0, k))
     for k, urgency in enumerate((5, 1, 3, 2, 4)):
         sched.submit(("call", k), time.perf_counter, (), priority=(1, urgency), order=(1, k))
     done = []

@@ -197,8 +197,11 @@ class Jobs:
 
 #: calls handed to the pool beyond one per worker: the pool starts calls in the order it gets
 #: them, so the scheduler keeps the rest and hands over the most costly ready one when a worker
-#: frees up; one spare, so that a worker does not wait for this process between two calls
-SPARE_CALLS = 1
+#: frees up; spares, so that a worker does not wait for this process between two calls. Measured
+#: as the workers' idle time between their first call and the last one's end (the median of 10
+#: plans, three times over, on 2 workers): 1 spare 18.8-22.9 ms, 2 spares 13.8-16.5, 3 16.5-17.7,
+#: 4 15.3-18.1, 6 18.2-22.1 (more spares commit short flights before a longer one is ready)
+SPARE_CALLS = 2
 
 
 class Scheduler:
