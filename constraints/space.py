@@ -10,6 +10,7 @@ import numpy as np
 from .bound import Bound, norm, one_sided, qp_rows_of, worst
 from .errors import InputError
 from .jit import lazy_kernel
+from .segments import segment_of
 from .obstacles import Obstacles
 from .report import Check
 
@@ -52,7 +53,7 @@ class Altitude:
     def check(self, s):
         z, t = s["p"][:, 2], s["t"]
         if self.bands is not None:
-            i = np.clip(np.searchsorted(self.knots, t, side="right") - 1, 0, len(self.bands) - 1)
+            i = segment_of(self.knots, t)
             b = np.take(self.bands, i, axis=0)  # whole rows (bands[i, 0] gathers slower)
             lo, tlo = worst(self.h_min + z - b[:, 0], t, upper=False)
             hi, thi = worst(self.h_max + z - b[:, 1], t, upper=True)
@@ -112,7 +113,7 @@ class CorridorContainment(Bound):
 
     def values(self, s):
         t, p = s["t"], s["p"]
-        i = np.clip(np.searchsorted(self.knots, t, side="right") - 1, 0, len(self.boxes) - 1)
+        i = np.minimum(segment_of(self.knots, t), len(self.boxes) - 1)
         return _outside_kernel()(np.ascontiguousarray(p, float), i, self._boxes), t
 
 

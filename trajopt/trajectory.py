@@ -21,6 +21,7 @@ import numpy as np
 
 from constraints.errors import InputError
 from constraints.jit import lazy_kernel
+from constraints.segments import segment_of
 
 __all__ = ["Trajectory", "Method", "Retiming", "bernstein_matrix", "falling_factorial"]
 
@@ -239,7 +240,7 @@ class Trajectory:
     # ------------------------------------------------------------- evaluation
     def _locate(self, t):
         t = np.clip(np.asarray(t, float).reshape(-1), 0.0, self.duration)
-        i = np.clip(np.searchsorted(self._knots, t, side="right") - 1, 0, self.n_segments - 1)
+        i = segment_of(self._knots, t)
         s = (t - self._knots[i]) / self.durations[i]
         return i, np.clip(s, 0.0, 1.0)
 

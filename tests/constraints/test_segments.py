@@ -1,0 +1,32 @@
+"""Which segment each sample time falls in: numpy's binary search is the oracle."""
+
+import numpy as np
+import pytest
+
+from constraints.segments import segment_of
+
+
+def _by_search(knots, t):
+    return np.clip(np.searchsorted(knots, t, side="right") - 1, 0, len(knots) - 2)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_the_walk_finds_the_segment_numpys_search_finds(seed):
+    rng = np.random.default_rng(seed)
+    knots = np.concatenate([[0.0], np.cumsum(rng.uniform(0.01, 2.0, rng.integers(1, 40)))])
+    kind = seed % 4
+    if kind == 0:  # a flight's samples: increasing, every knot among them
+        t = np.sort(np.concatenate([rng.uniform(0.0, knots[-1], 300), knots]))
+    elif kind == 1:  # any order, before the start and after the end too
+        t = rng.uniform(-1.0, knots[-1] + 1.0, 300)
+    elif kind == 2:  # the knots forward and back, the end repeated, NaNs between
+        t = np.concatenate([knots, knots[::-1], [knots[-1]] * 3, [-5.0, np.nan, 0.0, np.nan, knots[-1]]])
+    else:  # increasing with NaNs in it
+        t = np.sort(rng.uniform(0.0, knots[-1], 200))
+        t[::17] = np.nan
+    assert np.array_equal(segment_of(knots, t), _by_search(knots, t))
+
+
+def test_one_segment_and_no_times():
+    assert segment_of([0.0, 1.0], [-1.0, 0.0, 0.5, 1.0, 2.0]).tolist() == [0, 0, 0, 0, 0]
+    assert segment_of([0.0, 1.0, 2.0], []).shape == (0,)
