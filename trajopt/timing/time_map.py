@@ -37,6 +37,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from scipy.linalg import solve_banded
@@ -167,12 +168,29 @@ def _jerk_ramp(x, J, A):
     return out
 
 
-def _passes(G_cap, tau, sp, c, a_t, G0, G1):
+class _Steps(NamedTuple):
+    """The grid's steps, made once per time map (each pass read them anew: a tenth of its
+    numpy calls): dtau (N - 1,) the parameter steps, mid (N - 1,) |p'| over each step (0 only at
+    a rest end) and x (N,) m the arc length at each grid point."""
+
+    dtau: np.ndarray
+    mid: np.ndarray
+    x: np.ndarray
+
+    @staticmethod
+    def of(tau, sp) -> "_Steps":
+        dtau = np.diff(tau)
+        mid = 0.5 * (sp[1:] + sp[:-1])
+        return _Steps(dtau, mid, np.concatenate([[0.0], np.cumsum(mid * dtau)]))
+
+
+def _passes(G_cap, tau, sp, c, a_t, G0, G1, steps: _Steps | None = None):
     """The largest G under G_cap with |c G + |p'| G' / 2| <= a_t (explicit steps on the grid)."""
+    steps = _Steps.of(tau, sp) if steps is None else steps
     G = np.minimum(G_cap, 1e12).astype(float)
     G[0], G[-1] = min(G[0], G0), min(G[-1], G1)
-    mid = np.maximum(0.5 * (sp[1:] + sp[:-1]), 1e-12)  # |p'| over each step (0 only at a rest end)
-    _pass_kernel()(G, np.diff(tau), mid, np.ascontiguousarray(c, float), np.ascontiguousarray(a_t, float))
+    mid = np.maximum(steps.mid, 1e-12)  # |p'| over each step (0 only at a rest end)
+    _pass_kernel()(G, steps.dtau, mid, np.ascontiguousarray(c, float), np.ascontiguousarray(a_t, float))
     return G
 
 
@@ -201,7 +219,7 @@ def _sweeps(G, dtau, mid, c, a_t):
 _pass_kernel = lazy_kernel(_sweeps)
 
 
-def _smooth(G, tau, sp, smooth_s, ramp_m, eps=0.05, dt_u=0.01, dx=0.05):
+def _smooth(G, tau, sp, smooth_s, ramp_m, eps=0.05, dt_u=0.01, dx=0.05, steps: _Steps | None = None):
     """G smoothed, never above it (a function of tau).
 
     What is smoothed is rho = G (|p'|^2 + eps^2): the squared physical speed |p'|^2 G, plus a
@@ -221,16 +239,17 @@ def _smooth(G, tau, sp, smooth_s, ramp_m, eps=0.05, dt_u=0.01, dx=0.05):
             E = uniform_filter1d(E, size=m, mode="nearest")
         return E
 
+    steps = _Steps.of(tau, sp) if steps is None else steps
     w = sp**2 + eps**2
     rho = G * w
     # along the flight, in time
     F = np.sqrt(np.maximum(G, 1e-18))
-    t0 = np.concatenate([[0.0], np.cumsum(2.0 * np.diff(tau) / (F[1:] + F[:-1]))])
+    t0 = np.concatenate([[0.0], np.cumsum(2.0 * steps.dtau / (F[1:] + F[:-1]))])
     tu = np.arange(0.0, t0[-1] + dt_u, dt_u)
     m = max(1, int(round(smooth_s / 3.0 / dt_u)))
     S_t = np.interp(t0, tu, average(minimum_filter1d(np.interp(tu, t0, rho), size=3 * m, mode="nearest"), m))
     # near the ends, along the arc length
-    x = np.concatenate([[0.0], np.cumsum(0.5 * (sp[1:] + sp[:-1]) * np.diff(tau))])
+    x = steps.x
     keep = np.concatenate([[True], np.diff(x) > 1e-12])
     xu = np.arange(0.0, x[-1] + dx, dx)
     mx = max(1, int(round(ramp_m / 3.0 / dx)))  # support ramp_m: a second at v_max where braking begins
@@ -281,7 +300,8 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     G_cap, a_t = _caps(kin, seg, limits, exempt, slow)
     # leaving and reaching rest with bounded jerk: within the distance a jerk-limited ramp
     # needs to reach a_max, the speed is at most that ramp's (the passes take over after it)
-    x = np.concatenate([[0.0], np.cumsum(0.5 * (sp[1:] + sp[:-1]) * np.diff(tau))])
+    steps = _Steps.of(tau, sp)
+    x = steps.x
     moving = (bool(moving[0]), bool(moving[1]))
     from_rest = np.minimum(np.inf if moving[0] else x, np.inf if moving[1] else x[-1] - x)
     G_cap = G_cap * margin**2
@@ -312,21 +332,20 @@ def time_map(traj: Trajectory, limits, corridor=None, climb_exempt=(), dtau: flo
     kept = mode_best = None
     # the passes under the plain caps alone: the time-optimal reference (the room left as by
     # the plain profile), and the check that the flight's samples fit
-    G = _passes(plain_caps[0], tau, sp, c, a_t * margin, _END_G, _END_G)
-    _check_duration(G, tau, dt_check, limits, margin)
-    unsmoothed = float(2.0 * np.sum(np.diff(tau) / (np.sqrt(G[1:]) + np.sqrt(G[:-1]))))
+    G = _passes(plain_caps[0], tau, sp, c, a_t * margin, _END_G, _END_G, steps)
+    unsmoothed = _check_duration(G, tau, dt_check, limits, margin, steps)
     k = built_rounds = discarded = 0
     wide = False  # whether this round's caps were lowered wide
     while built_rounds <= rounds:
         check_time("retiming (time map)")
         if k > 0 or tight:
-            G = _passes(G_cap, tau, sp, c, a_t * a_room, _END_G, _END_G)
-            _check_duration(G, tau, dt_check, limits, margin)  # a lowered round may be too long
-        Gs = _smooth(G, tau, sp, smooth_s, limits.v_max**2 / (2.0 * limits.a_max))
+            G = _passes(G_cap, tau, sp, c, a_t * a_room, _END_G, _END_G, steps)
+            _check_duration(G, tau, dt_check, limits, margin, steps)  # a lowered round may be too long
+        Gs = _smooth(G, tau, sp, smooth_s, limits.v_max**2 / (2.0 * limits.a_max), steps=steps)
         if any(moving):
             Gs = _hold_ends(Gs, x, sp, moving, limits, G_cap, np.linalg.norm(d2, axis=1) / (margin * a_t))
         ends = _corner_ends(G, ramp_cap, x, a_t * a_room, J_ramp, piece_s) if tight else (0.0, 0.0)
-        built = _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving, ends)
+        built = _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving, ends, steps.dtau)
         if built is None:
             return best
         out, t_of = built
@@ -407,19 +426,22 @@ def _spread(t, need, width, cell, t_grid):
     return cells[np.clip((np.asarray(t_grid) / cell).astype(np.int64), 0, n - 1)]
 
 
-def _check_duration(G, tau, dt_check, limits, margin):
-    """InfeasibleError when the fastest timing of the curve is longer than a flight that can
-    be checked (MAX_SAMPLES every dt_check), before the smoothing's arrays (a sample per 0.01
-    s of it) are made. The passes' profile G, before any smoothing, with its margin taken off
-    (G holds margin^2 of the caps; the final uniform stretch can shrink by as much) is a lower
-    bound on any timing of the curve."""
-    fastest = margin * float(2.0 * np.sum(np.diff(tau) / (np.sqrt(G[1:]) + np.sqrt(G[:-1]))))
+def _check_duration(G, tau, dt_check, limits, margin, steps: _Steps | None = None) -> float:
+    """The duration (s) of the passes' profile G; InfeasibleError when the fastest timing of the
+    curve is longer than a flight that can be checked (MAX_SAMPLES every dt_check), before the
+    smoothing's arrays (a sample per 0.01 s of it) are made. G, before any smoothing, with its
+    margin taken off (G holds margin^2 of the caps; the final uniform stretch can shrink by as
+    much) is a lower bound on any timing of the curve."""
+    dtau = np.diff(tau) if steps is None else steps.dtau
+    duration = float(2.0 * np.sum(dtau / (np.sqrt(G[1:]) + np.sqrt(G[:-1]))))
+    fastest = margin * duration
     if not fastest / dt_check <= MAX_SAMPLES:
         raise InfeasibleError(
             f"retiming: the fastest timing of the curve under the limits takes {fastest:.4g} s, longer than can be "
             f"checked ({MAX_SAMPLES} samples every {dt_check:g} s); a limit is far too small (v_max {limits.v_max:g} "
             f"m/s, a_max {limits.a_max:g} and a_lat_max {limits.a_lat_max:g} m/s^2, jerk_max {limits.jerk_max:g} m/s^3, "
             f"yaw_rate_max {limits.yaw_rate_max_deg:g} deg/s)", failed=["retiming"])
+    return duration
 
 
 #: rebuild rounds from a moving end, where no uniform stretch follows to take up what is left
@@ -564,13 +586,14 @@ def _with_end_knots(tt, tb, duration, h, end_s):
     return tt, parent
 
 
-def _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving=(False, False), end_s=(0.0, 0.0)):
+def _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving=(False, False), end_s=(0.0, 0.0), dtau=None):
     """Degree-7 Hermite pieces along p(tau(t)) with dtau/dt = sqrt(Gs): (trajectory with its
     pieces' boxes, exempt pieces and knot map, new time at each grid tau), or None when a hull
     leaves its box by more than tol even at a quarter of piece_s. Within end_s (start, end)
     seconds of an end at rest the pieces are :data:`END_PIECE_SHARE` as long."""
     F = np.sqrt(np.maximum(Gs, 1e-18))
-    t_of = np.concatenate([[0.0], np.cumsum(2.0 * np.diff(tau) / (F[1:] + F[:-1]))])
+    dtau = np.diff(tau) if dtau is None else dtau
+    t_of = np.concatenate([[0.0], np.cumsum(2.0 * dtau / (F[1:] + F[:-1]))])
     spline = _not_a_knot_spline(tau, F)
     for attempt in range(3):
         h = piece_s / 2**attempt
