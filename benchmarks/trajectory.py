@@ -150,15 +150,15 @@ def main(argv=None):
 
     for name in ("free_space", "warehouse", "city", "delivery"):
         task = read_task(str(ROOT / "examples" / f"{name}.json"))
-        ms, sol = best_of(lambda: solve(task), 1)
+        ms, sol = best_of(lambda: solve(task), repeat)  # the fastest of several: one run is at the mercy of the machine
         traj = sol.trajectory
         if name == "delivery":
             tops = add_reference(sol.mission)  # the yardstick, outside the timed plan
-            rows.append((f"end to end, the whole mission ({len(sol.mission.flights)} flights)", f"examples/{name}.json", "",
-                         ms, f"{traj.duration:.1f} s flight, toppra bound {tops:.1f} s ({traj.duration / tops:.3f}x; "
-                         "target 1.05x)", "< 100 ms warm"))
+            rows.append((f"end to end, the whole mission ({len(sol.mission.flights)} flights, in one process, the fastest "
+                          f"of {repeat})", f"examples/{name}.json", "", ms, f"{traj.duration:.1f} s flight, toppra bound "
+                         f"{tops:.1f} s ({traj.duration / tops:.3f}x; target 1.05x)", "< 100 ms warm"))
             continue
-        rows.append(("end to end (search, corridor, QP, retime, check)", f"examples/{name}.json", "", ms,
+        rows.append((f"end to end (search, corridor, QP, retime, check; the fastest of {repeat})", f"examples/{name}.json", "", ms,
                      f"{traj.duration:.1f} s flight, toppra bound {reference_duration(traj, sol.limits):.1f} s", ""))
     print(f"`python benchmarks/trajectory.py{' --quick' if args.quick else ''}` "
           f"({platform.machine()}, {os.cpu_count()} cpus, numpy {np.__version__}):\n")
