@@ -67,6 +67,11 @@ def slow_speed(judging_speed: float = JUDGING_SPEED) -> float:
     return SLOW_FACTOR * judging_speed
 
 
+def _climb_angle(v_z, horizontal_speed) -> np.ndarray:
+    """gamma = atan2(|v_z|, |v_xy|) (Eq. 12), rad: the climb angle's one formula."""
+    return np.arctan2(np.abs(v_z), np.maximum(horizontal_speed, 1e-300))
+
+
 def climb_slope_of(gamma: float) -> float:
     """tan gamma for a climb bound gamma (rad); inf from pi / 2 on (no slope exceeds a vertical
     bound, as no angle exceeds pi / 2)."""
@@ -233,11 +238,21 @@ class Kinematics:
     @cached_property
     def climb_angle(self) -> np.ndarray:
         """gamma = atan(|v_z| / |v_xy|), rad (Eq. 12)."""
-        return np.arctan(self.climb_slope)
+        return _climb_angle(self.v[:, 2], self.horizontal_speed)
 
     def steeper_than(self, gamma: float) -> np.ndarray:
-        """bool (M,): climb angle > gamma (rad), compared on the slope (no arctangent)."""
-        return self.climb_slope > climb_slope_of(gamma)
+        """bool (M,): climb angle > gamma (rad), the same verdicts as comparing the angle: on the
+        slope (no arctangent), and by the angle itself for the samples within rounding of the
+        bound's slope."""
+        bound = climb_slope_of(gamma)
+        slope = self.climb_slope
+        if math.isinf(bound):  # no climb is steeper than vertical
+            return np.zeros(len(slope), bool)
+        out = slope > bound
+        near = np.flatnonzero(np.abs(slope - bound) <= 1e-12 * bound)
+        if len(near):
+            out[near] = _climb_angle(self.v[near, 2], self.horizontal_speed[near]) > gamma
+        return out
 
     def stretched(self, alpha: float, v=None, a=None, in_place: bool = False) -> "Kinematics":
         """The kinematics of the same samples after a uniform time stretch by alpha (velocities

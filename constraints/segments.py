@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import InputError
 from .jit import lazy_kernel
 
 __all__ = ["segment_of"]
@@ -21,6 +22,8 @@ def segment_of(knots, t) -> np.ndarray:
     the start or after the end to the first or the last. Times in any order; increasing ones
     (the samples of a flight) take one walk along the knots."""
     knots = np.ascontiguousarray(knots, float)
+    if knots.ndim != 1 or len(knots) < 2:
+        raise InputError("knots", f"expected the segments' knot times (N + 1,), N >= 1, got shape {knots.shape}")
     t = np.ascontiguousarray(t, float).reshape(-1)
     return _segment_kernel()(knots, t)
 

@@ -113,8 +113,10 @@ class CorridorContainment(Bound):
 
     def values(self, s):
         t, p = s["t"], s["p"]
-        i = np.minimum(segment_of(self.knots, t), len(self.boxes) - 1)
-        return _outside_kernel()(np.ascontiguousarray(p, float), i, self._boxes), t
+        if self.knots is None or len(self.knots) != len(self._boxes) + 1:
+            raise InputError("knots", f"the corridor check needs a box per segment: {len(self._boxes)} boxes, "
+                                      f"{'no' if self.knots is None else len(self.knots)} knots")
+        return _outside_kernel()(np.ascontiguousarray(p, float), segment_of(self.knots, t), self._boxes), t
 
 
 def _outside_boxes(p, box_of, boxes):

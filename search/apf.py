@@ -248,11 +248,21 @@ def _obstacle_maps(grid, d_base_cells: float, need_density: bool):
     return grid.cached("nearest_obstacle", nearest), rho
 
 
+def _units(grid, points) -> np.ndarray:
+    """Grid units of a point (3,) or points (W, 3): finite (x, y, z) ones directly (the
+    callers' points are the query's or between its waypoints: to_units' checks were 0.4 ms of a
+    corner's 0.6 on the mission), anything else through to_units, which names what is wrong."""
+    p = np.asarray(points, float)
+    if p.shape[-1:] == (3,) and p.ndim <= 2 and np.isfinite(p).all():
+        return (p - grid.origin) / grid.resolution
+    return grid.to_units(p)
+
+
 def apf_path(grid, start, goal, enhanced: bool, xi=1.0, eta=2.0, influence=3.0, step=0.5, patience=40,
              max_iter=None, memory_weight=1.0, turn_weight=0.2, seed=0, z_band=None, gamma_max=None,
              via=None, switch_radius=2.0):
-    """Run the field from start to goal (metres, (3,), points the caller has checked inside the
-    grid); returns (path (M, 3) metres, status, iterations, virtual targets used, random jumps).
+    """Run the field from start to goal (metres, (3,)); returns (path (M, 3) metres, status,
+    iterations, virtual targets used, random jumps).
 
     via: (W, 3) metres, intermediate targets pursued in turn before the goal, each handed over
     once within switch_radius (cells) of it (how the hybrid rounds a corner).
@@ -264,12 +274,8 @@ def apf_path(grid, start, goal, enhanced: bool, xi=1.0, eta=2.0, influence=3.0, 
     z_band: (z_lo, z_hi) metres; gamma_max: climb bound, radians.
     """
     occ = np.ascontiguousarray(grid.occupied)
-    # the callers' points are checked already (the query's, or points between its waypoints):
-    # grid units without to_units' checks (0.4 ms of a corner's 0.6 on the mission)
-    origin, res = grid.origin, grid.resolution
-    s = (np.asarray(start, float).reshape(3) - origin) / res
-    t = (np.asarray(goal, float).reshape(3) - origin) / res
-    targets = t[None, :] if via is None or len(via) == 0 else np.vstack([(np.asarray(via, float).reshape(-1, 3) - origin) / res, t])
+    s, t = _units(grid, start), _units(grid, goal)
+    targets = t[None, :] if via is None or len(via) == 0 else np.vstack([_units(grid, via), t])
     if grid.is_2d:
         s[2] = 0.5
         targets[:, 2] = 0.5

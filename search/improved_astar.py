@@ -350,9 +350,10 @@ def _turn_astar(query, buffers):
 
 
 def state_bytes(n_cells: int, n_moves: int, exact: bool) -> int:
-    """Bytes the search arrays take (mark: 4; g: 8; parent: 4 per state; 12 per cell)."""
+    """Bytes the search arrays take (mark: 4; g: 8; parent: 4 per state, 8 from 2**31 states
+    on; 12 per cell)."""
     states = n_cells * (n_moves + 1 if exact else 1)
-    return states * STATE_BYTES + 12 * n_cells
+    return states * (STATE_BYTES if states < 2**31 else STATE_BYTES + 4) + 12 * n_cells
 
 
 #: when the exact search takes the columns' distances into its heuristic: after COLUMN_SWITCH *
@@ -413,9 +414,9 @@ def turn_astar_cells(occ, start_cell, goal_cell, moves, turn, allowed_z=None, h_
     K = len(moves)
     S = K + 1 if exact else 1
     allowed = np.ones(occ.shape[2], np.bool_) if allowed_z is None else np.ascontiguousarray(allowed_z, np.bool_)
-    # a state per cell and incoming move: STATE_BYTES each (mark, g, parent), 10 B per cell besides,
-    # and 10 B per column for the columns' distances (mask, distance, done)
-    check_memory(n_cells * (S * STATE_BYTES + 10.0) + 10.0 * occ.shape[0] * occ.shape[1],
+    # a state per cell and incoming move and the per-cell arrays (state_bytes), and 10 B per
+    # column for the columns' distances (mask, distance, done)
+    check_memory(state_bytes(n_cells, K, exact) + 10.0 * occ.shape[0] * occ.shape[1],
                  f"improved A*'s {n_cells * S:.3g} search states ({n_cells:.3g} cells x {S} incoming moves)", "world")
     mark, base, g_arr, par = _state_arrays(n_cells * S)
     dir_of = np.empty(n_cells if not exact else 1, np.int16)

@@ -2,10 +2,10 @@
 figure.png] [--dt 0.05]``: the same as ``trajopt solve``. ``main(argv) -> int`` returns the
 exit status; the work is in :mod:`trajopt.io`."""
 
-from .io.cli import exit_now, solve_main as main
+from .io.cli import solve_console, solve_main as main
 from .io.task import Solution, parse_task, read_task, solve
 
 __all__ = ["main", "solve", "read_task", "parse_task", "Solution"]
 
 if __name__ == "__main__":
-    exit_now(main())
+    solve_console()

@@ -166,3 +166,12 @@ def test_the_corridor_distance_is_each_samples_distance_outside_its_segments_box
     outside = np.maximum(np.maximum(boxes[seg, :3] - p, p - boxes[seg, 3:]), 0.0)
     assert np.allclose(got, np.linalg.norm(outside, axis=1), rtol=1e-15, atol=0) and np.array_equal(at, t)
     assert (got == 0).any() and (got > 0).any()
+
+
+@pytest.mark.parametrize("knots", [None, [0.0, 1.0], [0.0, 1.0, 2.0, 3.0]])
+def test_a_corridor_check_without_a_box_per_segment_names_the_knots(knots):
+    from constraints import CorridorContainment, InputError
+
+    boxes = [[0, 0, 0, 1, 1, 1], [1, 0, 0, 2, 1, 1]]
+    with pytest.raises(InputError, match="knots"):
+        CorridorContainment(boxes, knots).values({"t": np.array([0.5]), "p": np.zeros((1, 3))})

@@ -50,7 +50,7 @@ def test_the_thresholds_keep_their_order():
     ("standard gravity", r"9\.80665"),
     # each in numpy's form over columns and in the compiled pass's over a sample's components
     ("the heading rate", r"\w+\[:, 0\] \* \w+\[:, 1\] - \w+\[:, 1\] \* \w+\[:, 0\]|\bv0 \* a1 - v1 \* a0\b"),
-    ("the climb angle", r"arctan2\(np\.abs\(|atan2\(abs\(|\babs\(v2\) / max\(|\bnp\.arctan\(self\.climb_slope"),
+    ("the climb angle", r"arctan2\(np\.abs\(|atan2\(abs\(|\babs\(v2\) / max\("),
     ("the tangential acceleration", r"(\([\w.]+ \* [\w.]+\)\.sum\(axis=1\)|einsum\(\"ij,ij->i\", [\w.]+, [\w.]+\)) /"
                                     r"|\(a0 \* v0 \+ a1 \* v1 \+ a2 \* v2\) /"),
     ("the cross product v x a (lateral acceleration, curvature)",
@@ -154,11 +154,13 @@ def test_steeper_than_is_the_angle_compared_with_the_bound(gamma_deg):
     v = rng.normal(size=(2000, 3))
     v[:50, :2] = 0.0  # straight up or down: exactly pi / 2
     v[50:100, 2] = 0.0  # level
-    k = Kinematics(v)
     gamma = math.radians(gamma_deg)
-    angle = np.arctan2(np.abs(v[:, 2]), np.hypot(v[:, 0], v[:, 1]))  # the angle by another road
-    near = np.abs(angle - gamma) < 1e-12  # where rounding may decide either way
-    assert np.array_equal(k.steeper_than(gamma)[~near], (angle > gamma)[~near])
+    on_bound = rng.normal(size=(500, 2))  # climbs exactly at the bound's slope, to rounding
+    v = np.vstack([v, np.column_stack([on_bound, np.hypot(on_bound[:, 0], on_bound[:, 1]) * math.tan(gamma)])])
+    k = Kinematics(v)
+    angle = np.array([math.atan2(abs(z), max(math.hypot(x, y), 1e-300)) for x, y, z in v])  # scalar by scalar
     assert np.allclose(k.climb_angle, angle, rtol=0, atol=1e-15)
+    # the same verdict as the angle's, on the bound too
+    assert np.array_equal(k.steeper_than(gamma), k.climb_angle > gamma)
     if gamma_deg == 90.0:  # nothing is steeper than vertical
         assert not k.steeper_than(gamma).any()

@@ -30,3 +30,11 @@ def test_the_walk_finds_the_segment_numpys_search_finds(seed):
 def test_one_segment_and_no_times():
     assert segment_of([0.0, 1.0], [-1.0, 0.0, 0.5, 1.0, 2.0]).tolist() == [0, 0, 0, 0, 0]
     assert segment_of([0.0, 1.0, 2.0], []).shape == (0,)
+
+
+@pytest.mark.parametrize("knots", [None, [], [0.0], [[0.0, 1.0]]])
+def test_knots_that_make_no_segment_are_an_input_error(knots):
+    from constraints import InputError
+
+    with pytest.raises(InputError, match="knots"):
+        segment_of(knots, [0.5])

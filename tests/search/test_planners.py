@@ -221,3 +221,16 @@ def test_the_classic_field_flattens_a_steep_force_to_the_climb_bound():
     d = np.diff(path, axis=0)
     assert (np.abs(d[:, 2]) <= np.tan(np.radians(30)) * np.hypot(d[:, 0], d[:, 1]) + 1e-9).all()
     assert_collision_free(g, path)
+
+
+def test_the_field_refuses_a_point_that_is_not_a_finite_x_y_z():
+    from constraints import InputError
+    from search.apf import apf_path
+
+    occ = np.zeros((30, 20, 1), bool)
+    occ[10:12, 0:14, 0] = True
+    g = OccupancyGrid(occ, resolution=1.0)
+    assert apf_path(g, [2.5, 5.5, 0.5], [25.5, 5.5, 0.5], True)[1] == "success"
+    for bad in ([2.5, np.nan, 0.5], [2.5, 5.5, 0.5, 1.0]):
+        with pytest.raises(InputError):
+            apf_path(g, bad, [25.5, 5.5, 0.5], True)

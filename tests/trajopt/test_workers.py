@@ -58,15 +58,40 @@ def _refaults(nbytes):
     return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
 
 
+_REFAULTS = """
+import sys
+import tests.trajopt.test_workers as t
+from trajopt.mission.workers import keep_freed_memory, run_all
+if sys.argv[1] == "kept":
+    print(int(keep_freed_memory()), t._refaults(int(sys.argv[2])))
+elif sys.argv[1] == "workers":  # the pool's own workers: this process keeps its default
+    print(1, min(run_all(t._refaults, [(int(sys.argv[2]),)] * 2, workers=2)))
+else:
+    print(1, t._refaults(int(sys.argv[2])))
+"""
+
+
+def _refaults_in_fresh_process(mode: str, nbytes: int) -> tuple[bool, int]:
+    out = subprocess.run([sys.executable, "-c", _REFAULTS, mode, str(nbytes)], capture_output=True, text=True, cwd=ROOT,
+                         check=True).stdout.split()
+    return bool(int(out[0])), int(out[1])
+
+
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's mallopt: Linux only")
 def test_a_worker_keeps_freed_memory_for_the_next_flight():
-    # 64 MB is above glibc's largest own mapping threshold (32 MB): by default it is mapped,
-    # unmapped when freed and faulted in anew (16 000 pages) each time
-    nbytes = 64 * 2**20
-    assert run_all(_refaults, [(nbytes,)] * 2, workers=2)[0] < 200
-    fresh = subprocess.run([sys.executable, "-c", "import tests.trajopt.test_workers as t; print(t._refaults(%d))" % nbytes],
-                           capture_output=True, text=True, cwd=ROOT, check=True)
-    assert int(fresh.stdout) > nbytes // 4096 // 2  # the system's default, which the test tells apart
+    # 16 MB: above glibc's first mapping threshold, below the largest it accepts (32 MB); each
+    # process a fresh one, so that none inherits this one's allocator
+    nbytes = 16 * 2**20
+    pages = nbytes // 4096
+    set_here, kept = _refaults_in_fresh_process("kept", nbytes)
+    if not set_here:
+        pytest.skip("this libc takes no mallopt thresholds")
+    _, default = _refaults_in_fresh_process("default", nbytes)
+    if default < pages // 2:
+        pytest.skip(f"the system's default already keeps the block ({default} page faults): nothing to tell apart")
+    assert kept < pages // 20
+    _, on_workers = _refaults_in_fresh_process("workers", nbytes)
+    assert on_workers < pages // 20  # the pool's initializer did it in the workers
 
 
 def test_results_come_back_in_the_jobs_order_whatever_the_cost_order():
@@ -220,9 +245,11 @@ def test_the_scheduler_starts_the_most_urgent_ready_call_first():
     from trajopt.mission.workers import SPARE_CALLS, Scheduler
 
     sched = Scheduler(2)
-    # slow calls hold both workers (and the spare slots) while the rest wait in the scheduler
-    for k in range(2 + SPARE_CALLS):
-        sched.submit(("hold", k), _after, (0.3, "fine"), priority=(0, k), order=(0, k))
+    # calls hold both workers and the spare slots while the rest wait in the scheduler; one
+    # worker stays held long after, so the waiting calls all run on the other, one after another,
+    # in the order they are handed over (on two free workers their clocks would race)
+    for k, pause in enumerate([0.3, 1.5] + [0.05] * SPARE_CALLS):
+        sched.submit(("hold", k), _after, (pause, "fine"), priority=(0, k), order=(0, k))
     for k, urgency in enumerate((5, 1, 3, 2, 4)):
         sched.submit(("call", k), time.perf_counter, (), priority=(1, urgency), order=(1, k))
     done = []
@@ -241,7 +268,7 @@ def test_the_scheduler_raises_the_first_failure_in_order_not_the_first_to_come()
     sched.submit("slow failure", _after, (0.3, "input"), priority=0, order=1)
     sched.submit("quick failure", _after, (0.0, "infeasible"), priority=0, order=2)
     sched.submit("fine", _after, (0.0, "fine"), priority=1, order=0)
-    sched.submit("dropped", _after, (0.0, "fine"), priority=2, order=3)  # after a failure in order: not run
+    sched.submit("dropped", _after, (0.0, "fine"), priority=2, order=3)  # after a failure in order: its result dropped
     got = []
     with pytest.raises(InputError, match="v_max"):
         while (item := sched.next_done()) is not None:

@@ -34,7 +34,7 @@ from .batch import run_batch
 from .task import is_map, read_task, sample_estimate, solve
 from ..mission.workers import keep_freed_memory
 
-__all__ = ["main", "solve_main", "console", "exit_now", "exit_code", "EXIT_OK", "EXIT_INTERNAL", "EXIT_INPUT", "EXIT_INFEASIBLE"]
+__all__ = ["main", "solve_main", "console", "solve_console", "exit_now", "exit_code", "EXIT_OK", "EXIT_INTERNAL", "EXIT_INPUT", "EXIT_INFEASIBLE"]
 
 TASK_HELP = """\
 The task file is JSON: a plain list of points [[x, y, z], ...] (the waypoints, joined in free
@@ -142,7 +142,6 @@ def add_solve_arguments(ap: argparse.ArgumentParser):
 def run_solve(args) -> int:
     """Solve the task of args and write its outputs (all or none); the exit status."""
     warnings.simplefilter("ignore")  # numerical warnings would add lines; errors say what went wrong
-    keep_freed_memory()  # this process is the command's own: its flights reuse what the last one freed
     with interrupts():
         return _run_solve(args)
 
@@ -277,16 +276,24 @@ def _solve_parser(prog: str) -> _Parser:
     return ap
 
 
-def solve_main(argv=None) -> int:
-    """``python -m trajopt.solve ARGS`` as a function: the exit status (never ``sys.exit``)."""
+def solve_main(argv=None, own_process: bool = False) -> int:
+    """``python -m trajopt.solve ARGS`` as a function: the exit status (never ``sys.exit``).
+    own_process: the command runs in a process of its own, which then keeps its freed memory
+    for the next flight (:func:`~trajopt.mission.workers.keep_freed_memory`; a program that
+    calls this function keeps its own allocator)."""
     args, code = _parse(_solve_parser("python -m trajopt.solve"), argv)
-    return code if args is None else run_solve(args)
+    if args is None:
+        return code
+    if own_process:
+        keep_freed_memory()
+    return run_solve(args)
 
 
-def main(argv=None) -> int:
+def main(argv=None, own_process: bool = False) -> int:
     """The ``trajopt`` console script: ``trajopt solve ...``, ``trajopt render ...``, ``trajopt
     evaluate ...``, ``trajopt robustness ...``; the exit
-    status (never ``sys.exit``)."""
+    status (never ``sys.exit``). own_process: as for :func:`solve_main`, for ``solve`` (the
+    other commands time plans in their process as a caller's would run)."""
     ap = _Parser(prog="trajopt", description="Payload-aware trajectory planning for cargo drones.")
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
     sp = sub.add_parser("solve", help="plan a trajectory from a task file", description="Plan a payload-safe drone "
@@ -303,7 +310,11 @@ def main(argv=None) -> int:
     robustness_cmd.add_arguments(bp)
     bp.set_defaults(run=robustness_cmd.run)
     args, code = _parse(ap, argv)
-    return code if args is None else args.run(args)
+    if args is None:
+        return code
+    if own_process and args.run is run_solve:
+        keep_freed_memory()
+    return args.run(args)
 
 
 if __name__ == "__main__":
@@ -322,5 +333,12 @@ def exit_now(code: int):
 
 
 def console():
-    """The ``trajopt`` console script: :func:`main`, then :func:`exit_now`."""
-    exit_now(main())
+    """The ``trajopt`` console script: :func:`main` in a process of its own, then
+    :func:`exit_now`."""
+    exit_now(main(own_process=True))
+
+
+def solve_console():
+    """``python -m trajopt.solve``: :func:`solve_main` in a process of its own, then
+    :func:`exit_now`."""
+    exit_now(solve_main(own_process=True))

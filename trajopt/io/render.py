@@ -19,7 +19,7 @@ from constraints.kinematics import JUDGING_SPEED
 from .. import worlds
 from ..metrics import STOP_RADIUS_M
 from ..mission import PAPER_HYBRID, add_reference
-from ..mission.workers import keep_freed_memory, resolve_workers, shutdown
+from ..mission.workers import resolve_workers, shutdown
 from . import html, plotting
 from .browser import screenshot
 from ..payload import pendulum_summary, simulate_pendulum
@@ -70,6 +70,31 @@ def _cold_command(task: Path) -> tuple[float, str]:
         return best, f"trajopt solve {task} -o /tmp/t.json"
 
 
+#: the warm plans of :func:`_kept_memory_plan`, in a process of their own
+_KEPT_PLAN = """
+import sys
+from trajopt.io.task import read_task, solve
+from trajopt.mission.workers import keep_freed_memory
+if not keep_freed_memory():
+    print("nan")
+    raise SystemExit
+task = read_task(sys.argv[1])
+solve(task)
+print(min(solve(task).planning_time_s for _ in range(int(sys.argv[2]))))
+"""
+
+
+def _kept_memory_plan(task: Path) -> float | None:
+    """The fastest of WARM_RUNS warm plans (s) as a program that plans again and again can have
+    them: in a process that keeps its freed memory (:func:`keep_freed_memory`, as the workers and
+    ``trajopt solve`` do), a fresh one, so that this process's allocator stays as it was; None
+    where the allocator cannot be told to."""
+    out = subprocess.run([sys.executable, "-c", _KEPT_PLAN, str(task), str(WARM_RUNS)], check=True, capture_output=True,
+                         text=True).stdout.split()
+    value = float(out[-1]) if out else math.nan
+    return None if math.isnan(value) else value
+
+
 def _parallel_plan(t_in):
     """The fastest of WARM_RUNS plans with the flights on one worker process per CPU (after one
     that starts the workers), or None on a machine with one CPU."""
@@ -86,8 +111,8 @@ def _parallel_plan(t_in):
 def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) -> tuple[list[Path], str]:
     """Plan the mission of ``task``, write trajectory.json / .csv, the figures and summary.md
     into out; return the paths and the short table printed to the terminal. cold: also time
-    the cold command, and the warm plan with freed memory kept (:func:`keep_freed_memory`, which
-    changes this process's allocator for good: the render command's own process)."""
+    the cold command, and the warm plans in a process that keeps its freed memory
+    (:func:`_kept_memory_plan`; both in fresh processes)."""
     t_in = read_task(str(task))
     if not is_delivery(t_in.get("world")):
         raise InputError("world", f"render delivery needs the delivery world, got {t_in.get('world')!r}")
@@ -99,17 +124,14 @@ def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) 
     # they are the same plan, so any one's output is the output)
     sol = min((solve(t_in) for _ in range(WARM_RUNS)), key=lambda x: x.planning_time_s)
     parallel = _parallel_plan(t_in)
-    # and as a program that plans again and again can have it: freed memory kept (as the
-    # workers and ``trajopt solve`` keep theirs); last, since it cannot be undone
-    kept = (min((solve(t_in) for _ in range(WARM_RUNS)), key=lambda x: x.planning_time_s)
-            if cold and keep_freed_memory() else None)
+    kept_s = _kept_memory_plan(task) if cold else None
     add_reference(sol.mission)  # toppra's bound on the same curves: the yardstick, not part of the plan
     pendulum = simulate_pendulum(sol.mission.trajectory)  # the slung load, after planning (not timed)
     command_s, command = _cold_command(task) if cold else (float("nan"), "")
     doc = output_document(sol, t_in.get("waypoints", []), dt)
     doc["mission"]["planning_time_cold_s"] = cold_s
-    if kept is not None:
-        doc["mission"]["planning_time_freed_memory_kept_s"] = kept.planning_time_s
+    if kept_s is not None:
+        doc["mission"]["planning_time_freed_memory_kept_s"] = kept_s
     if parallel is not None:
         doc["mission"]["parallel"] = {"workers": parallel.mission.workers, "planning_time_s": parallel.planning_time_s,
                                       "stages_s": parallel.mission.stages}
@@ -247,7 +269,8 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
         f"- warm (the fastest of {WARM_RUNS} plans after the first in the same process): **{doc['planning_time_s']:.3f} s** "
         "(target 0.10 s; the paper: 1.409 s in MATLAB)",
         *([f"- warm in one process with freed memory kept for the next flight (`trajopt.mission.workers.keep_freed_memory()`, "
-           f"what the workers and `trajopt solve` do; the library leaves a caller's allocator alone): "
+           f"what the workers and `trajopt solve` do in their own processes; the library leaves a caller's allocator "
+           f"alone; the fastest of {WARM_RUNS} in a fresh process): "
            f"{mi['planning_time_freed_memory_kept_s']:.3f} s"] if mi.get("planning_time_freed_memory_kept_s") else []),
         *([f"- warm, on {mi['parallel']['workers']} worker processes (`trajopt solve --workers "
            f"{mi['parallel']['workers']}`, `plan_mission(..., workers={mi['parallel']['workers']})`, one per CPU of this "

@@ -31,7 +31,8 @@ from concurrent.futures.process import BrokenProcessPool
 from constraints import InputError, check_time
 from constraints.budget import CAPS, budget_state, within_budget
 
-__all__ = ["resolve_workers", "run_all", "Jobs", "Scheduler", "shutdown", "keep_freed_memory", "KEEP_FREED_BYTES"]
+__all__ = ["resolve_workers", "run_all", "Jobs", "Scheduler", "shutdown", "keep_freed_memory", "KEEP_BLOCK_BYTES",
+           "KEEP_FREED_BYTES"]
 
 log = logging.getLogger(__name__)
 
@@ -71,29 +72,33 @@ def _pool(workers: int):
 #: glibc's mallopt parameters: the size above which a block is mapped on its own (and unmapped
 #: when freed), and the free space at the heap's top above which it is given back to the system
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
-#: what a process keeps (:func:`keep_freed_memory`): a flight allocates and frees arrays of up
-#: to ~10 MB (its samples every 0.02 s), which glibc by default maps and unmaps, or trims off
-#: the heap, and the next flight faults back in page by page: 3 000 to 8 000 page faults a
-#: mission, about a tenth of its planning time on this machine
-KEEP_FREED_BYTES = 256 * 2**20
+#: blocks up to this size come from the heap (:func:`keep_freed_memory`): the largest mapping
+#: threshold every glibc accepts (up to 2.34 it refuses more than 32 MiB). A flight allocates and
+#: frees arrays of up to ~10 MB (its samples every 0.02 s), which glibc by default maps and
+#: unmaps, or trims off the heap, and the next flight faults back in page by page: 3 000 to
+#: 8 000 page faults a mission, about a tenth of its planning time on this machine
+KEEP_BLOCK_BYTES = 32 * 2**20
+#: the free space kept at the heap's top (64 MiB left 18 page faults a mission, 512 MiB 20)
+KEEP_FREED_BYTES = 64 * 2**20
 
 
 def keep_freed_memory() -> bool:
-    """Freed memory up to :data:`KEEP_FREED_BYTES` stays with this process for the next flight
-    instead of going back to the system (glibc's ``mallopt``; elsewhere nothing changes).
-    Returns whether it was set. The worker processes do it (the pool's initializer), and so
-    does ``trajopt solve``; the library never does it in a caller's process, whose allocator
-    is the caller's: a program that plans again and again may call it itself (the mission's
-    warm plan in one process, on this machine: 0.19-0.21 -> 0.17-0.18 s). The memory a process
-    keeps is what it has used at its peak (no more than without it)."""
+    """Blocks up to :data:`KEEP_BLOCK_BYTES` from the heap, and up to :data:`KEEP_FREED_BYTES`
+    of freed memory at its top kept with this process for the next flight instead of going
+    back to the system (glibc's ``mallopt``). Returns whether both were set; where the first is
+    refused (another libc) the second is not tried, and nothing changes. The worker processes
+    do it (the pool's initializer), and so do the ``trajopt`` and ``python -m trajopt.solve``
+    commands in their own processes; the library never does it in a caller's process, whose
+    allocator is the caller's: a program that plans again and again may call it itself (the
+    mission's warm plan in one process, on this machine: 0.18-0.19 -> 0.17-0.18 s). The cost:
+    the process's resident memory can stay up to KEEP_FREED_BYTES above what it uses."""
     if not sys.platform.startswith("linux"):
         return False
     try:
-        libc = ctypes.CDLL(None)
-        return bool(libc.mallopt(_M_MMAP_THRESHOLD, KEEP_FREED_BYTES)) & bool(
-            libc.mallopt(_M_TRIM_THRESHOLD, 2 * KEEP_FREED_BYTES))
-    except (OSError, AttributeError):  # not glibc (musl has no mallopt)
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):  # a libc without mallopt
         return False
+    return bool(mallopt(_M_MMAP_THRESHOLD, KEEP_BLOCK_BYTES)) and bool(mallopt(_M_TRIM_THRESHOLD, KEEP_FREED_BYTES))
 
 
 def shutdown():

@@ -45,7 +45,7 @@ from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
 
 from constraints import InfeasibleError, Kinematics, check_time
 from constraints.jit import lazy_kernel
-from constraints.kinematics import SharedSamples, climb_slope_of, corner_pace
+from constraints.kinematics import SharedSamples, corner_pace
 
 from ..corridor import hull_inside
 from ..trajectory import MAX_SAMPLES, Method, Trajectory, falling_factorial
@@ -122,18 +122,18 @@ def _caps(k, seg, limits, exempt, slow):
     col = np.isin(seg, list(exempt))
     G, a_t = np.empty(len(seg)), np.empty(len(seg))
     _caps_kernel()(k.speed, k.moving, k.horizontal_speed, k.lateral_acceleration, k.heading_rate, k.curvature,
-                   k.climb_slope, np.ascontiguousarray(k.v[:, 2]), col, float(limits.v_max), float(limits.a_lat_max),
-                   float(limits.yaw_rate_max), float(limits.kappa_max), climb_slope_of(limits.gamma_max),
+                   k.steeper_than(limits.gamma_max), np.ascontiguousarray(k.v[:, 2]), col, float(limits.v_max),
+                   float(limits.a_lat_max), float(limits.yaw_rate_max), float(limits.kappa_max),
                    float(limits.ascent_speed_max), float(slow), float(limits.a_max),
                    float(min(limits.a_max, limits.ascent_accel_max)), G, a_t)
     return G, a_t
 
 
-def _caps_pass(sp, moving, vh, lateral, heading, curvature, climb_slope, vz, col, v_max, a_lat_max, yaw_rate_max,
-               kappa_max, gamma_slope, ascent_speed_max, slow, a_max, a_column, G, a_t):
+def _caps_pass(sp, moving, vh, lateral, heading, curvature, steep, vz, col, v_max, a_lat_max, yaw_rate_max,
+               kappa_max, ascent_speed_max, slow, a_max, a_column, G, a_t):
     """The caps of :func:`_caps` for each grid point into G and a_t (N,): F = dtau/dt under
     every bound, G = F^2 (compiled: a dozen numpy passes over ~10^4 points a flight before);
-    gamma_slope: the climb bound's :func:`~constraints.kinematics.climb_slope_of`."""
+    steep (N,) bool: climbing steeper than the bound (``Kinematics.steeper_than``)."""
     big = 1e6  # a cap on F (G = F^2 <= 1e12) where a bound does not bind
 
     def cap(num, den, on):  # num / den where on and den > 0, else big (no overflow)
@@ -146,7 +146,7 @@ def _caps_pass(sp, moving, vh, lateral, heading, curvature, climb_slope, vz, col
         F = min(F, math.sqrt(cap(a_lat_max, lateral[m], on)))
         # heading rate is judged only above the judging speed (as in the report): below slow it never binds
         F = min(F, max(cap(yaw_rate_max, heading[m], vh[m] > 1e-9), cap(slow, s, on)))
-        if on and (curvature[m] > kappa_max or (climb_slope[m] > gamma_slope and not col[m])):
+        if on and (curvature[m] > kappa_max or (steep[m] and not col[m])):
             F = min(F, cap(slow, s, on))  # tighter than R_min, steeper than gamma_max: the corner pace
         if col[m]:
             F = min(F, cap(ascent_speed_max, abs(vz[m]), True))
