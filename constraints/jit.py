@@ -7,12 +7,16 @@ from __future__ import annotations
 __all__ = ["lazy_kernel"]
 
 
-def lazy_kernel(fn):
+def lazy_kernel(fn, helpers=()):
     """A function of no arguments that returns fn compiled by numba (nopython, cached on disk,
     releasing the GIL while it runs), compiling it on its first call: ``_kernel =
     lazy_kernel(_f)``, then ``_kernel()(args)``. Without the GIL released, a kernel of the
     planning process kept the worker pool's feeder thread from handing flights over: the
-    mission's outdoor flights started 18 ms after they were submitted, 2 ms with it."""
+    mission's outdoor flights started 18 ms after they were submitted, 2 ms with it.
+
+    helpers: the plain functions of fn's own module that fn calls; numba reads a callee from
+    the module's globals, so each is compiled first and its global name bound to the compiled
+    function (which Python code calls as before)."""
     compiled = None
 
     def kernel():
@@ -20,6 +24,10 @@ def lazy_kernel(fn):
         if compiled is None:
             from numba import njit
 
+            names = fn.__globals__
+            for helper in helpers:
+                if names.get(helper.__name__) is helper:
+                    names[helper.__name__] = njit(cache=True, nogil=True)(helper)
             compiled = njit(cache=True, nogil=True)(fn)
         return compiled
 

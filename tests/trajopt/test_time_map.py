@@ -252,3 +252,35 @@ def test_the_compiled_caps_are_the_numpy_expressions(seed):
         G, a_t = _caps(k, seg, LIM, exempt, 0.4)
         G0, a0 = _caps_by_numpy(Kinematics(v, a), seg, LIM, exempt, 0.4)
         assert np.array_equal(G, G0) and np.array_equal(a_t, a0)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_compiled_smoothing_is_numpys_and_scipys(seed):
+    """The smoothing's compiled pass (resample, erode, three box filters, read back) against
+    np.interp, scipy's minimum_filter1d and uniform_filter1d, bit for bit: on seeded random
+    profiles, with repeated grid points, points outside the grid, a NaN and every window
+    size from 1 to longer than the data."""
+    from scipy.ndimage import minimum_filter1d, uniform_filter1d
+
+    from trajopt.timing.time_map import _average_kernel
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 400))
+    xs = np.cumsum(rng.exponential(1.0, n))
+    xs[rng.integers(1, n)] = xs[rng.integers(0, n)]
+    xs = np.sort(xs)  # a repeated point or two
+    ys = rng.normal(0.0, 5.0, n)
+    u = np.arange(-2.0, xs[-1] + 3.0, float(rng.uniform(0.05, 0.7)))
+    at = np.sort(np.concatenate([rng.uniform(u[0] - 1.0, u[-1] + 1.0, 50), u[:3], [u[-1]]]))
+    at_nan = np.append(at, np.nan)
+    for erode in (0, 1, 2, 7, len(u) + 5):
+        for m in (1, 2, 3, 8, len(u) + 3):
+            want = np.interp(u, xs, ys)
+            if erode:
+                want = minimum_filter1d(want, size=erode, mode="nearest")
+            for _ in range(3):
+                want = uniform_filter1d(want, size=m, mode="nearest")
+            want = np.interp(at_nan, u, want)
+            got = np.empty(len(at_nan))
+            _average_kernel()(u, xs, ys, erode, m, at_nan, got)
+            assert np.array_equal(got, want, equal_nan=True), (erode, m)

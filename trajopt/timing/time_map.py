@@ -41,7 +41,7 @@ from typing import NamedTuple
 
 import numpy as np
 from scipy.linalg import solve_banded
-from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
+from scipy.ndimage import maximum_filter1d
 
 from constraints import InfeasibleError, Kinematics, check_time
 from constraints.jit import lazy_kernel
@@ -219,6 +219,95 @@ def _sweeps(G, dtau, mid, c, a_t):
 _pass_kernel = lazy_kernel(_sweeps)
 
 
+def _interp_walk(x, xp, fp, out):
+    """np.interp(x, xp, fp) into out (x (n,) mostly increasing, xp (k,) strictly increasing):
+    numpy's formula and end values bit for bit, the interval found by a walk from the last one
+    instead of a binary search per point."""
+    k = len(xp)
+    j = 0
+    for i in range(len(x)):
+        v = x[i]
+        if math.isnan(v):
+            out[i] = v
+        elif v <= xp[0]:
+            out[i] = fp[0]
+        elif v >= xp[k - 1]:
+            out[i] = fp[k - 1]
+        else:
+            while j > 0 and xp[j] > v:
+                j -= 1
+            while xp[j + 1] <= v:
+                j += 1
+            if xp[j] == v:
+                out[i] = fp[j]
+            else:
+                slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+                r = slope * (v - xp[j]) + fp[j]
+                if math.isnan(r):  # numpy's second try from the right end
+                    r = slope * (v - xp[j + 1]) + fp[j + 1]
+                    if math.isnan(r) and fp[j] == fp[j + 1]:
+                        r = fp[j]
+                out[i] = r
+
+
+def _erode(a, size, out):
+    """The running minimum of a (n,) over windows of ``size`` points into out (what
+    ``minimum_filter1d(a, size, mode="nearest")`` gives: the window's centre at size // 2):
+    a queue of the window's ascending minima, O(n)."""
+    n = len(a)
+    before = size // 2
+    after = size - before - 1
+    queue = np.empty(n, np.int64)  # indices of ascending values, the window's minimum first
+    head = tail = 0
+    nxt = 0  # the next index to enter the window
+    for i in range(n):
+        hi = min(n - 1, i + after)
+        while nxt <= hi:
+            while tail > head and a[queue[tail - 1]] >= a[nxt]:
+                tail -= 1
+            queue[tail] = nxt
+            tail += 1
+            nxt += 1
+        while queue[head] < i - before:
+            head += 1
+        out[i] = a[queue[head]]
+
+
+def _box_average(a, m, out):
+    """The mean of a (n,) over windows of m points into out, a's ends repeated beyond them: a
+    running sum, as ``uniform_filter1d(a, m, mode="nearest")`` takes it (the same additions in
+    the same order, so the same values bit for bit)."""
+    n = len(a)
+    before = m // 2
+    total = 0.0
+    for q in range(m):
+        total += a[min(max(q - before, 0), n - 1)]
+    out[0] = total / m
+    for q in range(1, n):
+        total += a[min(max(q + m - 1 - before, 0), n - 1)] - a[min(max(q - 1 - before, 0), n - 1)]
+        out[q] = total / m
+
+
+def _resampled_average(u, xs, ys, erode, m, at, out):
+    """ys (k,) given at xs (k,), resampled onto the even grid u (U,), eroded over ``erode``
+    points (0: not), averaged by three box filters of m points (a quadratic B-spline kernel)
+    and read back at the points at (n,) into out: the smoothing of :func:`_smooth` in one
+    compiled pass (a dozen numpy and scipy calls over ~10^5 points a flight before)."""
+    a = np.empty(len(u))
+    b = np.empty(len(u))
+    _interp_walk(u, xs, ys, a)
+    if erode > 0:
+        _erode(a, erode, b)
+        a, b = b, a
+    for _ in range(3):
+        _box_average(a, m, b)
+        a, b = b, a
+    _interp_walk(at, u, a, out)
+
+
+_average_kernel = lazy_kernel(_resampled_average, helpers=(_interp_walk, _erode, _box_average))
+
+
 def _smooth(G, tau, sp, smooth_s, ramp_m, eps=0.05, dt_u=0.01, dx=0.05, steps: _Steps | None = None):
     """G smoothed, never above it (a function of tau).
 
@@ -234,11 +323,6 @@ def _smooth(G, tau, sp, smooth_s, ramp_m, eps=0.05, dt_u=0.01, dx=0.05, steps: _
     convex, so there the average can rise above G, and the final minimum with G keeps it
     under (the acceleration this clip leaves is continuous to a few mm/s^2, and the Hermite
     pieces are continuous up to jerk by construction)."""
-    def average(E, m):
-        for _ in range(3):  # three box filters: a quadratic B-spline kernel
-            E = uniform_filter1d(E, size=m, mode="nearest")
-        return E
-
     steps = _Steps.of(tau, sp) if steps is None else steps
     w = sp**2 + eps**2
     rho = G * w
@@ -247,7 +331,8 @@ def _smooth(G, tau, sp, smooth_s, ramp_m, eps=0.05, dt_u=0.01, dx=0.05, steps: _
     t0 = np.concatenate([[0.0], np.cumsum(2.0 * steps.dtau / (F[1:] + F[:-1]))])
     tu = np.arange(0.0, t0[-1] + dt_u, dt_u)
     m = max(1, int(round(smooth_s / 3.0 / dt_u)))
-    S_t = np.interp(t0, tu, average(minimum_filter1d(np.interp(tu, t0, rho), size=3 * m, mode="nearest"), m))
+    S_t = np.empty_like(rho)
+    _average_kernel()(tu, t0, rho, 3 * m, m, t0, S_t)
     # near the ends, along the arc length
     x = steps.x
     keep = np.concatenate([[True], np.diff(x) > 1e-12])
@@ -266,8 +351,11 @@ def _smooth(G, tau, sp, smooth_s, ramp_m, eps=0.05, dt_u=0.01, dx=0.05, steps: _
         spans = [(xu, near)]
     else:
         spans = [(xu[:k1], near & (x <= xu[k1 - 1])), (xu[k0:], near & (x >= xu[k0]))]
+    xk, rk = x[keep], rho[keep]
     for u, at in spans:
-        S_x[at] = np.interp(x[at], u, average(np.interp(u, x[keep], rho[keep]), mx))
+        out = np.empty(int(np.count_nonzero(at)))
+        _average_kernel()(u, xk, rk, 0, mx, x[at], out)
+        S_x[at] = out
     return np.minimum((b * S_t + (1.0 - b) * S_x) / w, G)
 
 
