@@ -284,3 +284,27 @@ def test_the_compiled_smoothing_is_numpys_and_scipys(seed):
             got = np.empty(len(at_nan))
             _average_kernel()(u, xs, ys, erode, m, at_nan, got)
             assert np.array_equal(got, want, equal_nan=True), (erode, m)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_the_end_knots_keep_away_from_the_knots_as_a_brute_force_search_finds(seed):
+    """The short pieces' knots near the rest ends: none within 0.3 h of a knot already there,
+    the nearest found either side by a search of the increasing knots; a brute force over every
+    pair of an added knot and a knot is the oracle."""
+    from trajopt.timing.time_map import _with_end_knots
+
+    rng = np.random.default_rng(seed)
+    tb = np.cumsum(rng.exponential(2.0, int(rng.integers(1, 12))))
+    tt = np.sort(np.concatenate([tb, rng.uniform(0.0, tb[-1], int(rng.integers(0, 30)))]))
+    h, end_s = float(rng.uniform(0.1, 0.6)), (float(rng.uniform(0.0, 3.0)), float(rng.uniform(0.0, 3.0)))
+    got_tt, got_parent = _with_end_knots(tt, tb, tb[-1], h, end_s)
+    # the brute force
+    extra = np.concatenate([np.arange(h, end_s[0] + 1e-9, h), tb[-1] - np.arange(h, end_s[1] + 1e-9, h)])
+    extra = extra[(extra > 0.0) & (extra < tb[-1])]
+    want = tt
+    if len(extra):
+        near = np.array([min(abs(e - t) for t in tt) < 0.3 * h for e in extra])
+        want = np.sort(np.concatenate([tt, extra[~near]]))
+        want = want[np.concatenate([np.diff(want) > 0.3 * h, [True]]) | np.isin(want, tb)]
+    assert np.array_equal(got_tt, want)
+    assert np.all(np.diff(got_parent) >= 0) and got_parent[-1] == len(tb) - 1

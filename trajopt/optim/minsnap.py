@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import logging
 import math
+from functools import lru_cache
 
 import numpy as np
 from scipy.linalg import solve_banded
@@ -188,10 +189,12 @@ def snap_cost(traj: Trajectory) -> float:
     return total
 
 
+@lru_cache(maxsize=1)
 def snap_gram() -> np.ndarray:
-    """(8, 8) G with int_0^1 (d^4/ds^4 sum a_k s^k)^2 ds = a^T G a."""
+    """(8, 8) G with int_0^1 (d^4/ds^4 sum a_k s^k)^2 ds = a^T G a. Cached, so read-only."""
     G = np.zeros((NC, NC))
     for k in range(4, NC):
         for l in range(4, NC):
             G[k, l] = falling_factorial(k, 4) * falling_factorial(l, 4) / (k + l - 7)
+    G.setflags(write=False)
     return G

@@ -665,7 +665,10 @@ def _with_end_knots(tt, tb, duration, h, end_s):
     extra = np.concatenate([np.arange(h, end_s[0] + 1e-9, h), duration - np.arange(h, end_s[1] + 1e-9, h)])
     extra = extra[(extra > 0.0) & (extra < duration)]
     if len(extra):  # a flight shorter than a quarter piece has none
-        near = np.abs(extra[:, None] - tt[None, :]).min(axis=1) < 0.3 * h
+        # the distance to the nearest knot: one of the two either side (tt is increasing; a
+        # full (extra, knots) matrix of differences took 0.2 ms a flight)
+        at = np.clip(np.searchsorted(tt, extra), 1, len(tt) - 1)
+        near = np.minimum(np.abs(extra - tt[at - 1]), np.abs(extra - tt[at])) < 0.3 * h
         tt = np.sort(np.concatenate([tt, extra[~near]]))
         keep = np.concatenate([np.diff(tt) > 0.3 * h, [True]])  # two added ones from either end
         tt = tt[keep | np.isin(tt, tb)]
