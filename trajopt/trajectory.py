@@ -37,50 +37,83 @@ def _sorted_union(parts) -> np.ndarray:
     return x[keep]
 
 
+#: samples evaluated together (in one segment): the Horner chains run over them as vectors
+HORNER_BLOCK = 128
+
+
 def _horner(coeffs, durations, seg, s, derivs):
     """Derivatives ``derivs`` of every sample at once, compiled by numba on first use (not at
     import: a Trajectory needs no compiler until it is evaluated)."""
-    # position to snap in one pass (Horner's scheme for the Taylor coefficients:
-    # b_j = p^(j)(x) / j!): the three axes' chains side by side, each derivative's chain
-    # beside the others, so no step waits on the one before it in another chain (a chain of
-    # 7 multiply-adds is latency-bound: 1.6-1.9x faster than the axes one after another, the
-    # same numbers); only the chains up to the highest derivative asked for
+    # position to snap (Horner's scheme for the Taylor coefficients: b_j = p^(j)(x) / j!),
+    # only the chains up to the highest derivative asked for. The samples come segment by
+    # segment: each chain steps over a block of up to HORNER_BLOCK samples of one segment at a
+    # time, which the compiler turns into vector operations (a chain of 7 multiply-adds per
+    # sample is latency-bound: 3-4x faster than sample by sample, the same operations in the
+    # same order, so the same numbers)
     n = coeffs.shape[2] - 1
-    out = np.empty((len(derivs), len(s), 3))
+    M = len(s)
+    out = np.empty((len(derivs), M, 3))
     fact = np.array([1.0, 1.0, 2.0, 6.0, 24.0])
-    bs = np.empty((5, 3))
     scale = np.empty(len(derivs))
     top = 0
     for q in range(len(derivs)):
         top = max(top, derivs[q])
-    last = -1
-    for m in range(len(s)):
-        i, x = seg[m], s[m]
-        if i != last:  # the samples come segment by segment: the scales once per segment
-            inv = 1.0 / durations[i]
-            for q in range(len(derivs)):
-                scale[q] = fact[derivs[q]] * inv ** derivs[q] if derivs[q] <= n else 0.0
-            last = i
-        x0, y0, z0 = coeffs[i, 0, n], coeffs[i, 1, n], coeffs[i, 2, n]
-        x1 = y1 = z1 = x2 = y2 = z2 = x3 = y3 = z3 = x4 = y4 = z4 = 0.0
-        for k in range(n - 1, -1, -1):
-            if top >= 4:
-                x4, y4, z4 = x4 * x + x3, y4 * x + y3, z4 * x + z3
-            if top >= 3:
-                x3, y3, z3 = x3 * x + x2, y3 * x + y2, z3 * x + z2
-            if top >= 2:
-                x2, y2, z2 = x2 * x + x1, y2 * x + y1, z2 * x + z1
-            if top >= 1:
-                x1, y1, z1 = x1 * x + x0, y1 * x + y0, z1 * x + z0
-            x0, y0, z0 = x0 * x + coeffs[i, 0, k], y0 * x + coeffs[i, 1, k], z0 * x + coeffs[i, 2, k]
-        bs[0, 0], bs[0, 1], bs[0, 2] = x0, y0, z0
-        bs[1, 0], bs[1, 1], bs[1, 2] = x1, y1, z1
-        bs[2, 0], bs[2, 1], bs[2, 2] = x2, y2, z2
-        bs[3, 0], bs[3, 1], bs[3, 2] = x3, y3, z3
-        bs[4, 0], bs[4, 1], bs[4, 2] = x4, y4, z4
+    b = np.empty((5, HORNER_BLOCK))
+    m = 0
+    while m < M:
+        i = seg[m]
+        e = m + 1
+        while e < M and e - m < HORNER_BLOCK and seg[e] == i:
+            e += 1
+        L = e - m
+        x = s[m:e]
+        inv = 1.0 / durations[i]
         for q in range(len(derivs)):
-            for a in range(3):
-                out[q, m, a] = bs[derivs[q], a] * scale[q]
+            scale[q] = fact[derivs[q]] * inv ** derivs[q] if derivs[q] <= n else 0.0
+        for a in range(3):
+            cn = coeffs[i, a, n]
+            for r in range(L):
+                b[0, r] = cn
+                b[1, r] = 0.0
+                b[2, r] = 0.0
+                b[3, r] = 0.0
+                b[4, r] = 0.0
+            for k in range(n - 1, -1, -1):
+                c = coeffs[i, a, k]
+                if top >= 4:
+                    for r in range(L):
+                        xr = x[r]
+                        b[4, r] = b[4, r] * xr + b[3, r]
+                        b[3, r] = b[3, r] * xr + b[2, r]
+                        b[2, r] = b[2, r] * xr + b[1, r]
+                        b[1, r] = b[1, r] * xr + b[0, r]
+                        b[0, r] = b[0, r] * xr + c
+                elif top == 3:
+                    for r in range(L):
+                        xr = x[r]
+                        b[3, r] = b[3, r] * xr + b[2, r]
+                        b[2, r] = b[2, r] * xr + b[1, r]
+                        b[1, r] = b[1, r] * xr + b[0, r]
+                        b[0, r] = b[0, r] * xr + c
+                elif top == 2:
+                    for r in range(L):
+                        xr = x[r]
+                        b[2, r] = b[2, r] * xr + b[1, r]
+                        b[1, r] = b[1, r] * xr + b[0, r]
+                        b[0, r] = b[0, r] * xr + c
+                elif top == 1:
+                    for r in range(L):
+                        xr = x[r]
+                        b[1, r] = b[1, r] * xr + b[0, r]
+                        b[0, r] = b[0, r] * xr + c
+                else:
+                    for r in range(L):
+                        b[0, r] = b[0, r] * x[r] + c
+            for q in range(len(derivs)):
+                d, sc = derivs[q], scale[q]
+                for r in range(L):
+                    out[q, m + r, a] = b[d, r] * sc
+        m = e
     return out
 
 

@@ -1,0 +1,35 @@
+"""The trajectory's evaluation against numpy's polynomial evaluation (the oracle)."""
+
+import numpy as np
+import pytest
+from numpy.polynomial import polynomial as P
+
+from trajopt.trajectory import HORNER_BLOCK, Trajectory
+
+
+def _oracle(traj, t, d):
+    """The d-th derivative at times t by numpy: each segment's power series in s = (t - t_i) / T_i."""
+    knots = traj.knots
+    i = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, traj.n_segments - 1)
+    s = (t - knots[i]) / traj.durations[i]
+    out = np.empty((len(t), 3))
+    for m in range(len(t)):
+        for a in range(3):
+            out[m, a] = P.polyval(s[m], P.polyder(traj.coeffs[i[m], a], d)) / traj.durations[i[m]] ** d
+    return out
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_every_derivative_is_numpys_polynomial(seed):
+    """Position to snap at seeded random times (in and out of order, one sample in a segment,
+    runs longer than the kernel's block) equal numpy's polyval of the derivative's series."""
+    rng = np.random.default_rng(seed)
+    n_seg = int(rng.integers(1, 9))
+    traj = Trajectory(rng.normal(0.0, 3.0, (n_seg, 3, 8)), rng.uniform(0.2, 4.0, n_seg))
+    t = np.concatenate([np.sort(rng.uniform(0.0, traj.duration, 3 * HORNER_BLOCK + 7)),
+                        rng.uniform(0.0, traj.duration, 40), traj.knots])
+    for derivs in ((0,), (0, 1, 2, 3), (1, 2), (4,), (3, 0), (0, 1, 2, 3, 4)):
+        got = traj._evaluate_many(t, derivs)
+        for d, g in zip(derivs, got):
+            want = _oracle(traj, t, d)
+            assert np.allclose(g, want, rtol=1e-11, atol=1e-9 * np.abs(want).max()), (derivs, d)
