@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import math
 import threading
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -399,6 +400,18 @@ def _state_arrays(n_states: int):
     return pool[0], pool[1], pool[2], pool[3]
 
 
+@lru_cache(maxsize=16)
+def _dominance(turn: bytes, shape: tuple, K: int) -> np.ndarray:
+    """dom[b, a] = max over moves m of turn[b, m] - turn[a, m] (rows and columns: K moves + the
+    start) for the turn table (K + 1, K) as bytes: the same for every search with one table
+    (a (K + 1)^2 K array to reduce, 0.15 ms a search)."""
+    turn = np.frombuffer(turn).reshape(shape)
+    padded = np.vstack([turn[:K], turn[K:K + 1]])
+    dom = (padded[:, None, :] - padded[None, :, :]).max(axis=2)
+    dom.setflags(write=False)
+    return dom
+
+
 def turn_astar_cells(occ, start_cell, goal_cell, moves, turn, allowed_z=None, h_weight: float = 1.0,
                      exact: bool = True, step_divisor: int = 0):
     """Cell path (M, 3) int, its objective in cell lengths (length + turn penalties) and the
@@ -423,9 +436,7 @@ def turn_astar_cells(occ, start_cell, goal_cell, moves, turn, allowed_z=None, h_
     vmask = np.zeros(n_cells if K < 64 else 1, np.uint64)  # per cell: legal unit moves, bit K = computed
     rep = np.zeros(n_cells if exact else 1, np.int16)  # per cell: incoming move + 1 of its least-g state
     turn = np.ascontiguousarray(turn, np.float64)
-    # dom[b, a] = max over moves m of turn[b, m] - turn[a, m] (rows and columns: K moves + start)
-    padded = np.vstack([turn[:K], turn[K:K + 1]])
-    dom = (padded[:, None, :] - padded[None, :, :]).max(axis=2)
+    dom = _dominance(turn.tobytes(), turn.shape, K).copy()
     col_off, col_w = column_edges(moves)
     # the exact search only (the paper's greedy and variable-step variants keep its heuristic),
     # and only where the heuristic counts (h_weight 0: uniform-cost search)

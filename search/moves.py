@@ -192,12 +192,20 @@ def turn_costs(moves: MoveSet, lam: float, k: float, kernel: str = "cosine") -> 
     """
     if kernel not in TURN_KERNELS:
         raise InputError("turn_kernel", f"unknown {kernel!r} (valid: {', '.join(TURN_KERNELS)})")
-    u = moves.directions
+    u = np.ascontiguousarray(moves.directions, np.float64)
+    # the same table for every search with these moves and weights (0.1 ms a search to make)
+    return _turn_table(u.tobytes(), len(u), lam, k, kernel).copy()
+
+
+@lru_cache(maxsize=64)
+def _turn_table(directions: bytes, n: int, lam, k, kernel: str) -> np.ndarray:
+    u = np.frombuffer(directions).reshape(n, -1)
     cosang = np.clip(u @ u.T, -1.0, 1.0)
     theta = np.arccos(cosang)
     theta[np.isclose(cosang, 1.0, rtol=0, atol=1e-12)] = 0.0
     table = np.zeros((len(u) + 1, len(u)))
     table[:-1] = lam * k * TURN_KERNELS[kernel](theta)
+    table.setflags(write=False)
     return table
 
 

@@ -301,3 +301,19 @@ def test_same_query_same_path():
     a = plan(g, (0.5, 0.5), (49.5, 49.5), "improved_astar")
     b = plan(g, (0.5, 0.5), (49.5, 49.5), "improved_astar")
     assert np.array_equal(a.path, b.path)
+
+
+@pytest.mark.parametrize("kernel", ["cosine", "step"])
+def test_the_turn_table_is_eq_22_between_every_pair_of_moves_and_a_copy_each_time(kernel):
+    """turn[a, b] = lam k f(theta_ab) (Eq. 22: f = 1 - cos; Eq. 10: the step), theta the angle
+    between the moves' directions, the start's row 0; the table is made once per move set and
+    weights, so each call must hand out its own copy."""
+    moves = move_set(False, False, None, math.radians(30.0))
+    u = moves.offsets / np.linalg.norm(moves.offsets, axis=1)[:, None]
+    for lam, k in ((1.0, 0.5), (0.3, 2.0)):
+        turn = turn_costs(moves, lam, k, kernel)
+        theta = np.arccos(np.clip(u @ u.T, -1.0, 1.0))
+        f = 1.0 - np.cos(theta) if kernel == "cosine" else np.where(theta < 1e-6, 0.0, np.where(theta <= math.radians(60) + 1e-6, 0.5, 1.0))
+        assert np.allclose(turn[:-1], lam * k * f, atol=1e-12) and not turn[-1].any()
+        turn[:] = 99.0  # the caller's own copy
+        assert np.allclose(turn_costs(moves, lam, k, kernel)[:-1], lam * k * f, atol=1e-12)
