@@ -240,6 +240,22 @@ class Kinematics:
         """gamma = atan(|v_z| / |v_xy|), rad (Eq. 12)."""
         return _climb_angle(self.v[:, 2], self.horizontal_speed)
 
+    def steepest(self, where) -> tuple[int, float] | None:
+        """(index, angle rad) of the first sample of ``where`` (bool (M,)) with the largest climb
+        angle, np.argmax's choice over their angles, or None where no sample is; the angle is
+        computed only for the samples within 1e-12 rad of the steepest slope's (atan2 errs by
+        ulps, 2e-16 rad: no sample further below holds the largest angle), not for all of them
+        (the arctangent of every sample was most of a flight's climb check)."""
+        idx = np.flatnonzero(where)
+        if not len(idx):
+            return None
+        slope = self.climb_slope[idx]
+        floor = math.atan(float(slope.max())) - 1e-12
+        near = idx if floor <= 0.0 else idx[slope >= math.tan(floor) * (1.0 - 1e-12)]
+        angles = _climb_angle(self.v[near, 2], self.horizontal_speed[near])
+        j = int(np.argmax(angles))
+        return int(near[j]), float(angles[j])
+
     def steeper_than(self, gamma: float) -> np.ndarray:
         """bool (M,): climb angle > gamma (rad), the same verdicts as comparing the angle: on the
         slope (no arctangent), and by the angle itself for the samples within rounding of the

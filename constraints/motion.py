@@ -10,6 +10,7 @@ import numpy as np
 
 from .bound import Bound, in_windows, norm, qp_rows_of
 from .kinematics import JUDGING_SPEED, Kinematics, corner_pace, kinematics_of, squared_parts
+from .report import Check
 from .toppra_form import toppra_constraint
 
 __all__ = ["Speed", "Acceleration", "Jerk", "LateralAcceleration", "HeadingRate", "Curvature", "ClimbAngle"]
@@ -218,12 +219,24 @@ class ClimbAngle(Bound):
         R[:, 1] = -tg * piece.direction[1] * VV
         return R, np.zeros(len(R))
 
-    def values(self, s):
+    def _judged(self, s):
         k, t = kinematics_of(s), s["t"]
         m = k.judged(self.v_min)
         for a, b in self.exempt:
             m &= ~((t >= a) & (t <= b))
+        return k, t, m
+
+    def values(self, s):
+        k, t, m = self._judged(s)
         return k.climb_angle[m], t[m]
+
+    def check(self, s) -> list[Check]:
+        """The steepest judged sample (:meth:`Kinematics.steepest`: the worst of :meth:`values`
+        without the arctangent of every sample)."""
+        k, t, m = self._judged(s)
+        found = k.steepest(m)
+        value, at = (0.0, None) if found is None else (found[1], float(t[found[0]]))
+        return [Check(self.name, value, self.limit, self.upper, self.unit, at, self.note)]
 
     def stretch_need(self, s, kin, slow):
         """A property of the curve: where it fails, only passing slower than ``slow`` helps."""

@@ -164,3 +164,32 @@ def test_steeper_than_is_the_angle_compared_with_the_bound(gamma_deg):
     assert np.array_equal(k.steeper_than(gamma), k.climb_angle > gamma)
     if gamma_deg == 90.0:  # nothing is steeper than vertical
         assert not k.steeper_than(gamma).any()
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_the_steepest_sample_is_argmax_of_every_angle(seed):
+    """Kinematics.steepest (the arctangent only near the steepest slope) against np.argmax over
+    every sample's angle: the same sample and angle bit for bit, on climbs that are flat, near
+    vertical, vertical, tied (one velocity repeated) or a few ulps apart, under random masks."""
+    rng = np.random.default_rng(seed)
+    n = 3000
+    v = rng.normal(size=(n, 3)) * rng.choice([1e-3, 1.0, 30.0], size=(n, 1))
+    kind = seed % 4
+    if kind == 1:
+        v[rng.integers(0, n, 20), :2] = 0.0  # straight up or down
+    elif kind == 2:
+        v[:, :2] *= 1e-9  # all near vertical: the angles crowd at pi / 2
+    elif kind == 3:
+        v[:, 2] *= 1e-12  # all near level
+    top = rng.integers(0, n)
+    v[rng.integers(0, n, 5)] = v[top]  # ties
+    v[rng.integers(0, n, 5)] = v[top] * (1.0 + 4e-16 * rng.integers(1, 4, (5, 1)))  # an ulp or two off
+    k = Kinematics(v)
+    for where in (np.ones(n, bool), rng.random(n) < 0.3, np.zeros(n, bool)):
+        got = k.steepest(where)
+        if not where.any():
+            assert got is None
+            continue
+        idx = np.flatnonzero(where)
+        i = int(idx[np.argmax(k.climb_angle[idx])])
+        assert got == (i, float(k.climb_angle[i]))
