@@ -84,17 +84,16 @@ def corner_pace(judging_speed: float = JUDGING_SPEED) -> float:
 
 
 #: the rows of :func:`_kinematics_pass`'s output
-(_SPEED, _HSPEED, _CLIMB_SLOPE, _CROSS_NORM, _ALONG, _TANGENTIAL, _LATERAL, _CURVATURE, _HEADING_Z,
- _HEADING) = range(10)
+(_SPEED, _HSPEED, _CLIMB_SLOPE, _ALONG, _TANGENTIAL, _LATERAL, _CURVATURE, _HEADING) = range(8)
 _ROWS_V, _ROWS = _CLIMB_SLOPE + 1, _HEADING + 1  # the rows from v alone, all rows
 #: each row's power of 1 / alpha under a uniform time stretch by alpha (v / alpha, a / alpha^2)
-_STRETCH_POWERS = np.array([1, 1, 0, 3, 2, 2, 2, 0, 3, 1], float)
+_STRETCH_POWERS = np.array([1, 1, 0, 2, 2, 2, 0, 1], float)
 
 
 def _kinematics_pass(v, a, with_a, out):
     """Every quantity of :class:`Kinematics` for each sample in one pass (compiled by numba on
     first use: 5-10x faster than the numpy expressions, each of which made a pass over the
-    samples and a temporary): v, a (M, 3) C-contiguous; out (10, M). Without a (with_a False)
+    samples and a temporary): v, a (M, 3) C-contiguous; out (8, M). Without a (with_a False)
     only the rows of v are written. The formulas of trajopt's kinematics: written here once."""
     for m in range(v.shape[0]):
         v0, v1, v2 = v[m, 0], v[m, 1], v[m, 2]
@@ -113,13 +112,11 @@ def _kinematics_pass(v, a, with_a, out):
         safe = max(speed, 1e-12)
         moving = speed > _AT_REST
         along = (a0 * v0 + a1 * v1 + a2 * v2) / safe if moving else 0.0
-        out[_CROSS_NORM, m] = cross_norm
         out[_ALONG, m] = along
         out[_TANGENTIAL, m] = abs(along) if moving else math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
         out[_LATERAL, m] = cross_norm / safe if moving else 0.0  # v^2 kappa, Eq. 2-3
         out[_CURVATURE, m] = cross_norm / (safe * safe * safe)  # Eq. 38
         hsafe = max(hspeed, 1e-12)
-        out[_HEADING_Z, m] = c2  # (v x a)_z; the vector v x a is computed where it is read (cross)
         out[_HEADING, m] = abs(c2) / (hsafe * hsafe)  # |d psi / dt|, Eq. 4, 9
 
 
@@ -186,14 +183,14 @@ class Kinematics:
     @property
     def cross(self) -> np.ndarray:
         """v x a, (M, 3)."""
-        # computed where it is read: the pass keeps only its z component (the whole vector was a
-        # fifth of the pass's rows, written for every sample and read by no check)
+        # computed where it is read: v x a and its norm were a third of the pass's rows, written
+        # for every sample and read by no check (the pass's memory traffic is most of its time)
         return np.cross(*np.broadcast_arrays(self.v, self.a))  # InputError without the accelerations
 
     @property
     def cross_norm(self) -> np.ndarray:
         """|v x a|."""
-        return self._row(_CROSS_NORM)
+        return np.linalg.norm(self.cross, axis=1)
 
     @property
     def along_path_acceleration(self) -> np.ndarray:
@@ -223,7 +220,7 @@ class Kinematics:
     @cached_property
     def heading_rate_signed(self) -> np.ndarray:
         """d psi / dt with its sign (turning left > 0), rad/s."""
-        return np.copysign(self.heading_rate, self._row(_HEADING_Z))
+        return np.copysign(self.heading_rate, self.cross[:, 2])
 
     @cached_property
     def climb_angle_signed(self) -> np.ndarray:
