@@ -12,7 +12,7 @@ import numpy as np
 from .errors import InputError
 from .jit import lazy_kernel
 
-__all__ = ["segment_of"]
+__all__ = ["segment_of", "locate"]
 
 
 def segment_of(knots, t) -> np.ndarray:
@@ -28,11 +28,32 @@ def segment_of(knots, t) -> np.ndarray:
     return _segment_kernel()(knots, t)
 
 
+def locate(knots, durations, t) -> tuple[np.ndarray, np.ndarray]:
+    """(segment (M,) int64, s (M,)) of each time t (M,) s on a trajectory whose segments last
+    durations (N,) s between knots (N + 1,) s (from 0): t clipped to [0, knots[-1]], its
+    :func:`segment_of`, and s = (t - knots[i]) / durations[i] in [0, 1], the normalised time
+    within it, in one compiled pass (four numpy passes and a temporary each before). NaN stays
+    NaN, in the last segment."""
+    knots = np.ascontiguousarray(knots, float)
+    if knots.ndim != 1 or len(knots) < 2:
+        raise InputError("knots", f"expected the segments' knot times (N + 1,), N >= 1, got shape {knots.shape}")
+    t = np.ascontiguousarray(t, float).reshape(-1)
+    seg, s = np.empty(len(t), np.int64), np.empty(len(t))
+    _locate_kernel()(knots, np.ascontiguousarray(durations, float), t, seg, s)
+    return seg, s
+
+
 def _segment_walk(knots, t):
-    """The compiled :func:`segment_of`: a walk along the knots while the times increase, a
+    """The compiled :func:`segment_of`."""
+    out = np.empty(len(t), np.int64)
+    _walk(knots, t, out)
+    return out
+
+
+def _walk(knots, t, out):
+    """The segment of each time t into out: a walk along the knots while the times increase, a
     binary search where they go back (or for a NaN, which numpy's search puts after the end)."""
     n = len(knots) - 1
-    out = np.empty(len(t), np.int64)
     i = -1  # the last knot <= the last time (not NaN) so far
     prev = -np.inf
     for m in range(len(t)):
@@ -46,7 +67,21 @@ def _segment_walk(knots, t):
             i += 1
         prev = x
         out[m] = min(max(i, 0), n - 1)
-    return out
 
 
-_segment_kernel = lazy_kernel(_segment_walk)
+def _locate_pass(knots, durations, t, seg, s):
+    """The compiled :func:`locate` (np.clip's values: NaN passes through)."""
+    end = knots[len(knots) - 1]
+    clipped = np.empty(len(t))
+    for m in range(len(t)):
+        x = t[m]
+        clipped[m] = x if x != x else min(max(x, 0.0), end)
+    _walk(knots, clipped, seg)
+    for m in range(len(t)):
+        i = seg[m]
+        x = (clipped[m] - knots[i]) / durations[i]
+        s[m] = x if x != x else min(max(x, 0.0), 1.0)
+
+
+_segment_kernel = lazy_kernel(_segment_walk, helpers=(_walk,))
+_locate_kernel = lazy_kernel(_locate_pass, helpers=(_walk,))

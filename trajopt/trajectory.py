@@ -21,7 +21,7 @@ import numpy as np
 
 from constraints.errors import InputError
 from constraints.jit import lazy_kernel
-from constraints.segments import segment_of
+from constraints.segments import locate
 
 __all__ = ["Trajectory", "Method", "Retiming", "bernstein_matrix", "falling_factorial"]
 
@@ -272,10 +272,7 @@ class Trajectory:
 
     # ------------------------------------------------------------- evaluation
     def _locate(self, t):
-        t = np.clip(np.asarray(t, float).reshape(-1), 0.0, self.duration)
-        i = segment_of(self._knots, t)
-        s = (t - self._knots[i]) / self.durations[i]
-        return i, np.clip(s, 0.0, 1.0)
+        return locate(self._knots, self.durations, t)
 
     def evaluate(self, t, derivative: int = 0) -> np.ndarray:
         """Derivative ``derivative`` (0 position ... 4 snap) at times t (M,) s -> (M, 3);

@@ -38,3 +38,25 @@ def test_knots_that_make_no_segment_are_an_input_error(knots):
 
     with pytest.raises(InputError, match="knots"):
         segment_of(knots, [0.5])
+
+
+@pytest.mark.parametrize("seed", range(24))
+def test_locate_is_the_clipped_search_and_the_normalised_time(seed):
+    """locate against numpy's expressions (np.clip, the search, (t - knot) / duration, np.clip),
+    bit for bit, NaN included: times in order, in any order, outside the trajectory, on knots."""
+    from constraints.segments import locate
+
+    rng = np.random.default_rng(seed)
+    durations = rng.uniform(0.01, 2.0, rng.integers(1, 40))
+    knots = np.concatenate([[0.0], np.cumsum(durations)])
+    t = {0: np.sort(np.concatenate([rng.uniform(0.0, knots[-1], 300), knots])),
+         1: rng.uniform(-1.0, knots[-1] + 1.0, 300),
+         2: np.concatenate([knots, knots[::-1], [-0.0, -5.0, np.nan, knots[-1] + 3.0, np.inf, -np.inf]])}[seed % 3]
+    clipped = np.clip(t, 0.0, knots[-1])
+    want_seg = _by_search(knots, clipped)
+    want_s = np.clip((clipped - knots[want_seg]) / durations[want_seg], 0.0, 1.0)
+    want_seg[np.isnan(t)] = len(durations) - 1
+    seg, s = locate(knots, durations, t)
+    assert np.array_equal(seg, want_seg)
+    assert np.array_equal(s, want_s, equal_nan=True)
+    assert np.array_equal(np.signbit(s), np.signbit(want_s))
