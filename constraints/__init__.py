@@ -12,7 +12,7 @@ from .bounds import (
 )
 from .budget import TimeLimitError, check_time, time_limit
 from .errors import InfeasibleError, InputError, InputTypeError, NoPathError, TrajoptError, UnreachablePointError
-from .faces import CasadiFace, Checked, Piece, QPFace, QPIntervalFace, ToppraFace
+from .faces import CasadiFace, Checked, Piece, Pieces, QPBatchFace, QPFace, QPIntervalFace, ToppraFace
 from .kinematics import JUDGING_SPEED, Kinematics
 from .limits import Limits
 from .obstacles import Obstacles, Prism
@@ -23,7 +23,7 @@ logging.getLogger(__name__).addHandler(logging.NullHandler())
 __all__ = [
     "Limits", "Check", "Report", "check", "from_limits", "time_dependent", "Speed", "Acceleration",
     "Jerk", "LateralAcceleration", "HeadingRate", "Curvature", "ClimbAngle", "Altitude", "AscentSpeed",
-    "AscentAcceleration", "CorridorContainment", "Clearance", "Range", "Kinematics", "JUDGING_SPEED", "Piece",
+    "AscentAcceleration", "CorridorContainment", "Clearance", "Range", "Kinematics", "JUDGING_SPEED", "Piece", "Pieces", "QPBatchFace",
     "Checked", "ToppraFace", "QPFace", "QPIntervalFace", "CasadiFace", "TrajoptError", "InputError", "InputTypeError", "InfeasibleError",
     "NoPathError", "UnreachablePointError", "MovingObstacle", "MovingClearance", "Obstacles", "Prism",
     "TimeLimitError", "time_limit", "check_time", "merged",

@@ -13,7 +13,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Piece", "Checked", "ToppraFace", "QPFace", "QPIntervalFace", "CasadiFace"]
+__all__ = ["Piece", "Pieces", "Checked", "ToppraFace", "QPFace", "QPIntervalFace", "QPBatchFace", "CasadiFace"]
 
 
 class Piece:
@@ -25,6 +25,21 @@ class Piece:
 
     def __init__(self, index: int, position: np.ndarray, velocity: np.ndarray, direction):
         self.index, self.position, self.velocity, self.direction = index, position, velocity, direction
+
+
+class Pieces:
+    """All N pieces of a QP at once, for a face that emits every piece's rows in one call
+    (:class:`QPBatchFace`): ``count``; ``position`` and ``velocity`` as :class:`Piece`'s (the
+    same for every piece); ``directions`` (N, 2) each piece's unit horizontal chord direction
+    (NaN where it is vertical)."""
+
+    def __init__(self, count: int, position: np.ndarray, velocity: np.ndarray, directions: np.ndarray):
+        self.count, self.position, self.velocity, self.directions = int(count), position, velocity, directions
+
+    def piece(self, i: int) -> Piece:
+        """Piece i, as a per-piece face reads it."""
+        d = self.directions[i]
+        return Piece(i, self.position, self.velocity, None if np.isnan(d[0]) else d)
 
 
 @runtime_checkable
@@ -64,6 +79,18 @@ class QPIntervalFace(Protocol):
     that has both: a subclass that changes its rows overrides this one (``qp_rows`` follows)."""
 
     def qp_interval_rows(self, piece: Piece): ...
+
+
+@runtime_checkable
+class QPBatchFace(Protocol):
+    """Every piece's rows of a bound's QP face in one call: (R (m, 3, n + 1), lo (m,), hi (m,),
+    piece (m,) int64), two-sided (lo is -inf for the rows of a one-sided ``qp_rows``), each
+    piece's rows in the order and with the values its per-piece face gives (a call per piece
+    and face was a thousand calls a mission). The QP reads it only where the class that
+    defines it also defines the per-piece face, or derives from the one that does: a subclass
+    that changes its per-piece rows without it is read piece by piece."""
+
+    def qp_rows_all(self, pieces: Pieces): ...
 
 
 @runtime_checkable

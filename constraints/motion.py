@@ -207,17 +207,36 @@ class ClimbAngle(Bound):
         everywhere on the piece. None for exempt or vertical pieces."""
         if piece.index in self.exempt_pieces or piece.direction is None or self.limit >= math.pi / 2 - 1e-9:
             return None
-        V = piece.velocity
-        template = getattr(self, "_template", None)
-        if template is None or template[0] is not V:  # the same V for every piece of a QP
-            template = self._template = (V, np.vstack([V, V]),
-                                         qp_rows_of(rz=np.vstack([V, -V]), h=np.zeros(2 * len(V)), n=V.shape[1])[0])
-        _, VV, R = template
+        VV, R = self._rows_template(piece.velocity)
         tg = math.tan(self.limit)
         R = R.copy()
         R[:, 0] = -tg * piece.direction[0] * VV
         R[:, 1] = -tg * piece.direction[1] * VV
         return R, np.zeros(len(R))
+
+    def qp_rows_all(self, pieces):
+        """The rows of :meth:`qp_rows` for every piece at once (lower sides -inf)."""
+        d = pieces.directions
+        on = ~np.isnan(d[:, 0])
+        on[[i for i in self.exempt_pieces if 0 <= i < pieces.count]] = False
+        if self.limit >= math.pi / 2 - 1e-9:
+            on[:] = False
+        at = np.flatnonzero(on)
+        VV, R = self._rows_template(pieces.velocity)
+        tg = math.tan(self.limit)
+        rows = np.broadcast_to(R, (len(at),) + R.shape).copy()
+        rows[:, :, 0] = (-tg * d[at, 0])[:, None, None] * VV
+        rows[:, :, 1] = (-tg * d[at, 1])[:, None, None] * VV
+        m = len(at) * len(R)
+        return rows.reshape(-1, *R.shape[1:]), np.full(m, -math.inf), np.zeros(m), np.repeat(at, len(R))
+
+    def _rows_template(self, V):
+        """(VV, R): the rows' template, the same V for every piece of a QP (kept between them)."""
+        template = getattr(self, "_template", None)
+        if template is None or template[0] is not V:
+            template = self._template = (V, np.vstack([V, V]),
+                                         qp_rows_of(rz=np.vstack([V, -V]), h=np.zeros(2 * len(V)), n=V.shape[1])[0])
+        return template[1:]
 
     def _judged(self, s):
         k, t = kinematics_of(s), s["t"]

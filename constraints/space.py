@@ -46,6 +46,12 @@ class Altitude:
         hi = math.inf if self.h_max is None else self.h_max
         return qp_rows_of(rz=M, h=np.zeros(m), n=M.shape[1])[0], np.full(m, lo), np.full(m, hi)
 
+    def qp_rows_all(self, pieces):
+        """The rows of :meth:`qp_interval_rows` for every piece (the same for each)."""
+        R, lo, hi = self.qp_interval_rows(pieces.piece(0))
+        n = pieces.count
+        return np.tile(R, (n, 1, 1)), np.tile(lo, n), np.tile(hi, n), np.repeat(np.arange(n), len(R))
+
     def qp_rows(self, piece):
         """The rows of :meth:`qp_interval_rows`, one side each."""
         return one_sided(*self.qp_interval_rows(piece))
@@ -92,20 +98,30 @@ class CorridorContainment(Bound):
     def qp_interval_rows(self, piece):
         """Every position control point of piece i inside box i (convex hull: the piece is):
         rows axis by axis, each between the box's two faces on that axis."""
-        M = piece.position
+        R, lo, hi = self._rows_template(piece.position)
+        return R, lo[piece.index], hi[piece.index]
+
+    def qp_rows_all(self, pieces):
+        """The rows of :meth:`qp_interval_rows` for every piece at once."""
+        R, lo, hi = self._rows_template(pieces.position)
+        at = np.arange(pieces.count)
+        return (np.broadcast_to(R, (pieces.count,) + R.shape).reshape(-1, *R.shape[1:]), lo[at].reshape(-1),
+                hi[at].reshape(-1), np.repeat(at, len(R)))
+
+    def _rows_template(self, M):
+        """(R (3 m, 3, n), lo (N, 3 m), hi (N, 3 m)): the rows, the same for every piece, and
+        each box's sides (read-only, made once per position map and boxes)."""
         n, m = M.shape[1], len(M)
         made = getattr(self, "_template", (None, None))
-        if made[0] is not M or made[1] is not self._boxes:  # the rows are the same for every piece
+        if made[0] is not M or made[1] is not self._boxes:
             R = np.zeros((3 * m, 3, n))
             for axis in range(3):
                 R[m * axis:m * (axis + 1), axis] = M
-            # and each piece's sides, for all pieces at once (the boxes are read-only)
             lo, hi = np.repeat(self._boxes[:, :3], m, axis=1), np.repeat(self._boxes[:, 3:], m, axis=1)
             for a in (R, lo, hi):
                 a.setflags(write=False)  # shared by every piece: a caller must not write into them
             self._template = (M, self._boxes, R, lo, hi)
-        _, _, R, lo, hi = self._template
-        return R, lo[piece.index], hi[piece.index]
+        return self._template[2:]
 
     def qp_rows(self, piece):
         """The rows of :meth:`qp_interval_rows`, one side each."""

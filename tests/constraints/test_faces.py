@@ -131,3 +131,47 @@ def test_the_corridor_rows_follow_the_boxes_and_cannot_be_changed_behind_them():
     for a in (R, lo, hi):
         with pytest.raises(ValueError):
             a[..., 0] = 3.0
+
+
+def _pieces(rng, n):
+    from constraints.faces import Pieces
+
+    d = rng.normal(size=(n, 2))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    d[rng.random(n) < 0.2] = np.nan  # vertical pieces
+    return Pieces(n, rng.normal(size=(8, 8)), rng.normal(size=(7, 8)), d)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_every_pieces_rows_at_once_are_the_per_piece_rows(seed):
+    """qp_rows_all (QPBatchFace) of the corridor, the band and the climb against their
+    per-piece faces, piece by piece: the same rows, sides and order, bit for bit."""
+    from constraints import QPBatchFace
+    from trajopt.optim.qp import _rows_piece_by_piece
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 12))
+    pieces = _pieces(rng, n)
+    boxes = np.sort(rng.normal(size=(n, 2, 3)), axis=1).reshape(n, 6)
+    faces = [CorridorContainment(boxes), Altitude(0.5, 4.5), Altitude(None, 3.0),
+             ClimbAngle(0.4, exempt_pieces=rng.integers(0, n, 2)), ClimbAngle(np.pi / 2)]
+    for face in faces:
+        assert isinstance(face, QPBatchFace)
+        got, want = face.qp_rows_all(pieces), _rows_piece_by_piece(face, pieces)
+        if want is None:
+            assert len(got[0]) == 0
+            continue
+        for g, w in zip(got, want):
+            assert np.array_equal(g, w), type(face).__name__
+
+
+def test_a_subclass_that_changes_its_per_piece_rows_is_read_piece_by_piece():
+    from trajopt.optim.qp import _batch_face
+
+    class Tighter(CorridorContainment):
+        def qp_interval_rows(self, piece):
+            R, lo, hi = super().qp_interval_rows(piece)
+            return R, lo + 0.1, hi - 0.1
+
+    assert _batch_face(CorridorContainment(np.zeros((1, 6))))
+    assert not _batch_face(Tighter(np.zeros((1, 6))))

@@ -21,7 +21,9 @@ from functools import lru_cache
 import numpy as np
 import scipy.sparse as sp
 
-from constraints import Altitude, ClimbAngle, CorridorContainment, InputTypeError, Piece, QPFace, QPIntervalFace
+from constraints import (
+    Altitude, ClimbAngle, CorridorContainment, InputTypeError, Pieces, QPBatchFace, QPFace, QPIntervalFace,
+)
 from constraints.budget import check_memory, check_time, time_left
 from constraints.jit import lazy_kernel
 
@@ -203,34 +205,56 @@ def _qp_parts(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, cli
                                                   for k in range(NC - 1)])  # a -> T * velocity control points
     dh = w[1:, :2] - w[:-1, :2]
     Lh = np.linalg.norm(dh, axis=1)
-    # a face with two-sided rows gives them so (each row once); the others one side each
-    emit = [(face.qp_interval_rows, True) if isinstance(face, QPIntervalFace) else (face.qp_rows, False)
-            for face in faces]
-    Rs, his, counts, lower = [], [], np.zeros(N, np.int64), []  # lower: (first row, lower sides)
-    rows = 0
-    for i in range(N):
-        piece = Piece(i, M, Mv, dh[i] / Lh[i] if Lh[i] > 1e-9 else None)
-        for rows_of, two in emit:
-            out = rows_of(piece)
-            if out is not None:
-                Rs.append(out[0])
-                his.append(out[2] if two else out[1])
-                if two:
-                    lower.append((rows, out[1]))
-                rows += len(out[0])
-                counts[i] += len(out[0])
+    vertical = Lh <= 1e-9
+    pieces = Pieces(N, M, Mv, np.where(vertical[:, None], np.nan, dh / np.where(vertical, 1.0, Lh)[:, None]))
+    # each face's rows for every piece (in one call where it has a batch face), then piece by
+    # piece in the faces' order: a face with two-sided rows gives them so (each row once)
+    Rs, los, his, owns = [], [], [], []
+    for face in faces:
+        out = face.qp_rows_all(pieces) if _batch_face(face) else _rows_piece_by_piece(face, pieces)
+        if out is not None and len(out[0]):
+            for acc, part in zip((Rs, los, his, owns), out):
+                acc.append(part)
     if not Rs:
         return P, q, A, b, np.zeros((0, 3, NC)), np.zeros(0), np.zeros(0), np.zeros(0, np.int64)
-    R, hi, own = np.concatenate(Rs), np.concatenate(his).astype(float), np.repeat(np.arange(N), counts)
-    lo = np.full(rows, -np.inf)
-    for first, sides in lower:
-        lo[first:first + len(sides)] = sides
+    own = np.concatenate(owns)
+    order = np.argsort(own, kind="stable")
+    R, lo, hi, own = np.concatenate(Rs)[order], np.concatenate(los).astype(float)[order], \
+        np.concatenate(his).astype(float)[order], own[order]
     known = np.zeros(N + 1, bool)
     known[[0, N]] = True
     known[sorted(k for k in fixed if 0 < k < N)] = True
     # a row with no finite side bounds nothing (an unbounded box face, a band without an end)
     keep = _not_implied(R, lo, hi, own, w, known) & (np.isfinite(lo) | np.isfinite(hi))
     return P, q, A, b, R[keep], lo[keep], hi[keep], own[keep]
+
+
+def _batch_face(face) -> bool:
+    """Whether the QP reads the face's rows for every piece at once (:class:`QPBatchFace`): only
+    where that method comes with the class's own per-piece face (a subclass that changes its
+    per-piece rows without it is read piece by piece)."""
+    if not isinstance(face, QPBatchFace):
+        return False
+    name = "qp_interval_rows" if isinstance(face, QPIntervalFace) else "qp_rows"
+    mro = type(face).__mro__
+    owner = next(k for k in mro if name in k.__dict__)
+    return issubclass(next(k for k in mro if "qp_rows_all" in k.__dict__), owner)
+
+
+def _rows_piece_by_piece(face, pieces):
+    """(R, lo, hi, piece) of a face's per-piece rows (``qp_interval_rows`` where it has them,
+    else ``qp_rows`` with lower sides -inf), or None."""
+    two = isinstance(face, QPIntervalFace)
+    Rs, los, his, owns = [], [], [], []
+    for i in range(pieces.count):
+        out = face.qp_interval_rows(pieces.piece(i)) if two else face.qp_rows(pieces.piece(i))
+        if out is None:
+            continue
+        Rs.append(out[0])
+        los.append(np.asarray(out[1], float) if two else np.full(len(out[0]), -np.inf))
+        his.append(out[2] if two else out[1])
+        owns.append(np.full(len(out[0]), i, np.int64))
+    return None if not Rs else (np.concatenate(Rs), np.concatenate(los), np.concatenate(his), np.concatenate(owns))
 
 
 @dataclass(frozen=True)
