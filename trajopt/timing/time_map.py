@@ -657,6 +657,12 @@ def _corner_ends(G, ramp_cap, x, a_cap, J, piece_s) -> tuple:
 CORNER_FOLLOWED, RAMP_PROBE = 0.98, 0.25
 
 
+def _member(x, sorted_values) -> np.ndarray:
+    """bool (n,): each x (n,) among the increasing sorted_values (np.isin's answer, by a search)."""
+    at = np.minimum(np.searchsorted(sorted_values, x), len(sorted_values) - 1)
+    return sorted_values[at] == x
+
+
 def _with_end_knots(tt, tb, duration, h, end_s):
     """The knot times tt (M,) s (increasing, the last at the end) with knots every h s added
     within end_s[0] s of the start and end_s[1] s of the end (0: none; none closer than 0.3 h
@@ -671,7 +677,7 @@ def _with_end_knots(tt, tb, duration, h, end_s):
         near = np.minimum(np.abs(extra - tt[at - 1]), np.abs(extra - tt[at])) < 0.3 * h
         tt = np.sort(np.concatenate([tt, extra[~near]]))
         keep = np.concatenate([np.diff(tt) > 0.3 * h, [True]])  # two added ones from either end
-        tt = tt[keep | np.isin(tt, tb)]
+        tt = tt[keep | _member(tt, tb)]
     # a piece belongs to the segment its end time closes (segment ends are knots)
     parent = np.minimum(np.searchsorted(tb, tt - 1e-9 * max(1.0, duration), side="left"), len(tb) - 1)
     return tt, parent
@@ -719,7 +725,9 @@ def _build(traj, tau, Gs, boxes, exempt, piece_s, z_band, tol, moving=(False, Fa
         coeffs = np.ascontiguousarray(np.matmul(_HINV, rhs).transpose(0, 2, 1))  # (pieces, 3, 8); einsum: 8x slower
         pboxes = None if boxes is None else boxes[parent]
         km = np.concatenate([np.searchsorted(parent, np.arange(traj.n_segments)), [len(parent)]])
-        ex = tuple(int(j) for j in np.flatnonzero(np.isin(parent, list(exempt))))
+        in_column = np.zeros(traj.n_segments, bool)
+        in_column[[i for i in exempt if 0 <= i < traj.n_segments]] = True
+        ex = tuple(int(j) for j in np.flatnonzero(in_column[parent]))
         out = Trajectory(coeffs, H, waypoints=p[0], method=Method.TIME_MAP, corridor=pboxes, climb_exempt=ex, knot_map=km)
         if boxes is None or hull_inside(out, pboxes, z_band, tol=tol):
             return out, t_of
