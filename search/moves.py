@@ -209,6 +209,48 @@ def _turn_table(directions: bytes, n: int, lam, k, kernel: str) -> np.ndarray:
     return table
 
 
+def reversible(moves: MoveSet, turn: np.ndarray) -> bool:
+    """Whether every path's reverse is a path of the same cost under these moves and turn
+    penalties (K + 1, K) (:func:`turn_costs`): each move's opposite is a move of the same cost
+    needing the same cells (move m from c and its opposite from c + offsets[m]), the penalty of
+    b after a is that of a's opposite after b's, and the start's row costs nothing (nor does
+    the goal). Then a least-cost path reversed is a least-cost path of the opposite query."""
+    opposite = _opposites(moves)
+    if opposite is None:
+        return False
+    turn = np.asarray(turn, float)
+    K = len(moves)
+    if turn.shape != (K + 1, K) or turn[K].any():
+        return False
+    return bool(np.array_equal(turn[:K], turn[:K][np.ix_(opposite, opposite)].T))
+
+
+def _opposites(moves: MoveSet):
+    """(K,) each move's opposite (offset negated, the same cost and the same cells), or None."""
+    key = tuple((a.tobytes(), a.dtype.str, a.shape) for a in (moves.offsets, moves.cost, moves.guards, moves.guard_start))
+    return _opposites_of(key)
+
+
+@lru_cache(maxsize=64)
+def _opposites_of(moves_key):
+    off, cost, guards, gstart = (np.frombuffer(b, dt).reshape(shape) for b, dt, shape in moves_key)
+    index = {tuple(o): m for m, o in enumerate(off.tolist())}
+    out = np.empty(len(off), np.int64)
+    for m, o in enumerate(off.tolist()):
+        r = index.get(tuple(-v for v in o))
+        if r is None or cost[r] != cost[m]:
+            return None
+        # the cells each needs free besides its two ends (which lie on the path, so are free)
+        ends = {(0, 0, 0), tuple(o)}
+        cells = {tuple(g) for g in guards[gstart[m]:gstart[m + 1]].tolist()} - ends
+        back = {tuple(v + w for v, w in zip(o, g)) for g in guards[gstart[r]:gstart[r + 1]].tolist()} - ends
+        if cells != back:
+            return None
+        out[m] = r
+    out.setflags(write=False)
+    return out
+
+
 @njit(cache=True, inline="always")
 def move_free(occ, i, j, k, m, guards, gstart):
     """Move m from cell (i, j, k) is legal: every cell it needs (guards of m) is inside and free."""

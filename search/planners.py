@@ -131,7 +131,7 @@ def padded_grid(grid):
 # ---------------------------------------------------------------------- improved A*
 IMPROVED_ASTAR_OPTIONS = dict(
     connectivity=None, corner_cutting=False, lam=1.0, k=0.5, turn_kernel="cosine", adaptive_heuristic=False,
-    variable_step=False, step_divisor=5, jps=False, exact=True, limits=None,
+    variable_step=False, step_divisor=5, jps=False, exact=True, limits=None, reverse_of=None,
 )
 
 #: Exact mode allocates (cells x (moves + 1)) states; above this it asks for exact=False.
@@ -139,7 +139,7 @@ EXACT_STATE_BUDGET_BYTES = 3 * 2**30
 
 
 def plan_improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn_kernel, adaptive_heuristic,
-                   variable_step, step_divisor, jps, exact, limits) -> Found:
+                   variable_step, step_divisor, jps, exact, limits, reverse_of) -> Found:
     """Improved A* (section 4.1): f = g + (1 - P) h + lambda C_turn (Eq. 21-24).
 
     lam, k: the smoothness weight and scale (Eq. 21-22); turn_kernel: "cosine" (Eq. 22) or
@@ -152,8 +152,14 @@ def plan_improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn
     re-planning with lambda halved (then 0) when the path is too long. The filters act on the
     moves between cell centres; the connectors from the exact start and goal to their cells'
     centres (within one cell) are not filtered, the trajectory layer smooths them.
+    reverse_of: the cells (M, 3) this search found for the opposite query (goal to start) on
+    the same grid with the same options (``info["global_cells"]`` of its result): where the
+    moves and the turn penalty are symmetric (:func:`search.moves.reversible`: the reverse of
+    every path is a path of the same objective), the exact search's least-objective path
+    reversed is one of this query's, so it is taken, checked move by move, without a search
+    (``nodes_expanded`` 0, ``info["reversed"]``); otherwise the search runs as usual.
     """
-    from .moves import move_set, turn_costs  # numba: compiled on first use
+    from .moves import move_set, reversible, turn_costs  # numba: compiled on first use
 
     grid = query.grid
     lam, k = number("lam", lam, 0.0), number("k", k, 0.0)
@@ -177,11 +183,20 @@ def plan_improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn
         return _turn_search(query, moves, turn, allowed, 1.0 - P, jps, exact, step_divisor if variable_step else 0,
                             corner_cutting)
 
+    back = None if reverse_of is None else _opposite_cells(query, reverse_of)
     lam_try = lam
     replans = []
     expanded_total = 0
     while True:
-        cells, obj, expanded = search(turn_costs(moves, lam_try, k, turn_kernel))
+        turn = turn_costs(moves, lam_try, k, turn_kernel)
+        reused = None
+        if back is not None and lam_try == lam and info["exact"] and reversible(moves, turn):
+            reused = _path_objective(grid, moves, turn, allowed, back)
+        if reused is not None:
+            (cells, obj), expanded = reused, 0
+            info["reversed"] = True
+        else:
+            cells, obj, expanded = search(turn)
         expanded_total += expanded
         if len(cells) == 0:
             filters = ""
@@ -201,11 +216,48 @@ def plan_improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn
             )
         lam_try = lam_try / 2 if lam_try > 1e-3 else 0.0
         log.info("improved_astar: path %.1f m exceeds the range %.1f m; re-planning with lam=%g", length, lim.range_max, lam_try)
-    info.update(objective_cells=obj, lam_used=lam_try, replans=replans)
+    info.update(objective_cells=obj, lam_used=lam_try, replans=replans, global_cells=np.asarray(cells))
     return Found(cells, expanded_total, info=info)
 
 
 register("improved_astar", **IMPROVED_ASTAR_OPTIONS)(plan_improved_astar)
+
+
+def _opposite_cells(query: Query, cells) -> np.ndarray:
+    """The cells (M, 3) of the opposite query's path, reversed: from this query's start cell
+    to its goal cell (InputError naming ``reverse_of`` otherwise)."""
+    try:
+        c = np.asarray(cells, dtype=np.int64)
+    except (TypeError, ValueError):
+        raise InputError("reverse_of", f"expected the cells (M, 3) of the opposite query's path, got {cells!r}") from None
+    if c.ndim != 2 or c.shape[1] != 3 or len(c) == 0:
+        raise InputError("reverse_of", f"expected the cells (M, 3) of the opposite query's path, got shape {c.shape}")
+    if not (np.array_equal(c[0], query.goal_cell) and np.array_equal(c[-1], query.start_cell)):
+        raise InputError("reverse_of", f"the path runs from cell {c[0].tolist()} to {c[-1].tolist()}, not from this "
+                                       f"query's goal {np.asarray(query.goal_cell).tolist()} to its start "
+                                       f"{np.asarray(query.start_cell).tolist()}")
+    return c[::-1].copy()
+
+
+def _path_objective(grid, moves, turn, allowed, cells):
+    """(cells, objective in cell lengths: length + turn penalties) of a cell path when every
+    step is a legal move (a move of the set, every cell it needs inside and free, its
+    destination on an allowed level), else None."""
+    occ = grid.occupied
+    index = {tuple(o): m for m, o in enumerate(moves.offsets.tolist())}
+    K = len(moves)
+    prev, obj = K, 0.0
+    for a, b in zip(cells[:-1].tolist(), cells[1:].tolist()):
+        m = index.get((b[0] - a[0], b[1] - a[1], b[2] - a[2]))
+        if m is None or (allowed is not None and not allowed[b[2]]):
+            return None
+        for g in moves.guards[moves.guard_start[m]:moves.guard_start[m + 1]].tolist():
+            q = (a[0] + g[0], a[1] + g[1], a[2] + g[2])
+            if not all(0 <= q[i] < occ.shape[i] for i in range(3)) or occ[q]:
+                return None
+        obj += float(moves.cost[m]) + float(turn[prev, m])
+        prev = m
+    return cells, obj
 
 
 def _check_lattice(grid, moves, level, connectivity, gamma, jps, exact):

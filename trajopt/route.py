@@ -23,7 +23,8 @@ from .corridor import build_corridor
 from .optimizer import check_range, distinct_points, optimize
 from .worlds import limits_in
 
-__all__ = ["plan_route", "search_path", "route_of", "fly_route", "limits_in", "Route", "LegSearch", "PLANNER_DEFAULTS"]
+__all__ = ["plan_route", "search_path", "route_of", "fly_route", "limits_in", "Route", "LegSearch", "PLANNER_DEFAULTS",
+           "takes_reverse"]
 
 log = logging.getLogger(__name__)
 
@@ -33,13 +34,16 @@ PLANNER_DEFAULTS = {"algorithm": "hybrid"}
 @dataclass(frozen=True)
 class LegSearch:
     """One searched leg: the planner, its wall time (s), nodes expanded, the searched length
-    (m, before RDP) and the number of points after RDP."""
+    (m, before RDP) and the number of points after RDP; global_cells (M, 3): the global
+    search's cells where the planner has one (improved A*, the hybrid), which the opposite
+    leg's search may take reversed (their ``reverse_of`` option)."""
 
     algorithm: str
     time_s: float
     nodes_expanded: int
     length_m: float
     points: int
+    global_cells: np.ndarray | None = None
 
 
 @dataclass
@@ -151,6 +155,16 @@ def _options(planner, limits):
     return algorithm, opts
 
 
+def takes_reverse(planner: dict | None) -> bool:
+    """Whether the planner (``{"algorithm": name, **options}``, default the hybrid) can take the
+    opposite leg's path reversed (a ``reverse_of`` option: improved A*, the hybrid)."""
+    algorithm = dict(PLANNER_DEFAULTS, **(planner or {}))["algorithm"]
+    try:
+        return "reverse_of" in planner_options(algorithm)
+    except InputError:
+        return False  # the search itself names the unknown planner
+
+
 def search_path(grid, points, limits: Limits, planner: dict | None = None, names=None) -> Route:
     """Search (inflated) grid from each point to the next and simplify each leg with the
     collision-aware RDP: a :class:`Route` (its ``visit`` is filled in by the optimiser).
@@ -185,7 +199,8 @@ def route_of(grid, results, gamma_max: float | None = None, t0: float | None = N
     path, index, legs = [results[0].path[0] if start is None else np.asarray(start, float)], [0], []
     for res in results:
         leg = simplify(grid, res.path, 1.0, gamma_max)
-        legs.append(LegSearch(res.algorithm, res.time_s, res.nodes_expanded, res.length, len(leg)))
+        legs.append(LegSearch(res.algorithm, res.time_s, res.nodes_expanded, res.length, len(leg),
+                              res.info.get("global_cells")))
         path.extend(leg[1:])
         index.append(len(path) - 1)
     search_s = sum(leg.time_s for leg in legs) if t0 is None else time.perf_counter() - t0

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from constraints import Limits, UnreachablePointError
+from constraints import InputError, Limits, UnreachablePointError
 from search import NoPathError, OccupancyGrid, plan
 from search.graph import shortest_length, turn_state_objective
 from search.improved_astar import turn_astar_cells
@@ -317,3 +317,71 @@ def test_the_turn_table_is_eq_22_between_every_pair_of_moves_and_a_copy_each_tim
         assert np.allclose(turn[:-1], lam * k * f, atol=1e-12) and not turn[-1].any()
         turn[:] = 99.0  # the caller's own copy
         assert np.allclose(turn_costs(moves, lam, k, kernel)[:-1], lam * k * f, atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(24))
+def test_the_way_back_is_the_way_there_reversed_at_the_same_objective(seed):
+    """reverse_of: the opposite query's cells reversed, taken without a search, have the
+    objective a fresh search of this query finds (the oracle), on seeded 2-D and 3-D grids
+    under climb bounds, turn weights and kernels; every step a legal move, the path free."""
+    from search.moves import reversible
+
+    rng = np.random.default_rng(500 + seed)
+    is_2d = seed % 3 == 0
+    shape = (14, 12, 1) if is_2d else (10, 9, 4)
+    occ = rng.random(shape) < rng.uniform(0.05, 0.3)
+    free = np.argwhere(~occ)
+    a, b = free[rng.integers(len(free))] + 0.5, free[rng.integers(len(free))] + 0.5
+    if is_2d:
+        a[2] = b[2] = 0.5
+    grid = OccupancyGrid(occ)
+    limits = None if is_2d else Limits(gamma_max_deg=[30.0, 45.0, 90.0][seed % 3], h_min=0.0, h_max=float(shape[2]))
+    opts = dict(lam=[0.0, 0.7, 2.0][seed % 3], turn_kernel=["cosine", "step"][seed % 2], limits=limits,
+                corner_cutting=bool(seed % 4 == 1))
+    try:
+        there = plan(grid, a, b, "improved_astar", **opts)
+    except NoPathError:
+        return
+    back = plan(grid, b, a, "improved_astar", reverse_of=there.info["global_cells"], **opts)
+    fresh = plan(grid, b, a, "improved_astar", **opts)
+    assert back.info.get("reversed") and back.nodes_expanded == 0
+    assert np.array_equal(back.cells, there.cells[::-1])
+    assert back.info["objective_cells"] == pytest.approx(fresh.info["objective_cells"], rel=1e-12, abs=1e-12)
+    assert_collision_free(grid, back.path)
+    moves = move_set(is_2d, opts["corner_cutting"], None, None if is_2d else math.radians(limits.gamma_max_deg))
+    assert reversible(moves, turn_costs(moves, opts["lam"], 0.5, opts["turn_kernel"]))
+
+
+def test_a_way_back_that_is_not_one_is_searched_or_refused():
+    grid = OccupancyGrid(np.zeros((9, 9, 1), bool))
+    a, b = np.array([0.5, 0.5, 0.5]), np.array([7.5, 6.5, 0.5])
+    there = plan(grid, a, b, "improved_astar")
+    with pytest.raises(InputError, match="reverse_of"):  # not from this query's goal to its start
+        plan(grid, a, b, "improved_astar", reverse_of=there.info["global_cells"])
+    with pytest.raises(InputError, match="reverse_of"):
+        plan(grid, b, a, "improved_astar", reverse_of=[[1, 2]])
+    occ = np.zeros((9, 9, 1), bool)
+    occ[4, 2:8] = True  # the way there is blocked now: its reverse is not a path, so the search runs
+    back = plan(OccupancyGrid(occ), b, a, "improved_astar", reverse_of=there.info["global_cells"])
+    assert not back.info.get("reversed") and back.nodes_expanded > 0
+    assert_collision_free(OccupancyGrid(occ), back.path)
+
+
+def test_reversible_needs_every_moves_opposite_and_a_symmetric_turn_penalty():
+    from search.moves import MoveSet, reversible
+
+    moves = move_set(False, False, None, math.radians(30.0))
+    turn = turn_costs(moves, 1.0, 0.5)
+    assert reversible(moves, turn)
+    skewed = turn.copy()
+    skewed[0, 1] += 1e-9
+    assert not reversible(moves, skewed)
+    started = turn.copy()
+    started[-1, 0] = 0.1  # a cost to the first move: the goal's end has none
+    assert not reversible(moves, started)
+    keep = np.flatnonzero(~(moves.offsets == [1, 0, 0]).all(axis=1))  # (1, 0, 0) gone, (-1, 0, 0) kept
+    starts = moves.guard_start
+    guards = np.concatenate([moves.guards[starts[m]:starts[m + 1]] for m in keep])
+    gstart = np.concatenate([[0], np.cumsum([starts[m + 1] - starts[m] for m in keep])])
+    one_way = MoveSet(moves.offsets[keep], moves.cost[keep], guards, gstart, moves.lattice)
+    assert not reversible(one_way, turn_costs(one_way, 1.0, 0.5))

@@ -206,6 +206,15 @@ def test_the_city_flights_never_idle_at_walking_pace(mission):
         assert slow_in_mid_air_s(s, 0.05, ends) == 0.0, f.name
 
 
+def test_the_way_back_indoors_is_the_way_out_reversed(mission):
+    """The return indoor leg takes the outbound leg's global path reversed (no search of its
+    own): its path starts where the outbound's ends, and no states were expanded for it."""
+    legs = {leg.name: leg for leg in mission.legs}
+    out, back = legs["start -> indoor_goal"], legs["indoor_goal -> start"]
+    assert out.nodes_expanded > 0 and back.nodes_expanded == 0
+    assert np.allclose(back.path[0], out.path[-1], atol=1e-9) and np.allclose(back.path[-1], out.path[0], atol=1e-9)
+
+
 def test_the_whole_mission_is_within_range(mission):
     L = mission.trajectory.length()
     assert L <= Limits().range_max

@@ -39,7 +39,10 @@ The reference is remade only for a change of the numbers that is meant, named he
   through the time map's caps and the uniform shrink, moved the samples by 2e-8 (free space,
   the city) to 2e-6 m (the warehouse) and 1e-4 m (the delivery mission, 2.1e-5 s in its
   duration). The mission's report reading the time map's own samples, the compiled corridor
-  and the parallel search changed no trajectory."""
+  and the parallel search changed no trajectory; then the mission's way back indoors takes the
+  way out's global path reversed (``reverse_of``, the same search objective, 157.74 cell
+  lengths either way: the two searches had broken a tie differently), which changed the
+  delivery example alone (1512.54 -> 1513.14 s)."""
 
 from pathlib import Path
 

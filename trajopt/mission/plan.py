@@ -19,7 +19,7 @@ from constraints import (
 
 from ..corridor import Corridor, build_corridor
 from ..optimizer import MIN_WAYPOINT_SPACING, check_least_duration, check_range, optimize
-from ..route import search_path
+from ..route import search_path, takes_reverse
 from ..trajectory import Trajectory
 from .boundary import boundary_box
 from .options import MissionOptions
@@ -196,16 +196,34 @@ def search_legs(m: _Mission, planner, searched=None) -> tuple[list, list, list]:
     searched, with its pieces so far (so a flight can start before its domain's last leg is)."""
     grids, parts = _search_setup(m)
     out = [[] for _ in parts]
+    found = {}  # (domain, start, goal) -> the global cells of that leg's search
     for k in SEARCH_ORDER:
         kind, pts, names = parts[k]
         for i in range(len(pts) - 1):
             route, seconds = search_leg(grids[kind.value], pts[i:i + 2], m.limits.with_band(m.bands[kind.value]),
-                                        planner, names[i:i + 2], kind.value)
+                                        _reversing(planner, found.get(_leg_key(kind, pts[i + 1], pts[i]))),
+                                        names[i:i + 2], kind.value)
+            found[_leg_key(kind, pts[i], pts[i + 1])] = route.legs[0].global_cells
             m.stages["search_s"] += seconds
             _wrap(m, grids, kind, names[i:i + 2], route, out[k])
             if searched is not None:
                 searched(k, list(out[k]))
     return tuple(out)
+
+
+def _leg_key(kind: LegKind, a, b) -> tuple:
+    """A leg's (domain, start, goal): the key its opposite leg finds its search by."""
+    return kind.value, tuple(np.asarray(a, float).tolist()), tuple(np.asarray(b, float).tolist())
+
+
+def _reversing(planner, cells):
+    """The planner options for a leg whose opposite leg was searched with these global cells
+    (None: not searched, or by a planner without them): its path reversed, where the planner
+    takes it (``reverse_of``: the way back indoors is the way out reversed, an optimal path of
+    the same objective when the turn penalty is symmetric, without a second search)."""
+    if cells is None or not takes_reverse(planner):
+        return planner
+    return dict(planner or {}, reverse_of=cells)
 
 
 #: the order the domains' legs are searched in (0 indoors out, 1 outdoors, 2 indoors back):
@@ -264,14 +282,26 @@ def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple,
     grids, parts = _search_setup(m)
     carried = replace(m, world=None, stages={})  # a worker needs what a flight reads, not the world's grids
     sched = Scheduler(workers)
-    where = []
+    where, keys, after = [], {}, {}  # after: leg -> the opposite leg that waits for its global cells
+
+    def submit_search(j, leg_planner):
+        k, i = where[j]
+        kind, pts, names = parts[k]
+        sched.submit(("search", j), search_leg,
+                     (grids[kind.value], pts[i:i + 2], m.limits.with_band(m.bands[kind.value]), leg_planner,
+                      names[i:i + 2], kind.value), priority=(0, j), order=(0, j))
+
     for k in SEARCH_ORDER:  # the searches first: they unlock the flights
         kind, pts, names = parts[k]
         for i in range(len(pts) - 1):
-            sched.submit(("search", len(where)), search_leg,
-                         (grids[kind.value], pts[i:i + 2], m.limits.with_band(m.bands[kind.value]), planner,
-                          names[i:i + 2], kind.value), priority=(0, len(where)), order=(0, len(where)))
+            j = len(where)
             where.append((k, i))
+            opposite = keys.get(_leg_key(kind, pts[i + 1], pts[i]))
+            keys[_leg_key(kind, pts[i], pts[i + 1])] = j
+            if opposite is not None and takes_reverse(planner):
+                after[opposite] = j  # searched once the opposite leg's cells are back (as the loop does)
+            else:
+                submit_search(j, planner)
     routes = [[None] * (len(p[1]) - 1) for p in parts]
     out = [[] for _ in parts]
     flown, started = {}, set()
@@ -298,6 +328,8 @@ def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple,
                 continue
             k, i = where[j]
             route, seconds = result
+            if j in after:
+                submit_search(after.pop(j), _reversing(planner, route.legs[0].global_cells))
             routes[k][i] = route
             m.stages["search_s"] += seconds
             kind, _, names = parts[k]
