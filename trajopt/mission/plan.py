@@ -275,7 +275,9 @@ def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple,
                 workers: int):
     """The legs searched and the flights flown on the worker processes
     (:class:`~trajopt.mission.workers.Scheduler`): every leg's search at once (each is
-    independent of the others), then each flight as soon as its legs are back, the longest
+    independent of the others), except a leg whose opposite is searched too (the way back
+    indoors), handed over once the opposite's cells are back, as the loop takes them
+    (:func:`_reversing`); then each flight as soon as its legs are back, the longest
     first (:func:`_flight_cost`). This process only wraps the legs in corridors, in order within
     each domain (each leg starts where the one before ended), and hands the flights over.
     Returns (the flights' results in chain order, the scheduler)."""
