@@ -26,6 +26,9 @@ def lazy_kernel(fn, helpers=()):
 
             names = fn.__globals__
             for helper in helpers:
+                # numba's disk cache is keyed by the kernel's own file: a helper from another
+                # module would be read stale from it after that module changed
+                assert helper.__module__ == fn.__module__, f"{helper.__name__}: not of {fn.__module__}"
                 if names.get(helper.__name__) is helper:
                     names[helper.__name__] = njit(cache=True, nogil=True)(helper)
             compiled = njit(cache=True, nogil=True)(fn)

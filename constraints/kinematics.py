@@ -248,7 +248,9 @@ class Kinematics:
             return None
         slope = self.climb_slope[idx]
         floor = math.atan(float(slope.max())) - 1e-12
-        near = idx if floor <= 0.0 else idx[slope >= math.tan(floor) * (1.0 - 1e-12)]
+        # a NaN slope (an infinite velocity, inf / inf) has an angle all the same: then every
+        # sample's angle is computed
+        near = idx if not floor > 0.0 else idx[slope >= math.tan(floor) * (1.0 - 1e-12)]
         angles = _climb_angle(self.v[near, 2], self.horizontal_speed[near])
         j = int(np.argmax(angles))
         return int(near[j]), float(angles[j])
@@ -270,7 +272,7 @@ class Kinematics:
     def stretched(self, alpha: float, v=None, a=None, in_place: bool = False) -> "Kinematics":
         """The kinematics of the same samples after a uniform time stretch by alpha (velocities
         / alpha, accelerations / alpha^2): each quantity scaled by its power of alpha (speeds
-        alpha^-1, v x a alpha^-3, accelerations alpha^-2, heading rate alpha^-1; the curvature and
+        alpha^-1, accelerations alpha^-2, heading rate alpha^-1; the curvature and
         the climb angle do not change), not computed again. At a standstill (|v| <= 1e-9 m/s,
         where nothing is judged) the branch taken is the unstretched one's. v, a: the stretched
         samples, when the caller has them; in_place: scale this one's quantities themselves (it

@@ -37,9 +37,12 @@ def locate(knots, durations, t) -> tuple[np.ndarray, np.ndarray]:
     knots = np.ascontiguousarray(knots, float)
     if knots.ndim != 1 or len(knots) < 2:
         raise InputError("knots", f"expected the segments' knot times (N + 1,), N >= 1, got shape {knots.shape}")
+    durations = np.ascontiguousarray(durations, float)
+    if durations.shape != (len(knots) - 1,):
+        raise InputError("durations", f"expected one per segment ({len(knots) - 1},), got shape {durations.shape}")
     t = np.ascontiguousarray(t, float).reshape(-1)
     seg, s = np.empty(len(t), np.int64), np.empty(len(t))
-    _locate_kernel()(knots, np.ascontiguousarray(durations, float), t, seg, s)
+    _locate_kernel()(knots, durations, t, seg, s)
     return seg, s
 
 

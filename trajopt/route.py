@@ -43,7 +43,7 @@ class LegSearch:
     nodes_expanded: int
     length_m: float
     points: int
-    global_cells: np.ndarray | None = None
+    global_cells: np.ndarray | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass

@@ -193,3 +193,9 @@ def test_the_steepest_sample_is_argmax_of_every_angle(seed):
         idx = np.flatnonzero(where)
         i = int(idx[np.argmax(k.climb_angle[idx])])
         assert got == (i, float(k.climb_angle[i]))
+
+
+def test_the_steepest_sample_of_an_infinite_velocity_is_the_angles_argmax():
+    v = np.array([[1.0, 0.0, 0.2], [np.inf, 0.0, np.inf], [3.0, 0.0, 0.1]])  # inf / inf: a NaN slope
+    k = Kinematics(v)
+    assert k.steepest(np.ones(3, bool)) == (1, float(k.climb_angle[1]))

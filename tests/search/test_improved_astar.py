@@ -233,6 +233,8 @@ def test_range_bound_replans_then_fails_with_status_range():
     lim = Limits(range_max=(smooth.length + short.length) / 2)
     res = plan(g, s, t, "improved_astar", lam=20.0, limits=lim)
     assert res.length <= lim.range_max and res.info["replans"] and res.info["lam_used"] < 20.0
+    # a re-planned path is the least objective at a smaller lam: not offered to the way back
+    assert res.info["global_cells"] is None and smooth.info["global_cells"] is not None
     with pytest.raises(NoPathError) as e:
         plan(g, s, t, "improved_astar", limits=Limits(range_max=short.length - 1.0))
     assert e.value.status == "range" and "range bound" in e.value.reason
@@ -327,7 +329,7 @@ def test_the_way_back_is_the_way_there_reversed_at_the_same_objective(seed):
     from search.moves import reversible
 
     rng = np.random.default_rng(500 + seed)
-    is_2d = seed % 3 == 0
+    is_2d = bool(rng.random() < 0.3)
     shape = (14, 12, 1) if is_2d else (10, 9, 4)
     occ = rng.random(shape) < rng.uniform(0.05, 0.3)
     free = np.argwhere(~occ)
@@ -335,9 +337,10 @@ def test_the_way_back_is_the_way_there_reversed_at_the_same_objective(seed):
     if is_2d:
         a[2] = b[2] = 0.5
     grid = OccupancyGrid(occ)
-    limits = None if is_2d else Limits(gamma_max_deg=[30.0, 45.0, 90.0][seed % 3], h_min=0.0, h_max=float(shape[2]))
-    opts = dict(lam=[0.0, 0.7, 2.0][seed % 3], turn_kernel=["cosine", "step"][seed % 2], limits=limits,
-                corner_cutting=bool(seed % 4 == 1))
+    limits = None if is_2d else Limits(gamma_max_deg=float(rng.choice([20.0, 30.0, 45.0, 90.0])), h_min=0.0,
+                                       h_max=float(shape[2]))
+    opts = dict(lam=float(rng.choice([0.0, 0.7, 2.0])), turn_kernel=str(rng.choice(["cosine", "step"])), limits=limits,
+                corner_cutting=bool(rng.random() < 0.3), adaptive_heuristic=bool(rng.random() < 0.3))
     try:
         there = plan(grid, a, b, "improved_astar", **opts)
     except NoPathError:

@@ -268,10 +268,13 @@ def test_the_compiled_smoothing_is_numpys_and_scipys(seed):
     n = int(rng.integers(2, 400))
     xs = np.cumsum(rng.exponential(1.0, n))
     xs[rng.integers(1, n)] = xs[rng.integers(0, n)]
+    if n > 2 and seed % 2:
+        xs[1] = xs[0]  # the first point repeated
     xs = np.sort(xs)  # a repeated point or two
     ys = rng.normal(0.0, 5.0, n)
     u = np.arange(-2.0, xs[-1] + 3.0, float(rng.uniform(0.05, 0.7)))
     at = np.sort(np.concatenate([rng.uniform(u[0] - 1.0, u[-1] + 1.0, 50), u[:3], [u[-1]]]))
+    u = np.sort(np.concatenate([u, xs[:3]]))  # grid points on the data's (repeated) points too
     at_nan = np.append(at, np.nan)
     for erode in (0, 1, 2, 7, len(u) + 5):
         for m in (1, 2, 3, 8, len(u) + 3):

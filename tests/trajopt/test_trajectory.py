@@ -33,3 +33,30 @@ def test_every_derivative_is_numpys_polynomial(seed):
         for d, g in zip(derivs, got):
             want = _oracle(traj, t, d)
             assert np.allclose(g, want, rtol=1e-11, atol=1e-9 * np.abs(want).max()), (derivs, d)
+
+
+def test_the_compiled_horner_is_the_per_sample_scheme_bit_for_bit():
+    """The blocked kernel against the scheme written sample by sample in Python (each chain
+    b_j = b_j x + b_(j-1), top-down, then b_0 = b_0 x + c_k; Python floats, no fused
+    multiply-add): the same numbers bit for bit, on unit durations (so the derivatives' scales
+    are exact factorials), segments in and out of order, runs longer than a block."""
+    from trajopt.trajectory import _horner_kernel
+
+    rng = np.random.default_rng(7)
+    coeffs = rng.normal(0.0, 3.0, (5, 3, 8))
+    seg = np.concatenate([np.zeros(HORNER_BLOCK + 9, np.int64), rng.integers(0, 5, 60), [4, 4, 1]])
+    s = rng.uniform(0.0, 1.0, len(seg))
+    fact = [1.0, 1.0, 2.0, 6.0, 24.0]
+    for derivs in ((0,), (0, 1, 2, 3), (2, 1), (4, 0)):
+        got = _horner_kernel()(coeffs, np.ones(5), seg, s, np.asarray(derivs, np.int64))
+        top = max(derivs)
+        for m in range(len(s)):
+            for a in range(3):
+                c, x = coeffs[seg[m], a], float(s[m])
+                b = [float(c[7]), 0.0, 0.0, 0.0, 0.0]
+                for k in range(6, -1, -1):
+                    for j in range(top, 0, -1):
+                        b[j] = b[j] * x + b[j - 1]
+                    b[0] = b[0] * x + float(c[k])
+                for q, d in enumerate(derivs):
+                    assert got[q, m, a] == b[d] * fact[d], (derivs, m, a)

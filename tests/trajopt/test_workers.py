@@ -171,6 +171,22 @@ def test_the_mission_on_two_workers_is_the_mission_in_one_process(delivery_world
     assert own[2] + two.stages["other_s"] <= two.planning_time_s + 1e-9
 
 
+@pytest.mark.slow
+def test_a_route_back_along_its_legs_is_the_same_on_two_workers(delivery_world):
+    """Legs whose opposite was searched before (D2 -> D1 twice after D1 -> D2) take its path
+    reversed, on the workers as in one process: every one of them is flown (none waits for
+    ever), and the missions are the same."""
+    from trajopt.mission import MissionOptions
+
+    options = MissionOptions(route=("D1", "D2", "D1", "D3", "D2", "D1"))
+    one = plan_mission(delivery_world, options=options)
+    two = plan_mission(delivery_world, options=options, workers=2)
+    assert np.array_equal(one.trajectory.coeffs, two.trajectory.coeffs) and one.report == two.report
+    expanded = {leg.name: leg.nodes_expanded for leg in two.legs}
+    assert [leg.nodes_expanded for leg in two.legs] == [leg.nodes_expanded for leg in one.legs]
+    assert expanded["D1 -> D2"] > 0 and expanded["D2 -> D1"] == 0 and expanded["D3 -> D2"] > 0
+
+
 def test_on_workers_each_domains_legs_are_wrapped_in_order(delivery_world, monkeypatch):
     # the legs come back from the workers in any order; each domain's pieces are handed on from
     # its first leg, in order, each leg starting where the one before ended

@@ -217,10 +217,11 @@ def _leg_key(kind: LegKind, a, b) -> tuple:
 
 
 def _reversing(planner, cells):
-    """The planner options for a leg whose opposite leg was searched with these global cells
-    (None: not searched, or by a planner without them): its path reversed, where the planner
-    takes it (``reverse_of``: the way back indoors is the way out reversed, an optimal path of
-    the same objective when the turn penalty is symmetric, without a second search)."""
+    """The planner options for a leg whose opposite leg (the same domain, its start and goal
+    swapped) was searched with these global cells (None: not searched, by a planner without
+    them, or re-planned for the range): its path reversed, where the planner takes it
+    (``reverse_of``: the way back indoors is the way out reversed, an optimal path of the same
+    objective when the turn penalty is symmetric, without a second search)."""
     if cells is None or not takes_reverse(planner):
         return planner
     return dict(planner or {}, reverse_of=cells)
@@ -275,16 +276,17 @@ def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple,
                 workers: int):
     """The legs searched and the flights flown on the worker processes
     (:class:`~trajopt.mission.workers.Scheduler`): every leg's search at once (each is
-    independent of the others), except a leg whose opposite is searched too (the way back
-    indoors), handed over once the opposite's cells are back, as the loop takes them
-    (:func:`_reversing`); then each flight as soon as its legs are back, the longest
+    independent of the others), except a leg whose opposite was searched before it in the
+    loop's order (the way back indoors; outdoors a route that goes back along a leg), handed
+    over once the opposite's cells are back, as the loop takes them (:func:`_reversing`); then
+    each flight as soon as its legs are back, the longest
     first (:func:`_flight_cost`). This process only wraps the legs in corridors, in order within
     each domain (each leg starts where the one before ended), and hands the flights over.
     Returns (the flights' results in chain order, the scheduler)."""
     grids, parts = _search_setup(m)
     carried = replace(m, world=None, stages={})  # a worker needs what a flight reads, not the world's grids
     sched = Scheduler(workers)
-    where, keys, after = [], {}, {}  # after: leg -> the opposite leg that waits for its global cells
+    where, keys, waiting = [], {}, {}  # waiting: leg -> the legs whose opposite it is (they wait for its cells)
 
     def submit_search(j, leg_planner):
         k, i = where[j]
@@ -301,7 +303,7 @@ def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple,
             opposite = keys.get(_leg_key(kind, pts[i + 1], pts[i]))
             keys[_leg_key(kind, pts[i], pts[i + 1])] = j
             if opposite is not None and takes_reverse(planner):
-                after[opposite] = j  # searched once the opposite leg's cells are back (as the loop does)
+                waiting.setdefault(opposite, []).append(j)  # searched once its cells are back, as the loop does
             else:
                 submit_search(j, planner)
     routes = [[None] * (len(p[1]) - 1) for p in parts]
@@ -330,8 +332,8 @@ def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple,
                 continue
             k, i = where[j]
             route, seconds = result
-            if j in after:
-                submit_search(after.pop(j), _reversing(planner, route.legs[0].global_cells))
+            for w in waiting.pop(j, ()):
+                submit_search(w, _reversing(planner, route.legs[0].global_cells))
             routes[k][i] = route
             m.stages["search_s"] += seconds
             kind, _, names = parts[k]

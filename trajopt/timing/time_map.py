@@ -220,16 +220,17 @@ _pass_kernel = lazy_kernel(_sweeps)
 
 
 def _interp_walk(x, xp, fp, out):
-    """np.interp(x, xp, fp) into out (x (n,) mostly increasing, xp (k,) strictly increasing):
-    numpy's formula and end values bit for bit, the interval found by a walk from the last one
-    instead of a binary search per point."""
+    """np.interp(x, xp, fp) into out (x (n,) best increasing, xp (k,) non-empty and
+    non-decreasing; at a repeated xp the last of its values, as numpy): numpy's formula and end
+    values bit for bit, the interval found by a walk from the last one instead of a binary
+    search per point."""
     k = len(xp)
     j = 0
     for i in range(len(x)):
         v = x[i]
         if math.isnan(v):
             out[i] = v
-        elif v <= xp[0]:
+        elif v < xp[0]:
             out[i] = fp[0]
         elif v >= xp[k - 1]:
             out[i] = fp[k - 1]
@@ -293,6 +294,8 @@ def _resampled_average(u, xs, ys, erode, m, at, out):
     points (0: not), averaged by three box filters of m points (a quadratic B-spline kernel)
     and read back at the points at (n,) into out: the smoothing of :func:`_smooth` in one
     compiled pass (a dozen numpy and scipy calls over ~10^5 points a flight before)."""
+    if len(u) == 0 or len(xs) == 0:
+        raise ValueError("resampled average: no grid or no values")
     a = np.empty(len(u))
     b = np.empty(len(u))
     _interp_walk(u, xs, ys, a)
