@@ -22,7 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from constraints import (
-    Altitude, ClimbAngle, CorridorContainment, InputTypeError, Pieces, QPBatchFace, QPFace, QPIntervalFace,
+    Altitude, ClimbAngle, CorridorContainment, InputTypeError, Pieces, QPFace,
 )
 from constraints.budget import check_memory, check_time, time_left
 from constraints.jit import lazy_kernel
@@ -200,9 +200,7 @@ def _qp_parts(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, cli
         if not isinstance(face, QPFace):
             raise InputTypeError(("extra", j), f"{type(face).__name__} has no qp_rows(piece) face")
         faces.append(face)
-    M = bernstein_matrix(DEGREE)
-    Mv = bernstein_matrix(DEGREE - 1) @ np.array([[(k + 1) if c == k + 1 else 0.0 for c in range(NC)]
-                                                  for k in range(NC - 1)])  # a -> T * velocity control points
+    M, Mv = bernstein_matrix(DEGREE), _velocity_points()
     dh = w[1:, :2] - w[:-1, :2]
     Lh = np.linalg.norm(dh, axis=1)
     vertical = Lh <= 1e-9
@@ -229,14 +227,29 @@ def _qp_parts(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, cli
     return P, q, A, b, R[keep], lo[keep], hi[keep], own[keep]
 
 
+@lru_cache(maxsize=1)
+def _velocity_points() -> np.ndarray:
+    """(NC - 1, NC) power coefficients -> T times the velocity's Bernstein control points (read-only)."""
+    out = bernstein_matrix(DEGREE - 1) @ np.array([[(k + 1) if c == k + 1 else 0.0 for c in range(NC)]
+                                                   for k in range(NC - 1)])
+    out.setflags(write=False)
+    return out
+
+
 def _batch_face(face) -> bool:
     """Whether the QP reads the face's rows for every piece at once (:class:`QPBatchFace`): only
     where that method comes with the class's own per-piece face (a subclass that changes its
-    per-piece rows without it is read piece by piece)."""
-    if not isinstance(face, QPBatchFace):
+    per-piece rows without it is read piece by piece). By the class (a protocol's isinstance
+    took a tenth of a QP's rows)."""
+    return _batch_class(type(face))
+
+
+@lru_cache(maxsize=64)
+def _batch_class(cls) -> bool:
+    if not callable(getattr(cls, "qp_rows_all", None)):
         return False
-    name = "qp_interval_rows" if isinstance(face, QPIntervalFace) else "qp_rows"
-    mro = type(face).__mro__
+    name = "qp_interval_rows" if callable(getattr(cls, "qp_interval_rows", None)) else "qp_rows"
+    mro = cls.__mro__
     owner = next(k for k in mro if name in k.__dict__)
     return issubclass(next(k for k in mro if "qp_rows_all" in k.__dict__), owner)
 
@@ -244,7 +257,7 @@ def _batch_face(face) -> bool:
 def _rows_piece_by_piece(face, pieces):
     """(R, lo, hi, piece) of a face's per-piece rows (``qp_interval_rows`` where it has them,
     else ``qp_rows`` with lower sides -inf), or None."""
-    two = isinstance(face, QPIntervalFace)
+    two = callable(getattr(face, "qp_interval_rows", None))
     Rs, los, his, owns = [], [], [], []
     for i in range(pieces.count):
         out = face.qp_interval_rows(pieces.piece(i)) if two else face.qp_rows(pieces.piece(i))
