@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -95,17 +96,26 @@ def _kept_memory_plan(task: Path) -> float | None:
     return None if math.isnan(value) else value
 
 
+#: plans timed on the workers: their times spread wider than one process's (the two workers'
+#: hand-overs and the pool's messages add their own jitter to the machine's), the fastest of 5
+#: read 0.117 s where the fastest of 12 had read 0.094 s a minute before; the summary gives the
+#: fastest and the median of these
+PARALLEL_RUNS = 10
+
+
 def _parallel_plan(t_in):
-    """The fastest of WARM_RUNS plans with the flights on one worker process per CPU (after one
-    that starts the workers), or None on a machine with one CPU."""
+    """(the fastest of PARALLEL_RUNS plans with the flights on one worker process per CPU, after
+    one that starts the workers, and the median of their planning times, s), or None on a
+    machine with one CPU."""
     workers = resolve_workers("auto")
     if workers < 2:
         return None
     solve(t_in, workers=workers)
     try:
-        return min((solve(t_in, workers=workers) for _ in range(WARM_RUNS)), key=lambda x: x.planning_time_s)
+        runs = [solve(t_in, workers=workers) for _ in range(PARALLEL_RUNS)]
     finally:
         shutdown()
+    return min(runs, key=lambda x: x.planning_time_s), float(statistics.median(r.planning_time_s for r in runs))
 
 
 def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) -> tuple[list[Path], str]:
@@ -133,8 +143,9 @@ def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) 
     if kept_s is not None:
         doc["mission"]["planning_time_freed_memory_kept_s"] = kept_s
     if parallel is not None:
-        doc["mission"]["parallel"] = {"workers": parallel.mission.workers, "planning_time_s": parallel.planning_time_s,
-                                      "stages_s": parallel.mission.stages}
+        fastest, median_s = parallel
+        doc["mission"]["parallel"] = {"workers": fastest.mission.workers, "planning_time_s": fastest.planning_time_s,
+                                      "median_s": median_s, "runs": PARALLEL_RUNS, "stages_s": fastest.mission.stages}
     m = sol.mission
     doc["mission"]["pendulum"] = pendulum_summary(pendulum, {n: m.arrivals[n] for n in m.route if n in m.arrivals})
     files = {out / "trajectory.json": document_text(doc).encode(), out / "trajectory.csv": csv_text(sol.trajectory, dt).encode()}
@@ -275,7 +286,8 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
         *([f"- warm, on {mi['parallel']['workers']} worker processes (`trajopt solve --workers "
            f"{mi['parallel']['workers']}`, `plan_mission(..., workers={mi['parallel']['workers']})`, one per CPU of this "
            f"machine; the legs searched and the flights flown there, the same trajectory): "
-           f"**{mi['parallel']['planning_time_s']:.3f} s**; the legs' searches "
+           f"**{mi['parallel']['planning_time_s']:.3f} s**, the fastest of {mi['parallel']['runs']} plans after one that "
+           f"starts the workers (their median {mi['parallel']['median_s']:.3f} s); the legs' searches "
            f"{mi['parallel']['stages_s']['search_s']:.3f} s and the flights' stages "
            f"{sum(mi['parallel']['stages_s'][k] for k in ('qp_s', 'time_map_s', 'retime_other_s')):.3f} s summed over "
            f"the workers, the flights {mi['parallel']['stages_s']['flights_s']:.3f} s from the first one handed over to "
