@@ -529,9 +529,7 @@ def test_a_batch_task_stuck_in_reading_its_map_stops_at_the_time_limit(tmp_path)
     solve_main(["--batch", str(warm), "--out", str(tmp_path / "warm_out")])
     t0 = time.perf_counter()
     assert solve_main(["--batch", str(tasks), "--out", str(out), "--time-limit", "1"]) == 3
-    # the message says where it stopped; the wall time only that it did not run on (1.5 s on a
-    # quiet machine: a tighter bound failed under load)
-    assert time.perf_counter() - t0 < 1.0 + 3.0
+    assert time.perf_counter() - t0 < 1.0 + 1.0 + 0.5
     (row,) = _log(out)
     assert row["exit"] == 3 and "time limit 1 s reached in" in row["message"]
 
