@@ -80,6 +80,8 @@ def _horner(coeffs, durations, seg, s, derivs):
                 b[4, r] = 0.0
             for k in range(n - 1, -1, -1):
                 c = coeffs[i, a, k]
+                # one loop per highest derivative, written out: a loop over the chains inside the
+                # loop over the samples is not vectorised (position to jerk 3.3x slower)
                 if top >= 4:
                     for r in range(L):
                         xr = x[r]
