@@ -154,11 +154,11 @@ def plan_improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn
     centres (within one cell) are not filtered, the trajectory layer smooths them.
     reverse_of: the cells (M, 3) this search found for the opposite query (goal to start) on
     the same grid with the same options (``info["global_cells"]`` of its result, None when it
-    re-planned for the range): where the
-    moves and the turn penalty are symmetric (:func:`search.moves.reversible`: the reverse of
-    every path is a path of the same objective), the exact search's least-objective path
-    reversed is one of this query's, so it is taken, checked move by move, without a search
-    (``nodes_expanded`` 0, ``info["reversed"]``); otherwise the search runs as usual.
+    re-planned for the range): where the moves and the turn penalty are symmetric
+    (:func:`search.moves.reversible`: the reverse of every path is a path of the same
+    objective), the exact search's least-objective path reversed is one of this query's, so it
+    is taken, checked move by move, without a search (``nodes_expanded`` 0,
+    ``info["reversed"]``); otherwise the search runs as usual.
     """
     from .moves import move_set, reversible, turn_costs  # numba: compiled on first use
 
