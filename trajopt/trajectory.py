@@ -240,11 +240,10 @@ class Trajectory:
         ends; coefficients are per segment in normalised time, so joining is stacking); its
         waypoints are every part's knots."""
         parts = list(parts)
-        w = [parts[0].position([0.0])[0]]
-        for p in parts:
-            w.extend(p.position(p.knots[1:]))
+        # each part's knots in one block (row by row into one list, the mission's 5 000 took a ms)
+        w = [parts[0].position([0.0])] + [p.position(p.knots[1:]) for p in parts]
         return Trajectory(np.concatenate([p.coeffs for p in parts]), np.concatenate([p.durations for p in parts]),
-                          waypoints=np.array(w), method=Method.JOINED)
+                          waypoints=np.concatenate(w), method=Method.JOINED)
 
     @staticmethod
     def hover(p, seconds: float) -> "Trajectory":

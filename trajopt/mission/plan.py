@@ -475,8 +475,9 @@ def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0:
         traj = fl.trajectory
         km = np.asarray(traj.knot_map)  # input segment start -> knot of the result
         knots = traj.knots + t_offset
+        # each input segment's band for every piece of the result that it became
+        seg_bands.append(np.repeat(np.array(fl.band_rows, float).reshape(-1, 2), np.diff(km), axis=0))
         for i in range(len(fl.band_rows)):
-            seg_bands.extend([fl.band_rows[i]] * (km[i + 1] - km[i]))
             if i in fl.exempt:
                 columns.append((float(knots[km[i]]), float(knots[km[i + 1]])))
             if prev_kind is not None and fl.kinds[i] != prev_kind:  # within a flight or where one meets the next
@@ -491,14 +492,14 @@ def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0:
         if hover_after[f] and m.options.hover_s > 0:
             trajs.append(Trajectory.hover(traj.position([traj.duration])[0], m.options.hover_s))
             p = trajs[-1].waypoints[0]
-            seg_bands.append(m.options.outdoor_band)
+            seg_bands.append(np.array([m.options.outdoor_band], float))
             seg_boxes.append(np.concatenate([p, p])[None])
             t_offset += m.options.hover_s
     arrivals.setdefault("start", []).insert(0, 0.0)
     joined = Trajectory.joined(trajs)
-    seg_boxes = np.concatenate(seg_boxes)
+    seg_boxes, seg_bands = np.concatenate(seg_boxes), np.concatenate(seg_bands)
     cons = from_limits(m.wide, boxes=m.obstacles, corridor=seg_boxes, knots=joined.knots,
-                       climb_exempt=columns, bands=np.array(seg_bands))
+                       climb_exempt=columns, bands=seg_bands)
     check_time("mission check")
     tc = time.perf_counter()
     joined.report = mission_report([fl.trajectory.report for fl in flown], [fl.band_checks for fl in flown],
