@@ -48,6 +48,7 @@ class _Geometry:
     boxes: np.ndarray | None
     climb_exempt: tuple
     index: np.ndarray
+    bands: np.ndarray | None = None  # (N, 2) m: an altitude band per segment, for the report
 
 
 #: consecutive waypoints within this distance (m) of each other are the same point: one visit
@@ -209,7 +210,8 @@ def split_long(g: _Geometry, durations, max_piece_s: float):
     parent = np.array(parent)
     exempt = tuple(int(j) for j in np.flatnonzero(np.isin(parent, list(g.climb_exempt))))
     index = np.concatenate([[0], np.cumsum(n)])
-    return _Geometry(np.array(pts), np.array(boxes), exempt, index), np.array(dur)
+    bands = None if g.bands is None else g.bands[parent]
+    return _Geometry(np.array(pts), np.array(boxes), exempt, index, bands), np.array(dur)
 
 
 def _bends_too_hard(traj, limits, climb_exempt, dt):
@@ -297,7 +299,7 @@ MOVING_ALLOCATION_SCALES = (1.3, 0.8, 1.7)
 def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str = "auto", obstacles=None,
              climb_exempt=(), visit=(), dt_check: float = 0.02, timed: bool = True, max_piece_s: float | None = None,
              allocation: str = "path", keep=(), reference: bool = False, start_state=None, end_state=None,
-             world=None, time_limit_s: float | None = None):
+             world=None, time_limit_s: float | None = None, segment_bands=None):
     """A minimum-snap trajectory through (or, with a corridor, along) the waypoints (M, 3) m,
     retimed under ``limits`` and checked on samples every dt_check s.
 
@@ -333,6 +335,10 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
     applies where the limits give none, and the clearance is checked against its obstacles.
     time_limit_s: stop cleanly (``constraints.TimeLimitError`` naming the stage) once it has
     taken that long.
+    segment_bands: (N, 2) m, an altitude band per box of the corridor (a flight through domains
+    with bands of their own): the report's altitude rows are then the worst margins over each
+    segment's band, read on the report's own samples (the QP and the retiming hold the limits'
+    band, which should cover them all).
     reference: also run toppra along the final curve and record its time-optimal duration in
     ``reference_duration_s`` (off by default: it is a yardstick, not part of the plan; the
     retiming runs it on its own only where a re-solve needs its timing).
@@ -343,11 +349,11 @@ def optimize(waypoints, limits: Limits | None = None, corridor=None, method: str
     """
     with time_limit(time_limit_s):
         return _optimize(waypoints, limits, corridor, method, obstacles, climb_exempt, visit, dt_check, timed,
-                         max_piece_s, allocation, keep, reference, start_state, end_state, world)
+                         max_piece_s, allocation, keep, reference, start_state, end_state, world, segment_bands)
 
 
 def _optimize(waypoints, limits, corridor, method, obstacles, climb_exempt, visit, dt_check, timed, max_piece_s,
-              allocation, keep, reference, start_state, end_state, world):
+              allocation, keep, reference, start_state, end_state, world, segment_bands=None):
     t0 = time.perf_counter()
     limits = Limits() if limits is None else limits
     if not isinstance(limits, Limits):
@@ -362,6 +368,8 @@ def _optimize(waypoints, limits, corridor, method, obstacles, climb_exempt, visi
         limits, corridor, obstacles = _world_corridor(world, waypoints, limits, obstacles)
     start, end = MotionState.coerce(start_state, "start_state"), MotionState.coerce(end_state, "end_state")
     g = read_geometry(waypoints, corridor, climb_exempt, visit)
+    if segment_bands is not None:
+        g.bands = _segment_bands(segment_bands, g)
     check_reachable(g, limits, dt_check)
     moving = (not start.at_rest, not end.at_rest)
     boundary = {} if not any(moving) else dict(v0=start.v, a0=start.a, j0=start.j, vT=end.v, aT=end.a, jT=end.j)
@@ -374,6 +382,20 @@ def _optimize(waypoints, limits, corridor, method, obstacles, climb_exempt, visi
                                    reference, boundary, moving, corridor, t0, last=k == len(splits) - 1)
         except _TryFiner as e:  # too coarse for the boxes' hulls: cut the long segments finer
             log.info("optimize: on pieces of at most %g s: %s; again finer", piece_s, e)
+
+
+def _segment_bands(bands, g) -> np.ndarray:
+    """The segment_bands of :func:`optimize` checked against the corridor: (N, 2) m, each low <= high."""
+    if g.boxes is None:
+        raise InputError("segment_bands", "a band per segment needs a corridor (one box per segment)")
+    try:
+        b = np.asarray(bands, float)
+    except (TypeError, ValueError):
+        raise InputError("segment_bands", f"expected ({len(g.boxes)}, 2) altitude bands [low, high], got {bands!r}") from None
+    if b.shape != (len(g.boxes), 2) or not np.isfinite(b).all() or (b[:, 0] > b[:, 1]).any():
+        raise InputError("segment_bands", f"expected ({len(g.boxes)}, 2) finite altitude bands [low, high] with low <= "
+                                          f"high, one per box of the corridor, got shape {b.shape}")
+    return b
 
 
 class _TryFiner(Exception):
@@ -418,7 +440,8 @@ def _optimize_split(g, durations, max_piece_s, limits, method, obstacles, visit,
             held = curve.method in (Method.QP, Method.NLP)  # a curve the band and climb bound hold on
             tries.append(retime(curve, limits, corridor=g.boxes, boxes=obstacles, z_band=limits.z_band if held else None,
                                 tan_gamma=_tan_gamma(limits) if held else None, climb_exempt=g.climb_exempt,
-                                fixed=fixed, keep=keep, dt_check=dt_check, reference=reference, moving=moving))
+                                fixed=fixed, keep=keep, dt_check=dt_check, reference=reference, moving=moving,
+                                segment_bands=g.bands))
             if tries[-1].report.ok:
                 break
         traj = min(tries, key=lambda tr: (len(tr.report.failed()), tr.duration))
@@ -428,7 +451,8 @@ def _optimize_split(g, durations, max_piece_s, limits, method, obstacles, visit,
         exempt = [(traj.knots[i], traj.knots[i + 1]) for i in g.climb_exempt]
         traj.corridor, traj.climb_exempt, traj.knot_map = g.boxes, g.climb_exempt, np.arange(traj.n_segments + 1)
         traj.report = check(traj.sample_with_knots(dt_check),
-                            from_limits(limits, boxes=obstacles, corridor=g.boxes, knots=traj.knots, climb_exempt=exempt))
+                            from_limits(limits, boxes=obstacles, corridor=g.boxes, knots=traj.knots, climb_exempt=exempt,
+                                        bands=g.bands))
     if reference and traj.reference_duration_s is None:
         traj.reference_duration_s = reference_duration(traj, limits)
     if not last and not traj.report.ok:  # a bound fails on the coarse pieces: the finer may hold it

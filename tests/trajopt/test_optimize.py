@@ -280,3 +280,44 @@ def test_a_grown_corridor_box_is_free_and_cannot_grow_on_any_face(seed):
             slab = r.copy()
             slab[axis] = (nxt, nxt)
             assert not _free(occ, slab), (axis, side)
+
+
+def _two_bands_flight():
+    from trajopt.corridor import Corridor
+
+    w = np.array([[0.0, 0.0, 2.0], [20.0, 0.0, 2.0], [40.0, 5.0, 6.0]])
+    boxes = np.array([[-1.0, -1.0, 1.0, 21.0, 1.0, 3.0], [19.0, -1.0, 1.0, 41.0, 6.0, 7.0]])
+    return Corridor(w, boxes), Limits(h_min=0.5, h_max=8.0)
+
+
+def test_a_band_per_segment_is_reported_on_the_reports_own_samples():
+    """segment_bands: the report's altitude rows are the worst margins over each piece's own
+    band, rebased on the lowest low and highest high. The oracle: an Altitude check with those
+    bands over a sampling every millisecond (about the curve's true extremes), which the
+    report's samples, every 0.02 s at most, can fall short of by millimetres but not pass."""
+    from constraints import Altitude
+
+    cor, lim = _two_bands_flight()
+    bands = np.array([[1.0, 3.0], [1.0, 7.0]])
+    traj = optimize(None, lim, corridor=cor, segment_bands=bands)
+    piece_bands = np.repeat(bands, np.diff(traj.knot_map), axis=0)
+    want = {c.name: c for c in Altitude(None, None, piece_bands, traj.knots).check(traj.sample_with_knots(0.001, "p"))}
+    for name, sign in (("altitude_min", -1.0), ("altitude_max", 1.0)):
+        got = traj.report[name]
+        assert got.limit == want[name].limit == {"altitude_min": 1.0, "altitude_max": 7.0}[name] and got.ok
+        short = sign * (want[name].worst - got.worst)  # how far the report's worst falls short of the true one
+        assert -1e-9 <= short <= 5e-3, name
+
+
+def test_a_segment_band_the_flight_leaves_fails_and_bad_bands_are_refused():
+    cor, lim = _two_bands_flight()
+    with pytest.raises(InfeasibleError) as e:  # the second segment climbs to 6 m, its band stops at 4 m
+        optimize(None, lim, corridor=cor, segment_bands=[[1.0, 3.0], [1.0, 4.0]])
+    assert "altitude_max" in e.value.failed
+    from constraints import InputError
+
+    for bad in ([[1.0, 3.0]], [[1.0, 3.0], [5.0, 4.0]], [[1.0, np.nan], [1.0, 7.0]], "high"):
+        with pytest.raises(InputError, match="segment_bands"):
+            optimize(None, lim, corridor=cor, segment_bands=bad)
+    with pytest.raises(InputError, match="segment_bands"):
+        optimize(cor.waypoints, lim, segment_bands=[[1.0, 3.0], [1.0, 7.0]])

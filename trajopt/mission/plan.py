@@ -410,8 +410,7 @@ class _Flown:
     exempt: list
     visit: list
     pieces: list
-    band_checks: list = field(default_factory=list)  # each domain's altitude band on the flight's samples
-    band_s: float = 0.0  # the time that check took
+    band_checks: list = field(default_factory=list)  # each domain's altitude band on the flight's report samples
 
 
 #: the joints at which a flight passes from one piece into the next without being held to the
@@ -445,7 +444,7 @@ def fly(m: _Mission, pieces: list, dt_check: float, method: str) -> _Flown:
     try:
         traj = optimize(None, m.wide, corridor=Corridor(w, boxes), obstacles=m.obstacles, climb_exempt=exempt,
                         visit=[k for k in visit if k not in free], keep=sorted(free), dt_check=dt_check,
-                        method=method)
+                        method=method, segment_bands=band_rows)
     except InfeasibleError as e:
         raise e.within(f"flight {name}") from None
     except InputError as e:
@@ -455,11 +454,9 @@ def fly(m: _Mission, pieces: list, dt_check: float, method: str) -> _Flown:
         raise InfeasibleError(f"flight {name}: too long to check every {dt_check:g} s ({e}); check the limits "
                               "(a tiny speed bound, such as ascent_speed_max, makes a very long flight)",
                               failed=["duration"]) from None
-    tb = time.perf_counter()
-    # each domain's band on the flight's own samples (the flight was checked against their union)
-    piece_bands = np.repeat(np.array(band_rows, float).reshape(-1, 2), np.diff(np.asarray(traj.knot_map)), axis=0)
-    bands = Altitude(None, None, piece_bands, traj.knots).check(traj.sample_with_knots(dt_check, "p"))
-    return _Flown(name, traj, band_rows, kinds, exempt, visit, pieces, bands, time.perf_counter() - tb)
+    # each domain's band was checked on the flight's own report samples (segment_bands): its rows
+    bands = [traj.report[n] for n in Altitude.names]
+    return _Flown(name, traj, band_rows, kinds, exempt, visit, pieces, bands)
 
 
 def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0: float, hover_after: list,
@@ -505,10 +502,10 @@ def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0:
     joined.report = mission_report([fl.trajectory.report for fl in flown], [fl.band_checks for fl in flown],
                                    [f.t_start for f in flight_rows], cons)
     joined.corridor = seg_boxes.copy()
-    m.stages["mission_check_s"] = time.perf_counter() - tc + sum(fl.band_s for fl in flown)
+    m.stages["mission_check_s"] = time.perf_counter() - tc
     planning_s = time.perf_counter() - t0
     workers = 1 if jobs is None else jobs.workers
-    _stage_times(m.stages, [fl.trajectory for fl in flown], planning_s, jobs, sum(fl.band_s for fl in flown))
+    _stage_times(m.stages, [fl.trajectory for fl in flown], planning_s, jobs)
     joined.timings = {"planning": planning_s}
     if not joined.report.ok:
         failed = joined.report.failed()
@@ -527,10 +524,10 @@ def mission_report(reports: list, band_checks: list, starts: list, cons: list):
     checked on its own dense samples (every dt_check s and every knot) against the same
     limits, obstacles, corridor and columns, so the mission's worst values are the flights'
     worst (:func:`constraints.merged`; the range adds up, the hovers are at rest at a flight's
-    end). A flight is checked against the union of the domains' altitude bands; the rows of
-    each domain's own band come from band_checks, each flight's :class:`~constraints.Altitude`
-    checks of its samples against the band of each of its segments (made by :func:`fly`, on
-    the worker that flew it)."""
+    end). A flight is planned within the union of the domains' altitude bands and its report's
+    altitude rows are its segments' own bands (``optimize(segment_bands=...)``, read on its
+    report's samples); band_checks: those rows of each flight, rebased here on the mission's
+    lowest low and highest high."""
     report = merged(reports, starts, cons)
     mission_band = next(c for c in cons if isinstance(c, Altitude))
     # each flight's rows report its worst margin on its own baseline (the lowest low and the
@@ -543,21 +540,20 @@ def mission_report(reports: list, band_checks: list, starts: list, cons: list):
     return report
 
 
-def _stage_times(stages: dict, trajs: list, planning_s: float, jobs, band_s: float = 0.0):
+def _stage_times(stages: dict, trajs: list, planning_s: float, jobs):
     """Where the planning time went, from what each flight's optimiser recorded (s);
     ``flights_s`` is the flights' wall time (from the first flight's hand-over to the last
     one's end). On more than one worker the legs are searched and the flights flown on the workers,
     each flight as soon as its legs are searched, and the search's and the flights' stages
     (search, qp, toppra, time map, retime other) are summed over the workers, so they add up to
     more than the wall time; ``other_s`` is then the planning process's own time outside the
-    named stages and its waits for the workers (``jobs.wait_s``). The
-    mission check counts the flights' checks of their domains' bands (band_s, made where the
-    flight was flown)."""
+    named stages and its waits for the workers (``jobs.wait_s``). The flights' checks of their
+    domains' bands are part of their reports (``segment_bands``), so of the retiming's time."""
     total = {k: sum(t.timings.get(k, 0.0) for t in trajs) for k in ("qp", "nlp", "toppra", "time_map", "retime")}
     outside = sum(stages.values())  # inflate, search, corridor, mission check
     serial = jobs is None or jobs.workers <= 1
-    # this process's own wall time (on workers, the search and the flights' band checks ran there)
-    own = outside if serial else outside - stages.get("search_s", 0.0) - band_s
+    # this process's own wall time (on workers, the search ran there)
+    own = outside if serial else outside - stages.get("search_s", 0.0)
     stages["qp_s"] = total["qp"]
     if total["toppra"]:  # only where a re-solve needed toppra's timing
         stages["toppra_s"] = total["toppra"]

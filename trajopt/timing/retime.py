@@ -46,7 +46,7 @@ log = logging.getLogger(__name__)
 def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
            fixed=None, keep=(), n_grid: int = 400, piece_s: float = 1.0, min_spacing: float = 1.0,
            dt_check: float = 0.02, near_optimal: float = 1.20, worth_qp: float = 1.35,
-           reference: bool = False, moving=(False, False)) -> Trajectory:
+           reference: bool = False, moving=(False, False), segment_bands=None) -> Trajectory:
     """The trajectory along traj's curve, timed close to time-optimally and smooth, with its
     report (checked on samples every dt_check seconds and at every knot), its ``retiming``,
     ``reference_duration_s`` (toppra's, when it ran: always with ``reference=True``) and
@@ -74,6 +74,8 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
     move. moving: (start, end) True where traj does not start (end) at rest: the time map
     keeps the timing there (dtau/dt = 1 and its derivatives 0, so the state is kept exactly),
     and neither the uniform stretch nor a re-solve (both would change that state) is tried.
+    segment_bands: (N, 2) m, an altitude band per segment of traj, for the report (its
+    altitude rows the worst margins over each piece's band; see :func:`trajopt.optimize`).
     Raises :class:`~constraints.errors.InfeasibleError` when toppra finds no profile.
     """
     t_start = time.perf_counter()
@@ -84,7 +86,7 @@ def retime(traj: Trajectory, limits, corridor=None, boxes=None, z_band=None, tan
 
     ref = toppra() if reference else None
     moving = tuple(bool(m) for m in moving)
-    fit = _Fitter(limits, boxes, dt_check, stretch=not any(moving))
+    fit = _Fitter(limits, boxes, dt_check, stretch=not any(moving), segment_bands=segment_bands)
     notes: list[str] = []
     candidates = [c for c in [_time_mapped(traj, limits, corridor, climb_exempt, z_band, dt_check, fit, notes, moving)] if c]
 
@@ -133,13 +135,16 @@ class Candidate:
 class _Fitter:
     """Stretch a candidate uniformly to its bounds and check it (:func:`fit_time`)."""
 
-    def __init__(self, limits, obstacles, dt_check, stretch: bool = True):
+    def __init__(self, limits, obstacles, dt_check, stretch: bool = True, segment_bands=None):
         self.limits, self.obstacles, self.dt_check, self.stretch = limits, obstacles, dt_check, stretch
+        self.segment_bands = segment_bands  # (N, 2) per segment of the curve retimed, or None
         self.dropped: list[str] = []  # candidates whose stretch made them too long to check
 
     def __call__(self, tr, corridor, exempt, knot_map, retiming, worst_need=None, samples=None) -> Candidate:
+        # each segment's band for every piece of the candidate that it became
+        bands = None if self.segment_bands is None else np.repeat(self.segment_bands, np.diff(np.asarray(knot_map)), axis=0)
         fitted = fit_time(tr, self.limits, self.obstacles, corridor, exempt, self.dt_check, self.stretch, worst_need,
-                          samples)
+                          samples, bands)
         if fitted is None:
             self.dropped.append(retiming.value)
             return None

@@ -85,12 +85,13 @@ def segment_need(traj: Trajectory, limits, climb_exempt=(), dt: float = 0.02) ->
     return np.maximum.reduceat(need, np.concatenate([[0], np.cumsum(n)[:-1]]))
 
 
-def report_of(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: float, samples=None):
+def report_of(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: float, samples=None, bands=None):
     """The report of traj under every bound of the limits (corridor boxes per segment,
-    exempt segments of an ascent column), on samples every dt_check s with every knot (or on
-    ``samples`` of traj, at most dt_check s apart with every knot, when given)."""
+    exempt segments of an ascent column, bands (N, 2) an altitude band per segment or None),
+    on samples every dt_check s with every knot (or on ``samples`` of traj, at most dt_check s
+    apart with every knot, when given)."""
     times = [(traj.knots[i], traj.knots[i + 1]) for i in exempt]
-    cons = from_limits(limits, boxes=obstacles, corridor=corridor, knots=traj.knots, climb_exempt=times)
+    cons = from_limits(limits, boxes=obstacles, corridor=corridor, knots=traj.knots, climb_exempt=times, bands=bands)
     return check(traj.sample_with_knots(dt_check) if samples is None else samples, cons), cons
 
 
@@ -118,7 +119,7 @@ def stretched_samples(samples: dict, alpha: float, knots, stretched_knots, in_pl
 
 
 def fit_time(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: float, stretch: bool = True,
-             worst_need: float | None = None, samples: dict | None = None):
+             worst_need: float | None = None, samples: dict | None = None, bands=None):
     """traj stretched (or shrunk) uniformly just enough for its samples, a little more while a
     bound a stretch can help still fails (the samples moved): (trajectory, report, alpha);
     None when the stretch would make a flight too long to check (more than MAX_SAMPLES samples).
@@ -130,10 +131,11 @@ def fit_time(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: fl
     report is read on them, stretched (:func:`stretched_samples`: at most dt_check s apart, with
     every knot; in place, so the caller is not to read them again), instead of sampling the
     result again; a stretch that lengthens would space them wider than dt_check, so it
-    samples anew, as does a further stretch after the first."""
+    samples anew, as does a further stretch after the first. bands: (N, 2) an altitude band per
+    segment of traj for the report (:func:`report_of`)."""
     if not stretch:
         out = traj.retimed(traj.durations)
-        return out, report_of(out, limits, obstacles, corridor, exempt, dt_check)[0], 1.0
+        return out, report_of(out, limits, obstacles, corridor, exempt, dt_check, bands=bands)[0], 1.0
     if worst_need is None:
         times = [(traj.knots[i], traj.knots[i + 1]) for i in exempt]
         alpha = required_stretch(traj.sample_with_knots(dt_check), limits, times)
@@ -147,7 +149,8 @@ def fit_time(traj: Trajectory, limits, obstacles, corridor, exempt, dt_check: fl
         out = traj.retimed(traj.durations * alpha)
         reuse = samples is not None and attempt == 0 and alpha <= 1.0  # read once: scaled in place
         rep, cons = report_of(out, limits, obstacles, corridor, exempt, dt_check,
-                              stretched_samples(samples, alpha, traj.knots, out.knots, in_place=True) if reuse else None)
+                              stretched_samples(samples, alpha, traj.knots, out.knots, in_place=True) if reuse else None,
+                              bands)
         helped = set(time_dependent(cons)) | {"curvature", "climb_angle"}
         if not helped & set(rep.failed()):
             break
