@@ -152,6 +152,18 @@ MAX_SAMPLES = 2_000_000  # what sample() will produce at most (about 100 MB of a
 PIECE_SAMPLES = 24
 
 
+@lru_cache(maxsize=None)
+def _reversal_matrix(n: int) -> np.ndarray:
+    """(n + 1, n + 1) R with sum_k c_k (1 - s)^k = sum_j (c R)_j s^j: R[k, j] = (-1)^j C(k, j)
+    for j <= k (read-only: cached)."""
+    r = np.zeros((n + 1, n + 1))
+    for k in range(n + 1):
+        for j in range(k + 1):
+            r[k, j] = (-1) ** j * math.comb(k, j)
+    r.flags.writeable = False
+    return r
+
+
 def falling_factorial(k: int, r: int) -> float:
     """k (k - 1) ... (k - r + 1): the factor d^r/ds^r brings down from s^k."""
     out = 1.0
@@ -233,6 +245,25 @@ class Trajectory:
         coeffs[i] *= r ** np.arange(self.degree + 1)
         durations = np.concatenate([self.durations[:i], [t - self._knots[i]]])
         return Trajectory(coeffs, durations, method=self.method)
+
+    def reversed(self) -> "Trajectory":
+        """The same curve flown backwards in time: q(t) = p(T - t) over the segments in
+        reverse order (each segment's normalised polynomial at 1 - s, a fixed matrix of
+        binomial coefficients). Positions and accelerations are the same at mirrored times,
+        velocities and jerks change sign; so a bound on a magnitude (every bound of
+        :func:`constraints.from_limits` without moving obstacles) holds on the reversed curve
+        exactly where it holds on this one, and a rest-to-rest flight's mirror image, flown
+        back, is this one reversed. What is recorded per segment or knot (waypoints, corridor,
+        climb_exempt, knot_map) is mirrored; the report and timings are not carried (the
+        caller checks the reversed curve on its own samples)."""
+        n_seg = self.n_segments
+        knot_map = None if self.knot_map is None else n_seg - np.asarray(self.knot_map)[::-1]
+        return Trajectory(self.coeffs[::-1] @ _reversal_matrix(self.degree), self.durations[::-1].copy(),
+                          waypoints=None if self.waypoints is None else self.waypoints[::-1].copy(),
+                          info={"reversed": True}, method=self.method, solver=self.solver, retiming=self.retiming,
+                          knot_map=knot_map, corridor=None if self.corridor is None else np.asarray(self.corridor)[::-1].copy(),
+                          climb_exempt=tuple(sorted(n_seg - 1 - int(i) for i in self.climb_exempt)),
+                          reference_duration_s=self.reference_duration_s)
 
     @staticmethod
     def joined(parts) -> "Trajectory":

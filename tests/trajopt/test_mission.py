@@ -207,12 +207,38 @@ def test_the_city_flights_never_idle_at_walking_pace(mission):
 
 
 def test_the_way_back_indoors_is_the_way_out_reversed(mission):
-    """The return indoor leg takes the outbound leg's global path reversed (no search of its
-    own): its path starts where the outbound's ends, and no states were expanded for it."""
+    """The return indoor leg is the outbound leg reversed (no search of its own): its path is
+    the outbound's in reverse order, and no states were expanded for it."""
     legs = {leg.name: leg for leg in mission.legs}
     out, back = legs["start -> indoor_goal"], legs["indoor_goal -> start"]
     assert out.nodes_expanded > 0 and back.nodes_expanded == 0
-    assert np.allclose(back.path[0], out.path[-1], atol=1e-9) and np.allclose(back.path[-1], out.path[0], atol=1e-9)
+    assert np.array_equal(back.path, out.path[::-1])
+
+
+def test_the_way_back_is_the_way_out_flown_backwards(mission, world):
+    """The descent and the way back indoors mirror the ascent and the way out: each is the other
+    flight's trajectory reversed (positions equal at mirrored times, velocities opposite), and
+    its own optimisation (the oracle: the QP and the retiming run on the mirrored problem,
+    which are symmetric under time reversal) flies it in the same time to within 1e-4."""
+    import trajopt.mission.plan as plan
+    from constraints import Limits
+
+    flights = {f.name: (f, t) for f, t in zip(mission.flights, mission.flight_trajectories)}
+    m = plan.validate(world, Limits(), MissionOptions(), None)
+    indoor_back = plan.search_legs(m, None)[2]
+    _, _, descent, entry = plan.boundary_pieces(m)
+    for there, back, pieces in [("start -> transition", "transition -> start", [entry, *indoor_back]),
+                                ("transition -> takeoff", "takeoff -> transition", [descent])]:
+        (_, a), (_, b) = flights[there], flights[back]
+        assert b.info.get("mirror_of") == there and b.report.ok
+        t = np.linspace(0.0, a.duration, 4001)
+        assert b.duration == pytest.approx(a.duration, rel=1e-12)
+        assert np.abs(b.position(a.duration - t) - a.position(t)).max() < 1e-9
+        assert np.abs(b.velocity(a.duration - t) + a.velocity(t)).max() < 1e-9
+        own = plan.fly(m, pieces, 0.02, "qp").trajectory
+        assert "mirror_of" not in own.info and own.report.ok
+        assert own.duration == pytest.approx(b.duration, rel=1e-4), back
+        assert np.abs(own.position(own.knots[own.knot_map]) - b.position(b.knots[b.knot_map])).max() < 0.05
 
 
 def test_the_whole_mission_is_within_range(mission):

@@ -60,3 +60,28 @@ def test_the_compiled_horner_is_the_per_sample_scheme_bit_for_bit():
                     b[0] = b[0] * x + float(c[k])
                 for q, d in enumerate(derivs):
                     assert got[q, m, a] == b[d] * fact[d], (derivs, m, a)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_reversed_flies_the_curve_backwards(seed):
+    """q(t) = p(T - t) against numpy's evaluation of the original (the oracle): positions and
+    accelerations equal at mirrored times, velocities and jerks of opposite sign; what is
+    recorded per segment or knot mirrored; reversing twice gives the coefficients back."""
+    rng = np.random.default_rng(seed)
+    n_seg = int(rng.integers(1, 9))
+    traj = Trajectory(rng.normal(0.0, 3.0, (n_seg, 3, 8)), rng.uniform(0.2, 40.0, n_seg),
+                      waypoints=rng.normal(size=(n_seg + 1, 3)), corridor=rng.normal(size=(n_seg, 6)),
+                      knot_map=np.array([0, n_seg // 2, n_seg]), climb_exempt=(0,))
+    back = traj.reversed()
+    t = np.concatenate([rng.uniform(0.0, traj.duration, 200), traj.knots])
+    for d, sign in enumerate((1, -1, 1, -1, 1)):
+        want = sign * _oracle(traj, traj.duration - t, d)
+        assert np.allclose(back.evaluate(t, d), want, rtol=1e-10, atol=1e-10 * np.abs(want).max()), d
+    assert np.allclose(back.knots, traj.duration - traj.knots[::-1], rtol=0, atol=1e-9 * traj.duration)
+    assert np.array_equal(back.waypoints, traj.waypoints[::-1]) and np.array_equal(back.corridor, traj.corridor[::-1])
+    # waypoint i of the reversed flight is waypoint K - 1 - i of this one, at the mirrored knot
+    assert np.allclose(back.knots[back.knot_map], traj.duration - traj.knots[traj.knot_map][::-1], atol=1e-9 * traj.duration)
+    assert back.climb_exempt == (n_seg - 1,) and back.report is None
+    again = back.reversed()
+    assert np.allclose(again.coeffs, traj.coeffs, rtol=0, atol=1e-12 * np.abs(traj.coeffs).max())
+    assert np.array_equal(again.durations, traj.durations) and np.array_equal(again.knot_map, traj.knot_map)

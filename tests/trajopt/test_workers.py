@@ -189,22 +189,26 @@ def test_a_route_back_along_its_legs_is_the_same_on_two_workers(delivery_world):
 
 def test_on_workers_each_domains_legs_are_wrapped_in_order(delivery_world, monkeypatch):
     # the legs come back from the workers in any order; each domain's pieces are handed on from
-    # its first leg, in order, each leg starting where the one before ended
+    # its first leg, in order, each leg starting where the one before ended; the way back
+    # indoors is the way out's piece reversed, made once that is wrapped
     import trajopt.mission.plan as plan
 
     calls = []
-    original = plan._wrap
+    wrap, mirrored = plan._wrap, plan._mirrored
 
-    def wrap(m, grids, kind, names, route, out):
-        calls.append((kind.value, tuple(names)))
-        return original(m, grids, kind, names, route, out)
+    def recording(how, fn):
+        def call(m, grids, kind, names, arg, out):
+            calls.append((kind.value, tuple(names), how))
+            return fn(m, grids, kind, names, arg, out)
+        return call
 
-    monkeypatch.setattr(plan, "_wrap", wrap)
+    monkeypatch.setattr(plan, "_wrap", recording("searched", wrap))
+    monkeypatch.setattr(plan, "_mirrored", recording("mirrored", mirrored))
     two = plan_mission(delivery_world, workers=2)
     outdoor = [c[1] for c in calls if c[0] == "outdoor"]
     assert [n for n, _ in outdoor] == ["takeoff", *two.route] and outdoor[-1][1] == "takeoff"
-    assert [c[1] for c in calls if c[0] == "indoor"] in ([("start", "indoor_goal"), ("indoor_goal", "start")],
-                                                          [("indoor_goal", "start"), ("start", "indoor_goal")])
+    assert [c[1:] for c in calls if c[0] == "indoor"] == [(("start", "indoor_goal"), "searched"),
+                                                          (("indoor_goal", "start"), "mirrored")]
     legs = two.legs
     for a, b in zip(legs[:-1], legs[1:]):
         assert np.array_equal(a.path[-1], b.path[0])
@@ -294,7 +298,7 @@ def test_the_scheduler_raises_the_first_failure_in_order_not_the_first_to_come()
     assert not sched.ready and not sched.running
 
 
-_FLY, _SEARCH_LEG = mission_plan.fly, mission_plan.search_leg  # as imported, before any test patches them
+_FLY, _FLY_MIRRORED, _SEARCH_LEG = mission_plan.fly, mission_plan.fly_mirrored, mission_plan.search_leg  # before any patch
 
 
 def _fly_failing(m, pieces, dt_check, method):
@@ -304,10 +308,18 @@ def _fly_failing(m, pieces, dt_check, method):
     return _FLY(m, pieces, dt_check, method)
 
 
+def _fly_mirrored_failing(m, pieces, original, dt_check, method):
+    # the way back indoors: the way out's flight reversed (its own optimisation only where that fails)
+    name = f"{pieces[0][1].start} -> {pieces[-1][1].end}"
+    if name == "transition -> start":
+        raise InfeasibleError(f"flight {name}: made to fail", failed=["curvature"])
+    return _FLY_MIRRORED(m, pieces, original, dt_check, method)
+
+
 def _search_failing_slowly(grid, pts, limits, planner, names, domain):
-    if list(names) == ["indoor_goal", "start"]:
+    if list(names) == ["start", "indoor_goal"]:
         time.sleep(0.5)  # the outdoor legs come back first
-        raise InfeasibleError("indoor_goal -> start: made to fail", failed=["search"])
+        raise InfeasibleError("start -> indoor_goal: made to fail", failed=["search"])
     return _SEARCH_LEG(grid, pts, limits, planner, names, domain)
 
 
@@ -325,6 +337,7 @@ def test_the_error_on_workers_is_the_one_of_one_process(delivery_world, monkeypa
     shutdown()  # the workers are forked with the patches below
     if case == "two flights fail":
         monkeypatch.setattr(mission_plan, "fly", _fly_failing)
+        monkeypatch.setattr(mission_plan, "fly_mirrored", _fly_mirrored_failing)
     else:
         monkeypatch.setattr(mission_plan, "search_leg", _search_failing_slowly)
         monkeypatch.setitem(mission_plan.__dict__, "_WRAP", mission_plan._wrap)
@@ -339,6 +352,7 @@ def test_the_error_on_workers_is_the_one_of_one_process(delivery_world, monkeypa
         shutdown()
     assert type(errors[0]) is type(errors[1]) and str(errors[0]) == str(errors[1]), errors
     if case == "two flights fail":
-        assert "transition -> start" in str(errors[0])  # handed over after the first search: first in the loop
+        # the way back indoors, handed over with the way out's leg (its mirror): before the city's in the loop
+        assert "transition -> start" in str(errors[0])
     else:
-        assert "indoor_goal -> start" in str(errors[0])
+        assert "start -> indoor_goal" in str(errors[0])

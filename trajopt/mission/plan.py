@@ -20,6 +20,7 @@ from constraints import (
 from ..corridor import Corridor, build_corridor
 from ..optimizer import MIN_WAYPOINT_SPACING, check_least_duration, check_range, optimize
 from ..route import search_path, takes_reverse
+from ..timing.stretch import report_of
 from ..trajectory import Trajectory
 from .boundary import boundary_box
 from .options import MissionOptions
@@ -104,14 +105,18 @@ def _plan_mission(world, limits, options, planner, deliveries, dt_check, method,
     if workers > 1:
         flown, jobs = _on_workers(m, planner, chain, flights, firsts, dt_check, method, workers)
     else:
-        jobs, submitted = Jobs(fly, workers), []  # flight indices in the order handed over
+        runner = _Flights()
+        jobs, submitted, problems = Jobs(runner, workers), [], {}  # flight indices in the order handed over
 
         def searched(k: int, pieces: list):
             # each flight is handed over as soon as its pieces are searched
             chain[firsts[k]:firsts[k] + len(pieces)] = pieces
             ready = [f for f in range(len(flights)) if f not in submitted and all(chain[i] is not None for i in flights[f])]
-            submitted.extend(ready)
-            jobs.submit([(m, [chain[i] for i in flights[f]], dt_check, method) for f in ready])
+            for f in ready:
+                pieces = [chain[i] for i in flights[f]]
+                problems[f] = flight_problem(m, pieces)
+                jobs.submit([(f, m, pieces, dt_check, method, _mirror_of(problems, submitted, f))])
+                submitted.append(f)
 
         search_legs(m, planner, searched)
         # the flights were handed over in the order their pieces were searched; back to the chain's
@@ -119,6 +124,27 @@ def _plan_mission(world, limits, options, planner, deliveries, dt_check, method,
         flown = [flown[f] for f in range(len(flights))]
     flights = [[chain[i] for i in fl] for fl in flights]
     return join_and_check(m, flights, flown, dt_check, t0, hover_after, jobs)
+
+
+class _Flights:
+    """The flights in one process, in the order handed over: each a :func:`fly`, or a
+    :func:`fly_mirrored` of the earlier flight it mirrors (which has flown by then)."""
+
+    def __init__(self):
+        self.flown: dict = {}
+
+    def __call__(self, f: int, m, pieces, dt_check, method, mirror):
+        if mirror is None:
+            self.flown[f] = fly(m, pieces, dt_check, method)
+        else:
+            self.flown[f] = fly_mirrored(m, pieces, self.flown[mirror], dt_check, method)
+        return self.flown[f]
+
+
+def _mirror_of(problems: dict, earlier, f: int):
+    """The first of the flights ``earlier`` (handed over before f) whose problem flight f's
+    mirrors (:meth:`_Problem.mirrors`), or None."""
+    return next((g for g in earlier if problems[f].mirrors(problems[g])), None)
 
 
 def validate(world, limits: Limits, options: MissionOptions, deliveries, dt_check: float = 0.02) -> _Mission:
@@ -191,40 +217,57 @@ def _exit_path(world, route):
 
 def search_legs(m: _Mission, planner, searched=None) -> tuple[list, list, list]:
     """The searched legs, each on its own domain's inflated grid, as (Corridor, Leg) pieces:
-    indoors out, outdoors (take-off -> the deliveries -> take-off), indoors back.
+    indoors out, outdoors (take-off -> the deliveries -> take-off), indoors back. A leg whose
+    opposite (the same domain, its start and goal swapped) came before it is that leg
+    reversed, without a search (:func:`_mirrored`: the way back indoors).
     searched(k, pieces): called for domain k (0, 1, 2) each time one more of its legs is
     searched, with its pieces so far (so a flight can start before its domain's last leg is)."""
     grids, parts = _search_setup(m)
     out = [[] for _ in parts]
-    found = {}  # (domain, start, goal) -> the global cells of that leg's search
+    done = {}  # (domain, start, goal) -> that leg's piece
     for k in SEARCH_ORDER:
         kind, pts, names = parts[k]
         for i in range(len(pts) - 1):
-            route, seconds = search_leg(grids[kind.value], pts[i:i + 2], m.limits.with_band(m.bands[kind.value]),
-                                        _reversing(planner, found.get(_leg_key(kind, pts[i + 1], pts[i]))),
-                                        names[i:i + 2], kind.value)
-            found[_leg_key(kind, pts[i], pts[i + 1])] = route.legs[0].global_cells
-            m.stages["search_s"] += seconds
-            _wrap(m, grids, kind, names[i:i + 2], route, out[k])
+            opposite = done.get(_leg_key(kind, pts[i + 1], pts[i])) if takes_reverse(planner) else None
+            if opposite is not None:
+                _mirrored(m, grids, kind, names[i:i + 2], opposite, out[k])
+            else:
+                route, seconds = search_leg(grids[kind.value], pts[i:i + 2], m.limits.with_band(m.bands[kind.value]),
+                                            planner, names[i:i + 2], kind.value)
+                m.stages["search_s"] += seconds
+                _wrap(m, grids, kind, names[i:i + 2], route, out[k])
+            done[_leg_key(kind, pts[i], pts[i + 1])] = out[k][-1]
             if searched is not None:
                 searched(k, list(out[k]))
     return tuple(out)
 
 
 def _leg_key(kind: LegKind, a, b) -> tuple:
-    """A leg's (domain, start, goal): the key its opposite leg finds its search by."""
+    """A leg's (domain, start, goal): the key its opposite leg finds it by."""
     return kind.value, tuple(np.asarray(a, float).tolist()), tuple(np.asarray(b, float).tolist())
 
 
-def _reversing(planner, cells):
-    """The planner options for a leg whose opposite leg (the same domain, its start and goal
-    swapped) was searched with these global cells (None: not searched, by a planner without
-    them, or re-planned for the range): its path reversed, where the planner takes it
-    (``reverse_of``: the way back indoors is the way out reversed, an optimal path of the same
-    objective when the turn penalty is symmetric, without a second search)."""
-    if cells is None or not takes_reverse(planner):
-        return planner
-    return dict(planner or {}, reverse_of=cells)
+def _mirrored(m: _Mission, grids, kind: LegKind, names, opposite: tuple, out: list):
+    """The leg from names[0] to names[1] as its opposite's piece (Corridor, Leg) reversed, after
+    the domain's pieces so far (out): its path (after the planner's refinement and RDP) and its
+    boxes in reverse order, without a search (0 states expanded). Taken where the planner's
+    objective is symmetric (:func:`~trajopt.route.takes_reverse`: the exact search's optimum
+    reversed is an optimum of the way back, :func:`search.moves.reversible`); the refinement
+    (the APF's corner rounding) is not symmetric, so the way back is the way out's path, not
+    the one the refinement would make from the other end, and the flight over it is the way
+    out's flight mirrored where its problem is (:func:`_mirror_of`). Should the domain's last
+    piece end elsewhere than the opposite starts (the planner rounds points its own way), the
+    path starts there and its corridor is built anew."""
+    tc = time.perf_counter()
+    corridor, leg = opposite
+    path = leg.path[::-1].copy()
+    if out and not np.array_equal(out[-1][1].path[-1], path[0]):
+        path[0] = out[-1][1].path[-1]
+        corridor = build_corridor(grids[kind.value], path, m.bands[kind.value])
+    else:
+        corridor = Corridor(corridor.waypoints[::-1].copy(), corridor.boxes[::-1].copy())
+    out.append((corridor, Leg(kind, names[0], names[1], path, 0.0, 0)))
+    m.stages["corridor_s"] += time.perf_counter() - tc
 
 
 #: the order the domains' legs are searched in (0 indoors out, 1 outdoors, 2 indoors back):
@@ -276,25 +319,18 @@ def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple,
                 workers: int):
     """The legs searched and the flights flown on the worker processes
     (:class:`~trajopt.mission.workers.Scheduler`): every leg's search at once (each is
-    independent of the others), except a leg whose opposite was searched before it in the
-    loop's order (the way back indoors; outdoors a route that goes back along a leg), handed
-    over once the opposite's cells are back, as the loop takes them (:func:`_reversing`); then
-    each flight as soon as its legs are back, the longest
-    first (:func:`_flight_cost`). This process only wraps the legs in corridors, in order within
-    each domain (each leg starts where the one before ended), and hands the flights over.
-    Returns (the flights' results in chain order, the scheduler)."""
+    independent of the others), except a leg whose opposite comes before it in the loop's
+    order (the way back indoors; outdoors a route that goes back along a leg), which is that
+    leg reversed (:func:`_mirrored`) once it is wrapped; then each flight as soon as its legs
+    are back, the longest first (:func:`_flight_cost`), and a flight that mirrors one handed
+    over before it once that one is back (:func:`fly_mirrored`). This process only wraps the
+    legs in corridors, in order within each domain (each leg starts where the one before
+    ended), and hands the flights over. Returns (the flights' results in chain order, the
+    scheduler)."""
     grids, parts = _search_setup(m)
     carried = replace(m, world=None, stages={})  # a worker needs what a flight reads, not the world's grids
     sched = Scheduler(workers)
-    where, keys, waiting = [], {}, {}  # waiting: leg -> the legs whose opposite it is (they wait for its cells)
-
-    def submit_search(j, leg_planner):
-        k, i = where[j]
-        kind, pts, names = parts[k]
-        sched.submit(("search", j), search_leg,
-                     (grids[kind.value], pts[i:i + 2], m.limits.with_band(m.bands[kind.value]), leg_planner,
-                      names[i:i + 2], kind.value), priority=(0, j), order=(0, j))
-
+    where, keys, opposite_of = [], {}, {}  # opposite_of: leg -> the earlier leg it is the reverse of
     for k in SEARCH_ORDER:  # the searches first: they unlock the flights
         kind, pts, names = parts[k]
         for i in range(len(pts) - 1):
@@ -303,25 +339,60 @@ def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple,
             opposite = keys.get(_leg_key(kind, pts[i + 1], pts[i]))
             keys[_leg_key(kind, pts[i], pts[i + 1])] = j
             if opposite is not None and takes_reverse(planner):
-                waiting.setdefault(opposite, []).append(j)  # searched once its cells are back, as the loop does
+                opposite_of[j] = opposite
             else:
-                submit_search(j, planner)
+                sched.submit(("search", j), search_leg,
+                             (grids[kind.value], pts[i:i + 2], m.limits.with_band(m.bands[kind.value]), planner,
+                              names[i:i + 2], kind.value), priority=(0, j), order=(0, j))
     routes = [[None] * (len(p[1]) - 1) for p in parts]
     out = [[] for _ in parts]
-    flown, started = {}, set()
+    pieces_of, problems, flown, started, waiting = {}, {}, {}, [], {}  # waiting: flight -> its mirrors
     step = {kj: j for j, kj in enumerate(where)}  # the loop's order of the legs' searches
     legs_at = {firsts[k] + i: (k, i) for k, i in where}  # chain index -> leg
+
+    def submit_flight(f, fn, args, pieces):
+        # the loop hands a flight over after its last leg's search (the columns' after the
+        # first search) and flies them in that order after every search
+        after = max([step[legs_at[i]] for i in flights[f] if i in legs_at], default=0)
+        sched.submit(("flight", f), fn, args, priority=(1, -_flight_cost(pieces), f), order=(1, after, f))
 
     def hand_over():  # every flight whose pieces are all searched (at first: the columns')
         for f in range(len(flights)):
             if f not in started and all(chain[i] is not None for i in flights[f]):
-                started.add(f)
                 pieces = [chain[i] for i in flights[f]]
-                # the loop hands a flight over after its last leg's search (the columns' after
-                # the first search) and flies them in that order after every search
-                after = max([step[legs_at[i]] for i in flights[f] if i in legs_at], default=0)
-                sched.submit(("flight", f), fly, (carried, pieces, dt_check, method),
-                             priority=(1, -_flight_cost(pieces), f), order=(1, after, f))
+                problems[f] = flight_problem(m, pieces)
+                mirror = _mirror_of(problems, started, f)
+                started.append(f)
+                if mirror is None:
+                    submit_flight(f, fly, (carried, pieces, dt_check, method), pieces)
+                elif mirror in flown:
+                    submit_flight(f, fly_mirrored, (carried, pieces, flown[mirror], dt_check, method), pieces)
+                else:
+                    waiting.setdefault(mirror, []).append((f, pieces))
+
+    def wrap_ready():  # each domain's legs in order, as far as they are back (a mirror once its opposite is wrapped)
+        grown = False
+        for k in range(len(parts)):
+            kind, _, names = parts[k]
+            n0 = len(out[k])
+            while len(out[k]) < len(routes[k]):
+                n = len(out[k])
+                j = step[(k, n)]
+                if sched.stopped((0, j)) or (routes[k][n] is None and opposite_of.get(j) not in pieces_of):
+                    break
+                try:
+                    if j in opposite_of:
+                        _mirrored(m, grids, kind, names[n:n + 2], pieces_of[opposite_of[j]], out[k])
+                    else:
+                        _wrap(m, grids, kind, names[n:n + 2], routes[k][n], out[k])
+                except Exception as e:  # raised in its turn: after what the loop would have raised before it
+                    sched.fail((0, j), e)
+                    break
+                pieces_of[j] = out[k][-1]
+            if len(out[k]) > n0:
+                chain[firsts[k]:firsts[k] + len(out[k])] = out[k]
+                grown = True
+        return grown
 
     try:
         hand_over()
@@ -329,26 +400,14 @@ def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple,
             (what, j), result = done
             if what == "flight":
                 flown[j] = result
+                for f, pieces in waiting.pop(j, ()):
+                    submit_flight(f, fly_mirrored, (carried, pieces, result, dt_check, method), pieces)
                 continue
             k, i = where[j]
             route, seconds = result
-            for w in waiting.pop(j, ()):
-                submit_search(w, _reversing(planner, route.legs[0].global_cells))
             routes[k][i] = route
             m.stages["search_s"] += seconds
-            kind, _, names = parts[k]
-            n0 = len(out[k])
-            while len(out[k]) < len(routes[k]) and routes[k][len(out[k])] is not None:
-                n = len(out[k])
-                if sched.stopped((0, step[(k, n)])):
-                    break
-                try:
-                    _wrap(m, grids, kind, names[n:n + 2], routes[k][n], out[k])
-                except Exception as e:  # raised in its turn: after what the loop would have raised before it
-                    sched.fail((0, step[(k, n)]), e)
-                    break
-            if len(out[k]) > n0:
-                chain[firsts[k]:firsts[k] + len(out[k])] = out[k]
+            while wrap_ready():  # a mirror in one domain may wait for a leg of another
                 hand_over()
     except BaseException:  # this process's own error (the time limit, an interrupt): stop the workers' calls
         sched.cancel()
@@ -421,10 +480,43 @@ class _Flown:
 FREE_JOINTS = {(LegKind.INDOOR, LegKind.EXIT), (LegKind.ENTRY, LegKind.INDOOR)}
 
 
-def fly(m: _Mission, pieces: list, dt_check: float, method: str) -> _Flown:
-    """One rest-to-rest flight over its pieces as one corridor QP + retiming. The flight passes
-    through each piece's end point, except at the :data:`FREE_JOINTS`, where the knot is free
-    within the pieces' boxes."""
+@dataclass
+class _Problem:
+    """What one flight's optimisation is given, read off its pieces: the waypoints (M, 3) m
+    and boxes (M - 1, 6) m, the segments in a column (exempt), the knot where each piece ends
+    (ends, after the first waypoint), those free in their boxes at the :data:`FREE_JOINTS`
+    (free; the others it must pass through), and per segment the altitude band and the domain."""
+
+    name: str
+    w: np.ndarray
+    boxes: np.ndarray
+    exempt: list
+    ends: list
+    free: set
+    band_rows: list
+    kinds: list
+
+    @property
+    def visit(self) -> list:
+        """The knots the flight passes through: the first and every piece's end but the free."""
+        return [k for k in self.ends if k not in self.free]
+
+    def mirrors(self, other: "_Problem") -> bool:
+        """Whether this problem is other's flown backwards: the same waypoints and boxes in
+        reverse order, each segment with the band of its mirror, the columns, the visited and
+        the free knots mirrored (so, under bounds on magnitudes, other's trajectory reversed
+        is this one's optimum: :meth:`trajopt.trajectory.Trajectory.reversed`)."""
+        n = len(self.boxes)
+        return (self.w.shape == other.w.shape and np.array_equal(self.w, other.w[::-1])
+                and np.array_equal(self.boxes, other.boxes[::-1])
+                and self.band_rows == other.band_rows[::-1] and self.kinds == other.kinds[::-1]
+                and sorted(self.exempt) == sorted(n - 1 - i for i in other.exempt)
+                and sorted(self.ends) == sorted(n - i for i in other.ends)
+                and self.free == {n - i for i in other.free})
+
+
+def flight_problem(m: _Mission, pieces: list) -> _Problem:
+    """The :class:`_Problem` of a rest-to-rest flight over its pieces."""
     w, boxes, exempt, visit, band_rows, kinds = [pieces[0][0].waypoints[0]], [], [], [0], [], []
     free = set()
     for p, (corridor, leg) in enumerate(pieces):
@@ -433,30 +525,66 @@ def fly(m: _Mission, pieces: list, dt_check: float, method: str) -> _Flown:
                 exempt.append(len(boxes))
             boxes.append(corridor.boxes[i])
             w.append(corridor.waypoints[i + 1])
-            band_rows.append(m.bands[leg.domain])
+            band_rows.append(tuple(m.bands[leg.domain]))
             kinds.append(leg.domain)
         visit.append(len(w) - 1)
         if p + 1 < len(pieces) and (leg.kind, pieces[p + 1][1].kind) in FREE_JOINTS:
             free.add(len(w) - 1)
-    w, boxes = np.array(w), np.array(boxes)
-    name = f"{pieces[0][1].start} -> {pieces[-1][1].end}"
-    check_time(f"flight {name}")
+    return _Problem(f"{pieces[0][1].start} -> {pieces[-1][1].end}", np.array(w), np.array(boxes), exempt, visit, free,
+                    band_rows, kinds)
+
+
+def fly(m: _Mission, pieces: list, dt_check: float, method: str) -> _Flown:
+    """One rest-to-rest flight over its pieces as one corridor QP + retiming. The flight passes
+    through each piece's end point, except at the :data:`FREE_JOINTS`, where the knot is free
+    within the pieces' boxes."""
+    pb = flight_problem(m, pieces)
+    check_time(f"flight {pb.name}")
     try:
-        traj = optimize(None, m.wide, corridor=Corridor(w, boxes), obstacles=m.obstacles, climb_exempt=exempt,
-                        visit=[k for k in visit if k not in free], keep=sorted(free), dt_check=dt_check,
-                        method=method, segment_bands=band_rows)
+        traj = optimize(None, m.wide, corridor=Corridor(pb.w, pb.boxes), obstacles=m.obstacles, climb_exempt=pb.exempt,
+                        visit=pb.visit, keep=sorted(pb.free), dt_check=dt_check, method=method,
+                        segment_bands=pb.band_rows)
     except InfeasibleError as e:
-        raise e.within(f"flight {name}") from None
+        raise e.within(f"flight {pb.name}") from None
     except InputError as e:
         if e.field != "dt":
             raise
         # the flight is too long to check on dense samples: the limits make it crawl
-        raise InfeasibleError(f"flight {name}: too long to check every {dt_check:g} s ({e}); check the limits "
+        raise InfeasibleError(f"flight {pb.name}: too long to check every {dt_check:g} s ({e}); check the limits "
                               "(a tiny speed bound, such as ascent_speed_max, makes a very long flight)",
                               failed=["duration"]) from None
+    return _flown(pb, traj, pieces)
+
+
+def _flown(pb: _Problem, traj: Trajectory, pieces: list) -> _Flown:
     # each domain's band was checked on the flight's own report samples (segment_bands): its rows
     bands = [traj.report[n] for n in Altitude.names]
-    return _Flown(name, traj, band_rows, kinds, exempt, visit, pieces, bands)
+    return _Flown(pb.name, traj, pb.band_rows, pb.kinds, pb.exempt, pb.ends, pieces, bands)
+
+
+def fly_mirrored(m: _Mission, pieces: list, original: _Flown, dt_check: float, method: str) -> _Flown:
+    """A flight whose problem mirrors an earlier one's (:meth:`_Problem.mirrors`: the descent
+    the ascent's, the way back indoors the way out's) as that flight's trajectory reversed in
+    time, checked on its own samples (every dt_check s and every knot) against the same
+    bounds: every bound of the mission is on a magnitude, so the reversed curve holds them
+    where the original does, and the minimum-snap QP and the retiming, symmetric under time
+    reversal, would give it up to their tolerances. Where the check finds a bound broken
+    between the original's samples, the flight is optimised on its own (:func:`fly`)."""
+    t0 = time.perf_counter()
+    pb = flight_problem(m, pieces)
+    check_time(f"flight {pb.name}")
+    traj = original.trajectory.reversed()
+    bands = np.repeat(np.array(pb.band_rows, float), np.diff(traj.knot_map), axis=0)
+    tc = time.perf_counter()
+    traj.report = report_of(traj, m.wide, m.obstacles, traj.corridor, traj.climb_exempt, dt_check, bands=bands)[0]
+    if not traj.report.ok:
+        log.info("flight %s: the reversed %s fails %s; optimised on its own", pb.name, original.name,
+                 ", ".join(traj.report.failed()))
+        return fly(m, pieces, dt_check, method)
+    end = time.perf_counter()
+    traj.info["mirror_of"] = original.name
+    traj.timings = {"retime": end - tc, "optimize": end - t0}  # the check is the retiming's part
+    return _flown(pb, traj, pieces)
 
 
 def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0: float, hover_after: list,
