@@ -73,6 +73,13 @@ class Bound(abc.ABC):
         judging speed (:func:`~constraints.kinematics.slow_speed`)."""
         return None
 
+    def stretch_need_over(self, s, kin: Kinematics, slow: float, worst: np.ndarray):
+        """:meth:`stretch_need` where it can exceed ``worst`` (M,), the largest need (>= 0) of
+        the bounds read before this one, and anything in [0, worst] elsewhere (the caller keeps
+        the larger of the two): a bound whose need is costly per sample computes it only where
+        it counts. By default the need everywhere."""
+        return self.stretch_need(s, kin, slow)
+
     def check(self, s) -> list[Check]:
         v, t = self.values(s)
         value, at = worst(v, t, self.upper)

@@ -76,6 +76,15 @@ class Jerk(Bound):
     def stretch_need(self, s, kin, slow):
         return np.cbrt(norm(s["j"]) / self.limit)
 
+    def stretch_need_over(self, s, kin, slow, worst):
+        # the cube root only where it can beat worst (cruise has next to no jerk): np.cbrt was
+        # half of a flight's stretch needs; elsewhere 0, whose max with worst is worst
+        r = norm(s["j"]) / self.limit
+        need = np.zeros_like(r)
+        counts = np.flatnonzero(r > worst * worst * worst * (1.0 - 1e-12))  # cbrt(r) < worst elsewhere, rounding aside
+        need[counts] = np.cbrt(r[counts])
+        return need
+
 
 class LateralAcceleration(Bound):
     """The acceleration normal to the path |v x a| / |v| <= a_lat_max (= v^2 kappa, Eq. 2-3)."""

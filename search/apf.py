@@ -35,6 +35,7 @@ Enhanced (``enhanced_apf``):
 from __future__ import annotations
 
 import math
+import threading
 from typing import NamedTuple
 
 import numpy as np
@@ -91,9 +92,22 @@ class FieldProblem(NamedTuple):
 
 
 @njit(cache=True, nogil=True)
-def _apf(pb):
+def _apf(pb, memory):
     """The field from the problem's start through its targets: (points (n, 3) in cells, status,
-    iterations, virtual targets used, random jumps)."""
+    iterations, virtual targets used, random jumps). memory: (nx ny nz,) zeros for the enhanced
+    field's learned potential of visited cells (or (1,)), zeros again on return: the cells it
+    touched are reset, so one buffer serves every call (a fresh one per call was most of a
+    corner's kernel time on the mission)."""
+    touched = np.empty(pb.max_iter + 1, np.int64)
+    count = np.zeros(1, np.int64)
+    out = _apf_run(pb, memory, touched, count)
+    for k in range(count[0]):
+        memory[touched[k]] = 0.0
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _apf_run(pb, memory, touched, count):
     (occ, near, has_obst, rho, start, targets, switch_r, enhanced, xi, eta, d_base, step0, patience, max_iter,
      memory_weight, w_turn, seed, z_lo, z_hi, tan_g, off, guards, gstart) = pb
     nx, ny, nz = occ.shape
@@ -104,7 +118,6 @@ def _apf(pb):
     p = start.copy()
     pts[0] = p
     n = 1
-    memory = np.zeros(nx * ny * nz if enhanced else 1)  # learned potential of visited cells
     # pursuit: the targets are taken in turn, the next one once within switch_r of the current
     T = targets.shape[0]
     goal = targets[T - 1].copy()
@@ -120,9 +133,10 @@ def _apf(pb):
     virtual_count = 0
     jumps = 0
     n_cells = nx * ny * nz if enhanced else 1
-    parent = np.empty(n_cells, np.int64)
-    stamp = np.zeros(n_cells, np.int32)
-    queue = np.empty(n_cells, np.int64)
+    # the escape-route search's arrays, made at its first search (most calls never search)
+    parent = np.empty(1, np.int64)
+    stamp = np.zeros(1, np.int32)
+    queue = np.empty(1, np.int64)
     route = np.empty((0, 3), np.int64)
     r_idx = 0
     searches = 0  # escape-route searches so far: each stamps its visited cells with its own id
@@ -173,6 +187,8 @@ def _apf(pb):
             if moved:
                 remember_and_move(near, has_obst, rho, xi, eta, d_base, memory_weight, p, tgt, best, best_v, ci,
                                   heading, memory, tmp)
+                touched[count[0]] = ci
+                count[0] += 1
         else:
             if norm3(f[0], f[1], f[2]) < 1e-9:
                 return pts[:n], STALLED, it, 0, 0
@@ -199,6 +215,10 @@ def _apf(pb):
                 c0[c] = min(max(int(math.floor(p[c])), 0), occ.shape[c] - 1)
             d_stall = norm3(p[0] - aim[0], p[1] - aim[1], p[2] - aim[2])
             searches += 1
+            if parent.shape[0] < n_cells:
+                parent = np.empty(n_cells, np.int64)
+                stamp = np.zeros(n_cells, np.int32)
+                queue = np.empty(n_cells, np.int64)
             route = escape_route(occ, c0, aim, d_stall, off, guards, gstart, z_lo, z_hi, n_cells,
                                   parent, stamp, searches, queue)
             if route.shape[0] > 0:
@@ -258,6 +278,18 @@ def _units(grid, points) -> np.ndarray:
     return grid.to_units(p)
 
 
+_scratch = threading.local()
+
+
+def _memory(n: int) -> np.ndarray:
+    """At least (n,) zeros, this thread's buffer for the field's memory (the kernel leaves it
+    zero, and reads only its first n)."""
+    buf = getattr(_scratch, "memory", None)
+    if buf is None or buf.shape[0] < n:
+        buf = _scratch.memory = np.zeros(n)
+    return buf
+
+
 def apf_path(grid, start, goal, enhanced: bool, xi=1.0, eta=2.0, influence=3.0, step=0.5, patience=40,
              max_iter=None, memory_weight=1.0, turn_weight=0.2, seed=0, z_band=None, gamma_max=None,
              via=None, switch_radius=2.0):
@@ -294,7 +326,7 @@ def apf_path(grid, start, goal, enhanced: bool, xi=1.0, eta=2.0, influence=3.0, 
         int(max_iter), float(memory_weight), float(turn_weight), int(seed), float(z_lo), float(z_hi), float(tan_g),
         moves.offsets, moves.guards, moves.guard_start,
     )
-    pts, status, iters, n_virtual, n_jumps = _apf(problem)
+    pts, status, iters, n_virtual, n_jumps = _apf(problem, _memory(occ.size if enhanced else 1))
     path = pts * grid.resolution + grid.origin
     if grid.is_2d:
         path[:, 2] = np.asarray(start, float)[2]

@@ -78,9 +78,12 @@ def _shared(content: tuple, key, build):
     return value
 
 
+_EPS = float(np.finfo(float).eps)  # np.finfo per call: a third of a point's world_to_cell
+
+
 def _snap_tol(abs_coord, resolution: float):
     """Face tolerance in cell units: 1e-9 plus the rounding error of coordinates this large."""
-    return _SNAP + 8.0 * np.finfo(float).eps * np.abs(abs_coord) / resolution
+    return _SNAP + 8.0 * _EPS * np.abs(abs_coord) / resolution
 
 
 def _vec3(value, name: str, *, allow2: bool = False, positive: bool = False) -> np.ndarray:
@@ -320,10 +323,19 @@ class OccupancyGrid:
     def contains(self, points) -> np.ndarray | bool:
         """True for points inside the closed world box."""
         p, single = self._points(points, "points")
-        lo, hi = self.bounds
-        tol = 1e-9 * max(1.0, float(np.abs(hi).max()))
-        inside = ((p >= lo - tol) & (p <= hi + tol)).all(axis=1)
+        lo, hi = self._tol_bounds()
+        inside = ((p >= lo) & (p <= hi)).all(axis=1)
         return bool(inside[0]) if single else inside
+
+    def _tol_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The world box widened by contains' tolerance, kept (a point's checks call it
+        several times; the grid is immutable)."""
+        got = self.__dict__.get("_tol_box")
+        if got is None:
+            lo, hi = self.bounds
+            tol = 1e-9 * max(1.0, float(np.abs(hi).max()))
+            got = self.__dict__["_tol_box"] = (lo - tol, hi + tol)
+        return got
 
     def world_to_cell(self, points, name: str = "point") -> np.ndarray:
         """Index (3,) int, or (M, 3), of the cell containing each point.
@@ -345,7 +357,7 @@ class OccupancyGrid:
             )
         u = (p - self._origin) / self._res
         idx = np.floor(u + _snap_tol(np.maximum(np.abs(p), np.abs(self._origin)), self._res)).astype(np.int64)
-        idx = np.clip(idx, 0, np.asarray(self.shape) - 1)
+        idx = np.minimum(np.maximum(idx, 0), np.subtract(self._occ.shape, 1))  # np.clip: its wrapper costs more here
         return idx[0] if single else idx
 
     def cell_to_world(self, cells) -> np.ndarray:
@@ -381,8 +393,8 @@ class OccupancyGrid:
                 self.world_to_cell(e, name=f"segment end {name}")
         # contains() admits rounding error outside the world: clip so the kernel sees every cell
         hi = np.asarray(self.shape, dtype=float)
-        a = np.clip((ends[0] - self._origin) / self._res, 0.0, hi)
-        b = np.clip((ends[1] - self._origin) / self._res, 0.0, hi)
+        a = np.minimum(np.maximum((ends[0] - self._origin) / self._res, 0.0), hi)
+        b = np.minimum(np.maximum((ends[1] - self._origin) / self._res, 0.0), hi)
         return a, b
 
     def line_of_sight(self, p, q) -> bool:

@@ -175,3 +175,25 @@ def test_a_corridor_check_without_a_box_per_segment_names_the_knots(knots):
     boxes = [[0, 0, 0, 1, 1, 1], [1, 0, 0, 2, 1, 1]]
     with pytest.raises(InputError, match="knots"):
         CorridorContainment(boxes, knots).values({"t": np.array([0.5]), "p": np.zeros((1, 3))})
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_bounds_need_over_the_others_keeps_their_maximum(seed):
+    """stretch_need_over (the jerk's cube root only where it can count) against the full need
+    (the oracle): max(worst, over) equals max(worst, full) bit for bit, at ties and near them."""
+    from constraints import Jerk, Speed
+    from constraints.kinematics import Kinematics
+
+    rng = np.random.default_rng(seed)
+    n = 5000
+    s = {"t": np.arange(n) * 0.02, "v": rng.normal(0.0, 3.0, (n, 3)), "a": rng.normal(0.0, 1.0, (n, 3)),
+         "j": rng.normal(0.0, 4.0, (n, 3)) * (rng.random((n, 1)) < 0.3)}
+    kin = Kinematics(s["v"], s["a"])
+    jerk = Jerk(10.0)
+    worst = Speed(5.0).stretch_need(s, kin, 0.1)
+    full = jerk.stretch_need(s, kin, 0.1)
+    worst[:50] = full[:50]  # ties
+    worst[50:100] = np.nextafter(full[50:100], 0.0)  # a hair below
+    over = jerk.stretch_need_over(s, kin, 0.1, worst)
+    assert np.array_equal(np.maximum(worst, over), np.maximum(worst, full))
+    assert (over >= 0).all() and ((over == full) | (over <= worst)).all()

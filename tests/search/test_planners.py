@@ -111,6 +111,24 @@ def test_enhanced_apf_same_seed_same_path():
         assert_collision_free(g, a.path)
 
 
+def test_the_fields_memory_is_left_as_it_was_found():
+    """One buffer holds the enhanced field's learned potential for every call: it is zero again
+    after a search that learns (the U trap's virtual targets), so a search after another on
+    another map gives the same path as one on its own (the oracle: a fresh buffer)."""
+    import search.apf as apf
+
+    g, s, t = _u_trap()
+    a = plan(g, s, t, "enhanced_apf", seed=3)
+    assert a.info["virtual_targets"] >= 1 and not apf._scratch.memory.any()
+    other = OccupancyGrid(np.rot90(g.occupied[:, :, 0], 1))
+    plan(other, (30.5, 27.5), (30.5, 52.5), "enhanced_apf")
+    apf._scratch.memory = np.full(apf._scratch.memory.shape[0] * 2, 0.0)  # a larger buffer is read in its first cells
+    b = plan(g, s, t, "enhanced_apf", seed=3)
+    del apf._scratch.memory  # a fresh one
+    c = plan(g, s, t, "enhanced_apf", seed=3)
+    assert np.array_equal(a.path, b.path) and np.array_equal(a.path, c.path)
+
+
 def test_fields_end_with_a_step_that_obeys_the_climb_bound():
     g = OccupancyGrid(np.zeros((12, 12, 6), bool))
     lim = Limits(h_min=0.5, h_max=5.5)

@@ -30,7 +30,7 @@ def stretch_need(s, limits, climb_exempt_times=()) -> np.ndarray:
     slow = slow_speed()
     worst = None
     for b in stretch_bounds(limits, climb_exempt_times):
-        need = b.stretch_need(s, kin, slow)
+        need = b.stretch_need(s, kin, slow) if worst is None else b.stretch_need_over(s, kin, slow, worst)
         if need is None:
             continue
         # the largest so far, in place (np.maximum.reduce over the list stacked them into a copy first)
