@@ -322,11 +322,11 @@ def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple,
     independent of the others), except a leg whose opposite comes before it in the loop's
     order (the way back indoors; outdoors a route that goes back along a leg), which is that
     leg reversed (:func:`_mirrored`) once it is wrapped; then each flight as soon as its legs
-    are back, the longest first (:func:`_flight_cost`), and a flight that mirrors one handed
-    over before it once that one is back (:func:`fly_mirrored`). This process only wraps the
-    legs in corridors, in order within each domain (each leg starts where the one before
-    ended), and hands the flights over. Returns (the flights' results in chain order, the
-    scheduler)."""
+    are back, the longest first (:func:`_flight_cost`). This process only wraps the legs in
+    corridors, in order within each domain (each leg starts where the one before ended), hands
+    the flights over, and makes a flight that mirrors one handed over before it once that one
+    is back (:func:`fly_mirrored`: a reversal and a check, about a millisecond, while the
+    workers fly on). Returns (the flights' results in chain order, the scheduler)."""
     grids, parts = _search_setup(m)
     carried = replace(m, world=None, stages={})  # a worker needs what a flight reads, not the world's grids
     sched = Scheduler(workers)
@@ -350,11 +350,14 @@ def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple,
     step = {kj: j for j, kj in enumerate(where)}  # the loop's order of the legs' searches
     legs_at = {firsts[k] + i: (k, i) for k, i in where}  # chain index -> leg
 
-    def submit_flight(f, fn, args, pieces):
+    def flight_order(f):
         # the loop hands a flight over after its last leg's search (the columns' after the
         # first search) and flies them in that order after every search
-        after = max([step[legs_at[i]] for i in flights[f] if i in legs_at], default=0)
-        sched.submit(("flight", f), fn, args, priority=(1, -_flight_cost(pieces), f), order=(1, after, f))
+        return 1, max([step[legs_at[i]] for i in flights[f] if i in legs_at], default=0), f
+
+    def submit_flight(f, pieces):
+        sched.submit(("flight", f), fly, (carried, pieces, dt_check, method), priority=(1, -_flight_cost(pieces), f),
+                     order=flight_order(f))
 
     def hand_over():  # every flight whose pieces are all searched (at first: the columns')
         for f in range(len(flights)):
@@ -364,11 +367,23 @@ def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple,
                 mirror = _mirror_of(problems, started, f)
                 started.append(f)
                 if mirror is None:
-                    submit_flight(f, fly, (carried, pieces, dt_check, method), pieces)
+                    submit_flight(f, pieces)
                 elif mirror in flown:
-                    submit_flight(f, fly_mirrored, (carried, pieces, flown[mirror], dt_check, method), pieces)
+                    fly_here(f, pieces, flown[mirror])
                 else:
                     waiting.setdefault(mirror, []).append((f, pieces))
+
+    def fly_here(f, pieces, original):
+        # a mirrored flight is a reversal and a check, about a millisecond: here, while the
+        # workers fly on (on a worker it waited for a free one, and the last flight's mirror
+        # added a round trip after it), in its turn should it fail
+        order = flight_order(f)
+        if sched.stopped(order):
+            return
+        try:
+            flown[f] = fly_mirrored(m, pieces, original, dt_check, method)
+        except Exception as e:
+            sched.fail(order, e)
 
     def wrap_ready():  # each domain's legs in order, as far as they are back (a mirror once its opposite is wrapped)
         grown = False
@@ -401,7 +416,7 @@ def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple,
             if what == "flight":
                 flown[j] = result
                 for f, pieces in waiting.pop(j, ()):
-                    submit_flight(f, fly_mirrored, (carried, pieces, result, dt_check, method), pieces)
+                    fly_here(f, pieces, result)
                 continue
             k, i = where[j]
             route, seconds = result
@@ -418,10 +433,14 @@ def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple,
 
 def _flight_cost(pieces: list) -> float:
     """About the milliseconds a flight takes to plan (to start the longest first): its work grows
-    with its length (the time map and the checks read it every 0.02 s) and with its segments
-    (the QP's pieces): on the mission, 153 m and 36 segments 14 ms, 1374 m and 3 segments 24 ms."""
+    with its length (the time map and the checks read it every 0.02 s) and with its boxes (the
+    QP's pieces), over a fixed part (a least-squares fit to the delivery mission's nine
+    optimised flights, warm in one process: the indoor flight, 163 m and 36 boxes, 13.3 ms;
+    the city's 775-1368 m with 3-7 boxes 8.1-15.5 ms; the ascent, 20 m, 4.0 ms; the model
+    gives 12.8, 8.6-12.8 and 2.7 ms. The model before it, 60 m or 3 boxes a millisecond with
+    nothing fixed, ranked the indoor flight after every city flight, so it started last)."""
     length = sum(float(np.linalg.norm(np.diff(leg.path, axis=0), axis=1).sum()) for _, leg in pieces)
-    return length / 60.0 + sum(len(c.boxes) for c, _ in pieces) / 3.0
+    return 2.3 + length / 140.0 + sum(len(c.boxes) for c, _ in pieces) / 4.0
 
 
 def boundary_pieces(m: _Mission) -> tuple:
