@@ -40,7 +40,8 @@ def test_a_mirrored_flight_is_checked_and_flown_on_its_own_where_the_check_fails
     up = plan.fly(m, [ascent], 0.02, "qp")
     down = plan.fly_mirrored(m, [descent], up, 0.02, "qp")
     assert down.trajectory.info["mirror_of"] == up.name and down.trajectory.report.ok
-    assert down.name == "takeoff -> transition" and down.trajectory.duration == up.trajectory.duration
+    assert down.name == "takeoff -> transition"
+    assert down.trajectory.duration == pytest.approx(up.trajectory.duration, rel=1e-12)  # summed the other way
     assert np.array_equal(down.trajectory.knot_map, [0, down.trajectory.n_segments])
     # the report is the reversed curve's own, on its own samples: the same worst values to
     # within what a peak between samples can hide

@@ -301,12 +301,15 @@ def test_a_band_per_segment_is_reported_on_the_reports_own_samples():
     bands = np.array([[1.0, 3.0], [1.0, 7.0]])
     traj = optimize(None, lim, corridor=cor, segment_bands=bands)
     piece_bands = np.repeat(bands, np.diff(traj.knot_map), axis=0)
-    want = {c.name: c for c in Altitude(None, None, piece_bands, traj.knots).check(traj.sample_with_knots(0.001, "p"))}
+    fine = traj.sample_with_knots(0.001, "pa")
+    want = {c.name: c for c in Altitude(None, None, piece_bands, traj.knots).check(fine)}
+    # the oracle's own sampling misses an extreme between its samples by up to |z''| dt^2 / 8
+    missed = float(np.abs(fine["a"][:, 2]).max()) * 0.001**2 / 8.0
     for name, sign in (("altitude_min", -1.0), ("altitude_max", 1.0)):
         got = traj.report[name]
         assert got.limit == want[name].limit == {"altitude_min": 1.0, "altitude_max": 7.0}[name] and got.ok
         short = sign * (want[name].worst - got.worst)  # how far the report's worst falls short of the true one
-        assert -1e-9 <= short <= 5e-3, name
+        assert -missed - 1e-12 <= short <= 5e-3, name
 
 
 def test_a_segment_band_the_flight_leaves_fails_and_bad_bands_are_refused():

@@ -42,7 +42,15 @@ The reference is remade only for a change of the numbers that is meant, named he
   and the parallel search changed no trajectory; then the mission's way back indoors takes the
   way out's global path reversed (``reverse_of``, the same search objective, 157.74 cell
   lengths either way: the two searches had broken a tie differently), which changed the
-  delivery example alone (1512.54 -> 1513.14 s)."""
+  delivery example alone (1512.54 -> 1513.14 s); then the way back indoors became the way
+  out's leg reversed whole (its path after the APF's corner rounding and RDP, and its boxes),
+  and a flight that mirrors an earlier one (the way back, the descent) that flight's
+  trajectory reversed (``trajopt.mission.plan.fly_mirrored``; the delivery example alone,
+  1513.14 -> 1512.88 s: its way back flies the way out's curve, 42.849 s, where its own path
+  had taken 43.1 s); then the time map's grid steps three times dtau in the middle of a
+  segment longer than about 4 s (``trajopt.timing.time_map.LONG_SEGMENT_EDGE_S``; free space
+  16.725 -> 16.705 s, the city 334.16 -> 333.50 s, the delivery mission 1512.88 -> 1506.93 s;
+  the warehouse, all of whose segments are short, the same bit for bit)."""
 
 from pathlib import Path
 

@@ -311,3 +311,36 @@ def test_the_end_knots_keep_away_from_the_knots_as_a_brute_force_search_finds(se
         want = want[np.concatenate([np.diff(want) > 0.3 * h, [True]]) | np.isin(want, tb)]
     assert np.array_equal(got_tt, want)
     assert np.all(np.diff(got_parent) >= 0) and got_parent[-1] == len(tb) - 1
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_grid_is_fine_near_every_knot_and_coarse_only_in_a_long_segments_middle(seed):
+    """The time map's grid against its spec on seeded segment lengths (short ones, long
+    ones, a long one just under and over the threshold): it holds every knot, rises, steps
+    dtau (or less) within LONG_SEGMENT_EDGE_S of every knot, LONG_SEGMENT_STEP dtau (or less)
+    only in a long segment's middle, and a short segment's points are the uniform n = max(8,
+    ceil(T / dtau)) of before, bit for bit."""
+    from trajopt.timing.time_map import LONG_SEGMENT_EDGE_S as E, LONG_SEGMENT_STEP as S, _grid
+    from trajopt.trajectory import Trajectory
+
+    rng = np.random.default_rng(seed)
+    dtau = 0.02
+    limit = 2 * E + 2 * S * dtau
+    T = np.concatenate([rng.uniform(0.05, 3.0, 4), rng.uniform(limit, 40.0, 3), [limit - 1e-6, limit + 1e-6]])
+    rng.shuffle(T)
+    traj = Trajectory(np.zeros((len(T), 3, 8)), T)
+    tau, seg = _grid(traj, dtau)
+    knots = traj.knots
+    assert np.all(np.diff(tau) > 0) and set(knots.tolist()) <= set(tau.tolist())
+    assert np.array_equal(seg[:-1], np.searchsorted(knots, tau[:-1], side="right") - 1)
+    steps, at = np.diff(tau), seg[:-1]
+    start = tau[:-1] - knots[at]
+    end = knots[at + 1] - tau[1:]
+    near = (start < E - 1e-9) | (end < E - 1e-9)
+    assert steps[near].max() <= dtau * (1 + 1e-9)
+    assert steps.max() <= S * dtau * (1 + 1e-9)
+    coarse = steps > dtau * (1 + 1e-9)
+    assert np.all(T[at[coarse]] > limit)
+    for i in np.flatnonzero(T <= limit):  # short: the uniform points, bit for bit
+        n = max(8, int(np.ceil(T[i] / dtau)))
+        assert np.array_equal(tau[seg == i][:n], knots[i] + np.arange(n) / n * T[i])

@@ -103,13 +103,40 @@ class TimeMapResult:
                 "time_s": self.time_s, "unsmoothed_s": self.unsmoothed_s}
 
 
+#: a segment longer than twice this (s of the base curve's time) plus two coarse steps is
+#: gridded every dtau only within this of its ends, where its corners and the ramps from and to
+#: rest are, and every :data:`LONG_SEGMENT_STEP` dtau in between, where a long street's piece
+#: runs straight at its cap. On the delivery mission the time map's grid has 54 % fewer points
+#: (its 32 s pieces), the time map 44 -> 31 ms, and every flight as fast or faster (the
+#: mission 1512.89 -> 1506.93 s, the city example 334.16 -> 333.50 s, free space 16.725 ->
+#: 16.705 s; the warehouse, whose segments are all short, the same). The whole grid at 0.04 s
+#: had made 12 instead of 14 of 17 replans along a warehouse flight hold their bounds from a
+#: moving start; 3 s edges or steps of 0.04-0.1 s gave the mission 1508-1509 s.
+LONG_SEGMENT_EDGE_S = 2.0
+#: the grid step in the middle of a long segment, in units of dtau
+LONG_SEGMENT_STEP = 3.0
+
+
 def _grid(traj, dtau):
-    """Dense parameter values (every knot included) and each one's segment."""
+    """Dense parameter values (every knot included) and each one's segment: every dtau s of
+    the base curve's time, in a long segment's middle every :data:`LONG_SEGMENT_STEP` dtau."""
     T, knots = traj.durations, traj.knots
-    n = np.maximum(8, np.ceil(T / dtau).astype(np.int64))
+    edge, coarse = LONG_SEGMENT_EDGE_S, LONG_SEGMENT_STEP * dtau
+    long_ = T > 2.0 * edge + 2.0 * coarse
+    ne = int(math.ceil(edge / dtau - 1e-9))  # points in each fine edge
+    nm = np.where(long_, np.ceil((T - 2.0 * edge) / coarse - 1e-9), 0).astype(np.int64)  # in the middle
+    n = np.where(long_, 2 * ne + nm, np.maximum(8, np.ceil(T / dtau).astype(np.int64)))
     seg = np.repeat(np.arange(traj.n_segments), n)
     j = np.arange(len(seg)) - np.repeat(np.cumsum(n) - n, n)  # 0 .. n - 1 within each segment
-    tau = np.append(knots[seg] + j / n[seg] * T[seg], traj.duration)
+    local = j / n[seg] * T[seg]
+    if long_.any():
+        on = long_[seg]
+        jl, Tl, nml = j[on], T[seg[on]], nm[seg[on]]
+        mid = Tl - 2.0 * edge
+        local[on] = np.where(jl < ne, jl * (edge / ne),
+                             np.where(jl < ne + nml, edge + (jl - ne) * (mid / np.maximum(nml, 1)),
+                                      edge + mid + (jl - ne - nml) * (edge / ne)))
+    tau = np.append(knots[seg] + local, traj.duration)
     seg = np.append(seg, traj.n_segments - 1)
     keep = np.concatenate([[True], np.diff(tau) > 1e-12 * max(1.0, traj.duration)])  # a tiny segment
     return tau[keep], seg[keep]
