@@ -305,14 +305,17 @@ def apf_path(grid, start, goal, enhanced: bool, xi=1.0, eta=2.0, influence=3.0, 
     memory_weight: the share of the LRTA*-style memory update (Eq. 27's weight, 0: no memory); turn_weight: the exploration score's turn penalty;
     z_band: (z_lo, z_hi) metres; gamma_max: climb bound, radians.
     """
+    problem = field_problem(grid, enhanced, xi, eta, influence, step, patience, memory_weight, turn_weight, z_band,
+                            gamma_max)
+    return run_field(grid, problem, start, goal, via, switch_radius, seed, max_iter)
+
+
+def field_problem(grid, enhanced: bool, xi=1.0, eta=2.0, influence=3.0, step=0.5, patience=40, memory_weight=1.0,
+                  turn_weight=0.2, z_band=None, gamma_max=None) -> FieldProblem:
+    """The :class:`FieldProblem` of a field on grid (the options of :func:`apf_path`), its start,
+    targets, hand-over radius, seed and iterations left to :func:`run_field`: made once for the
+    hybrid's corners on one grid (what it reads of the grid was a third of a corner's time)."""
     occ = np.ascontiguousarray(grid.occupied)
-    s, t = _units(grid, start), _units(grid, goal)
-    targets = t[None, :] if via is None or len(via) == 0 else np.vstack([_units(grid, via), t])
-    if grid.is_2d:
-        s[2] = 0.5
-        targets[:, 2] = 0.5
-    if max_iter is None:
-        max_iter = int(50 * np.linalg.norm(np.diff(np.vstack([s, targets]), axis=0), axis=1).sum()) + 2000
     near, rho = _obstacle_maps(grid, float(influence), enhanced)
     if z_band is None or grid.is_2d:
         z_lo, z_hi = -1e18, 1e18
@@ -320,13 +323,26 @@ def apf_path(grid, start, goal, enhanced: bool, xi=1.0, eta=2.0, influence=3.0, 
         z_lo, z_hi = ((np.asarray(z_band, float) - grid.origin[2]) / grid.resolution).tolist()
     tan_g = -1.0 if gamma_max is None or grid.is_2d else math.tan(min(gamma_max, math.pi / 2 - 1e-9))
     moves = move_set(grid.is_2d, False, None, None if grid.is_2d or gamma_max is None else float(gamma_max))
-    problem = FieldProblem(
-        occ, near, bool(occ.any()), rho, s.astype(np.float64), np.ascontiguousarray(targets, np.float64),
-        float(switch_radius), bool(enhanced), float(xi), float(eta), float(influence), float(step), int(patience),
-        int(max_iter), float(memory_weight), float(turn_weight), int(seed), float(z_lo), float(z_hi), float(tan_g),
-        moves.offsets, moves.guards, moves.guard_start,
+    return FieldProblem(
+        occ, near, bool(occ.any()), rho, np.zeros(3), np.zeros((1, 3)), 0.0, bool(enhanced), float(xi), float(eta),
+        float(influence), float(step), int(patience), 0, float(memory_weight), float(turn_weight), 0, float(z_lo),
+        float(z_hi), float(tan_g), moves.offsets, moves.guards, moves.guard_start,
     )
-    pts, status, iters, n_virtual, n_jumps = _apf(problem, _memory(occ.size if enhanced else 1))
+
+
+def run_field(grid, problem: FieldProblem, start, goal, via=None, switch_radius=2.0, seed=0, max_iter=None):
+    """:func:`apf_path` with the grid's part of the problem made (:func:`field_problem`)."""
+    ends = [start, goal] if via is None or len(via) == 0 else [np.atleast_2d(start), via, np.atleast_2d(goal)]
+    pts = _units(grid, np.vstack(ends))
+    s, targets = pts[0].copy(), np.ascontiguousarray(pts[1:])
+    if grid.is_2d:
+        s[2] = 0.5
+        targets[:, 2] = 0.5
+    if max_iter is None:
+        max_iter = int(50 * np.linalg.norm(np.diff(np.vstack([s, targets]), axis=0), axis=1).sum()) + 2000
+    problem = problem._replace(start=s, targets=targets, switch_r=float(switch_radius), max_iter=int(max_iter),
+                               seed=int(seed))
+    pts, status, iters, n_virtual, n_jumps = _apf(problem, _memory(problem.occ.size if problem.enhanced else 1))
     path = pts * grid.resolution + grid.origin
     if grid.is_2d:
         path[:, 2] = np.asarray(start, float)[2]

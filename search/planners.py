@@ -395,10 +395,11 @@ def _corner_pieces(grid, waypoints, radius_cells, gamma, z_band, influence, eta,
     A refined piece replaces the two straight pieces only when the field reaches its end and the
     piece is no longer than they are; otherwise the global corner is kept. Returns the path and
     the number of corners refined."""
-    from .apf import apf_path
+    from .apf import field_problem, run_field
 
     out = [waypoints[0]]
     refined = 0
+    problem = field_problem(grid, enhanced, influence=influence, eta=eta, z_band=z_band, gamma_max=gamma)
     for i in range(1, len(waypoints) - 1):
         a, w, b = waypoints[i - 1], waypoints[i], waypoints[i + 1]
         la, lb = np.linalg.norm(w - a), np.linalg.norm(b - w)
@@ -410,9 +411,8 @@ def _corner_pieces(grid, waypoints, radius_cells, gamma, z_band, influence, eta,
         x = w + (b - w) * (r / lb)
         out.append(e)
         try:
-            piece, status, *_ = apf_path(grid, e, x, enhanced, influence=influence, eta=eta, seed=seed + i,
-                                         via=[w], switch_radius=0.7 * r / grid.resolution, gamma_max=gamma,
-                                         z_band=z_band, max_iter=int(40 * r / grid.resolution) + 200)
+            piece, status, *_ = run_field(grid, problem, e, x, via=[w], switch_radius=0.7 * r / grid.resolution,
+                                          seed=seed + i, max_iter=int(40 * r / grid.resolution) + 200)
         except ValueError:
             status = "error"
         if status == "success" and np.linalg.norm(np.diff(piece, axis=0), axis=1).sum() <= 2 * r + 1e-9:
