@@ -332,15 +332,15 @@ def field_problem(grid, enhanced: bool, xi=1.0, eta=2.0, influence=3.0, step=0.5
 
 def run_field(grid, problem: FieldProblem, start, goal, via=None, switch_radius=2.0, seed=0, max_iter=None):
     """:func:`apf_path` with the grid's part of the problem made (:func:`field_problem`)."""
-    ends = [start, goal] if via is None or len(via) == 0 else [np.atleast_2d(start), via, np.atleast_2d(goal)]
-    pts = _units(grid, np.vstack(ends))
-    s, targets = pts[0].copy(), np.ascontiguousarray(pts[1:])
+    s, t = _units(grid, start), _units(grid, goal)  # each named by to_units should it be no point
+    targets = t[None, :] if via is None or len(via) == 0 else np.vstack([_units(grid, via), t])
     if grid.is_2d:
         s[2] = 0.5
         targets[:, 2] = 0.5
     if max_iter is None:
         max_iter = int(50 * np.linalg.norm(np.diff(np.vstack([s, targets]), axis=0), axis=1).sum()) + 2000
-    problem = problem._replace(start=s, targets=targets, switch_r=float(switch_radius), max_iter=int(max_iter),
+    problem = problem._replace(start=s.astype(np.float64), targets=np.ascontiguousarray(targets, np.float64),
+                               switch_r=float(switch_radius), max_iter=int(max_iter),
                                seed=int(seed))
     pts, status, iters, n_virtual, n_jumps = _apf(problem, _memory(problem.occ.size if problem.enhanced else 1))
     path = pts * grid.resolution + grid.origin
