@@ -535,22 +535,24 @@ class _Problem:
 
 
 def flight_problem(m: _Mission, pieces: list) -> _Problem:
-    """The :class:`_Problem` of a rest-to-rest flight over its pieces."""
-    w, boxes, exempt, visit, band_rows, kinds = [pieces[0][0].waypoints[0]], [], [], [0], [], []
-    free = set()
+    """The :class:`_Problem` of a rest-to-rest flight over its pieces (each piece's boxes and
+    waypoints as blocks: row by row it took a tenth of a millisecond a flight, twice)."""
+    w, boxes, exempt, ends, band_rows, kinds = [pieces[0][0].waypoints[:1]], [], [], [0], [], []
+    free, n = set(), 0
     for p, (corridor, leg) in enumerate(pieces):
-        for i in range(len(corridor.boxes)):
-            if leg.kind.in_column:
-                exempt.append(len(boxes))
-            boxes.append(corridor.boxes[i])
-            w.append(corridor.waypoints[i + 1])
-            band_rows.append(tuple(m.bands[leg.domain]))
-            kinds.append(leg.domain)
-        visit.append(len(w) - 1)
+        k = len(corridor.boxes)
+        if leg.kind.in_column:
+            exempt.extend(range(n, n + k))
+        boxes.append(corridor.boxes)
+        w.append(corridor.waypoints[1:k + 1])
+        band_rows.extend([tuple(m.bands[leg.domain])] * k)
+        kinds.extend([leg.domain] * k)
+        n += k
+        ends.append(n)
         if p + 1 < len(pieces) and (leg.kind, pieces[p + 1][1].kind) in FREE_JOINTS:
-            free.add(len(w) - 1)
-    return _Problem(f"{pieces[0][1].start} -> {pieces[-1][1].end}", np.array(w), np.array(boxes), exempt, visit, free,
-                    band_rows, kinds)
+            free.add(n)
+    return _Problem(f"{pieces[0][1].start} -> {pieces[-1][1].end}", np.concatenate(w), np.concatenate(boxes), exempt,
+                    ends, free, band_rows, kinds)
 
 
 def fly(m: _Mission, pieces: list, dt_check: float, method: str) -> _Flown:
