@@ -153,8 +153,9 @@ def plan_improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn
     moves between cell centres; the connectors from the exact start and goal to their cells'
     centres (within one cell) are not filtered, the trajectory layer smooths them.
     reverse_of: the cells (M, 3) this search found for the opposite query (goal to start) on
-    the same grid with the same options (``info["global_cells"]`` of its result, None when it
-    re-planned for the range): where the moves and the turn penalty are symmetric
+    the same grid with the same options (``info["global_cells"]`` of its result, None where
+    they may not be taken reversed: after a re-plan for the range, from a search that is not
+    exact, or with moves or a turn penalty that are not symmetric): where they are symmetric
     (:func:`search.moves.reversible`: the reverse of every path is a path of the same
     objective), the exact search's least-objective path reversed is one of this query's, so it
     is taken, checked move by move, without a search (``nodes_expanded`` 0,
@@ -217,9 +218,12 @@ def plan_improved_astar(query: Query, connectivity, corner_cutting, lam, k, turn
             )
         lam_try = lam_try / 2 if lam_try > 1e-3 else 0.0
         log.info("improved_astar: path %.1f m exceeds the range %.1f m; re-planning with lam=%g", length, lim.range_max, lam_try)
-    # the cells the opposite query may take reversed: not after a re-plan for the range (they
-    # are the least objective at a smaller lam, not at lam)
-    info.update(objective_cells=obj, lam_used=lam_try, replans=replans, global_cells=None if replans else np.asarray(cells))
+    # the cells the opposite query may take reversed: those of an exact search whose moves and
+    # turn penalty are symmetric, not after a re-plan for the range (they are the least
+    # objective at a smaller lam, not at lam)
+    may_reverse = not replans and info["exact"] and reversible(moves, turn)
+    info.update(objective_cells=obj, lam_used=lam_try, replans=replans,
+                global_cells=np.asarray(cells) if may_reverse else None)
     return Found(cells, expanded_total, info=info)
 
 

@@ -388,3 +388,14 @@ def test_reversible_needs_every_moves_opposite_and_a_symmetric_turn_penalty():
     gstart = np.concatenate([[0], np.cumsum([starts[m + 1] - starts[m] for m in keep])])
     one_way = MoveSet(moves.offsets[keep], moves.cost[keep], guards, gstart, moves.lattice)
     assert not reversible(one_way, turn_costs(one_way, 1.0, 0.5))
+
+
+def test_only_an_exact_search_leaves_its_cells_for_the_way_back():
+    """global_cells: the cells the opposite query may take reversed, left only by an exact
+    search (the greedy and the variable-step variants' paths are not an optimum whose reverse
+    is one; a re-plan for the range leaves none either, tested with the range's re-plans)."""
+    grid = OccupancyGrid(np.zeros((12, 10, 1), bool))
+    a, b = np.array([0.5, 0.5, 0.5]), np.array([10.5, 7.5, 0.5])
+    assert plan(grid, a, b, "improved_astar").info["global_cells"] is not None
+    for opts in ({"exact": False}, {"variable_step": True}):
+        assert plan(grid, a, b, "improved_astar", **opts).info["global_cells"] is None, opts

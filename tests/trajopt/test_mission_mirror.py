@@ -35,6 +35,14 @@ def test_the_descent_mirrors_the_ascent_and_nothing_else(columns):
     assert not plan.flight_problem(other, [descent]).mirrors(up)
 
 
+def test_a_problem_that_differs_only_in_its_columns_knots_or_free_joints_is_no_mirror(columns):
+    m, ascent, descent = columns
+    up, down = plan.flight_problem(m, [ascent]), plan.flight_problem(m, [descent])
+    for change in ({"exempt": []}, {"free": {1}}, {"ends": [0]}, {"kinds": ["indoor"]}):
+        assert not replace(down, **change).mirrors(up), change
+    assert replace(down).mirrors(up)
+
+
 def test_a_mirrored_flight_is_checked_and_flown_on_its_own_where_the_check_fails(columns, monkeypatch):
     m, ascent, descent = columns
     up = plan.fly(m, [ascent], 0.02, "qp")

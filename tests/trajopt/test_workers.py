@@ -187,6 +187,36 @@ def test_a_route_back_along_its_legs_is_the_same_on_two_workers(delivery_world):
     assert expanded["D1 -> D2"] > 0 and expanded["D2 -> D1"] == 0 and expanded["D3 -> D2"] > 0
 
 
+@pytest.mark.slow
+def test_a_route_back_and_forth_mirrors_a_mirror_on_two_workers(delivery_world):
+    """D1 -> D2 -> D1 -> D2: the third flight mirrors the second, itself the first one's mirror
+    (on the workers a mirror is made in the planning process, so the flight waiting on it is
+    made there too); the missions are the same on one and two workers."""
+    from trajopt.mission import MissionOptions
+
+    options = MissionOptions(route=("D1", "D2", "D1", "D2"))
+    one = plan_mission(delivery_world, options=options)
+    two = plan_mission(delivery_world, options=options, workers=2)
+    assert np.array_equal(one.trajectory.coeffs, two.trajectory.coeffs) and one.report == two.report
+    city = [(f.name, t.info.get("mirror_of")) for f, t in zip(two.flights, two.flight_trajectories)][2:6]
+    assert city == [("takeoff -> D1", None), ("D1 -> D2", None), ("D2 -> D1", "D1 -> D2"), ("D1 -> D2", "D2 -> D1")]
+
+
+@pytest.mark.slow
+def test_a_way_back_is_searched_where_the_way_outs_search_may_not_be_reversed(delivery_world):
+    """The greedy search (exact=False) leaves no cells to reverse: the way back indoors is
+    searched, on the workers once the way out is known not to reverse, as in one process."""
+    planner = {"algorithm": "hybrid", "exact": False}
+    one = plan_mission(delivery_world, planner=planner)
+    two = plan_mission(delivery_world, planner=planner, workers=2)
+    assert np.array_equal(one.trajectory.coeffs, two.trajectory.coeffs) and one.report == two.report
+    for m in (one, two):
+        back = {leg.name: leg for leg in m.legs}["indoor_goal -> start"]
+        assert back.nodes_expanded > 0
+        assert all("mirror_of" not in t.info for f, t in zip(m.flights, m.flight_trajectories)
+                   if f.name == "transition -> start")
+
+
 def test_on_workers_each_domains_legs_are_wrapped_in_order(delivery_world, monkeypatch):
     # the legs come back from the workers in any order; each domain's pieces are handed on from
     # its first leg, in order, each leg starting where the one before ended; the way back

@@ -5,10 +5,12 @@ warehouse to the start, as one trajectory.
 How the pieces join:
 
 * **Legs** are searched on the grid of their own domain, inflated by the vehicle's bounding
-  sphere plus the safety distance: indoors (1 m) start -> indoor goal and, on the way back,
-  indoor goal -> start; outdoors (20 m) take-off -> D1 -> ... -> D6 -> take-off. Each leg is
-  simplified by the collision-aware RDP and wrapped in a corridor of free boxes grown in its
-  own grid and clipped to that domain's altitude band.
+  sphere plus the safety distance: indoors (1 m) start -> indoor goal; outdoors (20 m)
+  take-off -> D1 -> ... -> D6 -> take-off. Each leg is simplified by the collision-aware RDP
+  and wrapped in a corridor of free boxes grown in its own grid and clipped to that domain's
+  altitude band. A leg whose opposite came before it (the way back indoors, indoor goal ->
+  start; outdoors a route that goes back along a leg) is that leg reversed, its path and its
+  boxes, where the opposite's search was exact with a symmetric objective; else it is searched.
 * **The boundary** (the world's ``exit``: indoor goal [95, 95, 1] -> transition point
   [100, 100, 5] -> take-off point [100, 100, 25]) is flown as given, not searched: a box
   around each of its two segments, as wide as ``boundary_margin`` allows while keeping the
@@ -26,7 +28,9 @@ How the pieces join:
   its box. With ``vertical_columns=False`` it is flown through at speed, inside its box.
 * **Flights**: the trajectory stops at each delivery point (a parcel is released there; a
   hover time can be added) and at the foot and top of each column, so the mission is a chain of
-  rest-to-rest flights, each one corridor QP + retiming over every domain it crosses: the
+  rest-to-rest flights, each one corridor QP + retiming over every domain it crosses (a flight
+  whose problem mirrors an earlier one's, the descent and the way back, is that flight reversed
+  in time and checked on its own samples): the
   first runs start -> indoor goal -> transition in one optimisation, so it is continuous up to
   jerk across the indoor-boundary junction (the retiming writes C^3 pieces), with no stop
   there. With ``stop_at_deliveries=False`` the outdoor loop (take-off -> the delivery points

@@ -1,7 +1,8 @@
 """``plan_mission``: the delivery mission as a short list of stages (see :mod:`trajopt.mission`
 for how the pieces join). Each stage is a function; :func:`plan_mission` calls them in order:
 :func:`validate`, :func:`search_legs`, :func:`boundary_pieces`, :func:`split_flights`,
-:func:`fly` (one optimisation per flight), :func:`join_and_check`."""
+:func:`fly` (one optimisation per flight; :func:`fly_mirrored` for a flight whose problem
+mirrors an earlier one's: that flight reversed and checked), :func:`join_and_check`."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from constraints import (
     Altitude, InfeasibleError, InputError, Kinematics, Limits, NoPathError, Report, UnreachablePointError, check_time,
     from_limits, merged, time_limit,
 )
+from constraints.budget import TimeLimitError
 
 from ..corridor import Corridor, build_corridor
 from ..optimizer import MIN_WAYPOINT_SPACING, check_least_duration, check_range, optimize
@@ -224,22 +226,31 @@ def search_legs(m: _Mission, planner, searched=None) -> tuple[list, list, list]:
     searched, with its pieces so far (so a flight can start before its domain's last leg is)."""
     grids, parts = _search_setup(m)
     out = [[] for _ in parts]
-    done = {}  # (domain, start, goal) -> that leg's piece
+    done = {}  # (domain, start, goal) -> (that leg's piece, whether it may be taken reversed)
     for k in SEARCH_ORDER:
         kind, pts, names = parts[k]
         for i in range(len(pts) - 1):
             opposite = done.get(_leg_key(kind, pts[i + 1], pts[i])) if takes_reverse(planner) else None
-            if opposite is not None:
-                _mirrored(m, grids, kind, names[i:i + 2], opposite, out[k])
+            if opposite is not None and opposite[1]:
+                _mirrored(m, grids, kind, names[i:i + 2], opposite[0], out[k])
+                reverses = True
             else:
                 route, seconds = search_leg(grids[kind.value], pts[i:i + 2], m.limits.with_band(m.bands[kind.value]),
                                             planner, names[i:i + 2], kind.value)
                 m.stages["search_s"] += seconds
                 _wrap(m, grids, kind, names[i:i + 2], route, out[k])
-            done[_leg_key(kind, pts[i], pts[i + 1])] = out[k][-1]
+                reverses = _reverses(route)
+            done[_leg_key(kind, pts[i], pts[i + 1])] = out[k][-1], reverses
             if searched is not None:
                 searched(k, list(out[k]))
     return tuple(out)
+
+
+def _reverses(route) -> bool:
+    """Whether a searched leg may be taken reversed by its opposite (:func:`_mirrored`): its
+    search left the cells for that (``global_cells``: an exact search whose moves and turn
+    penalty are symmetric, not re-planned for the range)."""
+    return route.legs[0].global_cells is not None
 
 
 def _leg_key(kind: LegKind, a, b) -> tuple:
@@ -250,9 +261,9 @@ def _leg_key(kind: LegKind, a, b) -> tuple:
 def _mirrored(m: _Mission, grids, kind: LegKind, names, opposite: tuple, out: list):
     """The leg from names[0] to names[1] as its opposite's piece (Corridor, Leg) reversed, after
     the domain's pieces so far (out): its path (after the planner's refinement and RDP) and its
-    boxes in reverse order, without a search (0 states expanded). Taken where the planner's
-    objective is symmetric (:func:`~trajopt.route.takes_reverse`: the exact search's optimum
-    reversed is an optimum of the way back, :func:`search.moves.reversible`); the refinement
+    boxes in reverse order, without a search (0 states expanded). Taken where the opposite's
+    search was exact with a symmetric objective (:func:`_reverses`; :func:`search.moves.reversible`:
+    its optimum reversed is an optimum of the way back), else the leg is searched; the refinement
     (the APF's corner rounding) is not symmetric, so the way back is the way out's path, not
     the one the refinement would make from the other end, and the flight over it is the way
     out's flight mirrored where its problem is (:func:`_mirror_of`). Should the domain's last
@@ -330,7 +341,15 @@ def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple,
     grids, parts = _search_setup(m)
     carried = replace(m, world=None, stages={})  # a worker needs what a flight reads, not the world's grids
     sched = Scheduler(workers)
-    where, keys, opposite_of = [], {}, {}  # opposite_of: leg -> the earlier leg it is the reverse of
+    where, keys, opposite_of = [], {}, {}  # opposite_of: leg -> the earlier leg it may be the reverse of
+
+    def submit_search(j):
+        k, i = where[j]
+        kind, pts, names = parts[k]
+        sched.submit(("search", j), search_leg,
+                     (grids[kind.value], pts[i:i + 2], m.limits.with_band(m.bands[kind.value]), planner,
+                      names[i:i + 2], kind.value), priority=(0, j), order=(0, j))
+
     for k in SEARCH_ORDER:  # the searches first: they unlock the flights
         kind, pts, names = parts[k]
         for i in range(len(pts) - 1):
@@ -339,14 +358,12 @@ def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple,
             opposite = keys.get(_leg_key(kind, pts[i + 1], pts[i]))
             keys[_leg_key(kind, pts[i], pts[i + 1])] = j
             if opposite is not None and takes_reverse(planner):
-                opposite_of[j] = opposite
+                opposite_of[j] = opposite  # its opposite reversed, or searched once that is known not to reverse
             else:
-                sched.submit(("search", j), search_leg,
-                             (grids[kind.value], pts[i:i + 2], m.limits.with_band(m.bands[kind.value]), planner,
-                              names[i:i + 2], kind.value), priority=(0, j), order=(0, j))
+                submit_search(j)
     routes = [[None] * (len(p[1]) - 1) for p in parts]
     out = [[] for _ in parts]
-    pieces_of, problems, flown, started, waiting = {}, {}, {}, [], {}  # waiting: flight -> its mirrors
+    pieces_of, reverses, problems, flown, started, waiting = {}, {}, {}, {}, [], {}  # waiting: flight -> its mirrors
     step = {kj: j for j, kj in enumerate(where)}  # the loop's order of the legs' searches
     legs_at = {firsts[k] + i: (k, i) for k, i in where}  # chain index -> leg
 
@@ -382,8 +399,13 @@ def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple,
             return
         try:
             flown[f] = fly_mirrored(m, pieces, original, dt_check, method)
+        except TimeLimitError:  # this process's own time limit: at once, as the loop raises it
+            raise
         except Exception as e:
             sched.fail(order, e)
+            return
+        for g, more in waiting.pop(f, ()):  # a flight that mirrors this mirror (a route back and forth)
+            fly_here(g, more, flown[f])
 
     def wrap_ready():  # each domain's legs in order, as far as they are back (a mirror once its opposite is wrapped)
         grown = False
@@ -393,13 +415,20 @@ def _on_workers(m: _Mission, planner, chain: list, flights: list, firsts: tuple,
             while len(out[k]) < len(routes[k]):
                 n = len(out[k])
                 j = step[(k, n)]
-                if sched.stopped((0, j)) or (routes[k][n] is None and opposite_of.get(j) not in pieces_of):
+                if sched.stopped((0, j)):
+                    break
+                if j in opposite_of and opposite_of[j] in pieces_of and not reverses[opposite_of[j]]:
+                    del opposite_of[j]  # its opposite's search may not be taken reversed: searched, as the loop does
+                    submit_search(j)
+                if routes[k][n] is None and opposite_of.get(j) not in pieces_of:
                     break
                 try:
                     if j in opposite_of:
                         _mirrored(m, grids, kind, names[n:n + 2], pieces_of[opposite_of[j]], out[k])
+                        reverses[j] = True
                     else:
                         _wrap(m, grids, kind, names[n:n + 2], routes[k][n], out[k])
+                        reverses[j] = _reverses(routes[k][n])
                 except Exception as e:  # raised in its turn: after what the loop would have raised before it
                     sched.fail((0, j), e)
                     break
@@ -437,8 +466,9 @@ def _flight_cost(pieces: list) -> float:
     QP's pieces), over a fixed part (a least-squares fit to the delivery mission's nine
     optimised flights, warm in one process: the indoor flight, 163 m and 36 boxes, 13.3 ms;
     the city's 775-1368 m with 3-7 boxes 8.1-15.5 ms; the ascent, 20 m, 4.0 ms; the model
-    gives 12.8, 8.6-12.8 and 2.7 ms. The model before it, 60 m or 3 boxes a millisecond with
-    nothing fixed, ranked the indoor flight after every city flight, so it started last)."""
+    gives 12.5, 8.6-12.8 and 2.7 ms, and ranks the indoor flight second, after the longest
+    city flight, as they ran. The model before it, 60 m or 3 boxes a millisecond with nothing
+    fixed, ranked the indoor flight after every city flight, so it started last)."""
     length = sum(float(np.linalg.norm(np.diff(leg.path, axis=0), axis=1).sum()) for _, leg in pieces)
     return 2.3 + length / 140.0 + sum(len(c.boxes) for c, _ in pieces) / 4.0
 

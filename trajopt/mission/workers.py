@@ -2,7 +2,9 @@
 rest-to-rest flight is independent of the others once its legs are searched, so both run on a
 persistent pool of worker processes (:class:`Scheduler`): every leg's search is handed over at
 once, then each flight as soon as its legs are back, the longest ready one first, while the
-planning process only wraps the legs in corridors, hands the flights over and joins them. (Searching in
+planning process only wraps the legs in corridors, hands the flights over, makes the mirrored
+flights (a reversal and a check, about a millisecond each, or the flight's own optimisation
+should that check fail: ``trajopt.mission.plan.fly_mirrored``) and joins them. (Searching in
 the planning process beside two flying workers put three busy processes on two CPUs: the
 searches took 119 ms instead of 56 and the mission 0.145-0.167 s; on the workers, 0.125 s.)
 

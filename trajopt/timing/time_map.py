@@ -107,8 +107,8 @@ class TimeMapResult:
 #: gridded every dtau only within this of its ends, where its corners and the ramps from and to
 #: rest are, and every :data:`LONG_SEGMENT_STEP` dtau in between, where a long street's piece
 #: runs straight at its cap. On the delivery mission the time map's grid has 54 % fewer points
-#: (its 32 s pieces), the time map 44 -> 31 ms, and every flight as fast or faster (the
-#: mission 1512.89 -> 1506.93 s, the city example 334.16 -> 333.50 s, free space 16.725 ->
+#: (its 32 s pieces), the time map 41.2 -> 28.0 ms, and every flight as fast or faster (the
+#: mission 1512.88 -> 1506.93 s, the city example 334.16 -> 333.50 s, free space 16.725 ->
 #: 16.705 s; the warehouse, whose segments are all short, the same). The whole grid at 0.04 s
 #: had made 12 instead of 14 of 17 replans along a warehouse flight hold their bounds from a
 #: moving start; 3 s edges or steps of 0.04-0.1 s gave the mission 1508-1509 s.
