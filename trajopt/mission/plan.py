@@ -115,9 +115,9 @@ def _plan_mission(world, limits, options, planner, deliveries, dt_check, method,
             chain[firsts[k]:firsts[k] + len(pieces)] = pieces
             ready = [f for f in range(len(flights)) if f not in submitted and all(chain[i] is not None for i in flights[f])]
             for f in ready:
-                pieces = [chain[i] for i in flights[f]]
-                problems[f] = flight_problem(m, pieces)
-                jobs.submit([(f, m, pieces, dt_check, method, _mirror_of(problems, submitted, f))])
+                flight = [chain[i] for i in flights[f]]
+                problems[f] = flight_problem(m, flight)
+                jobs.submit([(f, m, flight, dt_check, method, _mirror_of(problems, submitted, f))])
                 submitted.append(f)
 
         search_legs(m, planner, searched)
