@@ -517,9 +517,14 @@ def _checkerboard(path: Path, n: int):
 
 
 def test_a_batch_task_stuck_in_reading_its_map_stops_at_the_time_limit(tmp_path):
+    """The limit strikes while the world is built (the message names that stage: a limit
+    checked only after it would name a later one). The map takes about 6 s to read and inflate
+    on the machine of the last measurement (1.6 s for the 512 x 512 map this test used, whose
+    wall-clock bound, 2.5 s, was above that and failed once under load); the clock here only
+    guards against a hang, well under the whole build's time."""
     tasks, out = tmp_path / "tasks", tmp_path / "out"
     tasks.mkdir()
-    _checkerboard(tasks / "checker.map", 512)  # 131 000 boxes: seconds of reading and inflating
+    _checkerboard(tasks / "checker.map", 1024)  # 524 000 boxes: seconds of reading and inflating
     (tasks / "checker.json").write_text(json.dumps({"waypoints": [[0.5, 1.5, 0.5], [2.5, 1.5, 0.5]],
                                                     "world": {"movingai": "checker.map"}}))
     warm = tmp_path / "warm"  # the same stages on a small map first: compiling a kernel is not the task's time
@@ -529,9 +534,9 @@ def test_a_batch_task_stuck_in_reading_its_map_stops_at_the_time_limit(tmp_path)
     solve_main(["--batch", str(warm), "--out", str(tmp_path / "warm_out")])
     t0 = time.perf_counter()
     assert solve_main(["--batch", str(tasks), "--out", str(out), "--time-limit", "1"]) == 3
-    assert time.perf_counter() - t0 < 1.0 + 1.0 + 0.5
+    assert time.perf_counter() - t0 < 1.0 + 3.0
     (row,) = _log(out)
-    assert row["exit"] == 3 and "time limit 1 s reached in" in row["message"]
+    assert row["exit"] == 3 and "time limit 1 s reached in world (building it or reading its map)" in row["message"]
 
 
 def test_a_batch_never_replaces_its_task_files(tmp_path):
