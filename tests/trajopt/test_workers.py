@@ -14,7 +14,7 @@ from constraints import InfeasibleError, InputError, TimeLimitError, check_time,
 from constraints.budget import check_memory, memory_cap, set_memory_cap
 from trajopt.mission import plan_mission
 from trajopt.mission import plan as mission_plan
-from trajopt.mission.workers import resolve_workers, run_all, shutdown
+from trajopt.mission.workers import Jobs, resolve_workers, run_all, shutdown
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -113,6 +113,37 @@ def test_an_error_in_a_worker_is_raised_in_the_caller_as_itself(kind, cls):
         assert err.field == here.field and err.path == here.path and str(err) == str(here)
 
 
+def test_calls_on_the_thread_run_in_order_beside_the_caller_and_stop_at_the_first_failure():
+    import threading
+
+    seen = []
+
+    def record(k):
+        seen.append((k, threading.current_thread().name))
+        return _fails(k)
+
+    jobs = Jobs(record, 1, thread=True)
+    jobs.submit([("a",), ("b",)])
+    jobs.submit([("infeasible",), ("c",)])
+    with pytest.raises(InfeasibleError, match="D1 -> D2"):
+        jobs.results()
+    # in the order handed over, on the one thread of its own, none after the failure
+    assert [k for k, _ in seen] == ["a", "b", "infeasible"]
+    assert all(name.startswith("trajopt-flights") for _, name in seen)
+    fine = Jobs(_square, 1, thread=True)
+    fine.submit([(k,) for k in range(5)])
+    assert fine.results() == [k * k for k in range(5)] and fine.span_s >= fine.wait_s >= 0
+
+
+def test_the_callers_time_limit_stops_a_call_on_the_thread():
+    jobs = Jobs(_spin, 1, thread=True)
+    with pytest.raises(TimeLimitError) as info:
+        with time_limit(0.3):
+            jobs.submit([()])  # the call carries the caller's context: its time limit
+            jobs.results()
+    assert info.value.stage == "a long flight" and info.value.limit_s == 0.3
+
+
 def test_the_callers_time_limit_stops_a_worker():
     t0 = time.monotonic()
     with pytest.raises(TimeLimitError) as info:
@@ -157,18 +188,32 @@ def test_the_mission_on_two_workers_is_the_mission_in_one_process(delivery_world
     assert np.array_equal(one.trajectory.coeffs, two.trajectory.coeffs)
     assert np.array_equal(one.trajectory.durations, two.trajectory.durations)
     assert one.report == two.report and one.arrivals == two.arrivals
-    # the flights' wall time is what the flights took; in one process they follow the search,
-    # on two workers the legs are searched and the flights flown there (their named stages
-    # summed over the workers); the rest of the time is still accounted for
+    # the flights' wall time is what the flights took; in one process they fly on a thread
+    # beside the search, on two workers the legs are searched and the flights flown there
+    # (their named stages summed over the workers); the planning thread's own time (its stages,
+    # the search's too in one process, and other) is within the wall time
     own = {m.workers: sum(v for k, v in m.stages.items() if k in ("inflate_s", "corridor_s", "mission_check_s"))
            for m in (one, two)}
+    own[1] += one.stages["search_s"]
     for m in (one, two):
         assert 0 < m.stages["flights_s"] <= m.planning_time_s and m.stages["other_s"] >= -1e-9
         assert m.stages["search_s"] > 0
-    # (in one process the flights' span holds their band checks, a part of the mission check)
-    assert one.stages["inflate_s"] + one.stages["corridor_s"] + one.stages["search_s"] + one.stages["flights_s"] \
-        <= one.planning_time_s + 1e-9
-    assert own[2] + two.stages["other_s"] <= two.planning_time_s + 1e-9
+        assert own[m.workers] + m.stages["other_s"] <= m.planning_time_s + 1e-9
+
+
+@pytest.mark.slow
+def test_the_mission_with_its_flights_in_line_is_the_mission_with_them_on_a_thread(delivery_world, monkeypatch):
+    # in one process the flights fly on a thread beside the search (mission.plan.FLIGHTS_ON_A_THREAD);
+    # in line after it they are the same, and the stages add up to the planning time
+    threaded = plan_mission(delivery_world)
+    monkeypatch.setattr(mission_plan, "FLIGHTS_ON_A_THREAD", False)
+    in_line = plan_mission(delivery_world)
+    assert np.array_equal(threaded.trajectory.coeffs, in_line.trajectory.coeffs)
+    assert np.array_equal(threaded.trajectory.durations, in_line.trajectory.durations)
+    assert threaded.report == in_line.report and threaded.arrivals == in_line.arrivals
+    stages = in_line.stages
+    assert sum(v for k, v in stages.items() if k != "flights_s") == pytest.approx(in_line.planning_time_s, abs=1e-9)
+    assert stages["flights_s"] <= in_line.planning_time_s
 
 
 @pytest.mark.slow

@@ -75,7 +75,9 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
     has taken that long.
     workers: the legs are searched and the rest-to-rest flights planned on this many worker
     processes (:mod:`trajopt.mission.workers`; an int, or "auto" for one per CPU); 1, the
-    default, plans them in this process. The result is the same for any number of workers.
+    default, plans them in this process, the flights on one thread beside the search, each
+    as soon as its legs are searched (:data:`FLIGHTS_ON_A_THREAD`). The result is the same for
+    any number of workers, with the flights on a thread or in line.
     Raises ``search.NoPathError`` or :class:`InfeasibleError` when the mission cannot be flown,
     :class:`InputError` for bad input.
     """
@@ -108,11 +110,9 @@ def _plan_mission(world, limits, options, planner, deliveries, dt_check, method,
         flown, jobs = _on_workers(m, planner, chain, flights, firsts, dt_check, method, workers)
     else:
         runner = _Flights()
-        jobs, submitted, problems = Jobs(runner, workers), [], {}  # flight indices in the order handed over
+        jobs, submitted, problems = Jobs(runner, workers, thread=FLIGHTS_ON_A_THREAD), [], {}  # in the order handed over
 
-        def searched(k: int, pieces: list):
-            # each flight is handed over as soon as its pieces are searched
-            chain[firsts[k]:firsts[k] + len(pieces)] = pieces
+        def hand_over():  # every flight whose pieces are all searched (at first: the columns')
             ready = [f for f in range(len(flights)) if f not in submitted and all(chain[i] is not None for i in flights[f])]
             for f in ready:
                 flight = [chain[i] for i in flights[f]]
@@ -120,12 +120,31 @@ def _plan_mission(world, limits, options, planner, deliveries, dt_check, method,
                 jobs.submit([(f, m, flight, dt_check, method, _mirror_of(problems, submitted, f))])
                 submitted.append(f)
 
-        search_legs(m, planner, searched)
+        def searched(k: int, pieces: list):
+            # each flight is handed over as soon as its pieces are searched
+            chain[firsts[k]:firsts[k] + len(pieces)] = pieces
+            hand_over()
+
+        try:
+            hand_over()
+            search_legs(m, planner, searched)
+        except BaseException:  # a search's error comes first, as in a loop that searches before it flies
+            jobs.cancel()
+            raise
         # the flights were handed over in the order their pieces were searched; back to the chain's
         flown = dict(zip(submitted, jobs.results()))
         flown = [flown[f] for f in range(len(flights))]
     flights = [[chain[i] for i in fl] for fl in flights]
     return join_and_check(m, flights, flown, dt_check, t0, hover_after, jobs)
+
+
+#: in one process (workers=1) the flights are flown on one thread beside the one that searches
+#: the legs, each as soon as its legs are (:class:`~trajopt.mission.workers.Jobs`; the columns'
+#: flights before the first search): the search's compiled kernels (the A*, the field, the
+#: inflation) run without the GIL while a flight runs. The fastest of 10 plans alternating with
+#: the flights in line after the search: 0.173 -> 0.160 s (medians 0.190 -> 0.177 s). False:
+#: in line, each stage's time its own (what the stage split of the mission's summary read before)
+FLIGHTS_ON_A_THREAD = True
 
 
 class _Flights:
@@ -726,13 +745,19 @@ def _stage_times(stages: dict, trajs: list, planning_s: float, jobs):
     each flight as soon as its legs are searched, and the search's and the flights' stages
     (search, qp, toppra, time map, retime other) are summed over the workers, so they add up to
     more than the wall time; ``other_s`` is then the planning process's own time outside the
-    named stages and its waits for the workers (``jobs.wait_s``). The flights' checks of their
+    named stages and its waits for the workers (``jobs.wait_s``). In one process with the
+    flights on a thread beside the search (:data:`FLIGHTS_ON_A_THREAD`), the flights' stages
+    overlap the search's, and each stage's time is its thread's wall time, its waits for the
+    other thread's hold on the interpreter included; ``other_s`` is the planning thread's time
+    outside its named stages and its wait for the last flight. The flights' checks of their
     domains' bands are part of their reports (``segment_bands``), so of the retiming's time."""
     total = {k: sum(t.timings.get(k, 0.0) for t in trajs) for k in ("qp", "nlp", "toppra", "time_map", "retime")}
     outside = sum(stages.values())  # inflate, search, corridor, mission check
-    serial = jobs is None or jobs.workers <= 1
-    # this process's own wall time (on workers, the search ran there)
-    own = outside if serial else outside - stages.get("search_s", 0.0)
+    on_workers = jobs is not None and jobs.workers > 1
+    # in line: the stages add up to the wall time; on a thread or on workers the flights overlap the search
+    serial = not on_workers and not getattr(jobs, "thread", False)
+    # the planning thread's own wall time (on workers, the search ran there)
+    own = outside - stages.get("search_s", 0.0) if on_workers else outside
     stages["qp_s"] = total["qp"]
     if total["toppra"]:  # only where a re-solve needed toppra's timing
         stages["toppra_s"] = total["toppra"]

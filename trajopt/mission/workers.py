@@ -8,8 +8,11 @@ should that check fail: ``trajopt.mission.plan.fly_mirrored``) and joins them. (
 the planning process beside two flying workers put three busy processes on two CPUs: the
 searches took 119 ms instead of 56 and the mission 0.145-0.167 s; on the workers, 0.125 s.)
 
-Processes, not threads: a flight is mostly short numpy calls and Clarabel's solve, which hold
-the GIL. The pool is made on first use and kept for the next plan (a fresh worker costs the
+Processes, not threads, for the workers: a flight is mostly short numpy calls and PIQP's
+solve, which hold the GIL (a second thread of flights beside the first gained nothing: the
+mission 0.160 -> 0.165 s, the fastest of 10 alternating plans). In one process the flights
+fly on one thread beside the search (``Jobs(..., thread=True)``), which overlaps the search's
+compiled kernels, run without the GIL, with the flights' work. The pool is made on first use and kept for the next plan (a fresh worker costs the
 imports and the kernel cache once); on Linux the workers are forked, so they start with every
 module and compiled kernel the planning process has loaded, elsewhere they are spawned. Each
 job carries the caller's time limit and memory cap (:func:`constraints.budget.budget_state`),
@@ -20,14 +23,16 @@ same numbers wherever it runs, so the result does not depend on the number of wo
 from __future__ import annotations
 
 import atexit
+import contextvars
 import ctypes
 import heapq
 import logging
 import multiprocessing
 import os
 import sys
+import threading
 import time
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, ThreadPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
 from constraints import InputError, check_time
@@ -39,6 +44,8 @@ __all__ = ["resolve_workers", "run_all", "Jobs", "Scheduler", "shutdown", "keep_
 log = logging.getLogger(__name__)
 
 _POOL: dict = {}  # workers -> the ProcessPoolExecutor kept for the next plan
+_THREAD: list = []  # the one ThreadPoolExecutor of Jobs(..., thread=True), made on first use
+_THREAD_LOCK = threading.Lock()
 
 
 def resolve_workers(workers) -> int:
@@ -103,6 +110,13 @@ def keep_freed_memory() -> bool:
     return bool(mallopt(_M_MMAP_THRESHOLD, KEEP_BLOCK_BYTES)) and bool(mallopt(_M_TRIM_THRESHOLD, KEEP_FREED_BYTES))
 
 
+def _thread():
+    with _THREAD_LOCK:
+        if not _THREAD:
+            _THREAD.append(ThreadPoolExecutor(max_workers=1, thread_name_prefix="trajopt-flights"))
+        return _THREAD[0]
+
+
 def shutdown():
     """Stop the worker processes (they are made again on the next parallel plan)."""
     while _POOL:
@@ -143,35 +157,56 @@ class Jobs:
     """Calls of one function, started as they are handed over and collected in order.
 
     On one worker nothing runs until :meth:`results` (which then runs the calls in order, as a
-    loop would: the mission's flights on one worker; on more it uses :class:`Scheduler`); on
-    more, :meth:`submit` starts each call on the pool at once, so the caller can go on
-    (:func:`run_all`). ``span_s`` is the wall time from the first call's start to the last
-    result, ``wait_s`` the part of it :meth:`results` waited."""
+    loop would), unless ``thread``: then :meth:`submit` starts each call at once on one thread
+    of this process (the same thread for every plan, made on first use), which runs them in the
+    order handed over while the caller goes on (the mission's flights while its legs are
+    searched; see :func:`trajopt.mission.plan.plan_mission`), each in a copy of the caller's
+    context (its time limit); once a call fails, the calls after it are not started. On more
+    workers :meth:`submit` starts each call on the pool at once (:func:`run_all`).
+    ``span_s`` is the wall time from the first call's start to the last result, ``wait_s``
+    the part of it :meth:`results` waited."""
 
-    def __init__(self, fn, workers: int = 1):
+    def __init__(self, fn, workers: int = 1, thread: bool = False):
         self.fn, self.workers = fn, workers
+        self.thread = thread and workers <= 1
         self.jobs: list = []
         self.futures: list = []
         self.state = budget_state()
         self.t_first = None
         self.span_s = self.wait_s = 0.0
+        self._failed = False
 
     def submit(self, batch: list, cost=None):
         """Hand over a batch of argument tuples; cost: a number per call, the larger started
         first (the pool takes calls in order, so the longest flights do not start last)."""
-        if self.t_first is None and self.workers > 1:  # on one worker the calls start in results()
+        if self.t_first is None and (self.workers > 1 or self.thread):  # else the calls start in results()
             self.t_first = time.perf_counter()
         order = sorted(range(len(batch)), key=lambda i: -cost[i]) if cost is not None else range(len(batch))
         base = len(self.jobs)
         self.jobs.extend(batch)
         self.futures.extend([None] * len(batch))
-        if self.workers > 1:
+        if self.thread:
+            executor = _thread()
+            for i in order:
+                self.futures[base + i] = executor.submit(contextvars.copy_context().run, self._here, batch[i])
+        elif self.workers > 1:
             pool = _pool(self.workers)
             for i in order:
                 self.futures[base + i] = pool.submit(_call, self.fn, batch[i], self.state)
 
+    def _here(self, args):
+        # on the thread: what a loop would do, which stops at the first failure
+        if self._failed:
+            return "skipped", None
+        try:
+            return "ok", self.fn(*args)
+        except BaseException:
+            self._failed = True
+            raise
+
     def cancel(self):
         """Cancel the calls not yet started (after an error of the caller's own)."""
+        self._failed = True
         for f in self.futures:
             if f is not None:
                 f.cancel()
@@ -183,7 +218,9 @@ class Jobs:
         if self.t_first is None:
             self.t_first = t0
         try:
-            if self.workers <= 1:
+            if self.thread:
+                out = [f.result() for f in self.futures]  # the first failure in order raises
+            elif self.workers <= 1:
                 out = [("ok", self.fn(*args)) for args in self.jobs]
             else:
                 out = [f.result() for f in self.futures]
