@@ -448,3 +448,85 @@ def test_the_objectives_block_diagonal_is_the_kronecker_product(n):
     assert got.shape == want.shape
     assert np.array_equal(got.indptr, want.indptr) and np.array_equal(got.indices, want.indices)
     assert np.array_equal(got.data, want.data)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_the_compiled_csc_is_scipys_from_the_same_entries(seed):
+    # duplicates summed, explicit zeros kept, empty columns and rows, entries in any order
+    from trajopt.optim.qp import _csc
+
+    rng = np.random.default_rng(seed)
+    shape = (int(rng.integers(1, 40)), int(rng.integers(1, 60)))
+    m = int(rng.integers(0, 400))
+    r, c = rng.integers(0, shape[0], m), rng.integers(0, shape[1], m)
+    v = np.where(rng.random(m) < 0.1, 0.0, rng.normal(size=m))
+    got = _csc(r, c, v, shape)
+    want = sp.csc_matrix((v, (r, c)), shape=shape)
+    assert got.shape == want.shape and got.has_sorted_indices
+    assert np.array_equal(got.indptr, want.indptr) and np.array_equal(got.indices, want.indices)
+    # a duplicate's sum in scipy's order: the same up to rounding where three or more meet
+    assert np.allclose(got.data, want.data, rtol=1e-15, atol=1e-15)
+    if len(set(zip(r.tolist(), c.tolist()))) == m:
+        assert np.array_equal(got.data, want.data)
+    # each entry once: bit for bit
+    keys = np.unique(r * shape[1] + c, return_index=True)[1]
+    once = _csc(r[keys], c[keys], v[keys], shape)
+    assert np.array_equal(once.data, sp.csc_matrix((v[keys], (r[keys], c[keys])), shape=shape).data)
+
+
+def _not_implied_by_numpy(R, lo, hi, piece, w, known):
+    keep = np.ones(len(R), bool)
+    at = np.flatnonzero(known[piece] | known[piece + 1])
+    if len(at) == 0:
+        return keep
+    R, lo, hi, piece = R[at], lo[at], hi[at], piece[at]
+    nnz = np.count_nonzero(R.reshape(len(R), -1), axis=1)
+    c0 = R[:, :, 0]
+    first = (nnz == 1) & (np.count_nonzero(c0, axis=1) == 1) & known[piece]
+    last = (nnz == NC) & np.any((c0 != 0) & np.all(R == R[:, :, :1], axis=2), axis=1) & known[piece + 1]
+
+    def holds(value):
+        return (value <= hi + 1e-12 * np.maximum(1.0, np.abs(hi))) & (value >= lo - 1e-12 * np.maximum(1.0, np.abs(lo)))
+
+    first &= holds(np.einsum("ma,ma->m", c0, w[piece]))
+    last &= holds(np.einsum("ma,ma->m", c0, w[piece + 1]))
+    keep[at] = ~(first | last)
+    return keep
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_compiled_implied_rows_are_the_numpy_ones(seed):
+    # rows on p(0) alone, on p(1) alone (one axis's weights all equal), dense rows and near
+    # misses, against knots fixed or free, with sides that hold, fail, touch or are infinite
+    from trajopt.optim.qp import _not_implied
+
+    rng = np.random.default_rng(seed)
+    N, m = int(rng.integers(1, 12)), 300
+    w = rng.normal(0.0, 30.0, (N + 1, 3))
+    known = rng.random(N + 1) < 0.6
+    piece = rng.integers(0, N, m)
+    R = np.zeros((m, 3, NC))
+    kind = rng.integers(0, 5, m)
+    axis = rng.integers(0, 3, m)
+    weight = rng.choice([1.0, -1.0, 0.5, 2.0], m)
+    for i in range(m):
+        if kind[i] == 0:
+            R[i, axis[i], 0] = weight[i]
+        elif kind[i] == 1:
+            R[i, axis[i], :] = weight[i]
+        elif kind[i] == 2:
+            R[i] = rng.normal(size=(3, NC))
+        elif kind[i] == 3:  # one weight off
+            R[i, axis[i], :] = weight[i]
+            R[i, axis[i], int(rng.integers(1, NC))] *= 1.0 + 1e-9
+        else:  # two axes at p(0)
+            R[i, axis[i], 0] = weight[i]
+            R[i, (axis[i] + 1) % 3, 0] = 1.0
+    at = np.where(kind == 1, piece + 1, piece)
+    value = weight * w[at, axis]
+    shift = rng.choice([-1.0, 0.0, 1e-13, 1.0, np.inf], (m, 2))
+    lo, hi = value - np.abs(np.minimum(shift[:, 0], 1.0)) * np.sign(rng.normal(size=m)), value + shift[:, 1]
+    lo[rng.random(m) < 0.2] = -np.inf
+    got = _not_implied(R, lo, hi, piece, w, known)
+    assert np.array_equal(got, _not_implied_by_numpy(R, lo, hi, piece, w, known))
+    assert 0 < (~got).sum() < m  # both kinds occur

@@ -57,7 +57,59 @@ def _equality_rows(w, T, fixed, start, end):
     b = np.zeros(n_rows)
     _equality_kernel()(T, is_fixed, np.ascontiguousarray(w, float), np.ascontiguousarray(np.asarray(start, float)[:4]),
                        np.ascontiguousarray(np.asarray(end, float)[:4]), r, c, v, b)
-    return sp.csc_matrix((v, (r, c)), shape=(n_rows, N * 3 * NC)), b
+    return _csc(r, c, v, (n_rows, N * 3 * NC)), b
+
+
+def _csc(r, c, v, shape) -> sp.csc_matrix:
+    """The (shape) CSC matrix of the entries (r, c, v) (M,): scipy's ``csc_matrix((v, (r, c)))``
+    (rows ascending within a column, duplicates summed), its arrays made by one compiled pass
+    (:func:`_column_entries`) instead of scipy's COO matrix, conversion and checks."""
+    # 32-bit indices where they fit, as scipy would make them (it reads 64-bit ones' contents first)
+    index = np.int32 if max(len(r), *shape) < 2**31 else np.int64
+    indptr = np.empty(shape[1] + 1, index)
+    indices, data = np.empty(len(r), index), np.empty(len(r))
+    nnz = _column_kernel()(np.ascontiguousarray(r, np.int64), np.ascontiguousarray(c, np.int64),
+                           np.ascontiguousarray(v, float), indptr, indices, data)
+    return sp.csc_matrix((data[:nnz], indices[:nnz], indptr), shape=shape)
+
+
+def _column_entries(r, c, v, indptr, indices, data) -> int:
+    """CSC arrays (indptr (n + 1,), indices, data) of the entries (r, c, v): column by column,
+    rows ascending within a column (entries of one column kept in their order, then sorted by
+    insertion: a column holds a few), entries at one place summed; returns the count kept
+    (compiled by numba on first use)."""
+    n = len(indptr) - 1
+    for j in range(n + 1):
+        indptr[j] = 0
+    for k in range(len(c)):
+        indptr[c[k] + 1] += 1
+    for j in range(n):
+        indptr[j + 1] += indptr[j]
+    fill = indptr[:-1].copy()
+    for k in range(len(c)):
+        q = fill[c[k]]
+        indices[q], data[q] = r[k], v[k]
+        fill[c[k]] += 1
+    out = 0
+    for j in range(n):
+        a, e = indptr[j], indptr[j + 1]
+        for q in range(a + 1, e):  # insertion sort by row, stable
+            row, val = indices[q], data[q]
+            p = q - 1
+            while p >= a and indices[p] > row:
+                indices[p + 1], data[p + 1] = indices[p], data[p]
+                p -= 1
+            indices[p + 1], data[p + 1] = row, val
+        start = out
+        for q in range(a, e):
+            if out > start and indices[out - 1] == indices[q]:
+                data[out - 1] += data[q]
+            else:
+                indices[out], data[out] = indices[q], data[q]
+                out += 1
+        indptr[j] = start
+    indptr[n] = out
+    return out
 
 
 def _equality_entries(T, is_fixed, w, start, end, r, c, v, b):
@@ -133,6 +185,7 @@ def _equality_entries(T, is_fixed, w, start, end, r, c, v, b):
 
 
 _equality_kernel = lazy_kernel(_equality_entries)
+_column_kernel = lazy_kernel(_column_entries)
 
 
 def qp_matrices(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, climb_exempt=(),
@@ -292,9 +345,7 @@ def _sparse_rows(R, own, nx):
     flat = R.reshape(-1)
     at = np.flatnonzero(flat != 0)  # row by row, columns ascending: (axis, coefficient) of the row's piece
     r, col = np.divmod(at, 3 * NC)
-    indptr = np.zeros(len(R) + 1, np.int64)
-    np.cumsum(np.bincount(r, minlength=len(R)), out=indptr[1:])
-    return sp.csr_matrix((flat[at], own[r] * (3 * NC) + col, indptr), shape=(len(R), nx)).tocsc()
+    return _csc(r, own[r] * (3 * NC) + col, flat[at], (len(R), nx))
 
 
 def _block_diagonal(scale, G) -> sp.csc_matrix:
@@ -303,11 +354,12 @@ def _block_diagonal(scale, G) -> sp.csc_matrix:
     rows, counts, values = _block_pattern(G.tobytes(), G.shape[0])
     nb, nc = len(scale), G.shape[0]
     nnz = len(rows)
-    indptr = np.empty(nb * nc + 1, np.int64)
+    index = np.int32 if nb * max(nnz, nc) < 2**31 else np.int64  # scipy's choice, without its reading them
+    indptr = np.empty(nb * nc + 1, index)
     indptr[0] = 0
     # each block's column pointers, offset by the blocks before it (np.cumsum of the tiled counts)
     indptr[1:] = (np.arange(nb)[:, None] * nnz + np.cumsum(counts)[None, :]).ravel()
-    indices = (np.arange(nb)[:, None] * nc + rows[None, :]).ravel()
+    indices = (np.arange(nb)[:, None] * nc + rows[None, :]).ravel().astype(index, copy=False)
     data = (scale[:, None] * values[None, :]).ravel()
     return sp.csc_matrix((data, indices, indptr), shape=(nb * nc, nb * nc))
 
@@ -329,24 +381,57 @@ def _not_implied(R, lo, hi, piece, w, known):
     on a piece's first control point alone (p(0)) or on its last alone (p(1): equal weights on
     all coefficients of one axis) is implied by the equalities when that knot is fixed (known
     (N + 1,) bool, at w (N + 1, 3)) and holds there; leaving those out shrinks the KKT system
-    by a fifth on corridor QPs."""
-    keep = np.ones(len(R), bool)
-    at = np.flatnonzero(known[piece] | known[piece + 1])  # only rows next to a fixed knot can be implied
-    if len(at) == 0:
-        return keep
-    R, lo, hi, piece = R[at], lo[at], hi[at], piece[at]
-    nnz = np.count_nonzero(R.reshape(len(R), -1), axis=1)
-    c0 = R[:, :, 0]
-    first = (nnz == 1) & (np.count_nonzero(c0, axis=1) == 1) & known[piece]
-    last = (nnz == NC) & np.any((c0 != 0) & np.all(R == R[:, :, :1], axis=2), axis=1) & known[piece + 1]
-
-    def holds(value):  # an infinite side holds (its tolerance is infinite too)
-        return (value <= hi + 1e-12 * np.maximum(1.0, np.abs(hi))) & (value >= lo - 1e-12 * np.maximum(1.0, np.abs(lo)))
-
-    first &= holds(np.einsum("ma,ma->m", c0, w[piece]))
-    last &= holds(np.einsum("ma,ma->m", c0, w[piece + 1]))
-    keep[at] = ~(first | last)
+    by a fifth on corridor QPs. One compiled pass over the rows (:func:`_implied_pass`)."""
+    keep = np.empty(len(R), np.bool_)
+    _implied_kernel()(np.ascontiguousarray(R, float), np.ascontiguousarray(lo, float), np.ascontiguousarray(hi, float),
+                      np.ascontiguousarray(piece, np.int64), np.ascontiguousarray(w, float),
+                      np.ascontiguousarray(known, np.bool_), keep)
     return keep
+
+
+def _implied_pass(R, lo, hi, piece, w, known, keep):
+    """keep[i] = False where row i of :func:`_not_implied` is implied (compiled by numba on
+    first use). Such a row has one nonzero weight at p(0), or the same weight on all of one
+    axis's coefficients: its value at the knot is that weight times one coordinate, exact."""
+    m, nc = R.shape[0], R.shape[2]
+    for i in range(m):
+        keep[i] = True
+        p = piece[i]
+        if not (known[p] or known[p + 1]):
+            continue
+        nnz = 0
+        for a in range(3):
+            for k in range(nc):
+                if R[i, a, k] != 0.0:
+                    nnz += 1
+        at = -1  # the knot the row bounds alone: p (its first control point) or p + 1 (its last)
+        if nnz == 1 and known[p]:
+            n0 = 0
+            for a in range(3):
+                if R[i, a, 0] != 0.0:
+                    n0 += 1
+            if n0 == 1:
+                at = p
+        elif nnz == nc and known[p + 1]:
+            for a in range(3):
+                if R[i, a, 0] != 0.0:
+                    same = True
+                    for k in range(1, nc):
+                        if R[i, a, k] != R[i, a, 0]:
+                            same = False
+                    if same:
+                        at = p + 1
+        if at < 0:
+            continue
+        value = 0.0
+        for a in range(3):
+            value += R[i, a, 0] * w[at, a]
+        # an infinite side holds (its tolerance is infinite too)
+        if value <= hi[i] + 1e-12 * max(1.0, abs(hi[i])) and value >= lo[i] - 1e-12 * max(1.0, abs(lo[i])):
+            keep[i] = False
+
+
+_implied_kernel = lazy_kernel(_implied_pass)
 
 
 def to_trajectory(x, durations, waypoints, method: Method, solver: str = "") -> Trajectory:
