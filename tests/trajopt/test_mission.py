@@ -379,6 +379,14 @@ def test_render_delivery_writes_the_results(tmp_path):
     assert "paper (hybrid, Table 5)" in text and "planning time" in short
     doc = json.loads((tmp_path / "out" / "trajectory.json").read_text())
     assert doc["mission"]["planning_time_cold_s"] > 0 and doc["planning_time_s"] > 0
+    # the stage split of a plan with the flights in line adds up to its planning time
+    in_line = doc["mission"]["in_line"]
+    assert sum(v for k, v in in_line["stages_s"].items() if k != "flights_s") == pytest.approx(in_line["plan_mission_s"])
+    assert in_line["plan_mission_s"] <= in_line["planning_time_s"]
+    assert "with the flights in line after the search" in text and "on a thread beside the search" in text
+    from trajopt.mission import plan as mission_plan
+
+    assert mission_plan.FLIGHTS_ON_A_THREAD  # put back
 
 
 def test_the_mission_flies_a_sampling_planners_legs(delivery_world):

@@ -118,6 +118,20 @@ def _parallel_plan(t_in):
     return min(runs, key=lambda x: x.planning_time_s), float(statistics.median(r.planning_time_s for r in runs))
 
 
+def _in_line_plan(t_in):
+    """The fastest of WARM_RUNS plans with the flights in line after the search, not on a
+    thread beside it (``trajopt.mission.plan.FLIGHTS_ON_A_THREAD``): what the thread saves,
+    and a stage split that adds up to the planning time."""
+    from ..mission import plan as mission_plan
+
+    before = mission_plan.FLIGHTS_ON_A_THREAD
+    mission_plan.FLIGHTS_ON_A_THREAD = False
+    try:
+        return min((solve(t_in) for _ in range(WARM_RUNS)), key=lambda x: x.planning_time_s)
+    finally:
+        mission_plan.FLIGHTS_ON_A_THREAD = before
+
+
 def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) -> tuple[list[Path], str]:
     """Plan the mission of ``task``, write trajectory.json / .csv, the figures and summary.md
     into out; return the paths and the short table printed to the terminal. cold: also time
@@ -133,6 +147,7 @@ def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) 
     # warm: the fastest of WARM_RUNS more plans (a shared machine's noise is +-30 % on one run;
     # they are the same plan, so any one's output is the output)
     sol = min((solve(t_in) for _ in range(WARM_RUNS)), key=lambda x: x.planning_time_s)
+    in_line = _in_line_plan(t_in)
     parallel = _parallel_plan(t_in)
     kept_s = _kept_memory_plan(task) if cold else None
     add_reference(sol.mission)  # toppra's bound on the same curves: the yardstick, not part of the plan
@@ -142,6 +157,8 @@ def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) 
     doc["mission"]["planning_time_cold_s"] = cold_s
     if kept_s is not None:
         doc["mission"]["planning_time_freed_memory_kept_s"] = kept_s
+    doc["mission"]["in_line"] = {"planning_time_s": in_line.planning_time_s, "stages_s": in_line.mission.stages,
+                                 "plan_mission_s": in_line.mission.planning_time_s}
     if parallel is not None:
         fastest, median_s = parallel
         doc["mission"]["parallel"] = {"workers": fastest.mission.workers, "planning_time_s": fastest.planning_time_s,
@@ -161,6 +178,27 @@ def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) 
     text, short = summary_markdown(doc, task, out, cold_s, command_s, command)
     (out / "summary.md").write_text(text)
     return written + [out / "summary.md"], short
+
+
+def _stage_lines(mi) -> list:
+    """Where the warm plan's time goes: in line (the stages add up to its planning time), and
+    as planned, with the flights on a thread beside the search (the stages overlap)."""
+    def split(stages):
+        return ", ".join(f"{k[:-2].replace('_', ' ')} {v:.3f}" for k, v in stages.items() if k != "flights_s")
+
+    lines = []
+    if mi.get("in_line"):
+        il = mi["in_line"]
+        lines += [f"Where the warm plan's time goes in one process, with the flights in line after the search "
+                  f"(`trajopt.mission.plan.FLIGHTS_ON_A_THREAD = False`; the fastest of {WARM_RUNS}: "
+                  f"{il['planning_time_s']:.3f} s; the stages add up to `plan_mission`'s own {il['plan_mission_s']:.3f} s, "
+                  "the task's reading and checks aside) (s): {split(il['stages_s'])} (the flights: "
+                  f"qp, time map, retime other and their part of other, {il['stages_s']['flights_s']:.3f}).", ""]
+    lines.append("As planned, the flights on a thread beside the search, each as soon as its legs are (the search's "
+                 "compiled kernels run without Python's lock, so a flight runs meanwhile; each stage is its thread's "
+                 "wall time, its waits for the other thread included, so they overlap) (s): " + split(mi["stages_s"])
+                 + f" (the flights from the first one handed over to the last one's end, {mi['stages_s']['flights_s']:.3f}).")
+    return lines
 
 
 def _parts_table(doc, cold_s, command_s, command) -> tuple[list, list]:
@@ -277,8 +315,10 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
         "",
         "## Planning time",
         "",
-        f"- warm (the fastest of {WARM_RUNS} plans after the first in the same process): **{doc['planning_time_s']:.3f} s** "
-        "(target 0.10 s; the paper: 1.409 s in MATLAB)",
+        f"- warm (the fastest of {WARM_RUNS} plans after the first in the same process, the flights on a thread beside "
+        f"the search): **{doc['planning_time_s']:.3f} s** (target 0.10 s; the paper: 1.409 s in MATLAB)",
+        *([f"- the same with the flights in line after the search (no second thread): "
+           f"{mi['in_line']['planning_time_s']:.3f} s"] if mi.get("in_line") else []),
         *([f"- warm in one process with freed memory kept for the next flight (`trajopt.mission.workers.keep_freed_memory()`, "
            f"what the workers and `trajopt solve` do in their own processes; the library leaves a caller's allocator "
            f"alone; the fastest of {WARM_RUNS} in a fresh process): "
@@ -296,9 +336,7 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
         f"- the cold command `{command}`: {command_s:.2f} s wall (the fastest of {WARM_RUNS} fresh processes; "
         "target 2.0 s)" if command else "",
         "",
-        "Where the warm plan's time goes in one process (s): "
-        + ", ".join(f"{k[:-2].replace('_', ' ')} {v:.3f}" for k, v in mi["stages_s"].items() if k != "flights_s")
-        + f" (the flights: qp, time map, retime other and their part of other, {mi['stages_s']['flights_s']:.3f}).",
+        *_stage_lines(mi),
         "",
         "## The paper's metrics",
         "",
