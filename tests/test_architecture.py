@@ -238,6 +238,17 @@ def test_the_command_line_starts_without_the_evaluations_libraries():
 
 
 
+def test_the_default_qp_loads_no_other_backend():
+    # PIQP is called directly: qpsolvers, which imports every backend it knows (0.17-0.19 s of
+    # the cold command), is loaded only where a backend goes through it
+    code = ("import sys\nfrom trajopt.optim.qp import qp\n"
+            "traj, res = qp([[0, 0, 1], [5, 0, 1], [5, 5, 2]], [2.0, 2.0])\n"
+            "print(res.solver, sorted(m for m in ['qpsolvers', 'clarabel', 'osqp', 'scs', 'highspy', 'cvxpy'] "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert out.stdout.split(None, 1) == ["piqp", "[]\n"]
+
+
 def test_no_module_defines_a_name_twice():
     # a second top-level def of a name silently replaces the first: a compiled kernel's Python
     # body once took its wrapper's name, and the corridors ran the uncompiled loop (16 -> 29 ms)

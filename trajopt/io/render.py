@@ -20,6 +20,7 @@ from constraints.kinematics import JUDGING_SPEED
 from .. import worlds
 from ..metrics import STOP_RADIUS_M
 from ..mission import PAPER_HYBRID, add_reference
+from ..mission import plan as mission_plan
 from ..mission.workers import resolve_workers, shutdown
 from . import html, plotting
 from .browser import screenshot
@@ -122,8 +123,6 @@ def _in_line_plan(t_in):
     """The fastest of WARM_RUNS plans with the flights in line after the search, not on a
     thread beside it (``trajopt.mission.plan.FLIGHTS_ON_A_THREAD``): what the thread saves,
     and a stage split that adds up to the planning time."""
-    from ..mission import plan as mission_plan
-
     before = mission_plan.FLIGHTS_ON_A_THREAD
     mission_plan.FLIGHTS_ON_A_THREAD = False
     try:

@@ -10,6 +10,7 @@ problem in cvxpy.
 
 from __future__ import annotations
 
+import importlib.util
 import logging
 import math
 import re
@@ -477,11 +478,9 @@ def _attempts(name: str, given: dict, named: bool):
     short must not cost the plan its QP); under a time limit only those that take the time
     left as their own limit (:data:`TIME_LIMIT_OPTION`: PIQP has none, so Clarabel solves
     then, with the caller's options)."""
-    import qpsolvers
-
     backends = [name]
     if not named:
-        backends += [b for b in PREFERRED_SOLVERS if b != name and b in qpsolvers.available_solvers]
+        backends += [b for b in PREFERRED_SOLVERS if b != name and _installed(b)]
         if time_left() is not None:  # under a time limit, only backends that can be stopped by it
             backends = [b for b in backends if b in TIME_LIMIT_OPTION] or backends
     seen = []
@@ -665,13 +664,26 @@ DEFAULT_SOLVER = PREFERRED_SOLVERS[0]
 FAST_OPTIONS = {"piqp": {"kkt_solver": "sparse_multistage"}, "clarabel": {"iterative_refinement_enable": False}}
 
 
+#: the package each preferred backend comes in (qpsolvers' names)
+_BACKEND_PACKAGES = {"piqp": "piqp", "clarabel": "clarabel"}
+
+
+@lru_cache(maxsize=None)
+def _installed(name: str) -> bool:
+    """Whether a preferred backend's package is installed: found, not imported (qpsolvers'
+    own list imports every backend it knows: 0.17-0.19 s of the cold command beside the
+    libraries it shares with it, where the default path calls PIQP directly). A backend found
+    but failing to import fails its solve, a status."""
+    return importlib.util.find_spec(_BACKEND_PACKAGES.get(name, name)) is not None
+
+
 def default_solver() -> str:
+    for name in PREFERRED_SOLVERS:
+        if _installed(name):
+            return name
     import qpsolvers
 
     available = qpsolvers.available_solvers
-    for name in PREFERRED_SOLVERS:
-        if name in available:
-            return name
     if not available:
         raise RuntimeError("qp: no QP solver is installed (pip install piqp, clarabel or osqp)")  # an installation fault
     return available[0]
