@@ -142,8 +142,9 @@ def _plan_mission(world, limits, options, planner, deliveries, dt_check, method,
 #: the legs, each as soon as its legs are (:class:`~trajopt.mission.workers.Jobs`; the columns'
 #: flights before the first search): the search's compiled kernels (the A*, the field, the
 #: inflation) run without the GIL while a flight runs. The fastest of 10 plans alternating with
-#: the flights in line after the search: 0.173 -> 0.160 s (medians 0.190 -> 0.177 s). False:
-#: in line, each stage's time its own (what the stage split of the mission's summary read before)
+#: the flights in line after the search: 0.173 -> 0.160 s (medians 0.190 -> 0.177 s); a plan's
+#: CPU time about 5 % more (the lock's hand-overs), so with the second CPU busy elsewhere no
+#: gain (docs/mission.md). False: in line, each stage's time its own (the summary's stage split)
 FLIGHTS_ON_A_THREAD = True
 
 
