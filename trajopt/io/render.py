@@ -191,7 +191,7 @@ def _stage_lines(mi) -> list:
         lines += [f"Where the warm plan's time goes in one process, with the flights in line after the search "
                   f"(`trajopt.mission.plan.FLIGHTS_ON_A_THREAD = False`; the fastest of {WARM_RUNS}: "
                   f"{il['planning_time_s']:.3f} s; the stages add up to `plan_mission`'s own {il['plan_mission_s']:.3f} s, "
-                  "the task's reading and checks aside) (s): {split(il['stages_s'])} (the flights: "
+                  f"the task's reading and checks aside) (s): {split(il['stages_s'])} (the flights: "
                   f"qp, time map, retime other and their part of other, {il['stages_s']['flights_s']:.3f}).", ""]
     lines.append("As planned, the flights on a thread beside the search, each as soon as its legs are (the search's "
                  "compiled kernels run without Python's lock, so a flight runs meanwhile; each stage is its thread's "
