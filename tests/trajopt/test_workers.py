@@ -12,7 +12,7 @@ import pytest
 
 from constraints import InfeasibleError, InputError, TimeLimitError, check_time, time_limit
 from constraints.budget import check_memory, memory_cap, set_memory_cap
-from trajopt.mission import plan_mission
+from trajopt.mission import MissionOptions, plan_mission
 from trajopt.mission import plan as mission_plan
 from trajopt.mission.workers import Jobs, resolve_workers, run_all, shutdown
 
@@ -133,6 +133,27 @@ def test_calls_on_the_thread_run_in_order_beside_the_caller_and_stop_at_the_firs
     fine = Jobs(_square, 1, thread=True)
     fine.submit([(k,) for k in range(5)])
     assert fine.results() == [k * k for k in range(5)] and fine.span_s >= fine.wait_s >= 0
+
+
+def test_on_one_cpu_the_missions_flights_fly_in_line(delivery_world, monkeypatch):
+    # a second thread on one CPU only adds the lock's hand-overs
+    import threading
+
+    names = set()
+    fly = mission_plan.fly
+
+    def spy(*args):
+        names.add(threading.current_thread().name)
+        return fly(*args)
+
+    monkeypatch.setattr(mission_plan, "fly", spy)
+    monkeypatch.setattr(mission_plan, "resolve_workers", lambda w: 1 if w == "auto" else w)
+    plan_mission(delivery_world, options=MissionOptions(route=("D1",)))
+    assert names == {threading.main_thread().name}
+    monkeypatch.setattr(mission_plan, "resolve_workers", lambda w: 2 if w == "auto" else w)
+    names.clear()
+    plan_mission(delivery_world, options=MissionOptions(route=("D1",)))
+    assert len(names) == 1 and next(iter(names)).startswith("trajopt-flights")
 
 
 def test_the_callers_time_limit_stops_a_call_on_the_thread():

@@ -110,7 +110,9 @@ def _plan_mission(world, limits, options, planner, deliveries, dt_check, method,
         flown, jobs = _on_workers(m, planner, chain, flights, firsts, dt_check, method, workers)
     else:
         runner = _Flights()
-        jobs, submitted, problems = Jobs(runner, workers, thread=FLIGHTS_ON_A_THREAD), [], {}  # in the order handed over
+        # on one CPU a second thread only adds the lock's hand-overs
+        thread = FLIGHTS_ON_A_THREAD and resolve_workers("auto") > 1
+        jobs, submitted, problems = Jobs(runner, workers, thread=thread), [], {}  # in the order handed over
 
         def hand_over():  # every flight whose pieces are all searched (at first: the columns')
             ready = [f for f in range(len(flights)) if f not in submitted and all(chain[i] is not None for i in flights[f])]
@@ -144,7 +146,8 @@ def _plan_mission(world, limits, options, planner, deliveries, dt_check, method,
 #: inflation) run without the GIL while a flight runs. The fastest of 10 plans alternating with
 #: the flights in line after the search: 0.173 -> 0.160 s (medians 0.190 -> 0.177 s); a plan's
 #: CPU time about 5 % more (the lock's hand-overs), so with the second CPU busy elsewhere no
-#: gain (docs/mission.md). False: in line, each stage's time its own (the summary's stage split)
+#: gain (docs/mission.md); where this process may run on one CPU only, in line. False: in line,
+#: each stage's time its own (the summary's stage split)
 FLIGHTS_ON_A_THREAD = True
 
 
