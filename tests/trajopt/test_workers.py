@@ -156,6 +156,26 @@ def test_on_one_cpu_the_missions_flights_fly_in_line(delivery_world, monkeypatch
     assert len(names) == 1 and next(iter(names)).startswith("trajopt-flights")
 
 
+@pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="fork: POSIX only")
+def test_a_forked_child_makes_its_own_thread():
+    # the parent's thread does not exist in a child forked after it ran: the child's calls must
+    # not queue on the inherited executor (they would never run)
+    import multiprocessing
+
+    first = Jobs(_square, 1, thread=True)
+    first.submit([(3,)])
+    assert first.results() == [9]
+    ctx = multiprocessing.get_context("fork")
+    with ctx.Pool(1) as pool:
+        assert pool.apply_async(_on_the_thread, (4,)).get(timeout=30) == 16
+
+
+def _on_the_thread(x):
+    jobs = Jobs(_square, 1, thread=True)
+    jobs.submit([(x,)])
+    return jobs.results()[0]
+
+
 def test_the_callers_time_limit_stops_a_call_on_the_thread():
     jobs = Jobs(_spin, 1, thread=True)
     with pytest.raises(TimeLimitError) as info:

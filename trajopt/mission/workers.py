@@ -117,6 +117,18 @@ def _thread():
         return _THREAD[0]
 
 
+def _forget_thread_in_child():
+    # a forked child has none of the parent's threads: an executor it inherited would queue
+    # calls that never run; it makes its own (and its own lock, which the parent may have held)
+    global _THREAD_LOCK
+    _THREAD.clear()
+    _THREAD_LOCK = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_thread_in_child)
+
+
 def shutdown():
     """Stop the worker processes (they are made again on the next parallel plan)."""
     while _POOL:
