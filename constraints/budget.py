@@ -20,7 +20,7 @@ import time
 
 from .errors import InfeasibleError, InputError
 
-__all__ = ["TimeLimitError", "time_limit", "check_time", "current_stage", "check_memory", "memory_cap",
+__all__ = ["TimeLimitError", "time_limit", "check_time", "current_stage", "stage_of", "check_memory", "memory_cap",
            "set_memory_cap", "DEFAULT_MEMORY_CAP", "GIB", "CAPS", "time_left", "check_count", "budget_state",
            "within_budget"]
 
@@ -140,6 +140,12 @@ def check_count(name: str, value: int, cap: str):
 def current_stage() -> str:
     """The stage the last :func:`check_time` named."""
     return _stage.get()
+
+
+def stage_of(context: contextvars.Context) -> str:
+    """The stage the last :func:`check_time` named in ``context`` (a call running in a copy of
+    the caller's context on another thread)."""
+    return context.get(_stage, "planning")
 
 
 def budget_state() -> tuple:

@@ -472,6 +472,10 @@ def test_the_compiled_csc_is_scipys_from_the_same_entries(seed):
     keys = np.unique(r * shape[1] + c, return_index=True)[1]
     once = _csc(r[keys], c[keys], v[keys], shape)
     assert np.array_equal(once.data, sp.csc_matrix((v[keys], (r[keys], c[keys])), shape=shape).data)
+    # an entry outside the matrix is refused, as scipy refuses it
+    for bad_r, bad_c in ((shape[0], 0), (0, shape[1]), (-1, 0)):
+        with pytest.raises(ValueError):
+            _csc(np.append(r, bad_r), np.append(c, bad_c), np.append(v, 1.0), shape)
 
 
 def _not_implied_by_numpy(R, lo, hi, piece, w, known):

@@ -383,8 +383,10 @@ def test_render_delivery_writes_the_results(tmp_path):
     in_line = doc["mission"]["in_line"]
     assert sum(v for k, v in in_line["stages_s"].items() if k != "flights_s") == pytest.approx(in_line["plan_mission_s"])
     assert in_line["plan_mission_s"] <= in_line["planning_time_s"]
-    assert "with the flights in line after the search" in text and "on a thread beside the search" in text
-    assert text.count("(s): inflate 0.") == 2 and "{" not in text  # both stage splits written out
+    threaded = doc["mission"]["flights_on_a_thread"]
+    assert "with the flights in line after the search" in text
+    assert ("on a thread beside the search" in text) == threaded
+    assert text.count("(s): inflate 0.") == 1 + threaded and "{" not in text  # the stage splits written out
     from trajopt.mission import plan as mission_plan
 
     assert mission_plan.FLIGHTS_ON_A_THREAD  # put back

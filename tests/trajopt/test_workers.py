@@ -14,7 +14,7 @@ from constraints import InfeasibleError, InputError, TimeLimitError, check_time,
 from constraints.budget import check_memory, memory_cap, set_memory_cap
 from trajopt.mission import MissionOptions, plan_mission
 from trajopt.mission import plan as mission_plan
-from trajopt.mission.workers import Jobs, resolve_workers, run_all, shutdown
+from trajopt.mission.workers import LoopJobs, resolve_workers, run_all, shutdown
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -113,7 +113,8 @@ def test_an_error_in_a_worker_is_raised_in_the_caller_as_itself(kind, cls):
         assert err.field == here.field and err.path == here.path and str(err) == str(here)
 
 
-def test_calls_on_the_thread_run_in_order_beside_the_caller_and_stop_at_the_first_failure():
+@pytest.mark.parametrize("thread", [True, False])
+def test_loop_jobs_raise_the_first_failure_in_the_loops_order_and_run_nothing_after_it(thread):
     import threading
 
     seen = []
@@ -122,17 +123,39 @@ def test_calls_on_the_thread_run_in_order_beside_the_caller_and_stop_at_the_firs
         seen.append((k, threading.current_thread().name))
         return _fails(k)
 
-    jobs = Jobs(record, 1, thread=True)
-    jobs.submit([("a",), ("b",)])
-    jobs.submit([("infeasible",), ("c",)])
+    jobs = LoopJobs(record, thread=thread)
+    # handed over out of the loop's order: "input" (key 3) before "infeasible" (key 2)
+    for key, k in [(1, "a"), (3, "input"), (2, "infeasible"), (4, "b")]:
+        jobs.submit((k,), key)
     with pytest.raises(InfeasibleError, match="D1 -> D2"):
         jobs.results()
-    # in the order handed over, on the one thread of its own, none after the failure
-    assert [k for k, _ in seen] == ["a", "b", "infeasible"]
-    assert all(name.startswith("trajopt-flights") for _, name in seen)
-    fine = Jobs(_square, 1, thread=True)
-    fine.submit([(k,) for k in range(5)])
+    ran = [k for k, _ in seen]
+    if thread:  # in the order handed over, on the thread of its own; nothing after the first failure
+        assert ran == ["a", "input", "infeasible"]
+        assert all(name.startswith("trajopt-flights") for _, name in seen)
+    else:  # in the loop's order, stopping at its first failure
+        assert ran == ["a", "infeasible"]
+    fine = LoopJobs(_square, thread=thread)
+    for k in range(5):
+        fine.submit((k,), (-k,))
     assert fine.results() == [k * k for k in range(5)] and fine.span_s >= fine.wait_s >= 0
+
+
+def test_loop_jobs_stop_waits_for_the_running_call():
+    ended = []
+
+    def slow(x):
+        time.sleep(0.3)
+        ended.append(x)
+
+    jobs = LoopJobs(slow, thread=True)
+    jobs.submit((1,), 1)
+    jobs.submit((2,), 2)
+    time.sleep(0.05)  # the first has started
+    jobs.stop()
+    assert ended == [1]  # the running call ended, the other was dropped
+    time.sleep(0.35)
+    assert ended == [1]
 
 
 def test_on_one_cpu_the_missions_flights_fly_in_line(delivery_world, monkeypatch):
@@ -162,8 +185,8 @@ def test_a_forked_child_makes_its_own_thread():
     # not queue on the inherited executor (they would never run)
     import multiprocessing
 
-    first = Jobs(_square, 1, thread=True)
-    first.submit([(3,)])
+    first = LoopJobs(_square, thread=True)
+    first.submit((3,), 0)
     assert first.results() == [9]
     ctx = multiprocessing.get_context("fork")
     with ctx.Pool(1) as pool:
@@ -171,18 +194,23 @@ def test_a_forked_child_makes_its_own_thread():
 
 
 def _on_the_thread(x):
-    jobs = Jobs(_square, 1, thread=True)
-    jobs.submit([(x,)])
+    jobs = LoopJobs(_square, thread=True)
+    jobs.submit((x,), 0)
     return jobs.results()[0]
 
 
-def test_the_callers_time_limit_stops_a_call_on_the_thread():
-    jobs = Jobs(_spin, 1, thread=True)
+def test_waiting_for_the_thread_checks_the_time_limit_under_the_running_calls_stage():
+    # a call stuck where it does not check (compiled code): the caller's wait names its stage
+    def stuck():
+        check_time("flight D1 -> D2")
+        time.sleep(1.0)
+
+    jobs = LoopJobs(stuck, thread=True)
     with pytest.raises(TimeLimitError) as info:
         with time_limit(0.3):
-            jobs.submit([()])  # the call carries the caller's context: its time limit
+            jobs.submit((), 0)
             jobs.results()
-    assert info.value.stage == "a long flight" and info.value.limit_s == 0.3
+    assert info.value.stage == "flight D1 -> D2" and info.value.limit_s == 0.3
 
 
 def test_the_callers_time_limit_stops_a_worker():
@@ -432,6 +460,15 @@ def _fly_mirrored_failing(m, pieces, original, dt_check, method):
     return _FLY_MIRRORED(m, pieces, original, dt_check, method)
 
 
+def _fly_failing_with_the_column(m, pieces, dt_check, method):
+    # the first flight and the ascent column's: the column is handed over first (before any
+    # search), the first flight comes first in the loop's order
+    name = f"{pieces[0][1].start} -> {pieces[-1][1].end}"
+    if name in ("start -> transition", "transition -> takeoff"):
+        raise InfeasibleError(f"flight {name}: made to fail", failed=["curvature"])
+    return _FLY(m, pieces, dt_check, method)
+
+
 def _search_failing_slowly(grid, pts, limits, planner, names, domain):
     if list(names) == ["start", "indoor_goal"]:
         time.sleep(0.5)  # the outdoor legs come back first
@@ -445,30 +482,39 @@ def _wrap_failing(m, grids, kind, names, route, out):
     return mission_plan.__dict__["_WRAP"](m, grids, kind, names, route, out)
 
 
-@pytest.mark.parametrize("case", ["two flights fail", "a slow search fails before a corridor does"])
+@pytest.mark.parametrize("case", ["two flights fail", "the first flight and a column's fail",
+                                  "a slow search fails before a corridor does"])
 def test_the_error_on_workers_is_the_one_of_one_process(delivery_world, monkeypatch, case):
-    # which of several failures is raised does not depend on the number of workers: the first
-    # in the order of the one-process loop (searches in their order, each leg's corridor after
-    # it, then the flights in the order they are handed over)
+    # which of several failures is raised does not depend on the number of workers, nor on
+    # the flights flying on a thread in one process or in line: the first in the order of the
+    # loop (searches in their order, each leg's corridor after it, each flight after its last
+    # leg's search, the columns' after the first, in the order of the chain)
     shutdown()  # the workers are forked with the patches below
     if case == "two flights fail":
         monkeypatch.setattr(mission_plan, "fly", _fly_failing)
         monkeypatch.setattr(mission_plan, "fly_mirrored", _fly_mirrored_failing)
+    elif case == "the first flight and a column's fail":
+        monkeypatch.setattr(mission_plan, "fly", _fly_failing_with_the_column)
     else:
         monkeypatch.setattr(mission_plan, "search_leg", _search_failing_slowly)
         monkeypatch.setitem(mission_plan.__dict__, "_WRAP", mission_plan._wrap)
         monkeypatch.setattr(mission_plan, "_wrap", _wrap_failing)
     errors = []
     try:
-        for workers in (1, 2):
+        for workers, thread in ((1, True), (1, False), (2, False)):
+            monkeypatch.setattr(mission_plan, "FLIGHTS_ON_A_THREAD", thread)
+            monkeypatch.setattr(mission_plan, "resolve_workers", lambda w: 2 if w == "auto" else w)
             with pytest.raises(Exception) as e:
                 plan_mission(delivery_world, workers=workers)
             errors.append(e.value)
     finally:
         shutdown()
-    assert type(errors[0]) is type(errors[1]) and str(errors[0]) == str(errors[1]), errors
+    for other in errors[1:]:
+        assert type(errors[0]) is type(other) and str(errors[0]) == str(other), errors
     if case == "two flights fail":
         # the way back indoors, handed over with the way out's leg (its mirror): before the city's in the loop
         assert "transition -> start" in str(errors[0])
+    elif case == "the first flight and a column's fail":
+        assert "start -> transition" in str(errors[0])
     else:
         assert "start -> indoor_goal" in str(errors[0])

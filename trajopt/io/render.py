@@ -156,6 +156,7 @@ def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) 
     doc["mission"]["planning_time_cold_s"] = cold_s
     if kept_s is not None:
         doc["mission"]["planning_time_freed_memory_kept_s"] = kept_s
+    doc["mission"]["flights_on_a_thread"] = bool(sol.mission.info.get("flights_on_a_thread"))
     doc["mission"]["in_line"] = {"planning_time_s": in_line.planning_time_s, "stages_s": in_line.mission.stages,
                                  "plan_mission_s": in_line.mission.planning_time_s}
     if parallel is not None:
@@ -193,10 +194,12 @@ def _stage_lines(mi) -> list:
                   f"{il['planning_time_s']:.3f} s; the stages add up to `plan_mission`'s own {il['plan_mission_s']:.3f} s, "
                   f"the task's reading and checks aside) (s): {split(il['stages_s'])} (the flights: "
                   f"qp, time map, retime other and their part of other, {il['stages_s']['flights_s']:.3f}).", ""]
-    lines.append("As planned, the flights on a thread beside the search, each as soon as its legs are (the search's "
-                 "compiled kernels run without Python's lock, so a flight runs meanwhile; each stage is its thread's "
-                 "wall time, its waits for the other thread included, so they overlap) (s): " + split(mi["stages_s"])
-                 + f" (the flights from the first one handed over to the last one's end, {mi['stages_s']['flights_s']:.3f}).")
+    if mi.get("flights_on_a_thread"):
+        lines.append("As planned, the flights on a thread beside the search, each as soon as its legs are (the "
+                     "search's compiled kernels run without Python's lock, so a flight runs meanwhile; each stage is "
+                     "its thread's wall time, its waits for the other thread included, so they overlap) (s): "
+                     + split(mi["stages_s"]) + " (the flights from the first one handed over to the last one's end, "
+                     f"{mi['stages_s']['flights_s']:.3f}).")
     return lines
 
 
@@ -314,8 +317,9 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
         "",
         "## Planning time",
         "",
-        f"- warm (the fastest of {WARM_RUNS} plans after the first in the same process, the flights on a thread beside "
-        f"the search): **{doc['planning_time_s']:.3f} s** (target 0.10 s; the paper: 1.409 s in MATLAB)",
+        f"- warm (the fastest of {WARM_RUNS} plans after the first in the same process"
+        + (", the flights on a thread beside the search" if mi.get("flights_on_a_thread") else ", the flights in line")
+        + f"): **{doc['planning_time_s']:.3f} s** (target 0.10 s; the paper: 1.409 s in MATLAB)",
         *([f"- the same with the flights in line after the search (no second thread): "
            f"{mi['in_line']['planning_time_s']:.3f} s"] if mi.get("in_line") else []),
         *([f"- warm in one process with freed memory kept for the next flight (`trajopt.mission.workers.keep_freed_memory()`, "

@@ -17,7 +17,7 @@ from constraints import (
     Altitude, InfeasibleError, InputError, Kinematics, Limits, NoPathError, Report, UnreachablePointError, check_time,
     from_limits, merged, time_limit,
 )
-from constraints.budget import TimeLimitError
+from constraints.budget import TimeLimitError, time_left
 
 from ..corridor import Corridor, build_corridor
 from ..optimizer import MIN_WAYPOINT_SPACING, check_least_duration, check_range, optimize
@@ -27,7 +27,7 @@ from ..trajectory import Trajectory
 from .boundary import boundary_box
 from .options import MissionOptions
 from .result import BandWindow, Flight, Junction, Leg, LegKind, MissionResult
-from .workers import Jobs, Scheduler, resolve_workers
+from .workers import Jobs, LoopJobs, Scheduler, resolve_workers
 
 __all__ = ["plan_mission", "validate", "search_legs", "boundary_pieces", "split_flights", "fly", "join_and_check"]
 
@@ -76,8 +76,9 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
     workers: the legs are searched and the rest-to-rest flights planned on this many worker
     processes (:mod:`trajopt.mission.workers`; an int, or "auto" for one per CPU); 1, the
     default, plans them in this process, the flights on one thread beside the search, each
-    as soon as its legs are searched (:data:`FLIGHTS_ON_A_THREAD`). The result is the same for
-    any number of workers, with the flights on a thread or in line.
+    as soon as its legs are searched, where more than one CPU is usable and no time limit is
+    set (:data:`FLIGHTS_ON_A_THREAD`). The result, and the error raised, are the same for any
+    number of workers, with the flights on a thread or in line.
     Raises ``search.NoPathError`` or :class:`InfeasibleError` when the mission cannot be flown,
     :class:`InputError` for bad input.
     """
@@ -110,16 +111,23 @@ def _plan_mission(world, limits, options, planner, deliveries, dt_check, method,
         flown, jobs = _on_workers(m, planner, chain, flights, firsts, dt_check, method, workers)
     else:
         runner = _Flights()
-        # on one CPU a second thread only adds the lock's hand-overs
-        thread = FLIGHTS_ON_A_THREAD and resolve_workers("auto") > 1
-        jobs, submitted, problems = Jobs(runner, workers, thread=thread), [], {}  # in the order handed over
+        # on one CPU a second thread only adds the lock's hand-overs; under a time limit the QPs
+        # go to Clarabel through qpsolvers, whose warnings are caught process-wide
+        thread = FLIGHTS_ON_A_THREAD and resolve_workers("auto") > 1 and time_left() is None
+        jobs, submitted, problems = LoopJobs(runner, thread=thread), [], {}  # in the order handed over
+        # the loop's order: each flight after its last leg's search (the columns' after the first), by index
+        step = {}
+        for k in SEARCH_ORDER:
+            for i in range((n_out, n_outdoor, 1)[k]):
+                step[firsts[k] + i] = len(step)
 
         def hand_over():  # every flight whose pieces are all searched (at first: the columns')
             ready = [f for f in range(len(flights)) if f not in submitted and all(chain[i] is not None for i in flights[f])]
             for f in ready:
                 flight = [chain[i] for i in flights[f]]
                 problems[f] = flight_problem(m, flight)
-                jobs.submit([(f, m, flight, dt_check, method, _mirror_of(problems, submitted, f))])
+                key = max([step[i] for i in flights[f] if i in step], default=0), f
+                jobs.submit((f, m, flight, dt_check, method, _mirror_of(problems, submitted, f)), key)
                 submitted.append(f)
 
         def searched(k: int, pieces: list):
@@ -130,8 +138,11 @@ def _plan_mission(world, limits, options, planner, deliveries, dt_check, method,
         try:
             hand_over()
             search_legs(m, planner, searched)
-        except BaseException:  # a search's error comes first, as in a loop that searches before it flies
-            jobs.cancel()
+        except KeyboardInterrupt:
+            jobs.stop(wait_running=False)
+            raise
+        except BaseException:  # a search's error comes first, as in the loop; the running flight ends first
+            jobs.stop()
             raise
         # the flights were handed over in the order their pieces were searched; back to the chain's
         flown = dict(zip(submitted, jobs.results()))
@@ -141,13 +152,17 @@ def _plan_mission(world, limits, options, planner, deliveries, dt_check, method,
 
 
 #: in one process (workers=1) the flights are flown on one thread beside the one that searches
-#: the legs, each as soon as its legs are (:class:`~trajopt.mission.workers.Jobs`; the columns'
+#: the legs, each as soon as its legs are (:class:`~trajopt.mission.workers.LoopJobs`; the columns'
 #: flights before the first search): the search's compiled kernels (the A*, the field, the
 #: inflation) run without the GIL while a flight runs. The fastest of 10 plans alternating with
 #: the flights in line after the search: 0.173 -> 0.160 s (medians 0.190 -> 0.177 s); a plan's
 #: CPU time about 5 % more (the lock's hand-overs), so with the second CPU busy elsewhere no
-#: gain (docs/mission.md); where this process may run on one CPU only, in line. False: in line,
-#: each stage's time its own (the summary's stage split)
+#: gain (docs/mission.md). In line where this process may run on one CPU only, and under a
+#: time limit (the QPs then go to Clarabel through qpsolvers, whose warnings are caught
+#: process-wide). In line or not, the flights run and fail as in the loop's order (a search's
+#: error first, then the first flight's in the order handed over after each search). False: in
+#: line, each stage's time its own (the summary's stage split). ``MissionResult.info
+#: ["flights_on_a_thread"]`` says which
 FLIGHTS_ON_A_THREAD = True
 
 
@@ -662,9 +677,9 @@ def fly_mirrored(m: _Mission, pieces: list, original: _Flown, dt_check: float, m
 
 
 def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0: float, hover_after: list,
-                   jobs: Jobs | Scheduler | None = None) -> MissionResult:
+                   jobs: Jobs | LoopJobs | Scheduler | None = None) -> MissionResult:
     """The flights (and hovers, after the flights that end at a delivery point: hover_after
-    (F,) bool; jobs: the :class:`~trajopt.mission.workers.Jobs` or
+    (F,) bool; jobs: the :class:`~trajopt.mission.workers.LoopJobs` or
     :class:`~trajopt.mission.workers.Scheduler` that flew them, for their wall time) stacked
     into one trajectory, the arrivals, junctions, columns and bands in the joined time, and the
     report of every bound on the whole mission."""
@@ -718,7 +733,8 @@ def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0:
                          [fl.trajectory for fl in flown], arrivals, junctions, columns,
                          _band_windows(seg_bands, joined.knots), list(m.route_names),
                          {"start": m.start, **dict(zip(m.route_names, m.route))}, m.obstacles, planning_s, m.stages,
-                         m.options, m.wide, workers=workers)
+                         m.options, m.wide, workers=workers,
+                         info={"flights_on_a_thread": bool(getattr(jobs, "thread", False))})
 
 
 def mission_report(reports: list, band_checks: list, starts: list, cons: list):

@@ -106,7 +106,9 @@ class MissionResult:
     world's real boxes (K, 6); planning_time_s: wall time of every stage, ``stages`` stage ->
     seconds (``flights_s`` the flights' wall time; on more than one worker the flights' own
     stages are summed over the workers); limits: the limits flown under (their band the union
-    of the domains'); workers: the processes the flights were planned on.
+    of the domains'); workers: the processes the flights were planned on; info: what else
+    the plan records (``flights_on_a_thread``: in one process, whether the flights flew on a
+    thread beside the search).
     """
 
     trajectory: Trajectory

@@ -11,7 +11,7 @@ searches took 119 ms instead of 56 and the mission 0.145-0.167 s; on the workers
 Processes, not threads, for the workers: a flight is mostly short numpy calls and PIQP's
 solve, which hold the GIL (a second thread of flights beside the first gained nothing: the
 mission 0.160 -> 0.165 s, the fastest of 10 alternating plans). In one process the flights
-fly on one thread beside the search (``Jobs(..., thread=True)``), which overlaps the search's
+fly on one thread beside the search (:class:`LoopJobs` with ``thread``), which overlaps the search's
 compiled kernels, run without the GIL, with the flights' work. The pool is made on first use and kept for the next plan (a fresh worker costs the
 imports and the kernel cache once); on Linux the workers are forked, so they start with every
 module and compiled kernel the planning process has loaded, elsewhere they are spawned. Each
@@ -36,9 +36,9 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, ThreadPoolE
 from concurrent.futures.process import BrokenProcessPool
 
 from constraints import InputError, check_time
-from constraints.budget import CAPS, budget_state, within_budget
+from constraints.budget import CAPS, budget_state, stage_of, within_budget
 
-__all__ = ["resolve_workers", "run_all", "Jobs", "Scheduler", "shutdown", "keep_freed_memory", "KEEP_BLOCK_BYTES",
+__all__ = ["resolve_workers", "run_all", "Jobs", "LoopJobs", "Scheduler", "shutdown", "keep_freed_memory", "KEEP_BLOCK_BYTES",
            "KEEP_FREED_BYTES"]
 
 log = logging.getLogger(__name__)
@@ -169,56 +169,35 @@ class Jobs:
     """Calls of one function, started as they are handed over and collected in order.
 
     On one worker nothing runs until :meth:`results` (which then runs the calls in order, as a
-    loop would), unless ``thread``: then :meth:`submit` starts each call at once on one thread
-    of this process (the same thread for every plan, made on first use), which runs them in the
-    order handed over while the caller goes on (the mission's flights while its legs are
-    searched; see :func:`trajopt.mission.plan.plan_mission`), each in a copy of the caller's
-    context (its time limit); once a call fails, the calls after it are not started. On more
-    workers :meth:`submit` starts each call on the pool at once (:func:`run_all`).
-    ``span_s`` is the wall time from the first call's start to the last result, ``wait_s``
-    the part of it :meth:`results` waited."""
+    loop would: the mission's flights on one worker; on more it uses :class:`Scheduler`); on
+    more, :meth:`submit` starts each call on the pool at once, so the caller can go on
+    (:func:`run_all`). ``span_s`` is the wall time from the first call's start to the last
+    result, ``wait_s`` the part of it :meth:`results` waited."""
 
-    def __init__(self, fn, workers: int = 1, thread: bool = False):
+    def __init__(self, fn, workers: int = 1):
         self.fn, self.workers = fn, workers
-        self.thread = thread and workers <= 1
         self.jobs: list = []
         self.futures: list = []
         self.state = budget_state()
         self.t_first = None
         self.span_s = self.wait_s = 0.0
-        self._failed = False
 
     def submit(self, batch: list, cost=None):
         """Hand over a batch of argument tuples; cost: a number per call, the larger started
         first (the pool takes calls in order, so the longest flights do not start last)."""
-        if self.t_first is None and (self.workers > 1 or self.thread):  # else the calls start in results()
+        if self.t_first is None and self.workers > 1:  # on one worker the calls start in results()
             self.t_first = time.perf_counter()
         order = sorted(range(len(batch)), key=lambda i: -cost[i]) if cost is not None else range(len(batch))
         base = len(self.jobs)
         self.jobs.extend(batch)
         self.futures.extend([None] * len(batch))
-        if self.thread:
-            executor = _thread()
-            for i in order:
-                self.futures[base + i] = executor.submit(contextvars.copy_context().run, self._here, batch[i])
-        elif self.workers > 1:
+        if self.workers > 1:
             pool = _pool(self.workers)
             for i in order:
                 self.futures[base + i] = pool.submit(_call, self.fn, batch[i], self.state)
 
-    def _here(self, args):
-        # on the thread: what a loop would do, which stops at the first failure
-        if self._failed:
-            return "skipped", None
-        try:
-            return "ok", self.fn(*args)
-        except BaseException:
-            self._failed = True
-            raise
-
     def cancel(self):
         """Cancel the calls not yet started (after an error of the caller's own)."""
-        self._failed = True
         for f in self.futures:
             if f is not None:
                 f.cancel()
@@ -230,9 +209,7 @@ class Jobs:
         if self.t_first is None:
             self.t_first = t0
         try:
-            if self.thread:
-                out = [f.result() for f in self.futures]  # the first failure in order raises
-            elif self.workers <= 1:
+            if self.workers <= 1:
                 out = [("ok", self.fn(*args)) for args in self.jobs]
             else:
                 out = [f.result() for f in self.futures]
@@ -249,6 +226,109 @@ class Jobs:
                 self.cancel()
                 _raise(*res)
         return [res[1] for res in out]
+
+
+#: how often (s) :meth:`LoopJobs.results` reads the running call's stage while it waits
+STAGE_POLL_S = 0.05
+
+
+class LoopJobs:
+    """The calls of a loop that runs them in the order of their keys, handed over one by one
+    as they become ready (a mission's flights in one process, keyed by the loop's order).
+
+    In line (the default), :meth:`results` runs them in key order. With ``thread``,
+    :meth:`submit` starts each at once on the process's one thread (made on first use, the same
+    for every plan), which runs them in the order handed over, each in a copy of the caller's
+    context (its time limit), while the caller goes on. Either way the outcome is the loop's:
+    the first failure in key order is raised, no call after it in key order is run (or its
+    result kept), and the calls before it run. A call that reads another's result must be
+    handed over after it, with a larger key. While :meth:`results` waits it checks the time
+    limit under the running call's stage (so the limit, or the command's timer, names the
+    flight, not the last search). ``span_s`` is the wall time from the first call's start to
+    the last result, ``wait_s`` the part of it :meth:`results` waited."""
+
+    workers = 1
+
+    def __init__(self, fn, thread: bool = False):
+        self.fn, self.thread = fn, bool(thread)
+        self.calls: list = []  # (key, args) in the order handed over
+        self.futures: list = []
+        self.contexts: list = []
+        self.t_first = None
+        self.span_s = self.wait_s = 0.0
+        self._lock = threading.Lock()
+        self._failed_at = None  # the smallest key of a failed call
+        self._dropped = False  # the caller's own error: nothing more is started
+
+    def submit(self, args: tuple, key):
+        """Hand over one call, ``key`` its place in the loop's order."""
+        self.calls.append((key, args))
+        if not self.thread:
+            return
+        if self.t_first is None:
+            self.t_first = time.perf_counter()
+        ctx = contextvars.copy_context()
+        self.contexts.append(ctx)
+        self.futures.append(_thread().submit(ctx.run, self._here, args, key))
+
+    def _here(self, args, key):
+        with self._lock:
+            if self._dropped or (self._failed_at is not None and key > self._failed_at):
+                return None  # after the first failure in the loop's order: the loop does not come to it
+        try:
+            return self.fn(*args)
+        except BaseException:
+            with self._lock:
+                if self._failed_at is None or key < self._failed_at:
+                    self._failed_at = key
+            raise
+
+    def stop(self, wait_running: bool = True):
+        """After the caller's own error: the calls not started are dropped; wait_running: until the
+        running one has ended (past the time limit it stops at its stage's next check), so
+        that the next plan does not queue behind it."""
+        with self._lock:
+            self._dropped = True
+        for f in self.futures:
+            f.cancel()
+        if wait_running and self.futures:
+            wait(self.futures)
+
+    def _wait(self):
+        pending = set(self.futures)
+        while pending:
+            _, pending = wait(pending, timeout=STAGE_POLL_S, return_when=FIRST_COMPLETED)
+            running = next((c for c, f in zip(self.contexts, self.futures) if f.running()), None)
+            if running is not None:
+                check_time(stage_of(running))
+
+    def results(self) -> list:
+        """[fn(*args) for every call, in the order handed over], the first failure in key
+        order raised instead."""
+        t0 = time.perf_counter()
+        if self.t_first is None:
+            self.t_first = t0
+        try:
+            if self.thread:
+                self._wait()
+                failed = [(key, f.exception()) for (key, _), f in zip(self.calls, self.futures) if f.exception()]
+                if failed:
+                    raise min(failed, key=lambda kf: kf[0])[1]
+                out = [f.result() for f in self.futures]
+            else:
+                out = [None] * len(self.calls)
+                for i in sorted(range(len(self.calls)), key=lambda i: self.calls[i][0]):
+                    out[i] = self.fn(*self.calls[i][1])
+        except KeyboardInterrupt:  # at once
+            self.stop(wait_running=False)
+            raise
+        except BaseException:  # a failure, the time limit or its timer: the running call ends first
+            self.stop()
+            raise
+        end = time.perf_counter()
+        self.wait_s, self.span_s = end - t0, end - self.t_first
+        log.debug("%d calls %s: %.3f s", len(self.calls), "on the thread" if self.thread else "in line", self.span_s)
+        return out
 
 
 #: calls handed to the pool beyond one per worker: the pool starts calls in the order it gets

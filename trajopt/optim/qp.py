@@ -70,16 +70,22 @@ def _csc(r, c, v, shape) -> sp.csc_matrix:
     indptr = np.empty(shape[1] + 1, index)
     indices, data = np.empty(len(r), index), np.empty(len(r))
     nnz = _column_kernel()(np.ascontiguousarray(r, np.int64), np.ascontiguousarray(c, np.int64),
-                           np.ascontiguousarray(v, float), indptr, indices, data)
+                           np.ascontiguousarray(v, float), shape[0], indptr, indices, data)
+    if nnz < 0:
+        raise ValueError(f"qp: an entry outside the {shape[0]} x {shape[1]} matrix")
     return sp.csc_matrix((data[:nnz], indices[:nnz], indptr), shape=shape)
 
 
-def _column_entries(r, c, v, indptr, indices, data) -> int:
-    """CSC arrays (indptr (n + 1,), indices, data) of the entries (r, c, v): column by column,
-    rows ascending within a column (entries of one column kept in their order, then sorted by
-    insertion: a column holds a few), entries at one place summed; returns the count kept
-    (compiled by numba on first use)."""
+def _column_entries(r, c, v, n_rows, indptr, indices, data) -> int:
+    """CSC arrays (indptr (n + 1,), indices, data) of the entries (r, c, v) of an (n_rows, n)
+    matrix: column by column, rows ascending within a column (entries of one column kept in
+    their order, then sorted by insertion: a column holds a few), entries at one place summed;
+    returns the count kept, or -1 (nothing written) for an entry outside the matrix (compiled
+    by numba on first use)."""
     n = len(indptr) - 1
+    for k in range(len(c)):
+        if c[k] < 0 or c[k] >= n or r[k] < 0 or r[k] >= n_rows:
+            return -1
     for j in range(n + 1):
         indptr[j] = 0
     for k in range(len(c)):
