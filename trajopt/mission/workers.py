@@ -44,7 +44,7 @@ __all__ = ["resolve_workers", "run_all", "Jobs", "LoopJobs", "Scheduler", "shutd
 log = logging.getLogger(__name__)
 
 _POOL: dict = {}  # workers -> the ProcessPoolExecutor kept for the next plan
-_THREAD: list = []  # the one ThreadPoolExecutor of Jobs(..., thread=True), made on first use
+_THREAD: list = []  # the one ThreadPoolExecutor of LoopJobs(..., thread=True), made on first use
 _THREAD_LOCK = threading.Lock()
 
 
