@@ -18,6 +18,7 @@ SCRIPTS = [
     ("search.py", "Search speed and memory against pyastar2d and scipy (the `bench` extra)", []),
     ("warehouse_paths.py", "The warehouse (paper Table 5) beside ours", []),
     ("trajectory.py", "Every trajectory stage, the QP per backend, the examples end to end", []),
+    ("flights_thread.py", "The mission's flights on a thread beside the search, and in line", []),
     ("ompl_motion_check.py", "How the sampling planners check a motion", []),
     ("planners.py", "The paper's nine planners on its two scenarios (Tables 5 and 6)", []),
 ]
