@@ -380,16 +380,22 @@ def test_render_delivery_writes_the_results(tmp_path):
     doc = json.loads((tmp_path / "out" / "trajectory.json").read_text())
     assert doc["mission"]["planning_time_cold_s"] > 0 and doc["planning_time_s"] > 0
     # the stage split of a plan with the flights in line adds up to its planning time
-    in_line = doc["mission"]["in_line"]
-    assert sum(v for k, v in in_line["stages_s"].items() if k != "flights_s") == pytest.approx(in_line["plan_mission_s"])
-    assert in_line["plan_mission_s"] <= in_line["planning_time_s"]
-    threaded = doc["mission"]["flights_on_a_thread"]
-    assert "with the flights in line after the search" in text
-    assert ("on a thread beside the search" in text) == threaded
-    assert text.count("(s): inflate 0.") == 1 + threaded and "{" not in text  # the stage splits written out
+    # the default way of flying the flights and the other one, each with its stage split; the
+    # one in line adds up to plan_mission's own time
     from trajopt.mission import plan as mission_plan
 
-    assert mission_plan.FLIGHTS_ON_A_THREAD  # put back
+    modes = doc["mission"]["flights_modes"]
+    assert len(modes) == 2 and modes[0]["flights_on_a_thread"] == doc["mission"]["flights_on_a_thread"]
+    for mode in modes:
+        if not mode["flights_on_a_thread"]:
+            stages = mode["stages_s"]
+            assert sum(v for k, v in stages.items() if k != "flights_s") == pytest.approx(mode["plan_mission_s"])
+        assert mode["plan_mission_s"] <= mode["planning_time_s"]
+    assert "with the flights in line after the search" in text
+    threaded = sum(m["flights_on_a_thread"] for m in modes)
+    assert ("on a thread beside the search" in text) == bool(threaded)
+    assert text.count(") (s): inflate 0.") == 2 and "{" not in text  # the stage splits written out
+    assert mission_plan.FLIGHTS_ON_A_THREAD is False  # put back
 
 
 def test_the_mission_flies_a_sampling_planners_legs(delivery_world):

@@ -170,6 +170,7 @@ def test_on_one_cpu_the_missions_flights_fly_in_line(delivery_world, monkeypatch
         return fly(*args)
 
     monkeypatch.setattr(mission_plan, "fly", spy)
+    monkeypatch.setattr(mission_plan, "FLIGHTS_ON_A_THREAD", True)
     monkeypatch.setattr(mission_plan, "resolve_workers", lambda w: 1 if w == "auto" else w)
     plan_mission(delivery_world, options=MissionOptions(route=("D1",)))
     assert names == {threading.main_thread().name}
@@ -272,11 +273,15 @@ def test_the_mission_on_two_workers_is_the_mission_in_one_process(delivery_world
 
 @pytest.mark.slow
 def test_the_mission_with_its_flights_in_line_is_the_mission_with_them_on_a_thread(delivery_world, monkeypatch):
-    # in one process the flights fly on a thread beside the search (mission.plan.FLIGHTS_ON_A_THREAD);
-    # in line after it they are the same, and the stages add up to the planning time
+    # in one process the flights may fly on a thread beside the search (mission.plan.FLIGHTS_ON_A_THREAD);
+    # in line after it (the default) they are the same, and the stages add up to the planning time
+    monkeypatch.setattr(mission_plan, "resolve_workers", lambda w: 2 if w == "auto" else w)
+    monkeypatch.setattr(mission_plan, "FLIGHTS_ON_A_THREAD", True)
     threaded = plan_mission(delivery_world)
+    assert threaded.info["flights_on_a_thread"] is True
     monkeypatch.setattr(mission_plan, "FLIGHTS_ON_A_THREAD", False)
     in_line = plan_mission(delivery_world)
+    assert in_line.info["flights_on_a_thread"] is False
     assert np.array_equal(threaded.trajectory.coeffs, in_line.trajectory.coeffs)
     assert np.array_equal(threaded.trajectory.durations, in_line.trajectory.durations)
     assert threaded.report == in_line.report and threaded.arrivals == in_line.arrivals

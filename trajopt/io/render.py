@@ -119,16 +119,22 @@ def _parallel_plan(t_in):
     return min(runs, key=lambda x: x.planning_time_s), float(statistics.median(r.planning_time_s for r in runs))
 
 
-def _in_line_plan(t_in):
-    """The fastest of WARM_RUNS plans with the flights in line after the search, not on a
-    thread beside it (``trajopt.mission.plan.FLIGHTS_ON_A_THREAD``): what the thread saves,
-    and a stage split that adds up to the planning time."""
+def _other_flights_plan(t_in):
+    """The fastest of WARM_RUNS plans with the flights the other way than by default
+    (``trajopt.mission.plan.FLIGHTS_ON_A_THREAD`` flipped: on a thread beside the search, or
+    in line after it): what the thread saves or costs on this machine, beside the default."""
     before = mission_plan.FLIGHTS_ON_A_THREAD
-    mission_plan.FLIGHTS_ON_A_THREAD = False
+    mission_plan.FLIGHTS_ON_A_THREAD = not before
     try:
         return min((solve(t_in) for _ in range(WARM_RUNS)), key=lambda x: x.planning_time_s)
     finally:
         mission_plan.FLIGHTS_ON_A_THREAD = before
+
+
+def _flights_mode(sol) -> dict:
+    m = sol.mission
+    return {"flights_on_a_thread": bool(m.info.get("flights_on_a_thread")), "planning_time_s": sol.planning_time_s,
+            "stages_s": m.stages, "plan_mission_s": m.planning_time_s}
 
 
 def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) -> tuple[list[Path], str]:
@@ -146,7 +152,7 @@ def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) 
     # warm: the fastest of WARM_RUNS more plans (a shared machine's noise is +-30 % on one run;
     # they are the same plan, so any one's output is the output)
     sol = min((solve(t_in) for _ in range(WARM_RUNS)), key=lambda x: x.planning_time_s)
-    in_line = _in_line_plan(t_in)
+    other = _other_flights_plan(t_in)
     parallel = _parallel_plan(t_in)
     kept_s = _kept_memory_plan(task) if cold else None
     add_reference(sol.mission)  # toppra's bound on the same curves: the yardstick, not part of the plan
@@ -157,8 +163,7 @@ def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) 
     if kept_s is not None:
         doc["mission"]["planning_time_freed_memory_kept_s"] = kept_s
     doc["mission"]["flights_on_a_thread"] = bool(sol.mission.info.get("flights_on_a_thread"))
-    doc["mission"]["in_line"] = {"planning_time_s": in_line.planning_time_s, "stages_s": in_line.mission.stages,
-                                 "plan_mission_s": in_line.mission.planning_time_s}
+    doc["mission"]["flights_modes"] = [_flights_mode(sol), _flights_mode(other)]  # the default first
     if parallel is not None:
         fastest, median_s = parallel
         doc["mission"]["parallel"] = {"workers": fastest.mission.workers, "planning_time_s": fastest.planning_time_s,
@@ -180,27 +185,31 @@ def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) 
     return written + [out / "summary.md"], short
 
 
+def _mode_words(on_thread: bool) -> str:
+    return "on a thread beside the search" if on_thread else "in line after the search"
+
+
 def _stage_lines(mi) -> list:
-    """Where the warm plan's time goes: in line (the stages add up to its planning time), and
-    as planned, with the flights on a thread beside the search (the stages overlap)."""
+    """Where the warm plan's time goes, with the flights in line (the stages add up to the
+    planning time) and on a thread beside the search (the stages overlap)."""
     def split(stages):
         return ", ".join(f"{k[:-2].replace('_', ' ')} {v:.3f}" for k, v in stages.items() if k != "flights_s")
 
     lines = []
-    if mi.get("in_line"):
-        il = mi["in_line"]
-        lines += [f"Where the warm plan's time goes in one process, with the flights in line after the search "
-                  f"(`trajopt.mission.plan.FLIGHTS_ON_A_THREAD = False`; the fastest of {WARM_RUNS}: "
-                  f"{il['planning_time_s']:.3f} s; the stages add up to `plan_mission`'s own {il['plan_mission_s']:.3f} s, "
-                  f"the task's reading and checks aside) (s): {split(il['stages_s'])} (the flights: "
-                  f"qp, time map, retime other and their part of other, {il['stages_s']['flights_s']:.3f}).", ""]
-    if mi.get("flights_on_a_thread"):
-        lines.append("As planned, the flights on a thread beside the search, each as soon as its legs are (the "
-                     "search's compiled kernels run without Python's lock, so a flight runs meanwhile; each stage is "
-                     "its thread's wall time, its waits for the other thread included, so they overlap) (s): "
-                     + split(mi["stages_s"]) + " (the flights from the first one handed over to the last one's end, "
-                     f"{mi['stages_s']['flights_s']:.3f}).")
-    return lines
+    for mode in mi.get("flights_modes", []):
+        if mode["flights_on_a_thread"]:
+            lines += ["With the flights on a thread beside the search, each as soon as its legs are (the "
+                      "search's compiled kernels run without Python's lock, so a flight runs meanwhile; each stage is "
+                      f"its thread's wall time, its waits for the other thread included, so they overlap; the fastest "
+                      f"of {WARM_RUNS}: {mode['planning_time_s']:.3f} s) (s): {split(mode['stages_s'])} (the flights "
+                      f"from the first one handed over to the last one's end, {mode['stages_s']['flights_s']:.3f}).", ""]
+        else:
+            lines += ["Where the warm plan's time goes in one process, with the flights in line after the search "
+                      f"(the fastest of {WARM_RUNS}: {mode['planning_time_s']:.3f} s; the stages add up to "
+                      f"`plan_mission`'s own {mode['plan_mission_s']:.3f} s, the task's reading and checks aside) (s): "
+                      f"{split(mode['stages_s'])} (the flights: qp, time map, retime other and their part of other, "
+                      f"{mode['stages_s']['flights_s']:.3f}).", ""]
+    return lines[:-1]
 
 
 def _parts_table(doc, cold_s, command_s, command) -> tuple[list, list]:
@@ -317,11 +326,13 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
         "",
         "## Planning time",
         "",
-        f"- warm (the fastest of {WARM_RUNS} plans after the first in the same process"
-        + (", the flights on a thread beside the search" if mi.get("flights_on_a_thread") else ", the flights in line")
-        + f"): **{doc['planning_time_s']:.3f} s** (target 0.10 s; the paper: 1.409 s in MATLAB)",
-        *([f"- the same with the flights in line after the search (no second thread): "
-           f"{mi['in_line']['planning_time_s']:.3f} s"] if mi.get("in_line") else []),
+        f"- warm (the fastest of {WARM_RUNS} plans after the first in the same process, the flights "
+        f"{_mode_words(mi.get('flights_on_a_thread'))}): **{doc['planning_time_s']:.3f} s** (target 0.10 s; the paper: "
+        "1.409 s in MATLAB)",
+        *([f"- the same with the flights {_mode_words(mode['flights_on_a_thread'])} "
+           f"(`trajopt.mission.plan.FLIGHTS_ON_A_THREAD = {mode['flights_on_a_thread']}`; `python "
+           f"benchmarks/flights_thread.py` alternates the two): {mode['planning_time_s']:.3f} s"
+           for mode in mi.get("flights_modes", [])[1:]]),
         *([f"- warm in one process with freed memory kept for the next flight (`trajopt.mission.workers.keep_freed_memory()`, "
            f"what the workers and `trajopt solve` do in their own processes; the library leaves a caller's allocator "
            f"alone; the fastest of {WARM_RUNS} in a fresh process): "

@@ -75,10 +75,10 @@ def plan_mission(world, limits: Limits | None = None, options: MissionOptions | 
     has taken that long.
     workers: the legs are searched and the rest-to-rest flights planned on this many worker
     processes (:mod:`trajopt.mission.workers`; an int, or "auto" for one per CPU); 1, the
-    default, plans them in this process, the flights on one thread beside the search, each
-    as soon as its legs are searched, where more than one CPU is usable and no time limit is
-    set (:data:`FLIGHTS_ON_A_THREAD`). The result, and the error raised, are the same for any
-    number of workers, with the flights on a thread or in line.
+    default, plans them in this process, the flights after the search (or on one thread
+    beside it, each as soon as its legs are searched, with :data:`FLIGHTS_ON_A_THREAD`). The
+    result, and the error raised, are the same for any number of workers, with the flights on
+    a thread or in line.
     Raises ``search.NoPathError`` or :class:`InfeasibleError` when the mission cannot be flown,
     :class:`InputError` for bad input.
     """
@@ -151,19 +151,20 @@ def _plan_mission(world, limits, options, planner, deliveries, dt_check, method,
     return join_and_check(m, flights, flown, dt_check, t0, hover_after, jobs)
 
 
-#: in one process (workers=1) the flights are flown on one thread beside the one that searches
+#: in one process (workers=1), True flies the flights on one thread beside the one that searches
 #: the legs, each as soon as its legs are (:class:`~trajopt.mission.workers.LoopJobs`; the columns'
 #: flights before the first search): the search's compiled kernels (the A*, the field, the
-#: inflation) run without the GIL while a flight runs. The fastest of 10 plans alternating with
-#: the flights in line after the search: 0.173 -> 0.160 s (medians 0.190 -> 0.177 s); a plan's
-#: CPU time about 5 % more (the lock's hand-overs), so with the second CPU busy elsewhere no
-#: gain (docs/mission.md). In line where this process may run on one CPU only, and under a
-#: time limit (the QPs then go to Clarabel through qpsolvers, whose warnings are caught
-#: process-wide). In line or not, the flights run and fail as in the loop's order (a search's
-#: error first, then the first flight's in the order handed over after each search). False: in
-#: line, each stage's time its own (the summary's stage split). ``MissionResult.info
-#: ["flights_on_a_thread"]`` says which
-FLIGHTS_ON_A_THREAD = True
+#: inflation) run without the GIL while a flight runs. Off by default: it paid only where the
+#: second CPU was free. Alternating plans in one process (``benchmarks/flights_thread.py``):
+#: in quiet spells 0.173 -> 0.160 s and 0.199 -> 0.180 s at the fastest (medians 0.190 -> 0.177
+#: and 0.209 -> 0.193 s), the CPU time about 5 % more (the lock's hand-overs); with the second
+#: CPU busy elsewhere, as on this project's shared machine most of the time, the same or slower
+#: (medians 1.015x and 1.116x, 17-28 % more CPU time). Where it is set the flights still run in
+#: line on one CPU and under a time limit (the QPs then go to Clarabel through qpsolvers,
+#: whose warnings are caught process-wide). In line or not, the flights run and fail as in the
+#: loop's order (a search's error first, then the first flight's in the order handed over
+#: after each search). ``MissionResult.info["flights_on_a_thread"]`` says which ran
+FLIGHTS_ON_A_THREAD = False
 
 
 class _Flights:
