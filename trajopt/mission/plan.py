@@ -159,7 +159,7 @@ def _plan_mission(world, limits, options, planner, deliveries, dt_check, method,
 #: in quiet spells 0.173 -> 0.160 s and 0.199 -> 0.180 s at the fastest (medians 0.190 -> 0.177
 #: and 0.209 -> 0.193 s), the CPU time about 5 % more (the lock's hand-overs); with the second
 #: CPU busy elsewhere, as on this project's shared machine most of the time, the same within
-#: its noise or slower (medians 0.954x-1.116x, 4-28 % more CPU time). Where it is set the flights still run in
+#: its noise or slower (medians 0.953x-1.116x, 4-28 % more CPU time). Where it is set the flights still run in
 #: line on one CPU and under a time limit (the QPs then go to Clarabel through qpsolvers,
 #: whose warnings are caught process-wide). In line or not, the flights run and fail as in the
 #: loop's order (a search's error first, then the first flight's in the order handed over
