@@ -27,7 +27,7 @@ from ..trajectory import Trajectory
 from .boundary import boundary_box
 from .options import MissionOptions
 from .result import BandWindow, Flight, Junction, Leg, LegKind, MissionResult
-from .workers import Jobs, LoopJobs, Scheduler, resolve_workers
+from .workers import LoopJobs, Scheduler, resolve_workers
 
 __all__ = ["plan_mission", "validate", "search_legs", "boundary_pieces", "split_flights", "fly", "join_and_check"]
 
@@ -678,7 +678,7 @@ def fly_mirrored(m: _Mission, pieces: list, original: _Flown, dt_check: float, m
 
 
 def join_and_check(m: _Mission, flights: list, flown: list, dt_check: float, t0: float, hover_after: list,
-                   jobs: Jobs | LoopJobs | Scheduler | None = None) -> MissionResult:
+                   jobs: LoopJobs | Scheduler | None = None) -> MissionResult:
     """The flights (and hovers, after the flights that end at a delivery point: hover_after
     (F,) bool; jobs: the :class:`~trajopt.mission.workers.LoopJobs` or
     :class:`~trajopt.mission.workers.Scheduler` that flew them, for their wall time) stacked

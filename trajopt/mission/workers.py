@@ -13,7 +13,8 @@ solve, which hold the GIL (a second thread of flights beside the first gained no
 mission 0.160 -> 0.165 s, the fastest of 10 alternating plans). In one process the flights
 may fly on one thread beside the search (:class:`LoopJobs` with ``thread``,
 ``trajopt.mission.plan.FLIGHTS_ON_A_THREAD``), which overlaps the search's compiled kernels,
-run without the GIL, with the flights' work, where the second CPU is free. The pool is made on first use and kept for the next plan (a fresh worker costs the
+run without the GIL, with the flights' work, where the second CPU is free. The pool is made
+on first use and kept for the next plan (a fresh worker costs the
 imports and the kernel cache once); on Linux the workers are forked, so they start with every
 module and compiled kernel the planning process has loaded, elsewhere they are spawned. Each
 job carries the caller's time limit and memory cap (:func:`constraints.budget.budget_state`),
