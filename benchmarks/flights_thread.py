@@ -1,5 +1,5 @@
 """The delivery mission's warm plan in one process, with its flights on a thread beside the
-search (``trajopt.mission.plan.FLIGHTS_ON_A_THREAD``, the default) and in line after it, the
+search (``trajopt.mission.plan.FLIGHTS_ON_A_THREAD``; off by default) and in line after it (the default), the
 two alternating plan by plan in one process, so that the machine's swings of speed fall on
 both alike (runs of separate processes minutes apart differ by more than the thread saves).
 

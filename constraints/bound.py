@@ -12,7 +12,7 @@ import numpy as np
 from .kinematics import Kinematics, row_norm
 from .report import Check
 
-__all__ = ["Bound", "Windowed", "worst", "qp_rows_of", "one_sided", "in_windows", "norm"]
+__all__ = ["Bound", "Windowed", "worst", "qp_rows_of", "one_sided", "in_windows", "merged_windows", "norm"]
 
 
 def norm(x):
@@ -98,8 +98,30 @@ class Windowed(Bound):
 
 
 def in_windows(x, windows):
-    """bool (M,): x inside any of the closed windows [(x0, x1), ...]."""
-    m = np.zeros(len(x), bool)
-    for a, b in windows:
-        m |= (x >= a) & (x <= b)
-    return m
+    """bool (M,): x inside any of the closed windows [(x0, x1), ...].
+
+    The windows are merged where they meet or overlap (a column's pieces are a window each, end
+    to end) and each x looked up among them once (a pass over x per window was a tenth of a
+    column flight's retiming)."""
+    x = np.asarray(x)
+    starts, ends = merged_windows(windows)
+    if not len(starts):
+        return np.zeros(len(x), bool)
+    if len(starts) == 1:
+        return (x >= starts[0]) & (x <= ends[0])
+    k = np.searchsorted(starts, x, side="right") - 1  # the last window starting at or before x
+    return (k >= 0) & (x <= ends[np.maximum(k, 0)])
+
+
+def merged_windows(windows) -> tuple[np.ndarray, np.ndarray]:
+    """(starts, ends) of the union of closed windows [(x0, x1), ...] as disjoint windows in
+    increasing order (an empty window, x1 < x0, left out)."""
+    w = sorted((float(a), float(b)) for a, b in windows if a <= b)
+    starts, ends = [], []
+    for a, b in w:
+        if ends and a <= ends[-1]:
+            ends[-1] = max(ends[-1], b)
+        else:
+            starts.append(a)
+            ends.append(b)
+    return np.array(starts, float), np.array(ends, float)

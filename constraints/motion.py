@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from .bound import Bound, in_windows, norm, qp_rows_of
+from .bound import Bound, in_windows, merged_windows, norm, qp_rows_of
 from .kinematics import JUDGING_SPEED, Kinematics, corner_pace, kinematics_of, squared_parts
 from .report import Check
 from .toppra_form import toppra_constraint
@@ -201,7 +201,7 @@ class ClimbAngle(Bound):
         self.exempt = [tuple(map(float, e)) for e in exempt]
         self.exempt_pieces = {int(i) for i in exempt_pieces}
         self.note = f"where the speed >= {self.v_min:g} m/s" + (
-            "; exempt: " + ", ".join(f"{a:.2f}-{b:.2f} s" for a, b in self.exempt) if self.exempt else "")
+            "; exempt: " + ", ".join(f"{a:.2f}-{b:.2f} s" for a, b in zip(*merged_windows(self.exempt))) if self.exempt else "")
 
     def casadi(self, v, a, v_ref, margin=0.0):
         """g <= 0: (v_z^2 - tan^2(gamma) |v_h|^2) / v_ref^2, the exact bound (Eq. 12-13) squared."""
@@ -250,8 +250,8 @@ class ClimbAngle(Bound):
     def _judged(self, s):
         k, t = kinematics_of(s), s["t"]
         m = k.judged(self.v_min)
-        for a, b in self.exempt:
-            m &= ~((t >= a) & (t <= b))
+        if self.exempt:
+            m = m & ~in_windows(t, self.exempt)
         return k, t, m
 
     def values(self, s):
