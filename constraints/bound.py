@@ -12,7 +12,7 @@ import numpy as np
 from .kinematics import Kinematics, row_norm
 from .report import Check
 
-__all__ = ["Bound", "Windowed", "worst", "qp_rows_of", "one_sided", "in_windows", "merged_windows", "norm"]
+__all__ = ["Bound", "Windowed", "worst", "qp_rows_of", "one_sided", "in_windows", "in_merged", "merged_windows", "norm"]
 
 
 def norm(x):
@@ -92,9 +92,10 @@ class Windowed(Bound):
     def __init__(self, limit, windows=()):
         self.limit = float(limit)
         self.windows = [(float(a), float(b)) for a, b in windows]
+        self._merged = merged_windows(self.windows)  # merged once: a flight reads the mask several times
 
     def _mask(self, t):
-        return in_windows(t, self.windows)
+        return in_merged(t, self._merged)
 
 
 def in_windows(x, windows):
@@ -103,8 +104,13 @@ def in_windows(x, windows):
     The windows are merged where they meet or overlap (a column's pieces are a window each, end
     to end) and each x looked up among them once (a pass over x per window was a tenth of a
     column flight's retiming)."""
+    return in_merged(x, merged_windows(windows))
+
+
+def in_merged(x, merged: tuple) -> np.ndarray:
+    """:func:`in_windows` for windows already merged, (starts, ends) of :func:`merged_windows`."""
     x = np.asarray(x)
-    starts, ends = merged_windows(windows)
+    starts, ends = merged
     if not len(starts):
         return np.zeros(len(x), bool)
     if len(starts) == 1:

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from .bound import Bound, in_windows, merged_windows, norm, qp_rows_of
+from .bound import Bound, in_merged, merged_windows, norm, qp_rows_of
 from .kinematics import JUDGING_SPEED, Kinematics, corner_pace, kinematics_of, squared_parts
 from .report import Check
 from .toppra_form import toppra_constraint
@@ -199,9 +199,10 @@ class ClimbAngle(Bound):
         self.limit = float(gamma_max)
         self.v_min = float(v_min)
         self.exempt = [tuple(map(float, e)) for e in exempt]
+        self._exempt = merged_windows(self.exempt)  # a column's pieces end to end: one window
         self.exempt_pieces = {int(i) for i in exempt_pieces}
         self.note = f"where the speed >= {self.v_min:g} m/s" + (
-            "; exempt: " + ", ".join(f"{a:.2f}-{b:.2f} s" for a, b in zip(*merged_windows(self.exempt))) if self.exempt else "")
+            "; exempt: " + ", ".join(f"{a:.2f}-{b:.2f} s" for a, b in zip(*self._exempt)) if self.exempt else "")
 
     def casadi(self, v, a, v_ref, margin=0.0):
         """g <= 0: (v_z^2 - tan^2(gamma) |v_h|^2) / v_ref^2, the exact bound (Eq. 12-13) squared."""
@@ -251,7 +252,7 @@ class ClimbAngle(Bound):
         k, t = kinematics_of(s), s["t"]
         m = k.judged(self.v_min)
         if self.exempt:
-            m = m & ~in_windows(t, self.exempt)
+            m = m & ~in_merged(t, self._exempt)
         return k, t, m
 
     def values(self, s):
@@ -268,5 +269,5 @@ class ClimbAngle(Bound):
 
     def stretch_need(self, s, kin, slow):
         """A property of the curve: where it fails, only passing slower than ``slow`` helps."""
-        bad = kin.steeper_than(self.limit) & kin.moving & ~in_windows(s["t"], self.exempt)
+        bad = kin.steeper_than(self.limit) & kin.moving & ~in_merged(s["t"], self._exempt)
         return np.where(bad, kin.speed / slow, 0.0)
