@@ -6,6 +6,7 @@ from ``make run``; ``python -m trajopt.render`` takes the same arguments."""
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import math
 import statistics
 import subprocess
@@ -70,6 +71,31 @@ def _cold_command(task: Path) -> tuple[float, str]:
             subprocess.run(cmd, check=True, capture_output=True)
             best = min(best, time.perf_counter() - t0)
         return best, f"trajopt solve {task} -o /tmp/t.json"
+
+
+def _stale_bytecode(root: Path | None = None) -> int:
+    """How many modules of trajopt, search and constraints have no bytecode as new as their
+    source. Where Python may not write it (PYTHONDONTWRITEBYTECODE, as on this project's
+    machines), each of them is compiled at every start of a command: ``make bytecode`` writes
+    it, as pip does for a package it installs. root: the folder holding the three packages
+    (default: this one's)."""
+    root = Path(__file__).resolve().parents[2] if root is None else Path(root)
+    stale = 0
+    for package in ("trajopt", "search", "constraints"):
+        for source in (root / package).rglob("*.py"):
+            cached = Path(importlib.util.cache_from_source(str(source)))
+            stale += not cached.exists() or cached.stat().st_mtime < source.stat().st_mtime
+    return stale
+
+
+def _bytecode_words() -> str:
+    """What the cold command read its own modules from, for the summary."""
+    stale = _stale_bytecode()
+    if not stale:
+        return "the package's modules read from their bytecode"
+    if sys.flags.dont_write_bytecode:
+        return f"{stale} of the package's modules compiled from source at each start: `make bytecode` writes them"
+    return f"{stale} of the package's modules compiled by the first run"
 
 
 #: the warm plans of :func:`_kept_memory_plan`, in a process of their own
@@ -347,8 +373,8 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
            f"the workers, the flights {mi['parallel']['stages_s']['flights_s']:.3f} s from the first one handed over to "
            "the last one's end"] if mi.get("parallel") else []),
         f"- first plan in a fresh process (kernel cache, solver imports): {cold_s:.3f} s",
-        f"- the cold command `{command}`: {command_s:.2f} s wall (the fastest of {WARM_RUNS} fresh processes; "
-        "target 2.0 s)" if command else "",
+        f"- the cold command `{command}`: {command_s:.2f} s wall (the fastest of {WARM_RUNS} fresh processes, "
+        f"{_bytecode_words()}; target 2.0 s)" if command else "",
         "",
         *_stage_lines(mi),
         "",
