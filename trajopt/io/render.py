@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import math
+import os
 import statistics
 import subprocess
 import sys
@@ -59,10 +60,12 @@ def render_worlds(out: Path, seed: int = 0) -> list[Path]:
 WARM_RUNS = 5
 
 
-def _cold_command(task: Path) -> tuple[float, str]:
+def _cold_command(task: Path) -> tuple[float, str, str]:
     """Wall time of the planning command in a fresh interpreter (imports, kernel cache, JIT):
     the fastest of WARM_RUNS runs, as the warm figure (each run is a new process, so each is
-    cold; the fastest is the one the rest of the machine disturbed least)."""
+    cold; the fastest is the one the rest of the machine disturbed least); the command; and
+    what it read the packages' modules from (:func:`_bytecode_words`, before the runs)."""
+    read_from = _bytecode_words()
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [sys.executable, "-m", "trajopt.solve", str(task), "-o", str(Path(tmp) / "t.json")]
         best = float("inf")
@@ -70,32 +73,56 @@ def _cold_command(task: Path) -> tuple[float, str]:
             t0 = time.perf_counter()
             subprocess.run(cmd, check=True, capture_output=True)
             best = min(best, time.perf_counter() - t0)
-        return best, f"trajopt solve {task} -o /tmp/t.json"
+        return best, f"trajopt solve {task} -o /tmp/t.json", read_from
 
 
-def _stale_bytecode(root: Path | None = None) -> int:
-    """How many modules of trajopt, search and constraints have no bytecode as new as their
-    source. Where Python may not write it (PYTHONDONTWRITEBYTECODE, as on this project's
-    machines), each of them is compiled at every start of a command: ``make bytecode`` writes
-    it, as pip does for a package it installs. root: the folder holding the three packages
-    (default: this one's)."""
+#: the packages whose bytecode :func:`_stale_bytecode` reads
+PACKAGES = ("trajopt", "search", "constraints")
+
+
+def _bytecode_current(source: Path) -> bool:
+    """Whether Python would load the module at source from its cached bytecode, by the rule of
+    CPython's loader: the cache's magic number is this interpreter's, and its header holds the
+    source's mtime (whole seconds) and size, or, for hash-based bytecode, the source's hash
+    (unless unchecked)."""
+    try:
+        with open(importlib.util.cache_from_source(str(source)), "rb") as f:
+            head = f.read(16)
+    except OSError:
+        return False
+    if len(head) < 16 or head[:4] != importlib.util.MAGIC_NUMBER:
+        return False
+    flags = int.from_bytes(head[4:8], "little")
+    if flags & 0b1:  # hash-based: checked against the source unless unchecked
+        return not flags & 0b10 or head[8:16] == importlib.util.source_hash(source.read_bytes())
+    st = source.stat()
+    return (int.from_bytes(head[8:12], "little") == int(st.st_mtime) & 0xFFFFFFFF
+            and int.from_bytes(head[12:16], "little") == st.st_size & 0xFFFFFFFF)
+
+
+def _stale_bytecode(root: Path | None = None) -> tuple[int, int]:
+    """(stale, modules): how many of the modules of trajopt, search and constraints under root
+    (default: where this package is) Python would compile from source, not load from their
+    bytecode (:func:`_bytecode_current`), and how many there are. Where Python may not write
+    bytecode (PYTHONDONTWRITEBYTECODE, as on this project's machines), a stale module is
+    compiled at every start of a command that imports it: ``make bytecode`` writes it, as pip
+    does for a package it installs."""
     root = Path(__file__).resolve().parents[2] if root is None else Path(root)
-    stale = 0
-    for package in ("trajopt", "search", "constraints"):
-        for source in (root / package).rglob("*.py"):
-            cached = Path(importlib.util.cache_from_source(str(source)))
-            stale += not cached.exists() or cached.stat().st_mtime < source.stat().st_mtime
-    return stale
+    sources = [src for package in PACKAGES for src in (root / package).rglob("*.py")]
+    return sum(not _bytecode_current(src) for src in sources), len(sources)
 
 
 def _bytecode_words() -> str:
-    """What the cold command read its own modules from, for the summary."""
-    stale = _stale_bytecode()
+    """What the cold command reads the packages' modules from, for the summary."""
+    stale, modules = _stale_bytecode()
+    if not modules:
+        return "the packages' modules not found beside this one"
     if not stale:
-        return "the package's modules read from their bytecode"
-    if sys.flags.dont_write_bytecode:
-        return f"{stale} of the package's modules compiled from source at each start: `make bytecode` writes them"
-    return f"{stale} of the package's modules compiled by the first run"
+        return f"the packages' {modules} modules read from their bytecode"
+    if os.environ.get("PYTHONDONTWRITEBYTECODE"):
+        return (f"{stale} of the packages' {modules} modules without current bytecode, compiled at each start where "
+                "imported: `make bytecode` writes it")
+    return f"{stale} of the packages' {modules} modules without current bytecode until the first run writes it"
 
 
 #: the warm plans of :func:`_kept_memory_plan`, in a process of their own
@@ -183,7 +210,7 @@ def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) 
     kept_s = _kept_memory_plan(task) if cold else None
     add_reference(sol.mission)  # toppra's bound on the same curves: the yardstick, not part of the plan
     pendulum = simulate_pendulum(sol.mission.trajectory)  # the slung load, after planning (not timed)
-    command_s, command = _cold_command(task) if cold else (float("nan"), "")
+    command_s, command, read_from = _cold_command(task) if cold else (float("nan"), "", "")
     doc = output_document(sol, t_in.get("waypoints", []), dt)
     doc["mission"]["planning_time_cold_s"] = cold_s
     if kept_s is not None:
@@ -206,7 +233,7 @@ def render_delivery(task: Path, out: Path, dt: float = 0.05, cold: bool = True) 
     shot = screenshot(page, out / "mission_page.png")
     if shot is not None:
         written.append(shot)
-    text, short = summary_markdown(doc, task, out, cold_s, command_s, command)
+    text, short = summary_markdown(doc, task, out, cold_s, command_s, command, read_from)
     (out / "summary.md").write_text(text)
     return written + [out / "summary.md"], short
 
@@ -330,8 +357,9 @@ def _pendulum_rows(pe) -> list:
     ]
 
 
-def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, str]:
-    """summary.md's text and the short table for the terminal."""
+def summary_markdown(doc, task, out, cold_s, command_s, command, read_from="") -> tuple[str, str]:
+    """summary.md's text and the short table for the terminal (read_from: what the cold
+    command read the packages' modules from, :func:`_bytecode_words`)."""
     mi, c = doc["mission"], doc["constraints"]
     lines, short = _parts_table(doc, cold_s, command_s, command)
     text = [
@@ -374,7 +402,7 @@ def summary_markdown(doc, task, out, cold_s, command_s, command) -> tuple[str, s
            "the last one's end"] if mi.get("parallel") else []),
         f"- first plan in a fresh process (kernel cache, solver imports): {cold_s:.3f} s",
         f"- the cold command `{command}`: {command_s:.2f} s wall (the fastest of {WARM_RUNS} fresh processes, "
-        f"{_bytecode_words()}; target 2.0 s)" if command else "",
+        f"{read_from or 'its modules as they were'}; target 2.0 s)" if command else "",
         "",
         *_stage_lines(mi),
         "",
