@@ -14,8 +14,8 @@ $(STAMP): pyproject.toml
 
 # the package's own bytecode, as pip writes it when it installs a package (an editable install
 # does not): where PYTHONDONTWRITEBYTECODE is set (this project's machines and CI set it),
-# Python would otherwise compile each of the ~90 modules of trajopt, search and constraints at
-# every start, 0.3 s of the cold command's 2.6 s. compileall rewrites only what changed.
+# Python would otherwise compile each module it imports of trajopt, search and constraints (88
+# for `trajopt solve`) at every start, 0.3 s of its 2.6 s. compileall rewrites only what changed.
 bytecode: $(STAMP)
 	$(PY) -m compileall -q trajopt search constraints benchmarks
 
