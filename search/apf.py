@@ -339,11 +339,32 @@ def run_field(grid, problem: FieldProblem, start, goal, via=None, switch_radius=
         targets[:, 2] = 0.5
     if max_iter is None:
         max_iter = int(50 * np.linalg.norm(np.diff(np.vstack([s, targets]), axis=0), axis=1).sum()) + 2000
-    problem = problem._replace(start=s.astype(np.float64), targets=np.ascontiguousarray(targets, np.float64),
-                               switch_r=float(switch_radius), max_iter=int(max_iter),
+    return _run(grid, problem, s.astype(np.float64), np.ascontiguousarray(targets, np.float64),
+                float(np.asarray(start, float)[2]), switch_radius, seed, max_iter)
+
+
+def corner_field(grid, problem: FieldProblem, start, corner, goal, switch_radius, seed, max_iter):
+    """:func:`run_field` from start through corner to goal, each three floats (metres) that
+    the caller made: the hybrid's corner rounding, which calls it per corner (the arrays
+    :func:`run_field` reads its points through were half of a corner's time outside the
+    kernel). The same arithmetic, element by element."""
+    o, r = grid.origin.tolist(), grid.resolution
+    s = np.array([(start[0] - o[0]) / r, (start[1] - o[1]) / r, (start[2] - o[2]) / r])
+    targets = np.array([[(corner[0] - o[0]) / r, (corner[1] - o[1]) / r, (corner[2] - o[2]) / r],
+                        [(goal[0] - o[0]) / r, (goal[1] - o[1]) / r, (goal[2] - o[2]) / r]])
+    return _run(grid, problem, s, targets, float(start[2]), switch_radius, seed, max_iter)
+
+
+def _run(grid, problem: FieldProblem, s, targets, z, switch_radius, seed, max_iter):
+    """The kernel from s (3,) through targets (W + 1, 3), cell units (float64, owned: a 2-D
+    map's z is set here); z: the path's height on a 2-D map (m)."""
+    if grid.is_2d:
+        s[2] = 0.5
+        targets[:, 2] = 0.5
+    problem = problem._replace(start=s, targets=targets, switch_r=float(switch_radius), max_iter=int(max_iter),
                                seed=int(seed))
     pts, status, iters, n_virtual, n_jumps = _apf(problem, _memory(problem.occ.size if problem.enhanced else 1))
     path = pts * grid.resolution + grid.origin
     if grid.is_2d:
-        path[:, 2] = np.asarray(start, float)[2]
+        path[:, 2] = z
     return path, STATUS[status], int(iters), int(n_virtual), int(n_jumps)

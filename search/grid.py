@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import logging
+import math
 import threading
 from collections import OrderedDict
 
@@ -78,6 +79,7 @@ def _shared(content: tuple, key, build):
     return value
 
 
+_NUMBERS = (float, int, np.float64, np.float32, np.int64, np.int32)  # what a point's fast path takes
 _EPS = float(np.finfo(float).eps)  # np.finfo per call: a third of a point's world_to_cell
 
 
@@ -314,8 +316,51 @@ class OccupancyGrid:
             p[:, 2] = self._origin[2] + 0.5 * self._res
         return p, single
 
+    def _fast_point(self, point):
+        """A finite point (3,) (an array or a list or tuple of numbers) as three floats, z on the
+        layer of a 2-D map; None for anything else, which the general path reads and names
+        what is wrong. A query's points go this way: the general path's array checks were
+        most of a search's fixed cost on the city (0.25 ms a point for its cell and line of
+        sight), and its arithmetic is the same, element by element."""
+        kind = type(point)
+        if kind is np.ndarray:
+            if point.shape != (3,) or point.dtype.kind not in "fiu":
+                return None
+            x, y, z = point.tolist()
+        elif (kind is list or kind is tuple) and len(point) == 3:
+            x, y, z = point
+            if not (type(x) in _NUMBERS and type(y) in _NUMBERS and type(z) in _NUMBERS):
+                return None
+        else:
+            return None
+        x, y, z = float(x), float(y), float(z)
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+            return None
+        if self.is_2d:
+            z = float(self._origin[2]) + 0.5 * self._res
+        return x, y, z
+
+    def _inside_fast(self, f) -> bool:
+        """Whether three floats lie inside the closed world box (as :meth:`contains`)."""
+        got = self.__dict__.get("_tol_floats")
+        if got is None:
+            lo, hi = self._tol_bounds()
+            got = self.__dict__["_tol_floats"] = (lo.tolist(), hi.tolist(), self._origin.tolist())
+        lo, hi, _ = got
+        return lo[0] <= f[0] <= hi[0] and lo[1] <= f[1] <= hi[1] and lo[2] <= f[2] <= hi[2]
+
+    def _units_fast(self, f) -> list:
+        """Cell units of three floats, as :meth:`to_units` computes them."""
+        self._inside_fast(f)  # the floats' cache
+        o = self.__dict__["_tol_floats"][2]
+        r = self._res
+        return [(f[0] - o[0]) / r, (f[1] - o[1]) / r, (f[2] - o[2]) / r]
+
     def to_units(self, points) -> np.ndarray:
         """Continuous cell coordinates ``(p - origin) / resolution``; (M, 3) or (3,)."""
+        f = self._fast_point(points)
+        if f is not None:
+            return np.array(self._units_fast(f))
         p, single = self._points(points, "points")
         u = (p - self._origin) / self._res
         return u[0] if single else u
@@ -344,6 +389,17 @@ class OccupancyGrid:
         face of the world belongs to the last cell. Raises ``ValueError`` naming the point
         when it lies outside the world.
         """
+        f = self._fast_point(points)
+        if f is not None and self._inside_fast(f):
+            o = self.__dict__["_tol_floats"][2]
+            r = self._res
+            idx = []
+            for d in range(3):
+                # the general path's arithmetic on one coordinate (_snap_tol, floor, clip)
+                u = (f[d] - o[d]) / r
+                k = math.floor(u + (_SNAP + 8.0 * _EPS * abs(max(abs(f[d]), abs(o[d]))) / r))
+                idx.append(min(max(k, 0), self._occ.shape[d] - 1))
+            return np.array(idx, np.int64)
         p, single = self._points(points, name)
         inside = self.contains(p)
         if not np.all(inside):
@@ -382,6 +438,12 @@ class OccupancyGrid:
 
     # ------------------------------------------------------------------ line of sight
     def _segment_units(self, p, q) -> tuple[np.ndarray, np.ndarray]:
+        fp, fq = self._fast_point(p), self._fast_point(q)
+        if fp is not None and fq is not None and self._inside_fast(fp) and self._inside_fast(fq):
+            shape = self._occ.shape
+            a = [min(max(u, 0.0), float(n)) for u, n in zip(self._units_fast(fp), shape)]
+            b = [min(max(u, 0.0), float(n)) for u, n in zip(self._units_fast(fq), shape)]
+            return np.array(a), np.array(b)
         ends = []
         for name, pt in (("p", p), ("q", q)):
             pt_arr, single = self._points(pt, f"segment end {name}")

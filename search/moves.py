@@ -215,11 +215,18 @@ def reversible(moves: MoveSet, turn: np.ndarray) -> bool:
     needing the same cells (move m from c and its opposite from c + offsets[m]), the penalty of
     b after a is that of a's opposite after b's, and the start's row costs nothing (nor does
     the goal). Then a least-cost path reversed is a least-cost path of the opposite query."""
-    opposite = _opposites(moves)
+    turn = np.ascontiguousarray(turn, float)
+    # the same answer for every search with these moves and table (0.12 ms a search to work out)
+    return _reversible_of(_moves_key(moves), turn.tobytes(), turn.shape)
+
+
+@lru_cache(maxsize=64)
+def _reversible_of(moves_key, turn: bytes, shape: tuple) -> bool:
+    opposite = _opposites_of(moves_key)
     if opposite is None:
         return False
-    turn = np.asarray(turn, float)
-    K = len(moves)
+    turn = np.frombuffer(turn).reshape(shape)
+    K = len(opposite)
     if turn.shape != (K + 1, K) or turn[K].any():
         return False
     return bool(np.array_equal(turn[:K], turn[:K][np.ix_(opposite, opposite)].T))
@@ -227,8 +234,12 @@ def reversible(moves: MoveSet, turn: np.ndarray) -> bool:
 
 def _opposites(moves: MoveSet):
     """(K,) each move's opposite (offset negated, the same cost and the same cells), or None."""
-    key = tuple((a.tobytes(), a.dtype.str, a.shape) for a in (moves.offsets, moves.cost, moves.guards, moves.guard_start))
-    return _opposites_of(key)
+    return _opposites_of(_moves_key(moves))
+
+
+def _moves_key(moves: MoveSet) -> tuple:
+    """A move set's arrays as a hashable key (the caches' by content)."""
+    return tuple((a.tobytes(), a.dtype.str, a.shape) for a in (moves.offsets, moves.cost, moves.guards, moves.guard_start))
 
 
 @lru_cache(maxsize=64)

@@ -399,33 +399,41 @@ def _corner_pieces(grid, waypoints, radius_cells, gamma, z_band, influence, eta,
     A refined piece replaces the two straight pieces only when the field reaches its end and the
     piece is no longer than they are; otherwise the global corner is kept. Returns the path and
     the number of corners refined."""
-    from .apf import field_problem, run_field
+    from .apf import corner_field, field_problem
 
-    out = [waypoints[0]]
+    # the corners' geometry on floats: numpy's per-call cost on 3-vectors was most of a
+    # corner's time outside the field's kernel (the same arithmetic, element by element:
+    # a 3-vector's norm is sqrt(x^2 + y^2 + z^2) summed in order, as numpy sums it)
+    pts = np.asarray(waypoints, float).tolist()
+    out = [pts[0]]
     refined = 0
     problem = field_problem(grid, enhanced, influence=influence, eta=eta, z_band=z_band, gamma_max=gamma)
-    for i in range(1, len(waypoints) - 1):
-        a, w, b = waypoints[i - 1], waypoints[i], waypoints[i + 1]
-        la, lb = np.linalg.norm(w - a), np.linalg.norm(b - w)
+    for i in range(1, len(pts) - 1):
+        a, w, b = pts[i - 1], pts[i], pts[i + 1]
+        wa = [a[0] - w[0], a[1] - w[1], a[2] - w[2]]
+        wb = [b[0] - w[0], b[1] - w[1], b[2] - w[2]]
+        la = math.sqrt(wa[0] * wa[0] + wa[1] * wa[1] + wa[2] * wa[2])
+        lb = math.sqrt(wb[0] * wb[0] + wb[1] * wb[1] + wb[2] * wb[2])
         r = min(radius_cells * grid.resolution, 0.5 * la, 0.5 * lb)
         if r < 0.5 * grid.resolution:
             out.append(w)
             continue
-        e = w + (a - w) * (r / la)
-        x = w + (b - w) * (r / lb)
+        fa, fb = r / la, r / lb
+        e = [w[0] + wa[0] * fa, w[1] + wa[1] * fa, w[2] + wa[2] * fa]
+        x = [w[0] + wb[0] * fb, w[1] + wb[1] * fb, w[2] + wb[2] * fb]
         out.append(e)
         try:
-            piece, status, *_ = run_field(grid, problem, e, x, via=[w], switch_radius=0.7 * r / grid.resolution,
-                                          seed=seed + i, max_iter=int(40 * r / grid.resolution) + 200)
+            piece, status, *_ = corner_field(grid, problem, e, w, x, switch_radius=0.7 * r / grid.resolution,
+                                             seed=seed + i, max_iter=int(40 * r / grid.resolution) + 200)
         except ValueError:
             status = "error"
         if status == "success" and np.linalg.norm(np.diff(piece, axis=0), axis=1).sum() <= 2 * r + 1e-9:
-            out.extend(piece[1:-1])
+            out.extend(piece[1:-1].tolist())
             refined += 1
         else:
             out.append(w)
         out.append(x)
-    out.append(waypoints[-1])
+    out.append(pts[-1])
     return np.array(out), refined
 
 

@@ -340,3 +340,49 @@ def test_a_pickled_grid_is_read_only_and_leaves_its_derived_arrays_behind():
     for arr in (h.occupied, h.origin, h.boxes):
         assert not arr.flags.writeable
     assert np.array_equal(h.clearance_map(), g.clearance_map())
+
+
+def test_a_single_points_fast_path_reads_it_as_the_general_path_does():
+    """world_to_cell, to_units and line_of_sight take one finite point by a path of their own
+    (floats, not arrays): the same cells and units as the (1, 3) array path, on faces and
+    within the snapping tolerance of them, on the world's faces and just outside them, on 2-D maps and with large origins."""
+    from search.line_of_sight import segment_blocked
+
+    rng = np.random.default_rng(7)
+    for trial in range(120):
+        shape = tuple(int(n) for n in rng.integers(1, 9, 3))
+        if trial % 4 == 0:
+            shape = shape[:2] + (1,)
+        res = float(rng.choice([1.0, 0.3, 20.0, 0.1]))
+        origin = rng.normal(0.0, 50.0, 3).round(int(rng.integers(0, 3))) + (1e6 if trial % 7 == 0 else 0.0)
+        grid = OccupancyGrid(rng.random(shape) < 0.25, res, origin)
+        for _ in range(25):
+            u = rng.random(3) * np.array(shape) * 1.1 - 0.05 * np.array(shape)
+            if rng.random() < 0.5:  # on faces, or within the snapping tolerance of one
+                u = np.round(u * 2) / 2 - rng.choice([0.0, 3e-10, -3e-10, 3e-9], 3)
+            p = origin + u * res
+            for form in (p, p.tolist(), tuple(p.tolist()), p.astype(np.float32)):
+                ref = np.asarray(form, float)[None]
+                for name in ("world_to_cell", "to_units"):
+                    try:
+                        want = getattr(grid, name)(ref)[0]
+                    except ValueError as e:
+                        with pytest.raises(ValueError, match="outside the world"):
+                            getattr(grid, name)(form)
+                        assert "outside the world" in str(e)
+                        continue
+                    got = getattr(grid, name)(form)
+                    assert got.dtype == want.dtype and got.shape == (3,)
+                    np.testing.assert_array_equal(got, want)
+            if not grid.contains(p[None])[0]:
+                continue
+            q = origin + rng.random(3) * np.array(shape) * res
+            a, b = (np.minimum(np.maximum(grid.to_units(x[None])[0], 0.0), np.asarray(shape, float)) for x in (p, q))
+            assert grid.line_of_sight(p, q) == (not segment_blocked(grid.occupied, a, b))
+    # what the fast path does not take goes the general way, which names the problem
+    grid = OccupancyGrid(np.zeros((4, 4, 4), bool))
+    for bad in ([1.0, np.nan, 1.0], (1.0, 2.0, np.inf), np.array([1.0, 1.0, np.nan])):
+        with pytest.raises(ValueError, match="finite"):
+            grid.world_to_cell(bad)
+    with pytest.raises(ValueError):
+        grid.to_units([True, 1.0, "x"])
