@@ -347,11 +347,9 @@ def corner_field(grid, problem: FieldProblem, start, corner, goal, switch_radius
     """:func:`run_field` from start through corner to goal, each three floats (metres) that
     the caller made: the hybrid's corner rounding, which calls it per corner (the arrays
     :func:`run_field` reads its points through were half of a corner's time outside the
-    kernel). The same arithmetic, element by element."""
-    o, r = grid.origin.tolist(), grid.resolution
-    s = np.array([(start[0] - o[0]) / r, (start[1] - o[1]) / r, (start[2] - o[2]) / r])
-    targets = np.array([[(corner[0] - o[0]) / r, (corner[1] - o[1]) / r, (corner[2] - o[2]) / r],
-                        [(goal[0] - o[0]) / r, (goal[1] - o[1]) / r, (goal[2] - o[2]) / r]])
+    kernel; a point's :meth:`~search.grid.OccupancyGrid.to_units` reads floats by floats)."""
+    s = grid.to_units(start)
+    targets = np.array([grid.to_units(corner), grid.to_units(goal)])
     return _run(grid, problem, s, targets, float(start[2]), switch_radius, seed, max_iter)
 
 

@@ -340,20 +340,23 @@ class OccupancyGrid:
             z = float(self._origin[2]) + 0.5 * self._res
         return x, y, z
 
-    def _inside_fast(self, f) -> bool:
-        """Whether three floats lie inside the closed world box (as :meth:`contains`)."""
+    def _float_box(self) -> tuple:
+        """(low corner, high corner, origin) as lists of floats: the world box widened by
+        :meth:`contains`' tolerance, and the origin, kept (the grid is immutable)."""
         got = self.__dict__.get("_tol_floats")
         if got is None:
             lo, hi = self._tol_bounds()
             got = self.__dict__["_tol_floats"] = (lo.tolist(), hi.tolist(), self._origin.tolist())
-        lo, hi, _ = got
+        return got
+
+    def _inside_fast(self, f) -> bool:
+        """Whether three floats lie inside the closed world box (as :meth:`contains`)."""
+        lo, hi, _ = self._float_box()
         return lo[0] <= f[0] <= hi[0] and lo[1] <= f[1] <= hi[1] and lo[2] <= f[2] <= hi[2]
 
     def _units_fast(self, f) -> list:
         """Cell units of three floats, as :meth:`to_units` computes them."""
-        self._inside_fast(f)  # the floats' cache
-        o = self.__dict__["_tol_floats"][2]
-        r = self._res
+        o, r = self._float_box()[2], self._res
         return [(f[0] - o[0]) / r, (f[1] - o[1]) / r, (f[2] - o[2]) / r]
 
     def to_units(self, points) -> np.ndarray:
@@ -391,8 +394,7 @@ class OccupancyGrid:
         """
         f = self._fast_point(points)
         if f is not None and self._inside_fast(f):
-            o = self.__dict__["_tol_floats"][2]
-            r = self._res
+            o, r = self._float_box()[2], self._res
             idx = []
             for d in range(3):
                 # the general path's arithmetic on one coordinate (_snap_tol, floor, clip)
