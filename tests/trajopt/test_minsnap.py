@@ -183,6 +183,69 @@ def test_the_default_backend_and_clarabel_find_the_same_optimum(seed):
     assert check(ours.sample(0.01), [CorridorContainment(boxes, ours.knots)]).ok
 
 
+@pytest.mark.parametrize("fixed", [False, True])
+def test_the_climb_rows_set_aside_give_the_whole_qps_optimum_or_the_whole_qp_is_solved(monkeypatch, caplog, fixed):
+    """PIQP solves the QP without the rows that couple the axes (the climb rows), its
+    variables axis by axis (``_solve_apart``), and keeps that optimum only where it meets the
+    rows set aside: then it is the whole QP's (the same snap cost as Clarabel on the whole QP
+    to 1e-7, the climb bound held on dense samples); where it does not, the whole QP is
+    solved. Every QP tries the relaxation here, on chords that climb at up to 0.2 or 0.95 of
+    the bound, so both happen."""
+    import logging
+
+    import trajopt.optim.qp as Q
+
+    pytest.importorskip("piqp")
+    monkeypatch.setattr(Q, "GENTLE_CLIMB_SHARE", 10.0)
+    gamma = math.radians(25)
+    broke = []
+    for seed in range(10):
+        rng = np.random.default_rng(100 + seed)
+        n = int(rng.integers(3, 12))
+        heading = np.cumsum(rng.uniform(-1.5, 1.5, n))
+        xy = np.vstack([[0.0, 0.0], np.cumsum(8.0 * np.c_[np.cos(heading), np.sin(heading)], axis=0)])
+        share = 0.95 if seed % 2 else 0.2  # of the bound, the steepest a chord climbs
+        w = np.c_[xy, np.r_[0.0, np.cumsum(rng.uniform(-share, share, n) * 8.0 * math.tan(gamma))]]
+        boxes = np.hstack([np.minimum(w[:-1], w[1:]) - 1.5, np.maximum(w[:-1], w[1:]) + 1.5])
+        T = allocate_times(w, 5.0, 2.5)
+        kw = dict(boxes=boxes, tan_gamma=math.tan(gamma), pass_waypoints=fixed)
+        caplog.clear()
+        with caplog.at_level(logging.DEBUG, logger="trajopt.optim.qp"):
+            ours, res = qp(w, T, **kw)
+        broke.append("do not hold" in caplog.text)
+        ref, ref_res = qp(w, T, solver="clarabel", **kw)
+        assert res.status == "solved" and ref_res.status == "solved", (res, ref_res)
+        assert abs(snap_cost(ours) - snap_cost(ref)) <= 1e-7 * snap_cost(ref)
+        assert check(ours.sample(0.01), [ClimbAngle(gamma, v_min=0.01)]).ok
+    assert any(broke) and not all(broke), broke
+
+
+def test_the_qp_axis_by_axis_is_the_qp_with_its_variables_reordered():
+    """The relaxed QP of ``_Forms.axes_apart`` is the QP's P, q, A and the rows that touch one
+    axis, each variable moved to its place in the order (axis, piece, coefficient): against
+    scipy's permutation of the same matrices."""
+    import trajopt.optim.qp as Q
+
+    w, boxes = _corridor_walk(4, 9)
+    T = allocate_times(w, 5.0, 2.5)
+    forms = Q._Forms(*Q._qp_parts(w, T, boxes=boxes, tan_gamma=math.tan(math.radians(25)), pass_waypoints=False))
+    whole = forms.two_sided()
+    apart, new, (R, lo, hi, own) = forms.axes_apart()
+    old = np.argsort(new)
+    n = len(whole.q)
+    assert sorted(new.tolist()) == list(range(n))
+    for got, want in ((apart.P, whole.P[old][:, old]), (apart.A, whole.A[:, old])):
+        assert (abs(got - want)).max() == 0 and got.has_sorted_indices
+    np.testing.assert_array_equal(apart.q, whole.q[old])
+    axes = (np.arange(n) // NC) % 3
+    G = whole.G.tocsr()
+    coupled = np.array([len(set(axes[G.indices[G.indptr[i]:G.indptr[i + 1]]].tolist())) > 1 for i in range(G.shape[0])])
+    assert coupled.any() and len(R) == coupled.sum()
+    assert (abs(apart.G - G[~coupled][:, old])).max() == 0
+    np.testing.assert_array_equal(apart.lo, whole.lo[~coupled])
+    np.testing.assert_array_equal(apart.hi, whole.hi[~coupled])
+
+
 def test_a_default_backend_that_does_not_solve_hands_the_qp_to_the_next(monkeypatch):
     """The default (PIQP) stopping short is not the plan's failure: Clarabel solves it, and
     the result names Clarabel. A backend the caller names is the only one tried."""

@@ -50,7 +50,12 @@ The reference is remade only for a change of the numbers that is meant, named he
   had taken 43.1 s); then the time map's grid steps three times dtau in the middle of a
   segment longer than about 4 s (``trajopt.timing.time_map.LONG_SEGMENT_EDGE_S``; free space
   16.725 -> 16.705 s, the city 334.16 -> 333.50 s, the delivery mission 1512.88 -> 1506.93 s;
-  the warehouse, all of whose segments are short, the same bit for bit)."""
+  the warehouse, all of whose segments are short, the same bit for bit); then PIQP solves a
+  corridor QP whose chords climb gently without the climb rows first, its variables axis by
+  axis, and keeps that optimum where it meets them (``trajopt.optim.qp._solve_apart``): the
+  same optima to the solver's tolerance, which moved the samples by up to 1e-5 m (the
+  warehouse), 5.2e-4 s (free space: 16.7046 -> 16.7040 s) and 3.8e-3 m (the delivery mission,
+  9e-5 s in its duration; the city the same bit for bit)."""
 
 from pathlib import Path
 

@@ -273,8 +273,11 @@ def _qp_parts(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, cli
         if out is not None and len(out[0]):
             for acc, part in zip((Rs, los, his, owns), out):
                 acc.append(part)
+    # whether the rows that couple the axes are worth setting aside first (:func:`_solve_apart`):
+    # the climb rows are the mission's only ones, and they press where a chord climbs steeply
+    apart = not extra and (tan_gamma is None or _gentle_chords(w, climb_exempt, tan_gamma))
     if not Rs:
-        return P, q, A, b, np.zeros((0, 3, NC)), np.zeros(0), np.zeros(0), np.zeros(0, np.int64)
+        return P, q, A, b, np.zeros((0, 3, NC)), np.zeros(0), np.zeros(0), np.zeros(0, np.int64), apart
     own = np.concatenate(owns)
     order = np.argsort(own, kind="stable")
     R, lo, hi, own = np.concatenate(Rs)[order], np.concatenate(los).astype(float)[order], \
@@ -284,7 +287,26 @@ def _qp_parts(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, cli
     known[sorted(k for k in fixed if 0 < k < N)] = True
     # a row with no finite side bounds nothing (an unbounded box face, a band without an end)
     keep = _not_implied(R, lo, hi, own, w, known) & (np.isfinite(lo) | np.isfinite(hi))
-    return P, q, A, b, R[keep], lo[keep], hi[keep], own[keep]
+    return P, q, A, b, R[keep], lo[keep], hi[keep], own[keep], apart
+
+
+#: the climb rows are set aside first (:func:`_solve_apart`) when no chord of a piece they
+#: bind climbs more than this share of the bound. On the delivery mission's QPs the rows held
+#: at the relaxed optimum wherever the steepest chord climbed at most 0.76 of the bound, and
+#: bound it at 0.82 (the climb to D1) and 0.98 (the warehouse's exit); a guess that sets them
+#: aside where they bind costs the relaxed solve (about half the whole one's time), one that
+#: keeps them where they would hold costs nothing against solving the whole QP
+GENTLE_CLIMB_SHARE = 0.5
+
+
+def _gentle_chords(w, climb_exempt, tan_gamma) -> bool:
+    """Whether every chord of a piece not exempt from the climb bound climbs at most
+    :data:`GENTLE_CLIMB_SHARE` of tan_gamma."""
+    d = np.diff(w, axis=0)
+    judged = np.ones(len(d), bool)
+    judged[[i for i in climb_exempt if 0 <= i < len(d)]] = False
+    dz, dh = np.abs(d[judged, 2]), np.hypot(d[judged, 0], d[judged, 1])
+    return bool(np.all(dz <= GENTLE_CLIMB_SHARE * tan_gamma * dh))
 
 
 @lru_cache(maxsize=1)
@@ -345,14 +367,41 @@ class CorridorQP:
     hi: np.ndarray
 
 
-def _sparse_rows(R, own, nx):
-    """The rows R (m, 3, 8) of pieces own (m,) as a sparse (m, nx) CSC matrix (None if m = 0)."""
+def _sparse_rows(R, own, nx, pieces=None):
+    """The rows R (m, 3, 8) of pieces own (m,) as a sparse (m, nx) CSC matrix (None if m = 0),
+    over x ordered (piece, axis, coefficient), or (axis, piece, coefficient) given the number
+    of pieces (:meth:`_Forms.axes_apart`)."""
     if len(R) == 0:
         return None
     flat = R.reshape(-1)
     at = np.flatnonzero(flat != 0)  # row by row, columns ascending: (axis, coefficient) of the row's piece
     r, col = np.divmod(at, 3 * NC)
-    return _csc(r, own[r] * (3 * NC) + col, flat[at], (len(R), nx))
+    if pieces is None:
+        return _csc(r, own[r] * (3 * NC) + col, flat[at], (len(R), nx))
+    axis, k = np.divmod(col, NC)
+    return _csc(r, (axis * pieces + own[r]) * NC + k, flat[at], (len(R), nx))
+
+
+def _axis_major(N: int) -> np.ndarray:
+    """(N * 3 * NC,) the place of each variable (piece, axis, coefficient) in the order
+    (axis, piece, coefficient)."""
+    i, a, k = np.meshgrid(np.arange(N), np.arange(3), np.arange(NC), indexing="ij")
+    return ((a * N + i) * NC + k).reshape(-1)
+
+
+def _columns_moved(M, new, rows: bool = False) -> sp.csc_matrix:
+    """CSC M with column j moved to column new[j] (and, rows=True, row j to row new[j]: a
+    block-diagonal matrix of (piece, axis) blocks, whose blocks move whole, so each column's
+    rows stay ascending)."""
+    old = np.argsort(new)  # the old column of each new one
+    counts = np.diff(M.indptr)[old]
+    indptr = np.zeros(len(old) + 1, M.indptr.dtype)
+    np.cumsum(counts, out=indptr[1:])
+    at = np.repeat(M.indptr[old] - indptr[:-1], counts) + np.arange(indptr[-1])
+    indices = M.indices[at]
+    if rows:
+        indices = new[indices].astype(M.indices.dtype)
+    return sp.csc_matrix((M.data[at], indices, indptr), shape=M.shape)
 
 
 def _block_diagonal(scale, G) -> sp.csc_matrix:
@@ -519,9 +568,26 @@ class _Forms:
     """The QP's parts (:func:`_qp_parts`) and, built when a backend first asks, its one-sided
     matrices (the qpsolvers backends) and its two-sided :class:`CorridorQP` (PIQP's own call)."""
 
-    def __init__(self, P, q, A, b, R, lo, hi, own):
+    def __init__(self, P, q, A, b, R, lo, hi, own, apart=False):
         self.P, self.q, self.A, self.b, self._rows = P, q, A, b, (R, lo, hi, own)
         self._one = self._two = None
+        self.apart = apart  # the hint of _qp_parts: set the rows coupling the axes aside first
+
+    def axes_apart(self):
+        """(the QP without the rows that couple the axes, its variables ordered (axis, piece,
+        coefficient); new (n,): each variable's place in that order; the rows set aside as
+        (R, lo, hi, own)). Without those rows the axes are three chains of 8-variable stages
+        instead of one of 24, which PIQP's multistage solver factors several times faster."""
+        R, lo, hi, own = self._rows
+        coupled = (R != 0).any(axis=2).sum(axis=1) > 1
+        n = len(self.q)
+        N = n // (3 * NC)
+        new = _axis_major(N)
+        free = ~coupled
+        G = _sparse_rows(R[free], own[free], n, pieces=N)
+        qp = CorridorQP(_columns_moved(self.P, new, rows=True), self.q[np.argsort(new)], _columns_moved(self.A, new),
+                        self.b, G, lo[free], hi[free])
+        return qp, new, (R[coupled], lo[coupled], hi[coupled], own[coupled])
 
     def one_sided(self):
         """P, q, A, b, G, h with G x <= h (G, h None without rows)."""
@@ -548,11 +614,50 @@ def _solve(forms: _Forms, name: str, options: dict, named: bool = True):
     direct = DIRECT_BACKENDS.get(name)
     if direct is not None:
         try:
-            return direct(forms.two_sided(), _OPTION_FORMS.get(name, dict)(options), named)
+            options = _OPTION_FORMS.get(name, dict)(options)
+            if forms.apart and name in STAGE_BACKENDS:
+                x = _solve_apart(forms, direct, options, named)
+                if x is not None:
+                    return x, SolveStatus.SOLVED, ""
+            return direct(forms.two_sided(), options, named)
         except Exception as exc:  # a backend failing is a status, not a crash
             log.info("qp: %s failed: %s", name, exc)
             return None, SolveStatus.FAILED, str(exc)
     return _solve_qpsolvers(*forms.one_sided(), name, options)
+
+
+#: the backends whose solve factors the QP stage by stage in the variables' order (PIQP's
+#: multistage KKT solver), which :func:`_solve_apart` orders axis by axis
+STAGE_BACKENDS = ("piqp",)
+
+#: a row set aside holds at the relaxed optimum when it is within this of its sides, relative
+#: to the larger of 1 and the row's value (PIQP's own feasibility tolerance, eps_abs 1e-8)
+APART_TOL = 1e-8
+
+
+def _solve_apart(forms: _Forms, direct, options: dict, named: bool):
+    """x when the QP without the rows that couple the axes (the climb rows) has an optimum
+    that meets them, else None (the caller solves the whole QP). That optimum is then the
+    whole QP's: the whole QP's feasible set lies inside the relaxation's, and its optimum is
+    one of it. Solved with the variables ordered axis by axis, three chains of 8-variable
+    stages instead of one of 24 (:meth:`_Forms.axes_apart`): on the delivery mission's city
+    QPs 1.3-4.3 ms instead of 2.2-7.1 ms, at 100 pieces 26 ms instead of 46 ms, the same
+    iterations within two."""
+    qp, new, (R, lo, hi, own) = forms.axes_apart()
+    x, status, detail = direct(qp, options, named)
+    if x is None:
+        log.debug("qp: without the rows that couple the axes: %s (%s); the whole QP", status.value, detail)
+        return None
+    x = x[new]
+    if len(R):
+        N = len(x) // (3 * NC)
+        value = np.einsum("rak,rak->r", R, x.reshape(N, 3, NC)[own])
+        tol = APART_TOL * np.maximum(1.0, np.abs(value))
+        broken = int(np.count_nonzero((value > hi + tol) | (value < lo - tol)))
+        if broken:
+            log.debug("qp: %d of the %d rows set aside do not hold; the whole QP", broken, len(R))
+            return None
+    return x
 
 
 def _solve_piqp(qp: CorridorQP, options: dict, strict: bool = True):
