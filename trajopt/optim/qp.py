@@ -275,7 +275,9 @@ def _qp_parts(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, cli
                 acc.append(part)
     # whether the rows that couple the axes are worth setting aside first (:func:`_solve_apart`):
     # the climb rows are the mission's only ones, and they press where a chord climbs steeply
-    apart = not extra and (tan_gamma is None or _gentle_chords(w, climb_exempt, tan_gamma))
+    # (one piece is one stage either way: its reordering cost more than it saved, 1.58 against
+    # 1.27 ms a call on the ascent column)
+    apart = N > 1 and not extra and (tan_gamma is None or _gentle_chords(w, climb_exempt, tan_gamma))
     if not Rs:
         return P, q, A, b, np.zeros((0, 3, NC)), np.zeros(0), np.zeros(0), np.zeros(0, np.int64), apart
     own = np.concatenate(owns)
@@ -382,26 +384,48 @@ def _sparse_rows(R, own, nx, pieces=None):
     return _csc(r, (axis * pieces + own[r]) * NC + k, flat[at], (len(R), nx))
 
 
-def _axis_major(N: int) -> np.ndarray:
-    """(N * 3 * NC,) the place of each variable (piece, axis, coefficient) in the order
-    (axis, piece, coefficient)."""
+@lru_cache(maxsize=64)
+def _axis_major(N: int) -> tuple[np.ndarray, np.ndarray]:
+    """(new, old) (N * 3 * NC,): the place of each variable (piece, axis, coefficient) in the
+    order (axis, piece, coefficient), and the variable at each place (read-only)."""
     i, a, k = np.meshgrid(np.arange(N), np.arange(3), np.arange(NC), indexing="ij")
-    return ((a * N + i) * NC + k).reshape(-1)
+    new = ((a * N + i) * NC + k).reshape(-1)
+    old = np.argsort(new)
+    for m in (new, old):
+        m.setflags(write=False)
+    return new, old
 
 
-def _columns_moved(M, new, rows: bool = False) -> sp.csc_matrix:
-    """CSC M with column j moved to column new[j] (and, rows=True, row j to row new[j]: a
-    block-diagonal matrix of (piece, axis) blocks, whose blocks move whole, so each column's
-    rows stay ascending)."""
-    old = np.argsort(new)  # the old column of each new one
-    counts = np.diff(M.indptr)[old]
-    indptr = np.zeros(len(old) + 1, M.indptr.dtype)
-    np.cumsum(counts, out=indptr[1:])
-    at = np.repeat(M.indptr[old] - indptr[:-1], counts) + np.arange(indptr[-1])
-    indices = M.indices[at]
-    if rows:
-        indices = new[indices].astype(M.indices.dtype)
-    return sp.csc_matrix((M.data[at], indices, indptr), shape=M.shape)
+def _blocks_moved(P, N: int) -> sp.csc_matrix:
+    """The objective of :func:`_block_diagonal` (one 8 x 8 block per (piece, axis), each of
+    the same pattern) with its blocks in the order (axis, piece): the pattern stays, the
+    blocks' values move."""
+    data = P.data.reshape(N, 3, -1).transpose(1, 0, 2).reshape(-1)
+    return sp.csc_matrix((data, P.indices, P.indptr), shape=P.shape)
+
+
+def _columns_moved(M, old) -> sp.csc_matrix:
+    """CSC M with its columns in the order old (the old column of each new one), by one
+    compiled pass (:func:`_move_columns`; a dozen numpy calls took 0.11 ms a city QP)."""
+    indptr, indices, data = np.empty_like(M.indptr), np.empty_like(M.indices), np.empty_like(M.data)
+    _move_kernel()(M.indptr, M.indices, M.data, old, indptr, indices, data)
+    return sp.csc_matrix((data, indices, indptr), shape=M.shape)
+
+
+def _move_columns(indptr, indices, data, old, out_indptr, out_indices, out_data):
+    """The CSC arrays of the matrix (indptr, indices, data) with column j of the result its
+    column old[j] (compiled by numba on first use)."""
+    out_indptr[0] = 0
+    q = 0
+    for j in range(len(old)):
+        for p in range(indptr[old[j]], indptr[old[j] + 1]):
+            out_indices[q] = indices[p]
+            out_data[q] = data[p]
+            q += 1
+        out_indptr[j + 1] = q
+
+
+_move_kernel = lazy_kernel(_move_columns)
 
 
 def _block_diagonal(scale, G) -> sp.csc_matrix:
@@ -579,14 +603,14 @@ class _Forms:
         (R, lo, hi, own)). Without those rows the axes are three chains of 8-variable stages
         instead of one of 24, which PIQP's multistage solver factors several times faster."""
         R, lo, hi, own = self._rows
-        coupled = (R != 0).any(axis=2).sum(axis=1) > 1
+        coupled = np.count_nonzero(R.any(axis=2), axis=1) > 1
         n = len(self.q)
         N = n // (3 * NC)
-        new = _axis_major(N)
+        new, old = _axis_major(N)
         free = ~coupled
         G = _sparse_rows(R[free], own[free], n, pieces=N)
-        qp = CorridorQP(_columns_moved(self.P, new, rows=True), self.q[np.argsort(new)], _columns_moved(self.A, new),
-                        self.b, G, lo[free], hi[free])
+        qp = CorridorQP(_blocks_moved(self.P, N), self.q[old], _columns_moved(self.A, old), self.b, G, lo[free],
+                        hi[free])
         return qp, new, (R[coupled], lo[coupled], hi[coupled], own[coupled])
 
     def one_sided(self):
