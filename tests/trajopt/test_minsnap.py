@@ -213,11 +213,40 @@ def test_the_climb_rows_set_aside_give_the_whole_qps_optimum_or_the_whole_qp_is_
         with caplog.at_level(logging.DEBUG, logger="trajopt.optim.qp"):
             ours, res = qp(w, T, **kw)
         broke.append("do not hold" in caplog.text)
+        assert broke[-1] != ("meets them" in caplog.text), caplog.text  # kept, or the whole QP solved
         ref, ref_res = qp(w, T, solver="clarabel", **kw)
         assert res.status == "solved" and ref_res.status == "solved", (res, ref_res)
         assert abs(snap_cost(ours) - snap_cost(ref)) <= 1e-7 * snap_cost(ref)
         assert check(ours.sample(0.01), [ClimbAngle(gamma, v_min=0.01)]).ok
     assert any(broke) and not all(broke), broke
+
+
+def test_a_relaxation_that_fails_leaves_the_whole_qp_to_its_backend(monkeypatch):
+    """Where the QP without the climb rows cannot be made or solved, PIQP still gets the
+    whole QP (named, so no other backend may take it); without the multistage setting the
+    relaxation is not tried at all."""
+    import trajopt.optim.qp as Q
+
+    pytest.importorskip("piqp")
+    w, boxes = _corridor_walk(2, 6)
+    T = allocate_times(w, 5.0, 2.5)
+    kw = dict(boxes=boxes, tan_gamma=math.tan(math.radians(25)), pass_waypoints=False)
+    ref, _ = qp(w, T, **kw)
+
+    def broken(self):
+        raise RuntimeError("no relaxation")
+
+    monkeypatch.setattr(Q._Forms, "axes_apart", broken)
+    forms = Q._Forms(*Q._qp_parts(w, T, **kw))
+    assert forms.apart
+    x, status, detail = Q._solve(forms, "piqp", Q.FAST_OPTIONS["piqp"])  # the multistage attempt itself
+    assert status == "solved", detail
+    ours = Q.to_trajectory(x, T, w, ref.method)
+    assert abs(snap_cost(ours) - snap_cost(ref)) <= 1e-7 * snap_cost(ref)
+    ours, res = qp(w, T, solver="piqp", solver_options={"kkt_solver": "sparse_ldlt"}, **kw)
+    assert res.status == "solved", res
+    assert not Q._by_stages("piqp", Q._piqp_options({"kkt_solver": "sparse_ldlt"}))
+    assert Q._by_stages("piqp", Q._piqp_options(Q.FAST_OPTIONS["piqp"])) and not Q._by_stages("clarabel", {})
 
 
 def test_the_qp_axis_by_axis_is_the_qp_with_its_variables_reordered():
@@ -227,12 +256,17 @@ def test_the_qp_axis_by_axis_is_the_qp_with_its_variables_reordered():
     import trajopt.optim.qp as Q
 
     w, boxes = _corridor_walk(4, 9)
+    N = len(w) - 1
     T = allocate_times(w, 5.0, 2.5)
-    forms = Q._Forms(*Q._qp_parts(w, T, boxes=boxes, tan_gamma=math.tan(math.radians(25)), pass_waypoints=False))
+    parts = list(Q._qp_parts(w, T, boxes=boxes, tan_gamma=math.tan(math.radians(25)), pass_waypoints=False))
+    parts[1] = np.random.default_rng(4).normal(size=len(parts[1]))  # a linear term that shows its order
+    forms = Q._Forms(*parts)
     whole = forms.two_sided()
     apart, new, (R, lo, hi, own) = forms.axes_apart()
     old = np.argsort(new)
     n = len(whole.q)
+    for i, a, k in ((0, 0, 0), (3, 1, 5), (N - 1, 2, NC - 1)):  # (piece, axis, coefficient) -> (axis, piece, coefficient)
+        assert new[(i * 3 + a) * NC + k] == (a * N + i) * NC + k
     assert sorted(new.tolist()) == list(range(n))
     for got, want in ((apart.P, whole.P[old][:, old]), (apart.A, whole.A[:, old])):
         assert (abs(got - want)).max() == 0 and got.has_sorted_indices
@@ -241,7 +275,10 @@ def test_the_qp_axis_by_axis_is_the_qp_with_its_variables_reordered():
     G = whole.G.tocsr()
     coupled = np.array([len(set(axes[G.indices[G.indptr[i]:G.indptr[i + 1]]].tolist())) > 1 for i in range(G.shape[0])])
     assert coupled.any() and len(R) == coupled.sum()
-    assert (abs(apart.G - G[~coupled][:, old])).max() == 0
+    assert (abs(apart.G - G[~coupled][:, old])).max() == 0 and apart.G.has_sorted_indices
+    x = np.random.default_rng(5).normal(size=n)  # the rows set aside are the whole QP's coupled rows
+    np.testing.assert_allclose(np.einsum("rak,rak->r", R, x.reshape(N, 3, NC)[own]), G[coupled] @ x, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(hi, whole.hi[coupled])
     np.testing.assert_array_equal(apart.lo, whole.lo[~coupled])
     np.testing.assert_array_equal(apart.hi, whole.hi[~coupled])
 

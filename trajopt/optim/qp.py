@@ -277,7 +277,7 @@ def _qp_parts(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, cli
     # the climb rows are the mission's only ones, and they press where a chord climbs steeply
     # (one piece is one stage either way: its reordering cost more than it saved, 1.58 against
     # 1.27 ms a call on the ascent column)
-    apart = N > 1 and not extra and (tan_gamma is None or _gentle_chords(w, climb_exempt, tan_gamma))
+    apart = N > 1 and not extra and (tan_gamma is None or _gentle_chords(w, Lh, climb_exempt, tan_gamma))
     if not Rs:
         return P, q, A, b, np.zeros((0, 3, NC)), np.zeros(0), np.zeros(0), np.zeros(0, np.int64), apart
     own = np.concatenate(owns)
@@ -301,14 +301,14 @@ def _qp_parts(waypoints, durations, boxes=None, z_band=None, tan_gamma=None, cli
 GENTLE_CLIMB_SHARE = 0.5
 
 
-def _gentle_chords(w, climb_exempt, tan_gamma) -> bool:
-    """Whether every chord of a piece not exempt from the climb bound climbs at most
-    :data:`GENTLE_CLIMB_SHARE` of tan_gamma."""
-    d = np.diff(w, axis=0)
-    judged = np.ones(len(d), bool)
-    judged[[i for i in climb_exempt if 0 <= i < len(d)]] = False
-    dz, dh = np.abs(d[judged, 2]), np.hypot(d[judged, 0], d[judged, 1])
-    return bool(np.all(dz <= GENTLE_CLIMB_SHARE * tan_gamma * dh))
+def _gentle_chords(w, Lh, climb_exempt, tan_gamma) -> bool:
+    """Whether every chord (waypoints w (N + 1, 3), horizontal lengths Lh (N,) m) of a piece
+    with climb rows climbs at most :data:`GENTLE_CLIMB_SHARE` of tan_gamma: the exempt pieces
+    and the vertical ones have none (the climb face leaves them out)."""
+    judged = Lh > 1e-9
+    judged[[i for i in climb_exempt if 0 <= i < len(Lh)]] = False
+    dz = np.abs(w[1:, 2] - w[:-1, 2])
+    return bool(np.all(dz[judged] <= GENTLE_CLIMB_SHARE * tan_gamma * Lh[judged]))
 
 
 @lru_cache(maxsize=1)
@@ -369,19 +369,17 @@ class CorridorQP:
     hi: np.ndarray
 
 
-def _sparse_rows(R, own, nx, pieces=None):
+def _sparse_rows(R, own, nx, new=None):
     """The rows R (m, 3, 8) of pieces own (m,) as a sparse (m, nx) CSC matrix (None if m = 0),
-    over x ordered (piece, axis, coefficient), or (axis, piece, coefficient) given the number
-    of pieces (:meth:`_Forms.axes_apart`)."""
+    over x ordered (piece, axis, coefficient), or with each variable at its place new (nx,)
+    (:func:`_axis_major`)."""
     if len(R) == 0:
         return None
     flat = R.reshape(-1)
     at = np.flatnonzero(flat != 0)  # row by row, columns ascending: (axis, coefficient) of the row's piece
     r, col = np.divmod(at, 3 * NC)
-    if pieces is None:
-        return _csc(r, own[r] * (3 * NC) + col, flat[at], (len(R), nx))
-    axis, k = np.divmod(col, NC)
-    return _csc(r, (axis * pieces + own[r]) * NC + k, flat[at], (len(R), nx))
+    col = own[r] * (3 * NC) + col
+    return _csc(r, col if new is None else new[col], flat[at], (len(R), nx))
 
 
 @lru_cache(maxsize=64)
@@ -400,6 +398,7 @@ def _blocks_moved(P, N: int) -> sp.csc_matrix:
     """The objective of :func:`_block_diagonal` (one 8 x 8 block per (piece, axis), each of
     the same pattern) with its blocks in the order (axis, piece): the pattern stays, the
     blocks' values move."""
+    assert P.nnz % (3 * N) == 0 and P.shape == (3 * N * NC,) * 2, "not one block per (piece, axis)"
     data = P.data.reshape(N, 3, -1).transpose(1, 0, 2).reshape(-1)
     return sp.csc_matrix((data, P.indices, P.indptr), shape=P.shape)
 
@@ -608,7 +607,7 @@ class _Forms:
         N = n // (3 * NC)
         new, old = _axis_major(N)
         free = ~coupled
-        G = _sparse_rows(R[free], own[free], n, pieces=N)
+        G = _sparse_rows(R[free], own[free], n, new)
         qp = CorridorQP(_blocks_moved(self.P, N), self.q[old], _columns_moved(self.A, old), self.b, G, lo[free],
                         hi[free])
         return qp, new, (R[coupled], lo[coupled], hi[coupled], own[coupled])
@@ -639,10 +638,18 @@ def _solve(forms: _Forms, name: str, options: dict, named: bool = True):
     if direct is not None:
         try:
             options = _OPTION_FORMS.get(name, dict)(options)
-            if forms.apart and name in STAGE_BACKENDS:
+        except Exception as exc:
+            log.info("qp: %s failed: %s", name, exc)
+            return None, SolveStatus.FAILED, str(exc)
+        if forms.apart and _by_stages(name, options):
+            try:
                 x = _solve_apart(forms, direct, options, named)
-                if x is not None:
-                    return x, SolveStatus.SOLVED, ""
+            except Exception as exc:  # the whole QP still gets its solve
+                log.debug("qp: %s without the rows that couple the axes failed: %s; the whole QP", name, exc)
+                x = None
+            if x is not None:
+                return x, SolveStatus.SOLVED, ""
+        try:
             return direct(forms.two_sided(), options, named)
         except Exception as exc:  # a backend failing is a status, not a crash
             log.info("qp: %s failed: %s", name, exc)
@@ -650,23 +657,34 @@ def _solve(forms: _Forms, name: str, options: dict, named: bool = True):
     return _solve_qpsolvers(*forms.one_sided(), name, options)
 
 
-#: the backends whose solve factors the QP stage by stage in the variables' order (PIQP's
-#: multistage KKT solver), which :func:`_solve_apart` orders axis by axis
-STAGE_BACKENDS = ("piqp",)
+#: the backends and settings whose solve factors the QP stage by stage in the variables'
+#: order (PIQP's multistage KKT solver), which :func:`_solve_apart` orders axis by axis
+STAGE_SOLVERS = {"piqp": ("kkt_solver", "sparse_multistage")}
+
+
+def _by_stages(name: str, options: dict) -> bool:
+    """Whether backend name with these (backend-form) options factors stage by stage."""
+    setting = STAGE_SOLVERS.get(name)
+    if setting is None:
+        return False
+    value = options.get(setting[0])
+    return getattr(value, "name", value) == setting[1]
+
 
 #: a row set aside holds at the relaxed optimum when it is within this of its sides, relative
-#: to the larger of 1 and the row's value (PIQP's own feasibility tolerance, eps_abs 1e-8)
+#: to the larger of 1 and the row's value (PIQP's default feasibility tolerance, eps_abs 1e-8;
+#: the climb rows' sides are 0, so it is about absolute there)
 APART_TOL = 1e-8
 
 
 def _solve_apart(forms: _Forms, direct, options: dict, named: bool):
     """x when the QP without the rows that couple the axes (the climb rows) has an optimum
     that meets them, else None (the caller solves the whole QP). That optimum is then the
-    whole QP's: the whole QP's feasible set lies inside the relaxation's, and its optimum is
-    one of it. Solved with the variables ordered axis by axis, three chains of 8-variable
-    stages instead of one of 24 (:meth:`_Forms.axes_apart`): on the delivery mission's city
-    QPs 1.3-4.3 ms instead of 2.2-7.1 ms, at 100 pieces 26 ms instead of 46 ms, the same
-    iterations within two."""
+    whole QP's: it lies in the whole QP's feasible set, which lies inside the relaxation's,
+    so nothing feasible costs less. Solved with the variables ordered axis by axis, three
+    chains of 8-variable stages instead of one of 24 (:meth:`_Forms.axes_apart`): PIQP's
+    setup and solve on the delivery mission's gentle city QPs 1.8-5.0 ms instead of 2.9-7.9
+    ms, at 100 pieces 32 ms instead of 54 ms, the same iterations within two."""
     qp, new, (R, lo, hi, own) = forms.axes_apart()
     x, status, detail = direct(qp, options, named)
     if x is None:
@@ -681,6 +699,7 @@ def _solve_apart(forms: _Forms, direct, options: dict, named: bool):
         if broken:
             log.debug("qp: %d of the %d rows set aside do not hold; the whole QP", broken, len(R))
             return None
+    log.debug("qp: the optimum without the %d rows that couple the axes meets them", len(R))
     return x
 
 
