@@ -46,6 +46,7 @@ from .field import (
     random_jump, remember_and_move, step_ok,
 )
 from .moves import move_set
+from .transforms import box_mean, feature_transform
 
 __all__ = ["apf_path", "FieldProblem"]
 
@@ -245,23 +246,22 @@ def _apf_run(pb, memory, touched, count):
 
 
 def _obstacle_maps(grid, d_base_cells: float, need_density: bool):
-    """Nearest obstacle cell per cell (3, nx, ny, nz) int32 and the local density rho (Eq. 29)."""
-    from scipy import ndimage
+    """Nearest obstacle cell per cell (3, nx, ny, nz) int32 and the local density rho (Eq. 29)
+    (:mod:`search.transforms`: scipy.ndimage's results, compiled)."""
 
     def nearest():
         occ = grid.occupied
         if not occ.any():
             return np.zeros((3,) + occ.shape, np.int32)
-        _, idx = ndimage.distance_transform_edt(~occ, return_indices=True)
-        return np.ascontiguousarray(idx.astype(np.int32))
+        return feature_transform(~occ)
 
     def density():
         w = max(1, int(np.floor(d_base_cells + 0.5)))
         occ = grid.occupied.astype(np.float32)
         size = (2 * w + 1, 2 * w + 1, 1 if grid.is_2d else 2 * w + 1)
         # the fraction of occupied cells in the window clipped to the grid, like local_density
-        num = ndimage.uniform_filter(occ, size=size, mode="constant", cval=0.0)
-        den = ndimage.uniform_filter(np.ones_like(occ), size=size, mode="constant", cval=0.0)
+        num = box_mean(occ, size)
+        den = box_mean(np.ones_like(occ), size)
         return np.ascontiguousarray(num / np.maximum(den, 1e-12), dtype=np.float64)
 
     rho = grid.cached(("density", round(d_base_cells, 9)), density) if need_density else np.zeros((1, 1, 1))

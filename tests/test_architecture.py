@@ -263,3 +263,13 @@ def test_no_module_defines_a_name_twice():
                     twice.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name}")
                 seen.add(node.name)
     assert twice == []
+
+
+def test_the_mission_is_planned_without_scipy_ndimage():
+    # scipy.ndimage's import builds its array-API wrappers from every function's docstring, 0.17
+    # s of the command line's start: the field's transforms and the time map's spread are ours
+    code = ("import sys\nfrom trajopt.io.task import read_task, solve\n"
+            "solve(read_task('examples/delivery.json'))\n"
+            "print(sorted(m for m in ['scipy.ndimage', 'scipy.special'] if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert out.stdout.strip() == "[]"

@@ -254,6 +254,27 @@ def test_the_compiled_caps_are_the_numpy_expressions(seed):
         assert np.array_equal(G, G0) and np.array_equal(a_t, a0)
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_the_compiled_spread_is_scipys_maximum_filter(seed):
+    """The needs' spread (a running maximum, the running minimum of the negated needs) against
+    scipy's maximum_filter1d with the nearest end repeated, bit for bit: zeros, ties, windows
+    from 1 to longer than the data."""
+    from scipy.ndimage import maximum_filter1d
+
+    from trajopt.timing.time_map import _dilate_kernel
+
+    rng = np.random.default_rng(seed)
+    for _ in range(40):
+        n = int(rng.integers(1, 300))
+        a = np.round(np.abs(rng.normal(0.0, 1.0, n)), 1)  # rounded: equal values side by side
+        a[rng.random(n) < 0.3] = 0.0
+        for size in (1, 3, 2 * int(rng.integers(1, 40)) + 1, 2 * n + 1):
+            got = np.empty(n)
+            _dilate_kernel()(a, size, got)
+            want = maximum_filter1d(a, size=size, mode="nearest")
+            assert np.array_equal(got.view(np.uint64), want.view(np.uint64)), (n, size)
+
+
 @pytest.mark.parametrize("seed", range(6))
 def test_the_compiled_smoothing_is_numpys_and_scipys(seed):
     """The smoothing's compiled pass (resample, erode, three box filters, read back) against

@@ -41,7 +41,6 @@ from typing import NamedTuple
 
 import numpy as np
 from scipy.linalg.lapack import dgtsv
-from scipy.ndimage import maximum_filter1d
 
 from constraints import InfeasibleError, Kinematics, check_time
 from constraints.jit import lazy_kernel
@@ -338,6 +337,19 @@ def _resampled_average(u, xs, ys, erode, m, at, out):
 _average_kernel = lazy_kernel(_resampled_average, helpers=(_interp_walk, _erode, _box_average))
 
 
+def _dilate(a, size, out):
+    """The running maximum of a (n,) over windows of ``size`` points into out: the running
+    minimum of -a, negated (``maximum_filter1d(a, size, mode="nearest")``, exactly: negation
+    is exact)."""
+    neg = -a
+    _erode(neg, size, out)
+    for i in range(len(out)):
+        out[i] = -out[i]
+
+
+_dilate_kernel = lazy_kernel(_dilate, helpers=(_erode,))
+
+
 def _smooth(G, tau, sp, smooth_s, ramp_m, eps=0.05, dt_u=0.01, dx=0.05, steps: _Steps | None = None):
     """G smoothed, never above it (a function of tau).
 
@@ -540,7 +552,9 @@ def _spread(t, need, width, cell, t_grid):
     n = int(max(idx.max(), t_grid[-1] / cell)) + 2
     cells = np.zeros(n)
     np.maximum.at(cells, idx, need)
-    cells = maximum_filter1d(cells, size=2 * int(math.ceil(width / cell)) + 1, mode="nearest")
+    spread = np.empty_like(cells)
+    _dilate_kernel()(cells, 2 * int(math.ceil(width / cell)) + 1, spread)
+    cells = spread
     return cells[np.clip((np.asarray(t_grid) / cell).astype(np.int64), 0, n - 1)]
 
 
