@@ -2,6 +2,7 @@
 result as in one process, errors raised in the caller as themselves, the caller's time limit
 and memory cap carried into the workers."""
 
+import json
 import subprocess
 import sys
 import time
@@ -382,6 +383,16 @@ def test_each_flight_is_handed_over_as_soon_as_its_legs_are_searched(delivery_wo
     legs = search_legs(validate(delivery_world, Limits(), MissionOptions(), shifted), None)[1]
     assert all(np.array_equal(a[1].path[-1], b[1].path[0]) for a, b in zip(legs[:-1], legs[1:]))
     assert all(np.array_equal(c.waypoints[0], leg.path[0]) for c, leg in legs)
+
+
+def test_the_command_on_workers_ends_with_its_workers(tmp_path):
+    # the command ends its process without the interpreter's teardown (os._exit), which skips
+    # atexit: its workers, waiting for their next call, outlived it and held the pipes they
+    # inherited, so a caller reading its output waited for ever (this run timed out)
+    out = subprocess.run([sys.executable, "-m", "trajopt.solve", str(ROOT / "examples" / "delivery.json"), "--workers",
+                          "2", "-o", str(tmp_path / "t.json")], capture_output=True, text=True, cwd=ROOT, timeout=90)
+    assert out.returncode == 0, out.stderr
+    assert json.loads((tmp_path / "t.json").read_text())["status"] == "success"
 
 
 def test_the_command_refuses_a_bad_worker_count(tmp_path):

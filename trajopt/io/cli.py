@@ -33,6 +33,7 @@ from .output import csv_text, document_text, figure_png, output_document
 from .batch import run_batch
 from .task import is_map, read_task, sample_estimate, solve
 from ..mission.workers import keep_freed_memory
+from ..mission.workers import shutdown as shutdown_workers
 
 __all__ = ["main", "solve_main", "console", "solve_console", "exit_now", "exit_code", "EXIT_OK", "EXIT_INTERNAL", "EXIT_INPUT", "EXIT_INFEASIBLE"]
 
@@ -329,6 +330,7 @@ def exit_now(code: int):
     sys.stdout.flush()
     sys.stderr.flush()
     logging.shutdown()
+    shutdown_workers(now=True)  # atexit is skipped too: the workers end with the command
     os._exit(code)
 
 

@@ -131,10 +131,16 @@ if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_forget_thread_in_child)
 
 
-def shutdown():
-    """Stop the worker processes (they are made again on the next parallel plan)."""
+def shutdown(now: bool = False):
+    """Stop the worker processes (they are made again on the next parallel plan). now: end
+    them at once, for a process about to end without its interpreter's teardown (the command
+    line's ``os._exit``): a worker left waiting for its next call outlives it, and holds the
+    streams it inherited, so a caller reading the command's output would wait for ever."""
     while _POOL:
         _, pool = _POOL.popitem()
+        if now:
+            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                proc.kill()
         pool.shutdown(wait=False, cancel_futures=True)
 
 
