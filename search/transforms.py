@@ -2,7 +2,7 @@
 cell's nearest obstacle cell) and the box mean of a grid (the local obstacle density, Eq. 29).
 
 Both are compiled here rather than taken from ``scipy.ndimage``: importing scipy.ndimage costs
-the command line about 0.17 s at every start (it builds its array-API wrappers from every
+the command line 0.15-0.17 s at every start (it builds its array-API wrappers from every
 function's docstring), more than the field itself takes, and these are the only two of its
 functions a plan uses. Each gives scipy's result bit for bit (the tests compare them with
 ``distance_transform_edt(..., return_indices=True)`` and ``uniform_filter(..., mode="constant")``
@@ -46,6 +46,8 @@ def box_mean(a, sizes) -> np.ndarray:
     if a.ndim != 3 or sizes.shape != (3,) or (sizes < 1).any():
         raise ValueError(f"box_mean: expected a 3-D array and three sizes >= 1, got {a.shape} and {sizes.tolist()}")
     out = a.copy()
+    if a.size == 0:
+        return out
     for axis in range(3):
         if sizes[axis] > 1:
             nxt = np.empty_like(out)

@@ -266,7 +266,7 @@ def test_no_module_defines_a_name_twice():
 
 
 def test_the_mission_is_planned_without_scipy_ndimage():
-    # scipy.ndimage's import builds its array-API wrappers from every function's docstring, 0.17
+    # scipy.ndimage's import builds its array-API wrappers from every function's docstring, 0.15-0.17
     # s of the command line's start: the field's transforms and the time map's spread are ours
     code = ("import sys\nfrom trajopt.io.task import read_task, solve\n"
             "solve(read_task('examples/delivery.json'))\n"

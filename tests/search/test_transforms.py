@@ -31,6 +31,21 @@ def test_the_feature_transform_is_scipys_ties_included(seed):
         assert np.array_equal(np.sqrt(((got - here).astype(float) ** 2).sum(axis=0)), dist)
 
 
+@pytest.mark.parametrize("shape", [(40, 30, 1), (3, 200, 2), (1, 1, 1), (64, 1, 9)])
+def test_the_feature_transform_of_flat_and_elongated_grids(shape):
+    rng = np.random.default_rng(sum(shape))
+    occ = rng.random(shape) < 0.1
+    occ.flat[0] = True
+    want = ndimage.distance_transform_edt(~occ, return_indices=True)[1]
+    assert np.array_equal(feature_transform(~occ), want)
+    # a view in another memory order reads as the grid it shows
+    assert np.array_equal(feature_transform(np.asfortranarray(~occ)), want)
+
+
+def test_the_box_mean_of_an_empty_grid_is_empty():
+    assert box_mean(np.zeros((0, 3, 3), np.float32), (3, 1, 1)).shape == (0, 3, 3)
+
+
 def test_the_feature_transform_on_the_missions_grids():
     from constraints import Limits
     from trajopt.worlds import world_from_spec

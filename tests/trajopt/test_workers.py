@@ -3,6 +3,8 @@ result as in one process, errors raised in the caller as themselves, the caller'
 and memory cap carried into the workers."""
 
 import json
+import os
+import signal
 import subprocess
 import sys
 import time
@@ -389,9 +391,17 @@ def test_the_command_on_workers_ends_with_its_workers(tmp_path):
     # the command ends its process without the interpreter's teardown (os._exit), which skips
     # atexit: its workers, waiting for their next call, outlived it and held the pipes they
     # inherited, so a caller reading its output waited for ever (this run timed out)
-    out = subprocess.run([sys.executable, "-m", "trajopt.solve", str(ROOT / "examples" / "delivery.json"), "--workers",
-                          "2", "-o", str(tmp_path / "t.json")], capture_output=True, text=True, cwd=ROOT, timeout=90)
-    assert out.returncode == 0, out.stderr
+    cmd = [sys.executable, "-m", "trajopt.solve", str(ROOT / "examples" / "delivery.json"), "--workers", "2", "-o",
+           str(tmp_path / "t.json")]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+                            start_new_session=True)
+    try:
+        _, err = proc.communicate(timeout=90)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)  # the command and the workers it left behind
+        proc.communicate()
+        pytest.fail("the command's output stayed open: its workers outlived it")
+    assert proc.returncode == 0, err
     assert json.loads((tmp_path / "t.json").read_text())["status"] == "success"
 
 

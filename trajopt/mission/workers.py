@@ -139,9 +139,21 @@ def shutdown(now: bool = False):
     while _POOL:
         _, pool = _POOL.popitem()
         if now:
-            for proc in list((getattr(pool, "_processes", None) or {}).values()):
-                proc.kill()
+            _kill_workers(pool)
         pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _kill_workers(pool):
+    """End a pool's worker processes at once: ``kill_workers`` where the executor has it
+    (Python 3.14), else each of its processes (the executor's own table, ``_processes``, on
+    3.11-3.13; should a Python have neither, the command's workers would outlive it again, which
+    ``tests/trajopt/test_workers.py`` catches)."""
+    kill = getattr(pool, "kill_workers", None)
+    if kill is not None:
+        kill()
+        return
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        proc.kill()
 
 
 atexit.register(shutdown)
