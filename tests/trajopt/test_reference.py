@@ -55,7 +55,10 @@ The reference is remade only for a change of the numbers that is meant, named he
   axis, and keeps that optimum where it meets them (``trajopt.optim.qp._solve_apart``): the
   same optima to the solver's tolerance, which moved the samples by up to 1e-5 m (the
   warehouse), 5.2e-4 s (free space: 16.7046 -> 16.7040 s) and 3.8e-3 m (the delivery mission,
-  9e-5 s in its duration; the city the same bit for bit)."""
+  9e-5 s in its duration; the city the same bit for bit); then the mission's legs drop the
+  corridor knots that only split it (``trajopt.corridor.merge_knots``: where the chord over two
+  segments lies in one of their boxes; the warehouse flight 36 -> 18 QP pieces), which changed
+  the delivery example alone (1506.934 -> 1506.328 s)."""
 
 from pathlib import Path
 

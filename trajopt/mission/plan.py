@@ -19,7 +19,7 @@ from constraints import (
 )
 from constraints.budget import TimeLimitError, time_left
 
-from ..corridor import Corridor, build_corridor
+from ..corridor import Corridor, build_corridor, merge_knots
 from ..optimizer import MIN_WAYPOINT_SPACING, check_least_duration, check_range, optimize
 from ..route import search_path, takes_reverse
 from ..timing.stretch import report_of
@@ -313,7 +313,7 @@ def _mirrored(m: _Mission, grids, kind: LegKind, names, opposite: tuple, out: li
     path = leg.path[::-1].copy()
     if out and not np.array_equal(out[-1][1].path[-1], path[0]):
         path[0] = out[-1][1].path[-1]
-        corridor = build_corridor(grids[kind.value], path, m.bands[kind.value])
+        corridor = _leg_corridor(grids[kind.value], path, m.bands[kind.value])
     else:
         corridor = Corridor(corridor.waypoints[::-1].copy(), corridor.boxes[::-1].copy())
     out.append((corridor, Leg(kind, names[0], names[1], path, 0.0, 0)))
@@ -352,6 +352,11 @@ def search_leg(grid, pts, limits: Limits, planner, names, domain: str):
     return route, time.perf_counter() - ts
 
 
+def _leg_corridor(grid, path, band) -> Corridor:
+    """A leg's corridor, the knots that only split it dropped (:func:`trajopt.corridor.merge_knots`)."""
+    return merge_knots(build_corridor(grid, path, band))
+
+
 def _wrap(m: _Mission, grids, kind: LegKind, names, route, out: list):
     """A searched leg as a (Corridor, Leg) piece after the domain's pieces so far (out), whose
     last it starts exactly where it ends (the planner's own rounding of the point)."""
@@ -360,7 +365,7 @@ def _wrap(m: _Mission, grids, kind: LegKind, names, route, out: list):
     if out:
         path = path.copy()
         path[0] = out[-1][1].path[-1]
-    corridor = build_corridor(grids[kind.value], path, m.bands[kind.value])
+    corridor = _leg_corridor(grids[kind.value], path, m.bands[kind.value])
     out.append((corridor, Leg(kind, names[0], names[1], path, route.legs[0].time_s, route.legs[0].nodes_expanded)))
     m.stages["corridor_s"] += time.perf_counter() - tc
 
