@@ -101,11 +101,12 @@ def merge_knots(corridor: Corridor) -> Corridor:
     knot before to the knot after lies in the box of one of the two segments (both its ends
     do: a box is convex), the two segments become one in that box (the larger, where both
     hold it), and the knots either side are tried again against the merged segment, until no
-    knot's neighbours share one of its boxes. Every box is one of the
-    corridor's, so free, and holds its segment; the first and last points stay. The corridor
-    QP then has a piece fewer per knot dropped: a rounded corner's three short segments, two
-    of them in the next aisle's box, become one piece there (the delivery mission's warehouse
-    flight 36 -> 20 pieces; its QPs 54 -> 47 ms a plan)."""
+    knot's neighbours share one of its boxes. Every box is one of the corridor's, so free, and
+    holds its segment; the first and last points stay. The corridor QP then has a piece fewer
+    per knot dropped: the field's rounding cuts each warehouse corner into three short
+    segments, whose boxes mostly hold their neighbours' chords (the delivery mission's
+    warehouse flight 36 -> 18 pieces, its QP 14.3 -> 7.0 ms; the mission's QPs 51-57 -> 43-44
+    ms a plan)."""
     w = corridor.waypoints.tolist()
     b = corridor.boxes.tolist()
     tol = 1e-9
